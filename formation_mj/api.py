@@ -41,6 +41,8 @@ from typing import TYPE_CHECKING, Any
 
 from formation_mj.control.base import (
     COMMAND_KINDS,
+    BatchLaw,
+    BatchObservation,
     Command,
     Controller,
     FormationSlot,
@@ -79,6 +81,8 @@ __all__ = [
     "PRESET_KEYS",
     "REFERENCE_TYPES",
     "ROBOT_TYPES",
+    "BatchLaw",
+    "BatchObservation",
     "Command",
     "Controller",
     "FormationSlot",

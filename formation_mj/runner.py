@@ -142,6 +142,7 @@ def run(
     rerun: str | Path | None = None,
     progress: Callable[[float], None] | None = None,
     on_start: Callable[[MujocoPlant | NominalPlant], None] | None = None,
+    batch: bool = True,
 ) -> RunResult:
     """Run a scenario headless and return its trajectory and metrics.
 
@@ -153,6 +154,8 @@ def run(
         rerun: path of a rerun `.rrd` recording to write.
         progress: called with the simulated time after each control step.
         on_start: called with the plant before the first step (the live viewer attaches here).
+        batch: run laws that have a vectorised form once for all their robots (False: one call per
+            robot, the reference path the batch is tested against).
 
     Raises:
         ScenarioError: the scenario is malformed (the run does not start).
@@ -180,7 +183,7 @@ def run(
         plant_obj = NominalPlant(prep.params, np.array([r.pose for r in sc.robots]), timestep=sc.timestep,
                                  velocities=np.array([r.velocity for r in sc.robots]))
     loop = Loop(sc, robots, plant_obj, prep.reference.sample if prep.reference else None,
-                obstacles_for_laws(sc), progress=progress)
+                obstacles_for_laws(sc), progress=progress, batch=batch)
     if on_start is not None:
         on_start(plant_obj)
     start = time.perf_counter()

@@ -237,6 +237,25 @@ def replay(model: mujoco.MjModel, ctrl: np.ndarray, chunk: int, initial: np.ndar
     return time.perf_counter() - start
 
 
+def python_floor(res: Any, ctrl: np.ndarray, chunk: int, initial: np.ndarray | None = None) -> float:
+    """Wall seconds of `replay` plus, per control step, what any controller in Python needs at
+    least: one read of every robot's state (`MujocoPlant.state_arrays`) and one write of the
+    controls. The loop's cost above this floor is what formation-mj's laws and drive layer add."""
+    from formation_mj.sim.mujoco_plant import MujocoPlant
+
+    plant = MujocoPlant(res.model, res.params)
+    if initial is not None:
+        mujoco.mj_setState(res.model, plant.data, initial, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+    mujoco.mj_forward(res.model, plant.data)
+    data = plant.data
+    start = time.perf_counter()
+    for row in ctrl:
+        plant.state_arrays()
+        data.ctrl[:] = row
+        mujoco.mj_step(res.model, data, nstep=chunk)
+    return time.perf_counter() - start
+
+
 def raw_rollout(model: mujoco.MjModel, ctrl: np.ndarray, steps: int, chunk: int = 500,
                 initial: np.ndarray | None = None) -> tuple[float, np.ndarray]:
     """`mujoco.rollout` on the calling thread with fixed controls over `steps` physics steps.
@@ -281,7 +300,7 @@ def measure_case(robot_type: str, robots: int, *, duration: float, repeats: int,
     """
     scenario = formation_scenario(robot_type, robots, duration=duration, control_period=control_period,
                                   fidelity=fidelity)
-    full, physics, step, roll, rep = [], [], [], [], []
+    full, physics, step, roll, rep, floor = [], [], [], [], [], []
     for _ in range(repeats):
         fr = full_run(scenario)
         full.append(fr.wall)
@@ -292,7 +311,9 @@ def measure_case(robot_type: str, robots: int, *, duration: float, repeats: int,
         ctrl = mean_controls(fr.result)
         step.append(raw_step(model, ctrl, steps, chunk, fr.initial)[0])
         roll.append(raw_rollout(model, ctrl, steps, initial=fr.initial)[0])
-        rep.append(replay(model, recorded_controls(fr.result), chunk, fr.initial))
+        recorded = recorded_controls(fr.result)
+        rep.append(replay(model, recorded, chunk, fr.initial))
+        floor.append(python_floor(fr.result, recorded, chunk, fr.initial))
     sim = duration
     per_sim = lambda xs: statistics.median(xs) / sim  # noqa: E731
     full_s, step_s, roll_s = per_sim(full), per_sim(step), per_sim(roll)
@@ -310,6 +331,8 @@ def measure_case(robot_type: str, robots: int, *, duration: float, repeats: int,
         "raw_step_s_per_sim_s": step_s,
         "raw_rollout_s_per_sim_s": roll_s,
         "replay_s_per_sim_s": per_sim(rep),
+        "python_floor_s_per_sim_s": per_sim(floor),
+        "python_floor_overhead": per_sim(floor) / raw_s,
         "loop_physics_s_per_sim_s": per_sim(physics),
         "loop_python_s_per_sim_s": per_sim([f - p for f, p in zip(full, physics, strict=True)]),
         "control_period_s": control_period,
@@ -464,17 +487,20 @@ def targets(result: dict[str, Any]) -> list[dict[str, Any]]:
 
 def format_table(result: dict[str, Any]) -> str:
     """The human-readable summary printed by `formation-mj bench`."""
-    head = (f"{'case':24s} {'robots':>6s} {'raw':>7s} {'replay':>7s} {'full':>7s} {'physics':>7s} {'python':>7s} "
+    head = (f"{'case':24s} {'robots':>6s} {'raw':>7s} {'replay':>7s} {'floor':>7s} {'full':>7s} {'physics':>7s} "
+            f"{'python':>7s} "
             f"{'overhead':>8s} {'x real':>7s} {'raw us':>7s} {'full us':>7s}")
     load = f"load {result['load_average_start']} at the start, {result['load_average']} at the end"
     lines = [f"MuJoCo {result['mujoco']} on {result['cpu']} ({result['cpu_count']} cpus, {load}), "
              f"timestep {result['timestep_s'] * 1e3:g} ms, control {result['control_period_s'] * 1e3:g} ms unless "
-             f"noted; medians. Times in s per simulated s (physics, python: the full run's parts); us: per robot-step",
+             f"noted; medians. Times in s per simulated s (floor: replay + one state read and control write per "
+             f"control step; physics, python: the full run's parts); us: per robot-step",
              head]
     for row in [*result["cases"], *result["variants"]]:
         label = row["robot_type"] + (f" {row['variant']}" if "variant" in row else "")
         lines.append(
             f"{label:24s} {row['robots']:6d} {row['raw_s_per_sim_s']:7.3f} {row['replay_s_per_sim_s']:7.3f} "
+            f"{row['python_floor_s_per_sim_s']:7.3f} "
             f"{row['full_s_per_sim_s']:7.3f} {row['loop_physics_s_per_sim_s']:7.3f} "
             f"{row['loop_python_s_per_sim_s']:7.3f} "
             f"{row['overhead']:8.2f} {row['real_time_factor']:7.2f} {row['raw_us_per_robot_step']:7.1f} "

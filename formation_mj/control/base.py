@@ -8,7 +8,7 @@ torques with the nominal `RobotParams`.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
@@ -160,6 +160,50 @@ class Command:
             raise ValueError(f"unknown command kind {self.kind!r}; expected one of {sorted(COMMAND_KINDS)}")
 
 
+# columns of a state row in `BatchObservation` (a `RobotState` without wheel rates, steer and stamp)
+STATE_COLUMNS = ("x", "y", "theta", "u", "w", "omega", "a", "alpha")
+
+
+@dataclass(frozen=True)
+class BatchObservation:
+    """What a group of robots running one law sees at one control step, as arrays; row j is the
+    group's robot j.
+
+    Attributes:
+        t: simulated time [s].
+        own: (n, 8) measured states, columns `STATE_COLUMNS`.
+        leader: (n, 8) the followed robots' states as received; None for a group of leaders.
+        slots: (n, 4) formation slots (l_d, psi_d, dl_d, dpsi_d); None for a group of leaders.
+        reference: the leader reference at t; None for followers.
+    """
+
+    t: float
+    own: np.ndarray
+    leader: np.ndarray | None = None
+    slots: np.ndarray | None = None
+    reference: ReferenceSample | None = None
+
+
+class BatchLaw:
+    """A vectorised stand-in for several instances of one law (`Controller.batch`).
+
+    `kind` and `width` fix the command every step returns: (n, width) values of that kind.
+    Diagnostics are (n,) arrays of the law's `signals`.
+    """
+
+    kind: str = "velocity"
+    width: int = 2
+
+    def reset(self, obs: BatchObservation) -> None:
+        """Initialise from the first observation."""
+
+    def step(self, obs: BatchObservation) -> np.ndarray:
+        raise NotImplementedError
+
+    def diagnostics(self) -> dict[str, np.ndarray]:
+        return {}
+
+
 class Controller:
     """Base class of every leader tracker and follower law.
 
@@ -213,3 +257,10 @@ class Controller:
     def diagnostics(self) -> dict[str, float]:
         """Current values of `signals` (empty by default)."""
         return {}
+
+    @classmethod
+    def batch(cls, laws: Sequence[Controller]) -> BatchLaw | None:
+        """A `BatchLaw` running `laws` (instances of `cls`) on arrays, or None (the default): then
+        the loop calls each law's `step`. Laws that need `applied`, neighbours or obstacles keep None.
+        """
+        return None

@@ -45,6 +45,20 @@ def l_psi(leader_pose: np.ndarray, follower_pose: np.ndarray, d: float) -> LPsi:
     return LPsi(math.hypot(px, py), psi, _wrap1(ti + psi - tj))
 
 
+def l_psi_many(leader_pose: np.ndarray, follower_pose: np.ndarray, d: float | np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """`l_psi` of many pairs at once: (n, 3) poses (x, y, theta) and d of shape () or (n,).
+
+    Returns:
+        (l, psi, gamma), each (n,).
+    """
+    ti, tj = leader_pose[:, 2], follower_pose[:, 2]
+    px = follower_pose[:, 0] + d * np.cos(tj) - leader_pose[:, 0]
+    py = follower_pose[:, 1] + d * np.sin(tj) - leader_pose[:, 1]
+    psi = wrap(np.arctan2(py, px) - ti)
+    return np.hypot(px, py), psi, wrap(ti + psi - tj)
+
+
 def _wrap1(a: float) -> float:
     """`wrap` for one float."""
     return math.pi - (math.pi - a) % (2.0 * math.pi)

@@ -36,24 +36,18 @@ class Sensors:
 
     def __init__(self, noise: SensorNoise, names: Sequence[str], roles: Sequence[str], rng: np.random.Generator):
         self.noise, self.rng = noise, rng
-        self.selected = set(select(noise.robots, names, roles))
+        self.selected = sorted(set(select(noise.robots, names, roles)))
 
-    def measure(self, states: list[RobotState]) -> list[RobotState]:
-        n = self.noise
-        out = []
-        for i, s in enumerate(states):
-            if i not in self.selected:
-                out.append(s)
-                continue
+    def measure(self, rows: np.ndarray) -> np.ndarray:
+        """Noisy copies of (R, >= 6) state rows (x, y, theta, u, w, omega, ...)."""
+        n, out = self.noise, rows.copy()
+        for i in self.selected:
             e = self.rng.standard_normal(5)
-            out.append(replace(
-                s,
-                x=s.x + n.position_bias[0] + n.position * e[0],
-                y=s.y + n.position_bias[1] + n.position * e[1],
-                theta=s.theta + n.heading_bias + n.heading * e[2],
-                u=s.u + n.velocity * e[3],
-                omega=s.omega + n.yaw_rate * e[4],
-            ))
+            out[i, 0] += n.position_bias[0] + n.position * e[0]
+            out[i, 1] += n.position_bias[1] + n.position * e[1]
+            out[i, 2] += n.heading_bias + n.heading * e[2]
+            out[i, 3] += n.velocity * e[3]
+            out[i, 5] += n.yaw_rate * e[4]
         return out
 
 

@@ -7,6 +7,7 @@ with `mujoco.mj_step(model, data, nstep=k)`.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -72,12 +73,6 @@ def index_robot(model: mujoco.MjModel, name: str) -> RobotIndex:
 COS_TIPPED = float(np.cos(np.radians(45.0)))  # a chassis tilted more than 45 deg has tipped over
 
 
-def yaw_of(quat: np.ndarray) -> float:
-    """Heading of a w-x-y-z quaternion (rotation about world z of the body x axis)."""
-    w, x, y, z = quat
-    return float(np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)))
-
-
 class MujocoPlant:
     """Steps the composed scene; reads sensors; writes voltages."""
 
@@ -88,31 +83,57 @@ class MujocoPlant:
         self.index = [index_robot(model, p.name) for p in self.params]
         self.timestep = float(model.opt.timestep)
         # per-geom lookup tables, so counting contacts is one fancy index per step
-        self._is_chassis = np.zeros(model.ngeom, bool)
-        self._is_chassis[[model.geom(f"{p.name}/chassis").id for p in self.params]] = True
+        # a code per geom, 1 for a chassis and 3 for the world's geoms but the floor: the codes of a
+        # contact's two geoms add up to 2 for chassis-chassis and 4 for chassis-world, and only then
         floor = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "floor")
-        self._is_world = (model.geom_bodyid == 0) & (np.arange(model.ngeom) != floor)
-        self._pos_rows = np.array([np.arange(ix.pos.start, ix.pos.start + 2) for ix in self.index])
-        self._quat_rows = np.array([np.arange(ix.quat.start, ix.quat.stop) for ix in self.index])
+        self._geom_code = np.where((model.geom_bodyid == 0) & (np.arange(model.ngeom) != floor), 3, 0)
+        self._geom_code[[model.geom(f"{p.name}/chassis").id for p in self.params]] = 1
+        # one sensordata gather per step: pos (3), quat (4), u, w, omega, the wheel rates (W_max), steer
+        w_max = max(len(ix.actuators) for ix in self.index)
+        self.wheel_pad = np.array([[j >= len(ix.actuators) for j in range(w_max)] for ix in self.index])
+        self._padded = bool(self.wheel_pad.any())
+        pad = lambda a, fill: np.array([np.pad(x, (0, w_max - len(x)), constant_values=fill) for x in a])  # noqa: E731
+        self.wheel_actuators = pad([ix.actuators for ix in self.index], 0)
+        self._gears = pad([ix.gears for ix in self.index], np.nan)
+        wheel_rows = pad([ix.wheel_vel for ix in self.index], 0)
+        self._gather = np.array([[*range(ix.pos.start, ix.pos.stop), *range(ix.quat.start, ix.quat.stop),
+                                  ix.vel.start, ix.vel.start + 1, ix.gyro.start + 2, *rows, max(ix.steer_pos, 0)]
+                                 for ix, rows in zip(self.index, wheel_rows, strict=True)])
+        self._pose_gather = self._gather[:, :7].copy()
+        self._warnings = self.data.warning.number  # a view: the counts as MuJoCo updates them
+        self._has_steer = np.array([ix.steer_pos >= 0 for ix in self.index])
+        self._w_max = w_max
+        self.pos3, self.quat = np.zeros((len(self.index), 3)), np.zeros((len(self.index), 4))
         mujoco.mj_forward(model, self.data)
 
     @property
     def time(self) -> float:
         return float(self.data.time)
 
+    def state_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Every robot's state from the sensors in one gather; also sets `pos3` and `quat`.
+
+        Returns:
+            (R, 6) rows (x, y, theta, u, w, omega); (R, W_max) wheel rates, NaN past a robot's
+            wheels; (R,) steering angles (0 for robots without steering).
+        """
+        g = self.data.sensordata[self._gather]
+        q = self.quat = g[:, 3:7]
+        self.pos3 = g[:, :3]
+        rows = np.empty((len(g), 6))
+        rows[:, :2] = g[:, :2]
+        rows[:, 2] = np.arctan2(2.0 * (q[:, 0] * q[:, 3] + q[:, 1] * q[:, 2]), 1.0 - 2.0 * (q[:, 2] ** 2 + q[:, 3] ** 2))
+        rows[:, 3:] = g[:, 7:10]
+        rates = g[:, 10:10 + self._w_max]
+        if self._padded:
+            rates[self.wheel_pad] = np.nan
+        return rows, rates, np.where(self._has_steer, g[:, -1], 0.0)
+
     def states(self) -> list[RobotState]:
-        sd = self.data.sensordata
-        out = []
-        for ix in self.index:
-            pos, quat, vel, gyro = sd[ix.pos], sd[ix.quat], sd[ix.vel], sd[ix.gyro]
-            out.append(
-                RobotState(
-                    x=float(pos[0]), y=float(pos[1]), theta=yaw_of(quat), u=float(vel[0]), w=float(vel[1]),
-                    omega=float(gyro[2]), wheel_rates=sd[ix.wheel_vel].copy(),
-                    steer=float(sd[ix.steer_pos]) if ix.steer_pos >= 0 else 0.0, stamp=self.time,
-                )
-            )
-        return out
+        rows, rates, steer = self.state_arrays()
+        t = self.time
+        return [RobotState(*r.tolist(), wheel_rates=w[: len(ix.actuators)].copy(), steer=float(st), stamp=t)
+                for r, w, st, ix in zip(rows, rates, steer, self.index, strict=True)]
 
     def set_velocities(self, velocities: Sequence[tuple[float, float, float]]) -> None:
         """Initial body velocities (u, w, omega), with the wheels rolling to match."""
@@ -131,11 +152,6 @@ class MujocoPlant:
                 d.qvel[m.jnt_dofadr[m.actuator_trnid[a, 0]]] = rate
         mujoco.mj_forward(m, d)
 
-    def pose3d(self) -> tuple[np.ndarray, np.ndarray]:
-        """(R, 3) origin positions and (R, 4) w-x-y-z quaternions, for recording."""
-        sd = self.data.sensordata
-        return (np.array([sd[ix.pos] for ix in self.index]), np.array([sd[ix.quat] for ix in self.index]))
-
     def apply_voltages(self, robot: int, voltages: np.ndarray) -> None:
         self.data.ctrl[self.index[robot].actuators] = voltages
 
@@ -147,15 +163,16 @@ class MujocoPlant:
         ix = self.index[robot]
         return self.data.actuator_force[ix.actuators] * ix.gears
 
+    def all_delivered_torques(self) -> np.ndarray:
+        """(R, W_max) `delivered_torques` of every robot, NaN past a robot's wheels."""
+        return self.data.actuator_force[self.wheel_actuators] * self._gears
+
     def chassis_contacts(self) -> tuple[int, int]:
         """(chassis-chassis contacts, chassis-obstacle or wall contacts) in the current state."""
         if self.data.ncon == 0:
             return 0, 0
-        c = self.data.contact
-        g1, g2 = c.geom1, c.geom2
-        robot1, robot2 = self._is_chassis[g1], self._is_chassis[g2]
-        world = self._is_world[g1] | self._is_world[g2]
-        return int(np.sum(robot1 & robot2)), int(np.sum((robot1 | robot2) & world))
+        kinds = np.bincount(self._geom_code[self.data.contact.geom].sum(axis=1), minlength=7)
+        return int(kinds[2]), int(kinds[4])
 
     def advance(self, duration: float) -> None:
         steps = max(1, round(duration / self.timestep))
@@ -164,20 +181,18 @@ class MujocoPlant:
     def problem(self, arena_half_size: tuple[float, float]) -> str | None:
         """Why the run must stop (NaN, MuJoCo warning, tipped over, left the arena), else None."""
         d = self.data
-        if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
+        if not math.isfinite(float(d.qpos.sum() + d.qvel.sum())):
             return "NaN or Inf in the simulation state"
-        counts = d.warning.number
+        counts = self._warnings
         if counts.any():
             w = int(counts.nonzero()[0][0])
             return f"MuJoCo warning {mujoco.mjtWarning(w).name} at t = {d.time:.3f} s"
-        sd = d.sensordata
-        q = sd[self._quat_rows]
-        up = 1.0 - 2.0 * (q[:, 1] ** 2 + q[:, 2] ** 2)  # world-z component of each body z axis
-        xy = np.abs(sd[self._pos_rows])
-        tipped = np.nonzero(up < COS_TIPPED)[0]
-        if tipped.size:
-            return f"robot {self.index[tipped[0]].name!r} tipped over at t = {d.time:.3f} s"
-        out = np.nonzero((xy[:, 0] > arena_half_size[0]) | (xy[:, 1] > arena_half_size[1]))[0]
-        if out.size:
-            return f"robot {self.index[out[0]].name!r} left the arena at t = {d.time:.3f} s"
-        return None
+        g = d.sensordata[self._pose_gather]
+        up = 1.0 - 2.0 * (g[:, 4] ** 2 + g[:, 5] ** 2)  # world-z component of each body z axis
+        tipped = up < COS_TIPPED
+        out = (np.abs(g[:, 0]) > arena_half_size[0]) | (np.abs(g[:, 1]) > arena_half_size[1])
+        if not (tipped.any() or out.any()):
+            return None
+        if tipped.any():
+            return f"robot {self.index[int(np.argmax(tipped))].name!r} tipped over at t = {d.time:.3f} s"
+        return f"robot {self.index[int(np.argmax(out))].name!r} left the arena at t = {d.time:.3f} s"

@@ -97,6 +97,15 @@ class NominalPlant:
         self._omega_ref: list[float | None] = [None] * n
         self._sync_yaw_rates()
 
+    def state_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(R, 6) state rows, (R, W_max) wheel rates (NaN-padded) and (R,) steering angles, as
+        `MujocoPlant.state_arrays`."""
+        rates = [wheel_rates(p, s[3:6]) for p, s in zip(self.params, self.x, strict=True)]
+        table = np.full((len(rates), max(len(r) for r in rates)), np.nan)
+        for i, r in enumerate(rates):
+            table[i, : len(r)] = r
+        return self.x.copy(), table, self.steer.copy()
+
     def states(self) -> list[RobotState]:
         """Exact states (no noise): accelerations are filled by the loop."""
         out = []

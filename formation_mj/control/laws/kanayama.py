@@ -4,23 +4,31 @@ v = v_r cos e3 + K_x e1, w = w_r + v_r K_y e2 + |v_r| K_theta sin e3. The paper'
 assumes v_r >= 0: with Kanayama's V = (e1^2 + e2^2)/2 + (1 - cos e3)/K_y it gives
 V_dot = -K_x e1^2 - v_r K_theta sin^2 e3 / K_y, which is positive while the reference reverses (seed 004's
 paths). |v_r| keeps V_dot <= 0 for either sign and is the paper's law whenever v_r >= 0.
+One implementation on arrays serves every robot tracking the reference (`batch`) and one robot (`step`).
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
-from formation_mj.control.base import Command, Controller, Observation
+from formation_mj.control.base import BatchLaw, BatchObservation, Command, Controller, Observation, ReferenceSample
 from formation_mj.control.geometry import wrap
 from formation_mj.control.registry import register_controller
 
 
 def tracking_error(obs: Observation) -> tuple[float, float, float]:
     """(e1, e2, e3): reference pose error in the robot frame, e = R(theta)^T (p_r - p)."""
-    ref, own = obs.goal, obs.own
-    dx, dy = ref.p[0] - own.x, ref.p[1] - own.y
-    c, s = np.cos(own.theta), np.sin(own.theta)
-    return c * dx + s * dy, -s * dx + c * dy, float(wrap(ref.theta - own.theta))
+    e1, e2, e3 = pose_error(obs.goal, obs.own.x, obs.own.y, obs.own.theta)
+    return e1, e2, float(e3)
+
+
+def pose_error(ref: ReferenceSample, x: float | np.ndarray, y: float | np.ndarray, theta: float | np.ndarray) -> tuple:
+    """`tracking_error` of poses given as floats or as arrays."""
+    dx, dy = ref.p[0] - x, ref.p[1] - y
+    c, s = np.cos(theta), np.sin(theta)
+    return c * dx + s * dy, -s * dx + c * dy, wrap(ref.theta - theta)
 
 
 @register_controller()
@@ -34,14 +42,36 @@ class Kanayama(Controller):
     signals = ("e1", "e2", "e3")
 
     def step(self, obs: Observation) -> Command:
-        e1, e2, e3 = tracking_error(obs)
-        self._e = (e1, e2, e3)
-        g, ref = self.gains, obs.goal
-        v = ref.v * np.cos(e3) + g["k_x"] * e1
-        # |v_r| on the heading term: damping, not anti-damping, while the reference reverses (module docstring)
-        w = ref.omega + ref.v * g["k_y"] * e2 + abs(ref.v) * g["k_theta"] * np.sin(e3)
-        return Command("velocity", np.array([v, w]))
+        own = obs.own
+        batch = _KanayamaBatch([self])
+        values = batch.step(BatchObservation(obs.t, np.array([[own.x, own.y, own.theta, own.u, own.w, own.omega,
+                                                                own.a, own.alpha]]), reference=obs.goal))
+        self._e = tuple(float(e[0]) for e in batch.e)
+        return Command("velocity", values[0])
 
     def diagnostics(self) -> dict[str, float]:
         e1, e2, e3 = getattr(self, "_e", (0.0, 0.0, 0.0))
         return {"e1": e1, "e2": e2, "e3": e3}
+
+    @classmethod
+    def batch(cls, laws: Sequence[Kanayama]) -> BatchLaw:
+        return _KanayamaBatch(laws)
+
+
+class _KanayamaBatch(BatchLaw):
+    def __init__(self, laws: Sequence[Kanayama]):
+        self.k_x, self.k_y, self.k_theta = (np.array([law.gains[k] for law in laws], float)
+                                            for k in ("k_x", "k_y", "k_theta"))
+        self.e = (np.zeros(len(laws)),) * 3
+
+    def step(self, obs: BatchObservation) -> np.ndarray:
+        ref, own = obs.reference, obs.own
+        e1, e2, e3 = pose_error(ref, own[:, 0], own[:, 1], own[:, 2])
+        self.e = (e1, e2, e3)
+        v = ref.v * np.cos(e3) + self.k_x * e1
+        # |v_r| on the heading term: damping, not anti-damping, while the reference reverses (module docstring)
+        w = ref.omega + ref.v * self.k_y * e2 + abs(ref.v) * self.k_theta * np.sin(e3)
+        return np.column_stack([v, w])
+
+    def diagnostics(self) -> dict[str, np.ndarray]:
+        return dict(zip(("e1", "e2", "e3"), self.e, strict=True))

@@ -2,14 +2,17 @@
 
 Implemented in the form without division by cos(gamma): v_j = a cos g - b sin g,
 w_j = (a sin g + b cos g)/d, which gives l_dot = alpha1 (l_d - l), psi_dot = alpha2 (psi_d - psi).
+One implementation on arrays serves every follower of a scene at once (`batch`) and one robot (`step`).
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
-from formation_mj.control.base import Command, Controller, Observation
-from formation_mj.control.geometry import l_psi, wrap
+from formation_mj.control.base import BatchLaw, BatchObservation, Command, Controller, Observation
+from formation_mj.control.geometry import l_psi_many, wrap
 from formation_mj.control.registry import register_controller
 
 
@@ -24,16 +27,39 @@ class LPsiFL(Controller):
 
     def step(self, obs: Observation) -> Command:
         own, lead, slot = obs.own, obs.leader, obs.goal
-        d = self.params.lookahead
-        lp = l_psi(np.array([lead.x, lead.y, lead.theta]), np.array([own.x, own.y, own.theta]), d)
-        self._lp = lp
-        l, psi, g = lp
-        a = self.gains["alpha1"] * (slot.l_d - l) + lead.v * np.cos(psi) + slot.dl_d
-        b = l * (self.gains["alpha2"] * wrap(slot.psi_d - psi) + slot.dpsi_d + lead.omega) - lead.v * np.sin(psi)
-        v = a * np.cos(g) - b * np.sin(g)
-        w = (a * np.sin(g) + b * np.cos(g)) / d
-        return Command("velocity", np.array([v, w]))
+        batch = _LPsiBatch([self])
+        values = batch.step(BatchObservation(
+            obs.t, np.array([[own.x, own.y, own.theta, own.u, own.w, own.omega, own.a, own.alpha]]),
+            np.array([[lead.x, lead.y, lead.theta, lead.u, lead.w, lead.omega, lead.a, lead.alpha]]),
+            np.array([[slot.l_d, slot.psi_d, slot.dl_d, slot.dpsi_d]])))
+        self._lp = (float(batch.l[0]), float(batch.psi[0]))
+        return Command("velocity", values[0])
 
     def diagnostics(self) -> dict[str, float]:
-        lp = getattr(self, "_lp", (np.nan, np.nan, np.nan))
-        return {"l": lp[0], "psi": lp[1]}
+        l, psi = getattr(self, "_lp", (np.nan, np.nan))
+        return {"l": l, "psi": psi}
+
+    @classmethod
+    def batch(cls, laws: Sequence[LPsiFL]) -> BatchLaw:
+        return _LPsiBatch(laws)
+
+
+class _LPsiBatch(BatchLaw):
+    def __init__(self, laws: Sequence[LPsiFL]):
+        self.d = np.array([law.params.lookahead for law in laws])
+        self.alpha1 = np.array([law.gains["alpha1"] for law in laws], float)
+        self.alpha2 = np.array([law.gains["alpha2"] for law in laws], float)
+        self.l = self.psi = np.full(len(laws), np.nan)
+
+    def step(self, obs: BatchObservation) -> np.ndarray:
+        lead, slot = obs.leader, obs.slots
+        l, psi, g = l_psi_many(lead[:, :3], obs.own[:, :3], self.d)
+        self.l, self.psi = l, psi
+        v_i, w_i = lead[:, 3], lead[:, 5]
+        a = self.alpha1 * (slot[:, 0] - l) + v_i * np.cos(psi) + slot[:, 2]
+        b = l * (self.alpha2 * wrap(slot[:, 1] - psi) + slot[:, 3] + w_i) - v_i * np.sin(psi)
+        cg, sg = np.cos(g), np.sin(g)
+        return np.column_stack([a * cg - b * sg, (a * sg + b * cg) / self.d])
+
+    def diagnostics(self) -> dict[str, np.ndarray]:
+        return {"l": self.l, "psi": self.psi}

@@ -1,0 +1,162 @@
+"""The vectorised path (one `BatchLaw` per law, one `DriveBank` per wheel count) gives the runs
+the per-robot path gives, and fails as clearly."""
+
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from formation_mj.batch.bench import formation_scenario
+from formation_mj.control import Command, register_controller
+from formation_mj.control.base import BatchLaw, RobotState
+from formation_mj.control.laws.l_psi_fl import LPsiFL
+from formation_mj.robots.drive import Drive, DriveGains
+from formation_mj.robots.drive_bank import DriveBank
+from formation_mj.runner import prepare, run
+from formation_mj.scenario.schema import parse_scenario
+
+SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
+
+
+def _limited_with_changes() -> dict:
+    """Followers whose speed limits bind, one of them on the virtual leader, and a formation change."""
+    sc = formation_scenario("diffdrive", 4, duration=1.5)
+    for rb in sc["robots"][1:]:
+        rb["limits"] = {"v_max": 0.11, "omega_max": 0.3}
+        rb.pop("velocity", None)  # start at rest: the limits bind while they catch up
+    sc["robots"][1]["follows"] = "virtual"
+    sc["formation_changes"] = [{"t_s": 0.5, "robot": "f2", "l_d": 0.4, "psi_d": 3.0}]
+    return sc
+
+
+def _triangle_with_noise_and_radio() -> dict:
+    text = (SCENARIOS / "triangle_line.toml").read_text() + """
+[sensors]
+position_noise_m = 0.002
+[communication]
+delay_s = 0.05
+packet_loss = 0.2
+"""
+    data = tomllib.loads(text)
+    data["duration_s"], data["metrics_from_s"] = 2.0, 1.0
+    return data
+
+
+CASES = {
+    "diffdrive grid": lambda: formation_scenario("diffdrive", 5, duration=1.0),
+    "omni grid": lambda: formation_scenario("omni", 5, duration=1.0),
+    "limits, virtual leader, formation change": _limited_with_changes,
+    "sensor noise and radio": _triangle_with_noise_and_radio,
+    "nominal plant": lambda: {**formation_scenario("diffdrive", 5, duration=1.0), "plant": "nominal"},
+}
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_batch_and_per_robot_paths_give_the_same_run(case):
+    sc = parse_scenario(CASES[case](), name=case)
+    fast, slow = run(sc), run(sc, batch=False)
+    assert fast.ok and slow.ok
+    for key, a in fast.trajectory.items():
+        b = slow.trajectory[key]
+        if a.dtype.kind == "f":
+            np.testing.assert_allclose(a, b, rtol=0, atol=1e-9, equal_nan=True, err_msg=key)
+        else:
+            assert np.array_equal(a, b), key
+    if case.startswith("limits"):
+        assert fast.trajectory["input_saturated"][:, 1:].any()  # the limits did bind
+        assert fast.trajectory["l_d"][-1, 2] == 0.4
+
+
+def _params(robot_type: str) -> list:
+    sc = parse_scenario({
+        "reference": {"type": "line", "start": [0, 0], "heading": 0, "speed": 0.1},
+        "robots": [{"name": "r0", "type": robot_type, "pose": [0, 0, 0], "controller": "kanayama"},
+                   {"name": "r1", "type": robot_type, "preset": "seed002" if robot_type == "diffdrive" else "default",
+                    "pose": [-1, 0, 0], "controller": "l_psi_fl", "follows": "r0", "l_d": 1.0, "psi_d": 3.14}],
+    })
+    return prepare(sc).params
+
+
+@pytest.mark.parametrize("robot_type", ["diffdrive", "omni"])
+def test_drive_bank_equals_drive_through_saturation_and_slip(robot_type):
+    params = _params(robot_type)
+    gains = [DriveGains(), DriveGains(k_v=5.0, k_i=0.0, k_slip=0.0)]
+    drives = [Drive(p, g, 0.01) for p, g in zip(params, gains, strict=True)]
+    bank = DriveBank([Drive(p, g, 0.01) for p, g in zip(params, gains, strict=True)])
+    rng = np.random.default_rng(1)
+    w = params[0].n_wheels
+    saturated = slipping = 0
+    for _ in range(200):
+        rows = np.column_stack([rng.normal(size=(2, 3)), rng.uniform(-1, 1, (2, 1)), rng.uniform(-0.1, 0.1, (2, 1)),
+                                rng.uniform(-3, 3, (2, 1))])
+        # wheels rolling, or far from it (traction control acts); commands the motors meet, or beyond them
+        rolling = np.einsum("nwk,nk->nw", bank.rolling, rows[:, 3:6])
+        rates = rolling + rng.uniform(-1, 1, (2, w)) * rng.choice([0.1, 40.0])
+        cmd = np.column_stack([rng.uniform(-1, 1, 2), rng.uniform(-3, 3, 2)]) * rng.choice([0.05, 2.0])
+        tau = bank.torques(cmd, rows, rates)
+        volts = bank.voltages(tau, rates)
+        for j, d in enumerate(drives):
+            s = RobotState(*rows[j], wheel_rates=rates[j])
+            t_j = d.torques(Command("velocity", cmd[j]), s)
+            np.testing.assert_allclose(tau[j], t_j, rtol=1e-12, atol=1e-12)
+            np.testing.assert_allclose(volts[j], d.voltages(t_j, rates[j]), rtol=1e-12, atol=1e-12)
+            assert (bank.saturated[j], bank.slipping[j]) == (d.saturated, d.slipping)
+        saturated += int(bank.saturated.sum())
+        slipping += int(bank.slipping.sum())
+    assert 20 < saturated < 380 and 20 < slipping < 380  # both branches were exercised, both ways
+
+
+class _FaultyBatch(BatchLaw):
+    def __init__(self, mode: str):
+        self.mode, self.k = mode, 0
+
+    def step(self, obs):
+        self.k += 1
+        out = np.zeros((len(obs.own), 2))
+        if self.mode == "raise" and self.k > 3:
+            raise RuntimeError("boom")
+        if self.mode == "nan" and self.k > 2:
+            out[1, 0] = np.nan
+        return out[:1] if self.mode == "shape" else out
+
+
+@register_controller("test_faulty_batch")
+class FaultyBatchLaw(LPsiFL):
+    defaults = {**LPsiFL.defaults, "mode": "raise"}
+
+    @classmethod
+    def batch(cls, laws):
+        return _FaultyBatch(laws[0].gains["mode"])
+
+
+@pytest.mark.parametrize(("mode", "words"), [("raise", ["raised RuntimeError", "step 3", "'f1', 'f2'"]),
+                                             ("nan", ["non-finite", "robot 'f2'", "step 2"]),
+                                             ("shape", ["shape (1, 2)"])])
+def test_a_failing_batch_law_fails_the_run_naming_law_robot_and_step(mode, words):
+    sc = formation_scenario("diffdrive", 3, duration=0.5)
+    for rb in sc["robots"][1:]:
+        rb["controller"] = "test_faulty_batch"
+    sc["controllers"] = {"test_faulty_batch": {"mode": mode}}
+    res = run(parse_scenario(sc))
+    assert not res.ok
+    for word in words:
+        assert word in res.reason
+    assert "test_faulty_batch" in res.reason
+
+
+def test_a_subclass_that_overrides_step_keeps_the_per_robot_path():
+    calls = []
+
+    @register_controller("test_lpsi_override")
+    class Override(LPsiFL):
+        def step(self, obs):
+            calls.append(obs.t)
+            return Command("velocity", np.zeros(2))
+
+    sc = formation_scenario("diffdrive", 3, duration=0.1)
+    for rb in sc["robots"][1:]:
+        rb["controller"] = "test_lpsi_override"
+    res = run(parse_scenario(sc))
+    assert res.ok and len(calls) == 2 * 11
+    assert np.all(res.trajectory["command"][:, 1:, :2] == 0.0)
