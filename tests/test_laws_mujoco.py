@@ -7,7 +7,8 @@ are recorded as they are. Fast representatives check what the laws' theorems pre
 physical robots: the sliding-surface decay rate J/K, the l-psi decay rate alpha, seed 001's
 reaching law with the measured tyre creep, and every seed 004 tracker on every path. The drive
 tests check that accelerations arrive with their sign and size, and that a wheel that loses grip
-comes back. `python tests/test_laws_mujoco.py` prints the tables of docs/physics-results.md.
+comes back. `python tests/test_laws_mujoco.py` prints the tables of docs/physics-results.md (`... issue6`:
+those of §4.6, task 1 as shipped with ndob_smc).
 """
 
 from __future__ import annotations
@@ -21,7 +22,10 @@ import pytest
 import tomllib
 
 from formation_mj.control.base import Command, Observation, ReferenceSample, RobotState
+from formation_mj.control.laws.ndob_smc import SURFACES
+from formation_mj.control.ndob import SEED002_GAIN
 from formation_mj.control.registry import get_controller
+from formation_mj.metrics import lumped_disturbance
 from formation_mj.robots.drive import Drive, DriveGains
 from formation_mj.runner import RunResult, prepare, run
 from formation_mj.scenario.schema import Scenario, load_scenario, parse_scenario
@@ -88,6 +92,27 @@ def follower_summary(res: RunResult, t_from: float = 10.0) -> dict[str, dict[str
         }
     out["contacts"] = {"fraction": float(np.mean(tr["robot_contacts"] > 0))}
     return out
+
+
+def ndob_estimate_error_rms(res: RunResult, t_from: float = 10.0) -> dict[str, list[float]]:
+    """Per NDOB follower: RMS over t >= t_from of d_hat - d in the (l, psi) channels [m/s^2, rad/s^2], with d the
+    lumped disturbance T'' - G u of the recorded run (seed 002 eq. 7, `metrics.lumped_disturbance`)."""
+    tr, out = res.trajectory, {}
+    for i, name in enumerate(tr["robot_names"]):
+        if f"diag/{name}/dhat1" not in tr:
+            continue
+        d_hat = np.column_stack([tr[f"diag/{name}/dhat1"], tr[f"diag/{name}/dhat2"]])
+        err = (d_hat - lumped_disturbance(tr, i))[tr["t"] >= t_from]
+        err = err[np.all(np.isfinite(err), axis=1)]
+        out[str(name)] = np.sqrt(np.mean(err**2, axis=0)).tolist()
+    return out
+
+
+def centre_distance(tr: dict[str, np.ndarray], a: str, b: str) -> np.ndarray:
+    """Distance between the chassis centres of robots a and b over the run [m]."""
+    names = [str(n) for n in tr["robot_names"]]
+    i, j = names.index(a), names.index(b)
+    return np.hypot(*(tr["pose"][:, i, :2] - tr["pose"][:, j, :2]).T)
 
 
 def log_decay_rate(t: np.ndarray, err: np.ndarray, t0: float, t1: float) -> float:
@@ -320,6 +345,41 @@ def test_task1_gao_smc_follower3_is_blocked_by_the_leader():
 
 
 @pytest.mark.slow
+def test_task1_as_shipped_ndob_smc_f2_crosses_f3s_slot():
+    """Issue 6: task 1 as shipped (+-15 % mass and inertia, eq. 27 disturbances) with ndob_smc, recorded as a finding
+    (docs/physics-results.md §4.6). Corrected surface: RMS 10-20 s <= 2 cm, but f2's chassis touches f3's during
+    the approach. Under the printed input limits f2 is flung out to e_l ~ 1 m and comes back along psi ~ psi_d, the
+    ray on which f3's slot lies (string formation), after f3 has arrived. The law's own model makes the same crossing
+    (nominal plant, same limits: the chassis would overlap), and it sees only the leader (the paper assumes
+    collisions away, ideal condition 1): no gain of the law removes it (the candidates of §4.6). Paper surface: f2
+    is pinned against the leader's chassis after 10 s, d_hat absorbing the contact force. d_hat - d is printed for
+    both surfaces (the issue asks for it reported) and bounded, so that an observer wind-up would show."""
+    runs = {s: run(task1("ndob_smc", {"surface": s}, nominal_conditions=False), plant="mujoco") for s in SURFACES}
+    r = 2 * runs["corrected"].params[1].body_radius  # centre distance of two touching chassis [m]
+    for surface, res in runs.items():
+        assert res.ok, res.reason
+        print(surface, "d_hat - d RMS 10-20 s (l, psi):", ndob_estimate_error_rms(res))
+        for f, (bl, bpsi) in ndob_estimate_error_rms(res).items():
+            assert bl < 0.2 and bpsi < 2.0, (surface, f, bl, bpsi)
+    tr = runs["corrected"].trajectory
+    t, touching = tr["t"], tr["robot_contacts"] > 0
+    s = follower_summary(runs["corrected"])
+    assert s["f2"]["rms"] <= 0.02 and s["f3"]["rms"] <= 0.02, s
+    assert touching.any() and t[touching].max() < 10.0  # on the approach only
+    assert np.all(centre_distance(tr, "f2", "f3")[touching] < r + 2e-3)  # the pair is f2-f3 ...
+    for f in ("f2", "f3"):
+        assert centre_distance(tr, "leader", f).min() > r + 0.03  # ... never the leader
+    assert tr["distance_error"][:, 1].max() > 0.5  # f2 flung out, back from outside
+    nominal = run(task1("ndob_smc", {"surface": "corrected"}, nominal_conditions=False), plant="nominal").trajectory
+    assert centre_distance(nominal, "f2", "f3").min() < r  # the law's own path runs through f3's chassis
+    tr, late = runs["paper"].trajectory, runs["paper"].trajectory["t"] >= 10.0
+    assert np.mean(tr["robot_contacts"][late] > 0) > 0.9
+    assert np.all(np.abs(centre_distance(tr, "leader", "f2")[late] - r) < 2e-3)  # f2 against the leader
+    assert np.min(np.abs(tr["diag/f2/dhat2"][late])) > 10.0  # d_hat carries the contact force
+    assert follower_summary(runs["paper"])["f2"]["rms"] > 0.02
+
+
+@pytest.mark.slow
 def test_seed001_converges_once_given_the_time():
     """Seed 001 in MuJoCo: 0.6 m off at the shipped 30 s because s reaches 0 late (start saturation and
     creep, test_seed001_reaching_law_with_tyre_creep); with 60 s the follower settles, C001-2's
@@ -447,6 +507,55 @@ def gao_fast_reaching() -> None:  # pragma: no cover - a report
               f"{f['f2']['input_sat']:.0%} / {f['f3']['input_sat']:.0%} |", flush=True)
 
 
+ISSUE6_CANDIDATES: list[tuple[str, dict[str, Any], dict[str, Any] | None]] = [
+    ("corrected", {"surface": "corrected"}, None),
+    ("paper", {"surface": "paper"}, None),
+    ("corrected, boundary layer 0.01", {"surface": "corrected", "boundary_layer": 0.01}, None),
+    ("corrected, boundary layer 0.1", {"surface": "corrected", "boundary_layer": 0.1}, None),
+    ("corrected, 3 L", {"surface": "corrected", "L": (3 * np.array(SEED002_GAIN)).tolist()}, None),
+    ("paper, 3 L", {"surface": "paper", "L": (3 * np.array(SEED002_GAIN)).tolist()}, None),
+    ("corrected, drive acceleration = track", {"surface": "corrected"}, {"acceleration": "track"}),
+]
+
+
+def issue6_candidates(seeds: tuple[int, ...] = (0, 1, 2, 3, 4)) -> None:  # pragma: no cover - a report
+    """Task 1 as shipped with ndob_smc: the candidates of docs/physics-results.md §4.6 over uncertainty draws
+    `seeds` (about 8 min on one core), after the closest f2-f3 approach of every seed 002 law on the nominal
+    plant (with and without the printed input limits)."""
+    print("| law | nominal plant, printed limits: min f2-f3 centre distance mm (at s) | without input limits |")
+    print("|---|---|---|")
+    for law, gains in TASK1_LAWS:
+        row = []
+        for limited in (True, False):
+            sc = task1(law, gains, nominal_conditions=False)
+            if not limited:
+                sc = replace(sc, robots=tuple(replace(r, limits=replace(r.limits, a_max=1e6, beta_max=1e6))
+                                              for r in sc.robots))
+            tr = run(sc, plant="nominal").trajectory
+            dist = centre_distance(tr, "f2", "f3")
+            row.append(f"{_fmt(dist.min())} ({tr['t'][dist.argmin()]:.2f})")
+        print(f"| {law} {gains or ''} | {row[0]} | {row[1]} |", flush=True)
+    print(f"\n| candidate | RMS 10-20 s f2 / f3 mm, seeds {', '.join(map(str, seeds))} | contact steps (window s) | "
+          "input sat f2 / f3 | motor sat f2 / f3 | d_hat - d RMS 10-20 s (l, psi), seed 0 |")
+    print("|---|---|---|---|---|---|")
+    for label, gains, drive in ISSUE6_CANDIDATES:
+        rms, contacts, sat, mot, dd = [], [], [], [], ""
+        for seed in seeds:
+            res = run(task1("ndob_smc", gains, nominal_conditions=False, drive=drive), plant="mujoco", seed=seed)
+            s, tr = follower_summary(res), res.trajectory
+            touching = tr["robot_contacts"] > 0
+            rms.append(f"{_fmt(s['f2']['rms'])}/{_fmt(s['f3']['rms'])}")
+            window = f" ({tr['t'][touching].min():.1f}-{tr['t'][touching].max():.1f})" if touching.any() else ""
+            contacts.append(f"{int(touching.sum())}{window}")
+            sat.append((s["f2"]["input_sat"], s["f3"]["input_sat"]))
+            mot.append((s["f2"]["motor_sat"], s["f3"]["motor_sat"]))
+            if not dd:
+                dd = "; ".join(f"{f} {a:.3f}, {b:.2f}" for f, (a, b) in ndob_estimate_error_rms(res).items())
+        sat_m, mot_m = np.mean(sat, axis=0), np.max(mot, axis=0)
+        print(f"| {label} | {'; '.join(rms)} | {'; '.join(contacts)} | {sat_m[0]:.0%} / {sat_m[1]:.0%} (mean) | "
+              f"{mot_m[0]:.1%} / {mot_m[1]:.1%} (max) | {dd} |", flush=True)
+
+
 def print_tables() -> None:  # pragma: no cover - a report, run by hand
     """Markdown tables of docs/physics-results.md (about 20 min on one core)."""
     print(f"grip limit of the seed002 robot: v^2/R at breakaway {grip_limit(0.25):.2f} (R = 0.25 m), "
@@ -493,4 +602,6 @@ def print_tables() -> None:  # pragma: no cover - a report, run by hand
 
 
 if __name__ == "__main__":  # pragma: no cover
-    print_tables()
+    import sys
+
+    issue6_candidates() if sys.argv[1:] == ["issue6"] else print_tables()
