@@ -10,7 +10,7 @@ arrays up to that point are kept.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -36,6 +36,7 @@ from formation_mj.sim.comm import Radio, Sensors
 from formation_mj.sim.mujoco_plant import MujocoPlant
 from formation_mj.sim.nominal import NominalPlant
 from formation_mj.sim.perturb import PhysicsEffects, cut_motors
+from formation_mj.sim.states import Others, StateList, StateMap, leader_state_from_reference, state_row
 
 # independent random streams, one per option, so enabling one never changes another's draws
 STREAM_UNCERTAINTY, STREAM_SENSORS, STREAM_RADIO = 1, 2, 3
@@ -76,32 +77,6 @@ class LoopResult:
     extra: dict = field(default_factory=dict)
 
 
-class Others(Mapping):
-    """A read-only view of a mapping without one key."""
-
-    __slots__ = ("_data", "_skip")
-
-    def __init__(self, data: Mapping, skip: str):
-        self._data, self._skip = data, skip
-
-    def __getitem__(self, key: str):
-        if key == self._skip:
-            raise KeyError(key)
-        return self._data[key]
-
-    def __iter__(self):
-        return (k for k in self._data if k != self._skip)
-
-    def __len__(self) -> int:
-        return len(self._data) - (self._skip in self._data)
-
-
-def leader_state_from_reference(ref: ReferenceSample, t: float) -> RobotState:
-    """A virtual leader's exact state."""
-    return RobotState(x=float(ref.p[0]), y=float(ref.p[1]), theta=ref.theta, u=ref.v, omega=ref.omega,
-                      a=ref.dv, alpha=ref.domega, stamp=t)
-
-
 def clip_command(cmd: Command, limits: Limits) -> tuple[Command, bool]:
     """Apply the scenario's command limits; report whether anything was cut."""
     v = np.asarray(cmd.values, float)
@@ -111,47 +86,6 @@ def clip_command(cmd: Command, limits: Limits) -> tuple[Command, bool]:
     clipped = np.clip(v, -b, b)
     cut = bool(np.any(clipped != v))
     return (Command(cmd.kind, clipped) if cut else cmd), cut
-
-
-class StateList(Sequence):
-    """The robots' measured states at one control step: (R, 8) rows (`STATE_COLUMNS`), (R, W_max)
-    wheel rates and (R,) steering angles, with each `RobotState` built only when a law asks for it."""
-
-    def __init__(self, rows: np.ndarray, rates: np.ndarray, steer: np.ndarray, stamp: float, wheels: Sequence[int]):
-        self.rows, self.rates, self.steer, self.stamp, self._wheels = rows, rates, steer, stamp, wheels
-        self._built: list[RobotState | None] = [None] * len(rows)
-
-    def __len__(self) -> int:
-        return len(self.rows)
-
-    def __getitem__(self, i: int) -> RobotState:  # type: ignore[override]
-        s = self._built[i]
-        if s is None:
-            s = self._built[i] = RobotState(*self.rows[i].tolist(), wheel_rates=self.rates[i, : self._wheels[i]].copy(),
-                                            steer=float(self.steer[i]), stamp=self.stamp)
-        return s
-
-
-class StateMap(Mapping):
-    """A `StateList` by robot name."""
-
-    __slots__ = ("_index", "_states")
-
-    def __init__(self, index: Mapping[str, int], states: StateList):
-        self._index, self._states = index, states
-
-    def __getitem__(self, name: str) -> RobotState:
-        return self._states[self._index[name]]
-
-    def __iter__(self):
-        return iter(self._index)
-
-    def __len__(self) -> int:
-        return len(self._index)
-
-
-def state_row(s: RobotState) -> list[float]:
-    return [s.x, s.y, s.theta, s.u, s.w, s.omega, s.a, s.alpha]
 
 
 @dataclass
