@@ -93,3 +93,4 @@ def test_quick_bench_writes_the_documented_json(tmp_path, capsys) -> None:
     for key in ("workers_1_runs_per_s", "workers_2_runs_per_s", "efficiency"):
         assert math.isfinite(batch[key]) and batch[key] > 0
     assert batch["efficiency"] == pytest.approx(batch["workers_2_runs_per_s"] / (2 * batch["workers_1_runs_per_s"]))
+    assert 0.3 < batch["machine_efficiency"] < 1.5  # two processes side by side: 0.5 = one core, 1 = two

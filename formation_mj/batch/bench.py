@@ -368,11 +368,32 @@ def _noop(_: int) -> None:
     time.sleep(0.2)  # long enough that each worker takes one, so all of them are spawned
 
 
+def _spin(n: int) -> float:
+    """Pure arithmetic in one process, touching no memory to speak of; returns its wall time."""
+    start = time.perf_counter()
+    acc = 0
+    for i in range(n):
+        acc += i * i
+    return time.perf_counter() - start
+
+
+def machine_efficiency(n: int = 3_000_000) -> float:
+    """The parallel efficiency this machine itself gives two processes (1 = two real cores): the
+    wall time of `_spin` alone over that of two `_spin`s side by side. A shared or oversubscribed
+    VM gives less than 1, and batch efficiency cannot exceed it."""
+    with ProcessPoolExecutor(max_workers=2, mp_context=get_context("spawn")) as pool:
+        list(pool.map(_noop, range(2)))
+        alone = min(pool.submit(_spin, n).result() for _ in range(3))
+        start = time.perf_counter()
+        list(pool.map(_spin, [n, n]))
+        return alone / (time.perf_counter() - start)
+
+
 def measure_batch(runs: int, duration: float, repeats: int) -> dict[str, Any]:
     one = statistics.median(batch_throughput(1, runs, duration) for _ in range(repeats))
     two = statistics.median(batch_throughput(2, runs, duration) for _ in range(repeats))
     return {"runs": runs, "sim_s": duration, "workers_1_runs_per_s": one, "workers_2_runs_per_s": two,
-            "efficiency": two / (2.0 * one)}
+            "efficiency": two / (2.0 * one), "machine_efficiency": machine_efficiency()}
 
 
 # -- the benchmark -----------------------------------------------------------------------------
@@ -509,7 +530,8 @@ def format_table(result: dict[str, Any]) -> str:
         lines.append(f"skipped: {row['robot_type']} x {row['robots']} {row['variant'] or ''}: {row['reason']}")
     b = result["batch"]
     lines.append(f"batch: {b['runs']} runs of {b['sim_s']:g} sim-s: 1 worker {b['workers_1_runs_per_s']:.2f} runs/s, "
-                 f"2 workers {b['workers_2_runs_per_s']:.2f} runs/s, parallel efficiency {b['efficiency']:.2f}")
+                 f"2 workers {b['workers_2_runs_per_s']:.2f} runs/s, parallel efficiency {b['efficiency']:.2f} "
+                 f"(this machine gives two pure-arithmetic processes {b['machine_efficiency']:.2f})")
     for t in result["targets"]:
         bound = ">=" if t["at_least"] else "<="
         lines.append(f"target {'met ' if t['met'] else 'MISS'}: {t['target']} {bound} {t['limit']:g}: "

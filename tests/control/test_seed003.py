@@ -31,8 +31,8 @@ from formation_mj.control.output import (
 from formation_mj.control.registry import get_controller
 from formation_mj.params import MotorParams, RobotParams
 from formation_mj.scenario.profiles import build_reference
-from formation_mj.sim.states import leader_state_from_reference
 from formation_mj.sim.nominal import NominalPlant
+from formation_mj.sim.states import leader_state_from_reference
 
 L = 0.5  # the paper's look-ahead L_i (note §5.5), the Fukao robot's d
 DT = 0.02

@@ -1,11 +1,11 @@
 """The vectorised path (one `BatchLaw` per law, one `DriveBank` per wheel count) gives the runs
 the per-robot path gives, and fails as clearly."""
 
-import tomllib
 from pathlib import Path
 
 import numpy as np
 import pytest
+import tomllib
 
 from formation_mj.batch.bench import formation_scenario
 from formation_mj.control import Command, register_controller
