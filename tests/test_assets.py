@@ -326,9 +326,12 @@ def test_omni_pair_friction_matches_custom_numeric() -> None:
     np.testing.assert_array_equal(scene.pair_geom1, floor)
     np.testing.assert_array_equal(scene.pair_dim, 3)
     np.testing.assert_array_equal(scene.pair_friction, np.tile(friction, (len(OMNI_WHEELS), 1)))
+    # The scene runs at the impratio the robot states (the arena uses it for omni-only scenes).
+    assert scene.opt.impratio == robot.numeric("arena_impratio").data[0] == 1.0
     # The roller variant uses ordinary contacts and must not carry the pair numbers.
     assert load("omni", "scene_rollers.xml").npair == 0
     assert load("omni", "omni_rollers.xml").nnumeric == 0
+    assert load("omni", "scene_rollers.xml").opt.impratio == 10.0
 
 
 def test_omni_roller_file_is_regenerated_from_the_fast_model() -> None:

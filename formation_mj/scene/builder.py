@@ -1,6 +1,9 @@
 """Compose the world with dm_control.mjcf: arena, robots attached under their names, obstacles.
 
-Global options (timestep, integrator, cone, impratio) live in the arena, never in robot files.
+Global options (timestep, integrator, cone, impratio) live in the arena, never in robot files. A
+robot file may state the impratio its contacts need (`<custom><numeric name="arena_impratio">`,
+the fast omni robot: 1); the arena uses the largest need over its robots, ArenaSpec.impratio for
+robots that state none (docs/performance.md, omni README "Wheel contact").
 Each robot file keeps its `<freejoint>` so it opens alone in the viewer; the builder removes it
 before attaching and adds a free joint on the attachment frame. Floor contact pairs (the omni
 wheels' anisotropic friction) are added here, referencing the attached wheel geoms.
@@ -26,7 +29,7 @@ class ArenaSpec:
     half_size: tuple[float, float] = (10.0, 10.0)
     walls: bool = False
     timestep: float = 1e-3
-    impratio: float = 10.0
+    impratio: float = 10.0  # for robots whose file states no `arena_impratio` (see compose)
     floor_friction: tuple[float, float, float] = (1.0, 0.005, 0.0001)
 
 
@@ -95,8 +98,10 @@ def compose(
     arena_spec = arena or ArenaSpec()
     root = build_arena(arena_spec, sparse=any(r.fidelity == "rollers" for r in robots))
     floor = root.find("geom", "floor")
+    impratio_needs = []
     for placement in robots:
         robot = load_robot(placement)
+        impratio_needs.append(robot_impratio(robot, arena_spec.impratio))
         x, y, yaw = placement.pose
         frame = root.worldbody.attach(robot)
         frame.pos = [x, y, 0.0]
@@ -110,6 +115,8 @@ def compose(
             friction = _numeric(robot, "omni_pair_friction")
             for geom in wheels:
                 root.contact.add("pair", geom1=floor, geom2=geom, condim=3, friction=friction)
+    if impratio_needs:
+        root.option.impratio = max(impratio_needs)
     for i, p in enumerate(floor_patches):
         root.worldbody.add("geom", name=f"floor_patch_{i}", type="box",
                            pos=[p.pos[0], p.pos[1], PATCH_RISE - 0.005], size=[p.half_size[0], p.half_size[1], 0.005],
@@ -125,6 +132,20 @@ def compose(
                                size=[hx, hy, hz], euler=[0, 0, ob.yaw], contype=1, conaffinity=2,
                                rgba=[0.8, 0.3, 0.2, 1])
     return root
+
+
+def robot_impratio(robot: mjcf.RootElement, default: float) -> float:
+    """The impratio a robot file states its contacts need, else `default`.
+
+    impratio hardens friction against the normal direction to suppress creep of isotropic tyres
+    (mujoco-modeling.md §1). The fast omni wheel's anisotropic pair gains nothing from it: its
+    rim-direction friction rows already get R = R_normal / impratio * (0.005 / 0.8)^2 from the
+    elliptic cone's scaling (25 600 times harder than an isotropic tyre's), and its roller
+    direction is meant to slide. impratio 10 there only makes the Newton solver take 3-6
+    iterations per step instead of 1 (docs/performance.md).
+    """
+    element = robot.find("numeric", "arena_impratio")
+    return default if element is None else float(np.atleast_1d(element.data)[0])
 
 
 def _let_wheels_touch_patches(robot: mjcf.RootElement) -> None:

@@ -24,4 +24,5 @@ def test_exported_scene_matches_the_run(tmp_path):
         assert exported.opt.timestep == model.opt.timestep
         assert exported.opt.cone == model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
         assert exported.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST
-        assert exported.opt.impratio == model.opt.impratio == 10.0
+        # omni-only scenes run at the omni robot's arena_impratio (1), others at the arena's 10
+        assert exported.opt.impratio == model.opt.impratio == (1.0 if name.startswith("omni") else 10.0)

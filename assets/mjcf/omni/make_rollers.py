@@ -137,6 +137,8 @@ def build() -> str:
     for body in wheels:
         name = body.get("name")
         body.remove(body.find(f"geom[@name='{name}']"))
+        for inertial in body.findall("inertial"):
+            body.remove(inertial)
         body.insert(1, ET.Element("inertial", {
             "pos": "0 0 0", "mass": _fmt(hub_mass), "diaginertia": _vec(np.diag(hub_inertia))}))
         for i, (pos, quat) in enumerate(roller_layout(radius)):

@@ -19,8 +19,10 @@
              moves the rim contact backwards, so the robot moves along +y. -->
         <joint type="hinge" axis="-1 0 0" armature="1.44e-3" damping="5e-4" frictionloss="0"/>
         <!-- Capsule along the axle: the only primitive whose floor contact frame follows the wheel, so the pair's
-             anisotropic friction acts along axle / rim. No dynamic contacts: the pair is the contact. -->
-        <geom type="capsule" size="0.05 0.001" zaxis="1 0 0" mass="0.3" group="3" contype="0" conaffinity="0"/>
+             anisotropic friction acts along axle / rim. No dynamic contacts: the pair is the contact. Half-length
+             1 nm: its two floor contacts coincide, with no lever between them to scrub (README "Wheel contact").
+             Massless: the wheel bodies' <inertial> is the former 1 mm capsule's. -->
+        <geom type="capsule" size="0.05 1e-9" zaxis="1 0 0" mass="0" group="3" contype="0" conaffinity="0"/>
         <default class="wheel_visual">
           <geom type="cylinder" size="0.05 0.015" mass="0" group="2" contype="0" conaffinity="0" material="tyre"/>
         </default>
@@ -35,6 +37,9 @@
   <custom>
     <!-- Floor-wheel pair friction: (along the axle = roller direction, along the rim, torsional, rolling x2). -->
     <numeric name="omni_pair_friction" data="0.005 0.8 0.005 0.0001 0.0001"/>
+    <!-- The impratio these contacts need: 1 (MuJoCo's default). The arena takes the largest need of its
+         robots (diff-drive and car-like tyres: 10, against creep). README "Wheel contact". -->
+    <numeric name="arena_impratio" data="1"/>
   </custom>
 
   <asset>
@@ -51,21 +56,25 @@
       <site name="origin" pos="0 0 0"/>
       <site name="lookahead" pos="0.2 0 0"/>
       <body name="wheel_0" pos="0.2 0 0">
+        <inertial pos="0 0 0" mass="0.3" diaginertia="3.0218446601941749e-4 3.0793980582524271e-4 3.0793980582524271e-4"/>
         <joint name="wheel_0" class="wheel"/>
         <geom name="wheel_0" class="wheel"/>
         <geom class="wheel_visual"/>
       </body>
       <body name="wheel_1" pos="0 0.2 0" quat="0.70710678 0 0 0.70710678">
+        <inertial pos="0 0 0" mass="0.3" diaginertia="3.0218446601941749e-4 3.0793980582524271e-4 3.0793980582524271e-4"/>
         <joint name="wheel_1" class="wheel"/>
         <geom name="wheel_1" class="wheel"/>
         <geom class="wheel_visual"/>
       </body>
       <body name="wheel_2" pos="-0.2 0 0" quat="0 0 0 1">
+        <inertial pos="0 0 0" mass="0.3" diaginertia="3.0218446601941749e-4 3.0793980582524271e-4 3.0793980582524271e-4"/>
         <joint name="wheel_2" class="wheel"/>
         <geom name="wheel_2" class="wheel"/>
         <geom class="wheel_visual"/>
       </body>
       <body name="wheel_3" pos="0 -0.2 0" quat="0.70710678 0 0 -0.70710678">
+        <inertial pos="0 0 0" mass="0.3" diaginertia="3.0218446601941749e-4 3.0793980582524271e-4 3.0793980582524271e-4"/>
         <joint name="wheel_3" class="wheel"/>
         <geom name="wheel_3" class="wheel"/>
         <geom class="wheel_visual"/>

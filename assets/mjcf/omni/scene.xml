@@ -1,7 +1,8 @@
 <mujoco model="omni scene">
   <include file="omni.xml"/>
 
-  <option timestep="0.001" integrator="implicitfast" cone="elliptic" impratio="10"/>
+  <!-- impratio = the robot's custom numeric arena_impratio, as the scene builder sets it for omni-only scenes. -->
+  <option timestep="0.001" integrator="implicitfast" cone="elliptic" impratio="1"/>
 
   <visual>
     <headlight diffuse="0.6 0.6 0.6" ambient="0.3 0.3 0.3" specular="0 0 0"/>
