@@ -145,18 +145,21 @@ def test_a_failing_batch_law_fails_the_run_naming_law_robot_and_step(mode, words
     assert "test_faulty_batch" in res.reason
 
 
+OVERRIDE_CALLS: list[float] = []
+
+
+@register_controller("test_lpsi_override")
+class Override(LPsiFL):
+    def step(self, obs):
+        OVERRIDE_CALLS.append(obs.t)
+        return Command("velocity", np.zeros(2))
+
+
 def test_a_subclass_that_overrides_step_keeps_the_per_robot_path():
-    calls = []
-
-    @register_controller("test_lpsi_override")
-    class Override(LPsiFL):
-        def step(self, obs):
-            calls.append(obs.t)
-            return Command("velocity", np.zeros(2))
-
+    OVERRIDE_CALLS.clear()
     sc = formation_scenario("diffdrive", 3, duration=0.1)
     for rb in sc["robots"][1:]:
         rb["controller"] = "test_lpsi_override"
     res = run(parse_scenario(sc))
-    assert res.ok and len(calls) == 2 * 11
+    assert res.ok and len(OVERRIDE_CALLS) == 2 * 11
     assert np.all(res.trajectory["command"][:, 1:, :2] == 0.0)
