@@ -36,18 +36,19 @@ class Sensors:
 
     def __init__(self, noise: SensorNoise, names: Sequence[str], roles: Sequence[str], rng: np.random.Generator):
         self.noise, self.rng = noise, rng
-        self.selected = sorted(set(select(noise.robots, names, roles)))
+        self.selected = np.array(sorted(set(select(noise.robots, names, roles))), int)
+        n = noise
+        # per column of a state row: the bias and the standard deviation (w is not measured noisily)
+        self._columns = [0, 1, 2, 3, 5]
+        self._bias = np.array([n.position_bias[0], n.position_bias[1], n.heading_bias, 0.0, 0.0])
+        self._sigma = np.array([n.position, n.position, n.heading, n.velocity, n.yaw_rate])
 
     def measure(self, rows: np.ndarray) -> np.ndarray:
-        """Noisy copies of (R, >= 6) state rows (x, y, theta, u, w, omega, ...)."""
-        n, out = self.noise, rows.copy()
-        for i in self.selected:
-            e = self.rng.standard_normal(5)
-            out[i, 0] += n.position_bias[0] + n.position * e[0]
-            out[i, 1] += n.position_bias[1] + n.position * e[1]
-            out[i, 2] += n.heading_bias + n.heading * e[2]
-            out[i, 3] += n.velocity * e[3]
-            out[i, 5] += n.yaw_rate * e[4]
+        """Noisy copies of (R, >= 6) state rows (x, y, theta, u, w, omega, ...): one draw of five
+        normals per selected robot, in robot order."""
+        out = rows.copy()
+        e = self.rng.standard_normal((len(self.selected), 5))
+        out[np.ix_(self.selected, self._columns)] += self._bias + self._sigma * e
         return out
 
 

@@ -149,6 +149,7 @@ class Loop:
         self._wheels = [r.params.n_wheels for r in self.robots]
         self._changes = list(scenario.formation_changes)
         self._slots = np.full((len(self.robots), 4), np.nan)  # l_d, psi_d, dl_d, dpsi_d of each follower
+        self._slot_map = {rb.name: rb.slot for rb in self.robots if rb.slot is not None}  # the same, by name
         for i, rb in enumerate(self.robots):
             if rb.slot is not None:
                 self._slots[i] = (rb.slot.l_d, rb.slot.psi_d, rb.slot.dl_d, rb.slot.dpsi_d)
@@ -279,9 +280,8 @@ class Loop:
                 received = self.radio.step(t, states) if self.radio is not None else None
                 commands = self._control(k, t, states, ref, received)
                 self._record(arrays, k, truth, rates, steer, ref, commands)
-                if self.radio is not None:
-                    for j, on in self.radio.fallback.items():
-                        arrays["fallback_active"][k, j] = on
+                if self.radio is not None and self.radio.fallback:
+                    arrays["fallback_active"][k, list(self.radio.fallback)] = list(self.radio.fallback.values())
                 recorded = k
                 if k == self.n_steps:
                     break
@@ -329,7 +329,7 @@ class Loop:
             c = self._changes.pop(0)
             i = self._index[c.robot]
             rb = self.robots[i]
-            rb.slot = FormationSlot(rb.slot.leader, c.l_d, c.psi_d)
+            rb.slot = self._slot_map[rb.name] = FormationSlot(rb.slot.leader, c.l_d, c.psi_d)
             self._slots[i] = (c.l_d, c.psi_d, 0.0, 0.0)
             changed = True
         if changed or k == 0:
@@ -359,7 +359,7 @@ class Loop:
         if not self.singles:
             return commands
         neighbours = StateMap(self._index, states)
-        slots = {rb.name: rb.slot for rb in self.robots if rb.slot is not None}
+        slots = self._slot_map
         for i in self.singles:
             rb = self.robots[i]
             goal = rb.slot if rb.follows is not None else ref

@@ -10,6 +10,7 @@ One implementation on arrays serves every robot tracking the reference (`batch`)
 from __future__ import annotations
 
 from collections.abc import Sequence
+from functools import cached_property
 
 import numpy as np
 
@@ -43,7 +44,7 @@ class Kanayama(Controller):
 
     def step(self, obs: Observation) -> Command:
         own = obs.own
-        batch = _KanayamaBatch([self])
+        batch = self._single
         values = batch.step(BatchObservation(obs.t, np.array([[own.x, own.y, own.theta, own.u, own.w, own.omega,
                                                                 own.a, own.alpha]]), reference=obs.goal))
         self._e = tuple(float(e[0]) for e in batch.e)
@@ -52,6 +53,11 @@ class Kanayama(Controller):
     def diagnostics(self) -> dict[str, float]:
         e1, e2, e3 = getattr(self, "_e", (0.0, 0.0, 0.0))
         return {"e1": e1, "e2": e2, "e3": e3}
+
+    @cached_property
+    def _single(self) -> _KanayamaBatch:
+        """This one robot as a batch of one (`step`)."""
+        return _KanayamaBatch([self])
 
     @classmethod
     def batch(cls, laws: Sequence[Kanayama]) -> BatchLaw:

@@ -8,6 +8,7 @@ One implementation on arrays serves every follower of a scene at once (`batch`) 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from functools import cached_property
 
 import numpy as np
 
@@ -27,7 +28,7 @@ class LPsiFL(Controller):
 
     def step(self, obs: Observation) -> Command:
         own, lead, slot = obs.own, obs.leader, obs.goal
-        batch = _LPsiBatch([self])
+        batch = self._single
         values = batch.step(BatchObservation(
             obs.t, np.array([[own.x, own.y, own.theta, own.u, own.w, own.omega, own.a, own.alpha]]),
             np.array([[lead.x, lead.y, lead.theta, lead.u, lead.w, lead.omega, lead.a, lead.alpha]]),
@@ -38,6 +39,11 @@ class LPsiFL(Controller):
     def diagnostics(self) -> dict[str, float]:
         l, psi = getattr(self, "_lp", (np.nan, np.nan))
         return {"l": l, "psi": psi}
+
+    @cached_property
+    def _single(self) -> _LPsiBatch:
+        """This one robot as a batch of one (`step`)."""
+        return _LPsiBatch([self])
 
     @classmethod
     def batch(cls, laws: Sequence[LPsiFL]) -> BatchLaw:
