@@ -1,6 +1,8 @@
 """Sub-commands of the batch tools (compare, sweep, view): argument parsing and printing only.
 
 Exit status: 0 all runs ok; 2 bad input (nothing ran); 3 some runs failed (their rows say why);
+4 every run completed but in some the robots touched, under `--fail-on-collision` or the
+scenario's `[safety] fail_on_collision` (a contact the scenario declares expected does not count);
 130 interrupted (finished runs are kept; the same command resumes).
 """
 
@@ -14,8 +16,9 @@ from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
     from formation_mj.batch.execute import BatchResult
+    from formation_mj.batch.plan import Plan
 
-EXIT_BAD_INPUT, EXIT_RUN_FAILED = 2, 3
+EXIT_BAD_INPUT, EXIT_RUN_FAILED, EXIT_COLLISION = 2, 3, 4
 
 
 def cmd_view(args: argparse.Namespace) -> int:
@@ -52,14 +55,20 @@ def _jobs(value: int | None) -> int:
     return value if value is not None else max(1, os.cpu_count() or 1)
 
 
-def _finish(result: BatchResult, out: Path) -> int:
+def _finish(plan: Plan, result: BatchResult, out: Path, fail_on_collision: bool) -> int:
+    from formation_mj.cli import collision_fails
+
     n = len(result.specs)
     ok = sum(r["row"]["status"] == "ok" for r in result.records)
     print(f"{n} runs: {ok} ok, {n - ok} failed ({result.ran} run now, {result.skipped} skipped as already done)")
     print(f"wrote {out / 'results.csv'}, {out / 'timings.csv'}, {out / 'results.md'}, {out / 'report.md'}")
     for row in result.failed:
         print(f"failed: {row['run_id']}: {row['reason']}", file=sys.stderr)
-    return EXIT_RUN_FAILED if ok < n else 0
+    asked = {spec.run_id: fail_on_collision or plan.scenarios[spec.index].fail_on_collision for spec in plan.specs}
+    touched = [r["row"] for r in result.records if collision_fails(r["row"], asked[r["row"]["run_id"]])]
+    for row in touched:
+        print(f"robots touched: {row['run_id']}", file=sys.stderr)
+    return EXIT_RUN_FAILED if ok < n else EXIT_COLLISION if touched else 0
 
 
 def _run(kind: str, args: argparse.Namespace) -> int:
@@ -78,18 +87,18 @@ def _run(kind: str, args: argparse.Namespace) -> int:
             from formation_mj.batch.compare import compare
 
             out = Path(args.out or "runs/compare")
-            _, result = compare(args.scenario, out, **common)
+            plan, result = compare(args.scenario, out, **common)
         else:
             from formation_mj.batch.keypath import parse_param
             from formation_mj.batch.sweep import sweep
 
             params = [parse_param(p) for p in args.param or ()]
             out = Path(args.out or f"runs/sweep_{Path(args.scenario).stem}")
-            _, result = sweep(args.scenario, out, params=params, **common)
+            plan, result = sweep(args.scenario, out, params=params, **common)
     except EngineUnavailable as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    return _finish(result, out)
+    return _finish(plan, result, out, args.fail_on_collision)
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
@@ -114,6 +123,8 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address (default: a LocalCluster)")
     p.add_argument("--force", action="store_true", help="recompute runs whose results exist")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--fail-on-collision", action="store_true",
+                   help="exit 4 when robots touched in some run and none failed (unless expected)")
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
@@ -123,13 +134,16 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 
 def add_commands(sub: argparse._SubParsersAction) -> None:
-    c = sub.add_parser("compare", help="run scenarios x controllers x seeds in parallel; tables, figures, report")
+    from formation_mj.cli import EXIT_CODES
+
+    c = sub.add_parser("compare", help="run scenarios x controllers x seeds in parallel; tables, figures, report",
+                       epilog=EXIT_CODES)
     c.add_argument("scenario", nargs="+")
     c.add_argument("--out", metavar="DIR", help="results folder (default runs/compare); rerunning resumes")
     _common(c)
     c.set_defaults(func=cmd_compare)
 
-    s = sub.add_parser("sweep", help="Monte Carlo and parameter sweeps of one scenario")
+    s = sub.add_parser("sweep", help="Monte Carlo and parameter sweeps of one scenario", epilog=EXIT_CODES)
     s.add_argument("scenario")
     s.add_argument("--param", action="append", metavar="KEY.PATH=V1,V2,...",
                    help="values for a key of the scenario's TOML (repeatable: Cartesian product)")

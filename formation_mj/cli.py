@@ -1,7 +1,9 @@
 """`formation-mj`: parses arguments, calls the runner or the batch tools, prints. No logic of its own.
 
 Exit status: 0 success; 2 bad input (a message naming the file and key, no traceback);
-3 a run failed (diverged, or a law raised); 130 interrupted.
+3 a run failed (diverged, or a law raised); 4 the run completed but robots touched, under
+`--fail-on-collision` or `[safety] fail_on_collision` (not for a contact the scenario declares in
+`[safety] expected_contact`); 130 interrupted.
 """
 
 from __future__ import annotations
@@ -14,7 +16,9 @@ from pathlib import Path
 
 from formation_mj.scenario.errors import ScenarioError
 
-EXIT_BAD_INPUT, EXIT_RUN_FAILED = 2, 3
+EXIT_BAD_INPUT, EXIT_RUN_FAILED, EXIT_COLLISION = 2, 3, 4
+EXIT_CODES = ("exit status: 0 ok; 1 an audit verdict differs from its expectation; 2 bad input; 3 a run failed; "
+              "4 runs completed but robots touched (--fail-on-collision); 130 interrupted")
 SCENARIO_DIR = Path(__file__).resolve().parents[1] / "scenarios"
 
 
@@ -65,7 +69,17 @@ def cmd_run(args: argparse.Namespace) -> int:
     if not res.ok:
         print(f"run failed: {res.reason}", file=sys.stderr)
         return EXIT_RUN_FAILED
+    if collision_fails(res.metrics, args.fail_on_collision or sc.fail_on_collision):
+        print("robots touched (--fail-on-collision)", file=sys.stderr)
+        return EXIT_COLLISION
     return 0
+
+
+def collision_fails(metrics: dict, fail_on_collision: bool) -> bool:
+    """Exit 4? Only when asked, for a completed run whose robots touched, and never for a contact
+    the scenario declares expected (`[safety] expected_contact`: the contact is its finding)."""
+    return bool(fail_on_collision and metrics.get("status") == "ok" and metrics.get("collision")
+                and not metrics.get("expected_contact"))
 
 
 def _progress_bar(total: float, quiet: bool):
@@ -139,10 +153,12 @@ def cmd_audit(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="formation-mj", description="MuJoCo testbed for leader-follower formation control.")
+    p = _Parser(prog="formation-mj", description="MuJoCo testbed for leader-follower formation control.",
+                epilog=EXIT_CODES)
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
-    r = sub.add_parser("run", help="run one scenario headless; writes metrics.json and trajectory.npz")
+    r = sub.add_parser("run", help="run one scenario headless; writes metrics.json and trajectory.npz",
+                       epilog=EXIT_CODES)
     r.add_argument("scenario")
     r.add_argument("--out", help="output folder (default runs/<scenario name>)")
     r.add_argument("--duration", type=float, help="simulated seconds (default: the scenario's)")
@@ -153,6 +169,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--viewer", action="store_true", help="watch the live simulation in MuJoCo's viewer (needs a display)")
     r.add_argument("--plugin", action="append", metavar="FILE.py", help="load user laws from a Python file")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
+    r.add_argument("--fail-on-collision", action="store_true", help="exit 4 when robots touched (unless expected)")
     r.set_defaults(func=cmd_run)
 
     v = sub.add_parser("validate", help="check scenario files without running them")

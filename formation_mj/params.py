@@ -9,8 +9,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from formation_mj.footprint import Footprint
 
 
 @dataclass(frozen=True)
@@ -87,6 +91,8 @@ class RobotParams:
         wheelbase: rear axle to steering axis (car-like only) [m].
         steer_limit: steering angle limit (car-like only) [rad].
         steer_rate_limit: steering rate limit (car-like only) [rad/s].
+        footprint: the chassis's plan-view outline in the body frame (`formation_mj.footprint`;
+            read from the model, None for parameters built by hand).
     """
 
     name: str
@@ -105,6 +111,7 @@ class RobotParams:
     steer_limit: float = 0.0
     steer_rate_limit: float = 0.0
     extra: dict = field(default_factory=dict)
+    footprint: Footprint | None = None
 
     @property
     def n_wheels(self) -> int:

@@ -6,6 +6,8 @@ import sys
 from collections.abc import Mapping
 from typing import IO, Any
 
+from formation_mj.safety import contact_line
+
 
 def _fmt(x: Any, scale: float = 1.0, digits: int = 1) -> str:
     if x is None or (isinstance(x, float) and x != x):
@@ -14,7 +16,8 @@ def _fmt(x: Any, scale: float = 1.0, digits: int = 1) -> str:
 
 
 def print_summary(metrics: Mapping[str, Any], file: IO[str] = sys.stdout) -> None:
-    """One line per robot: role, law, errors [mm / mrad], settling time, saturation shares."""
+    """One line per robot: role, law, errors [mm / mrad], settling time, saturation shares; then,
+    when chassis touched, a `COLLISION:` line naming the pairs and times."""
     print(f"{metrics['scenario']}: {metrics['status']}"
           + (f" ({metrics['reason']})" if metrics.get("reason") else "")
           + f"  plant={metrics.get('plant')}  sim {metrics['sim_time_s']:.2f} s"
@@ -31,3 +34,6 @@ def print_summary(metrics: Mapping[str, Any], file: IO[str] = sys.stdout) -> Non
         print(f"{name:10s} {r['role']:8s} {r['controller']:18s} {_fmt(err, 1e3):>10s} {_fmt(final, 1e3):>9s} "
               f"{_fmt(bearing, 1e3):>12s} {_fmt(settle, 1, 2):>8s} {_fmt(r['motor_saturation_fraction'], 100):>8s}% "
               f"{_fmt(r['input_saturation_fraction'], 100):>8s}%", file=file)
+    line = contact_line(metrics)
+    if line:
+        print(line, file=file)

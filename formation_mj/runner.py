@@ -22,6 +22,7 @@ from formation_mj.record.files import write_json, write_npz
 from formation_mj.robots.drive import DriveGains
 from formation_mj.robots.params import read_params
 from formation_mj.robots.types import drive_class, get_robot_type
+from formation_mj.safety import annotate, bodies_of, contact_metrics
 from formation_mj.scenario.errors import ScenarioError
 from formation_mj.scenario.profiles import build_reference
 from formation_mj.scenario.schema import Scenario, load_scenario
@@ -176,8 +177,9 @@ def run(
     sc = replace(sc, **changes)
     prep = prepare(sc)
     robots = build_robots(sc, prep.params)
+    bodies = bodies_of(prep.model, prep.params, [o.name for o in sc.obstacles])
     if sc.plant == "mujoco":
-        plant_obj: MujocoPlant | NominalPlant = MujocoPlant(prep.model, prep.params)
+        plant_obj: MujocoPlant | NominalPlant = MujocoPlant(prep.model, prep.params, bodies)
         plant_obj.set_velocities([r.velocity for r in sc.robots])
     else:
         plant_obj = NominalPlant(prep.params, np.array([r.pose for r in sc.robots]), timestep=sc.timestep,
@@ -191,15 +193,18 @@ def run(
     wall = time.perf_counter() - start
     traj = dict(result.arrays)
     traj.update(robot_columns(sc, robots))
+    annotate(traj, bodies, footprint_contacts=sc.plant == "nominal")
     sim_time = float(traj["t"][-1]) if len(traj["t"]) else 0.0
     names, roles = [r.name for r in sc.robots], [r.role for r in sc.robots]
     robot_metrics = compute_metrics(traj, roles, names, [r.controller for r in sc.robots], sc.metrics_from)
     extras = extra_metrics(traj, names, roles, sc.metrics_from, limits=[r.limits for r in sc.robots])
     for name, extra in extras.items():
         robot_metrics[name].update(extra)
+    safety = contact_metrics(traj, sc.expected_contact)
     metrics = {
         "scenario": sc.name,
         "status": result.status,
+        "collision": safety.pop("collision"),
         "reason": result.reason,
         "plant": sc.plant,
         "seed": sc.seed,
@@ -208,6 +213,7 @@ def run(
         "real_time_factor": sim_time / wall if wall > 0 else None,
         "robots": robot_metrics,
         "formation": formation_metrics(traj, sc.obstacles),
+        **safety,
         "provenance": provenance(sc),
     }
     res = RunResult(sc, result.status, result.reason, traj, metrics, prep.model, prep.params)

@@ -4,6 +4,7 @@ no wall times, no dates, so two identical batches write identical files."""
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -19,7 +20,7 @@ from formation_mj.batch.results import HEAD, PARAM_PREFIX, TAIL, ResultStore, ce
 from formation_mj.batch.specs import RunSpec
 from formation_mj.record.files import atomic_write_text, read_npz
 
-NOT_STATS = {"status", "reason"}
+NOT_STATS = {"status", "reason", "collision", "expected_contact"}
 
 
 @dataclass
@@ -65,6 +66,33 @@ def _stat(values: Sequence[Any]) -> str:
     return f"{np.mean(x):.4g} ± {np.std(x, ddof=1):.2g}"
 
 
+def _collision_cell(rows: Sequence[Mapping[str, Any]]) -> str:
+    """Runs whose robots touched, of the ok runs ("expected" when the scenario declares the contact)."""
+    ok = [r for r in rows if r["status"] == "ok"]
+    touched = sum(bool(r.get("collision")) for r in ok)
+    expected = touched and all(r.get("expected_contact") for r in ok if r.get("collision"))
+    return f"**{touched}/{len(ok)}**" + (" (expected)" if expected else "") if touched else f"0/{len(ok)}"
+
+
+def contact_lines(result: BatchResult, out: Path) -> list[str]:
+    """report.md's contact section: every run whose robots touched, with the pairs and times."""
+    from formation_mj.safety import contact_line
+
+    lines = []
+    for r in result.records:
+        row = r["row"]
+        if not row.get("collision"):
+            continue
+        try:
+            metrics = json.loads((out / "runs" / row["run_id"] / "metrics.json").read_text())
+        except (OSError, ValueError):
+            metrics = {}
+        lines.append(f"- `{row['run_id']}`: " + (contact_line(metrics) or "COLLISION (metrics.json unreadable)"))
+    if not lines:
+        return ["No robot touched another robot, an obstacle or a wall in any run.", ""]
+    return ["## Contacts", "", f"{len(lines)} of {len(result.records)} runs had chassis contact:", "", *lines, ""]
+
+
 def _metric_keys(rows: Sequence[Mapping[str, Any]]) -> list[str]:
     skip = set(HEAD) | set(TAIL) | NOT_STATS
     return list(dict.fromkeys(k for r in rows for k in r if k not in skip and not k.startswith(PARAM_PREFIX)))
@@ -84,6 +112,7 @@ def results_markdown(groups: Sequence[Group], title: str) -> str:
         lines.append("|---|" + "---|" * len(gs))
         lines.append("| runs ok | " + " | ".join(f"{sum(r['status'] == 'ok' for r in g.rows)}/{len(g.specs)}"
                                                  for g in gs) + " |")
+        lines.append("| collision | " + " | ".join(_collision_cell(g.rows) for g in gs) + " |")
         ok_rows = [[r for r in g.rows if r["status"] == "ok"] for g in gs]
         for key in _metric_keys([r for g in gs for r in g.rows]):
             lines.append(f"| {key} | " + " | ".join(_stat([r.get(key) for r in rows]) for rows in ok_rows) + " |")
@@ -150,6 +179,7 @@ def report_markdown(plan: Plan, result: BatchResult, groups: Sequence[Group], wr
         for path in written.get(file, []):
             rel = path.relative_to(out).as_posix()
             lines += [f"![{path.stem}]({rel})", ""]
+    lines += contact_lines(result, out)
     failed = [r["row"] for r in result.records if r["row"]["status"] != "ok"]
     if failed:
         lines += ["## Failed runs", ""] + [f"- `{r['run_id']}`: {r['reason']}" for r in failed] + [""]

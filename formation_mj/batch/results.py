@@ -30,14 +30,22 @@ PARAM_PREFIX = "param."
 
 
 def flatten_metrics(metrics: Mapping[str, Any]) -> dict[str, Any]:
-    """`robots.<name>.<metric>` -> `<name>.<metric>`, `formation.<metric>` kept, plus sim_time_s."""
-    out: dict[str, Any] = {"sim_time_s": metrics.get("sim_time_s")}
+    """`collision` first, then sim_time_s, `robots.<name>.<metric>` -> `<name>.<metric>`,
+    `formation.<metric>` kept, then the contacts: `contacts.<category>.steps` and
+    `.max_penetration_m`, `min_clearance_m` and `expected_contact`."""
+    out: dict[str, Any] = {"collision": metrics.get("collision"), "sim_time_s": metrics.get("sim_time_s")}
     for name, values in metrics.get("robots", {}).items():
         for key, value in values.items():
             if key not in NOT_METRICS:
                 out[f"{name}.{key}"] = value
     for key, value in metrics.get("formation", {}).items():
         out[f"formation.{key}"] = value
+    for category, c in metrics.get("contacts", {}).items():
+        out[f"contacts.{category}.steps"] = c.get("steps")
+        out[f"contacts.{category}.max_penetration_m"] = c.get("max_penetration_m")
+    if "contacts" in metrics:
+        out["min_clearance_m"] = metrics.get("min_clearance_m")
+        out["expected_contact"] = metrics.get("expected_contact")
     return out
 
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from formation_mj.footprint import chassis_geoms, geom_outline, union
 from formation_mj.params import MotorParams, RobotParams
 
 
@@ -123,6 +124,7 @@ def read_params(model: mujoco.MjModel, prefix: str, robot_type: str) -> RobotPar
         steer_limit=steer_limit,
         steer_rate_limit=steer_rate,
         extra=extra,
+        footprint=union([geom_outline(model, data, g, local) for g in chassis_geoms(model, root)]),
     )
 
 

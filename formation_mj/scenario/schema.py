@@ -116,6 +116,8 @@ class Scenario:
     formation_changes: tuple[FormationChange, ...] = ()
     obstacles: tuple[ObstacleSpec, ...] = ()
     options: Options = field(default_factory=Options)  # uncertainty, disturbances, sensors, communication, faults
+    fail_on_collision: bool = False  # [safety]: a run whose robots touch exits 4 (unless expected)
+    expected_contact: str | None = None  # [safety]: why contact is the point of this scenario
     source: str = "<scenario>"
     text: str = ""
 
@@ -142,7 +144,7 @@ class Scenario:
 OPTION_KEYS = ["uncertainty", "disturbances", "sensors", "communication", "faults", "leader_failure"]
 TOP_KEYS = [
     "name", "description", "seed", "duration_s", "timestep_s", "control_period_s", "metrics_from_s", "plant",
-    "arena", "reference", "robots", "controllers", "formation_changes", "obstacles", *OPTION_KEYS,
+    "arena", "reference", "robots", "controllers", "formation_changes", "obstacles", "safety", *OPTION_KEYS,
 ]
 ROBOT_KEYS = [
     "name", "type", "preset", "fidelity", "pose", "pose_deg", "controller", "follows", "l_d", *angle_keys("psi_d"),
@@ -279,6 +281,12 @@ def parse_scenario(data: Mapping[str, Any], *, name: str = "scenario", source: s
     changes = _parse_changes(data.get("formation_changes", []), names, robots)
     obstacles = _parse_obstacles(data.get("obstacles", []))
     options = parse_options({k: data[k] for k in OPTION_KEYS if k in data}, names)
+    safety = get_table(data, "safety", "", {})
+    check_keys(safety, ["fail_on_collision", "expected_contact"], "safety")
+    expected = get_str(safety, "expected_contact", "safety", None)
+    if expected is not None and not expected.strip():
+        raise ScenarioError("expected a non-empty reason (why contact is the point of this scenario)",
+                            "safety.expected_contact")
     return Scenario(
         name=get_str(data, "name", "", name),
         description=get_str(data, "description", "", ""),
@@ -296,6 +304,8 @@ def parse_scenario(data: Mapping[str, Any], *, name: str = "scenario", source: s
         formation_changes=changes,
         obstacles=obstacles,
         options=options,
+        fail_on_collision=get_bool(safety, "fail_on_collision", "safety", False),
+        expected_contact=expected,
         source=source,
         text=text,
     )

@@ -257,6 +257,7 @@ class Loop:
     def run(self) -> LoopResult:
         arrays = self.arrays = self._allocate()
         self._slot_log: list[tuple[int, np.ndarray]] = []
+        self._contact_events: list[np.ndarray] = []  # (m, 4) rows: step k, body a, body b, depth
         status, reason, k, recorded = "ok", "", 0, -1
         prev: np.ndarray | None = None
         if self.effects is not None:
@@ -312,6 +313,8 @@ class Loop:
         if status != "ok":
             keep = recorded + 1
             arrays = {key: (a[:keep] if a.ndim and a.shape[0] == self.n_steps + 1 else a) for key, a in arrays.items()}
+        # after the cut above: the events are a list of their own, not one row per sample
+        arrays["contact_events"] = np.concatenate([np.zeros((0, 4)), *self._contact_events])
         self._formation_errors(arrays)
         return LoopResult(status, reason, arrays, recorded)
 
@@ -483,7 +486,12 @@ class Loop:
         arrays["wheel_rate"][k] = rates
         if self.mujoco:
             arrays["pos3"][k], arrays["quat"][k] = self.plant.pos3, self.plant.quat
-            arrays["robot_contacts"][k], arrays["obstacle_contacts"][k] = self.plant.chassis_contacts()
+            touching = self.plant.chassis_contacts()
+            if len(touching):
+                robot_pair = touching[:, 1] < len(self.robots)
+                arrays["robot_contacts"][k] = np.count_nonzero(robot_pair)
+                arrays["obstacle_contacts"][k] = len(touching) - arrays["robot_contacts"][k]
+                self._contact_events.append(np.column_stack([np.full(len(touching), k), touching]))
         else:
             arrays["pos3"][k, :, :2] = truth[:, :2]
             arrays["pos3"][k, :, 2] = 0.0

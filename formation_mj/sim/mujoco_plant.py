@@ -17,6 +17,7 @@ import numpy as np
 from formation_mj.control.base import RobotState
 from formation_mj.params import RobotParams
 from formation_mj.robots.params import wheel_actuators
+from formation_mj.safety import Bodies, bodies_of, geom_owners
 
 
 @dataclass(frozen=True)
@@ -70,24 +71,25 @@ def index_robot(model: mujoco.MjModel, name: str) -> RobotIndex:
     )
 
 
+NO_CONTACTS = np.zeros((0, 3))
 COS_TIPPED = float(np.cos(np.radians(45.0)))  # a chassis tilted more than 45 deg has tipped over
 
 
 class MujocoPlant:
     """Steps the composed scene; reads sensors; writes voltages."""
 
-    def __init__(self, model: mujoco.MjModel, params: Sequence[RobotParams]):
+    def __init__(self, model: mujoco.MjModel, params: Sequence[RobotParams], bodies: Bodies | None = None):
         self.model = model
         self.data = mujoco.MjData(model)
         self.params = list(params)
         self.index = [index_robot(model, p.name) for p in self.params]
         self.timestep = float(model.opt.timestep)
-        # per-geom lookup tables, so counting contacts is one fancy index per step
-        # a code per geom, 1 for a chassis and 3 for the world's geoms but the floor: the codes of a
-        # contact's two geoms add up to 2 for chassis-chassis and 4 for chassis-world, and only then
-        floor = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "floor")
-        self._geom_code = np.where((model.geom_bodyid == 0) & (np.arange(model.ngeom) != floor), 3, 0)
-        self._geom_code[[model.geom(f"{p.name}/chassis").id for p in self.params]] = 1
+        # the body (robot or static geom, `formation_mj.safety.Bodies`) of each footprint geom, so
+        # reading the touching pairs is one fancy index per step
+        bodies = bodies if bodies is not None else bodies_of(model, self.params)
+        self._owner = geom_owners(model, bodies)
+        self._n_robots = bodies.n_robots
+        self._n_bodies = len(bodies.names)
         # one sensordata gather per step: pos (3), quat (4), u, w, omega, the wheel rates (W_max), steer
         w_max = max(len(ix.actuators) for ix in self.index)
         self.wheel_pad = np.array([[j >= len(ix.actuators) for j in range(w_max)] for ix in self.index])
@@ -167,12 +169,21 @@ class MujocoPlant:
         """(R, W_max) `delivered_torques` of every robot, NaN past a robot's wheels."""
         return self.data.actuator_force[self.wheel_actuators] * self._gears
 
-    def chassis_contacts(self) -> tuple[int, int]:
-        """(chassis-chassis contacts, chassis-obstacle or wall contacts) in the current state."""
-        if self.data.ncon == 0:
-            return 0, 0
-        kinds = np.bincount(self._geom_code[self.data.contact.geom].sum(axis=1), minlength=7)
-        return int(kinds[2]), int(kinds[4])
+    def chassis_contacts(self) -> np.ndarray:
+        """(m, 3) rows (body a, body b, penetration depth [m]), a < b, one per pair of footprint
+        geoms' owners in contact now (depth of the pair's deepest contact, -dist)."""
+        d = self.data
+        if d.ncon == 0:
+            return NO_CONTACTS
+        owner = self._owner[d.contact.geom]
+        keep = (owner.min(axis=1) >= 0) & (owner.min(axis=1) < self._n_robots) & (owner[:, 0] != owner[:, 1])
+        if not keep.any():
+            return NO_CONTACTS
+        ab = np.sort(owner[keep], axis=1)
+        key, inverse = np.unique(ab[:, 0] * self._n_bodies + ab[:, 1], return_inverse=True)
+        depth = np.full(len(key), -np.inf)
+        np.maximum.at(depth, inverse, -d.contact.dist[keep])
+        return np.column_stack([key // self._n_bodies, key % self._n_bodies, depth])
 
     def advance(self, duration: float) -> None:
         steps = max(1, round(duration / self.timestep))
