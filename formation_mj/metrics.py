@@ -35,7 +35,8 @@ period; "steps" are control steps; the window is t >= `metrics_from_s`, as for t
 - min_interrobot_distance_m: over all samples and pairs of robots, the smallest gap between
   chassis footprints, |p_i - p_j| - r_i - r_j with r the `body_radius` (negative: overlap).
 - robot_contacts / obstacle_contacts: number of control instants with at least one chassis-chassis
-  contact / chassis-obstacle or chassis-wall contact (MuJoCo's contact list; 0 on the nominal plant).
+  contact / chassis-obstacle or chassis-wall contact (MuJoCo's contact list on the MuJoCo plant,
+  overlapping footprints on the nominal plant: `formation_mj.safety`).
 - min_obstacle_clearance_m: over all samples, robots and obstacles, |p_i - o| - r_i - rho_o, with
   rho_o the obstacle's footprint radius (a box's circumscribed circle: conservative); None without
   obstacles.

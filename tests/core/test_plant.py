@@ -55,16 +55,16 @@ def test_state_arrays_are_the_robots_sensors():
     assert torques[0, :2] == pytest.approx(plant.delivered_torques(0)) and np.isnan(torques[0, 2:]).all()
 
 
-def test_chassis_contacts_count_robot_pairs_and_obstacles():
-    plant = _plant()
-    assert plant.chassis_contacts() == (0, 0)
-    _move(plant, 2, 0.08, 0.0)  # chassis of r = 0.05 m, 80 mm apart
-    robots, obstacles = plant.chassis_contacts()
-    assert robots >= 1 and obstacles == 0
+def test_chassis_contacts_are_the_touching_pairs_with_their_depth():
+    plant = _plant()  # bodies: robots a, b, c (0, 1, 2), then the post (3)
+    assert plant.chassis_contacts().shape == (0, 3)
+    _move(plant, 2, 0.08, 0.0)  # chassis of r = 0.05 m, 80 mm apart: 20 mm deep
+    touching = plant.chassis_contacts()
+    assert touching[:, :2].tolist() == [[0, 2]] and touching[0, 2] == pytest.approx(0.02, abs=1e-3)
     _move(plant, 2, -0.5, -0.5)
-    _move(plant, 1, 1.5, 0.3)  # the omni chassis (r = 0.25 m) against the post
-    robots, obstacles = plant.chassis_contacts()
-    assert robots == 0 and obstacles >= 1
+    _move(plant, 1, 1.5, 0.3)  # the omni chassis (r = 0.25 m) against the post (r = 0.1 m): 50 mm deep
+    touching = plant.chassis_contacts()
+    assert touching[:, :2].tolist() == [[1, 3]] and touching[0, 2] == pytest.approx(0.05, abs=1e-3)
 
 
 @pytest.mark.parametrize("fault", ["nan", "warning", "tipped", "arena"])
