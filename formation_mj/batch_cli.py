@@ -56,7 +56,7 @@ def _jobs(value: int | None) -> int:
 
 
 def _finish(plan: Plan, result: BatchResult, out: Path, fail_on_collision: bool) -> int:
-    from formation_mj.cli import collision_fails
+    from formation_mj.safety import collision_fails
 
     n = len(result.specs)
     ok = sum(r["row"]["status"] == "ok" for r in result.records)

@@ -69,17 +69,12 @@ def cmd_run(args: argparse.Namespace) -> int:
     if not res.ok:
         print(f"run failed: {res.reason}", file=sys.stderr)
         return EXIT_RUN_FAILED
+    from formation_mj.safety import collision_fails
+
     if collision_fails(res.metrics, args.fail_on_collision or sc.fail_on_collision):
         print("robots touched (--fail-on-collision)", file=sys.stderr)
         return EXIT_COLLISION
     return 0
-
-
-def collision_fails(metrics: dict, fail_on_collision: bool) -> bool:
-    """Exit 4? Only when asked, for a completed run whose robots touched, and never for a contact
-    the scenario declares expected (`[safety] expected_contact`: the contact is its finding)."""
-    return bool(fail_on_collision and metrics.get("status") == "ok" and metrics.get("collision")
-                and not metrics.get("expected_contact"))
 
 
 def _progress_bar(total: float, quiet: bool):

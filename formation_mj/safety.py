@@ -91,11 +91,8 @@ def annotate(arrays: dict[str, np.ndarray], bodies: Bodies, *, footprint_contact
     `footprint_contacts` (the nominal plant) also the contacts: overlaps of footprints."""
     pairs = bodies.pairs()
     clear = clearances(arrays["pose"], bodies)
-    with np.errstate(invalid="ignore"):
-        arrays["min_clearance_m"] = (np.nanmin(np.where(np.isnan(clear), np.inf, clear), axis=1)
-                                     if pairs.size else np.full(len(arrays["t"]), np.nan))
-    if pairs.size:
-        arrays["min_clearance_m"][~np.isfinite(arrays["min_clearance_m"])] = np.nan
+    nearest = np.where(np.isnan(clear), np.inf, clear).min(axis=1, initial=np.inf)  # NaN poses: no value
+    arrays["min_clearance_m"] = np.where(np.isfinite(nearest), nearest, np.nan)
     arrays["contact_bodies"] = np.array(bodies.names)
     arrays["contact_kinds"] = np.array(bodies.kinds)
     if not footprint_contacts:
@@ -154,3 +151,11 @@ def contact_line(metrics: Mapping[str, Any]) -> str | None:
     expected = metrics.get("expected_contact")
     tail = f" [expected: {expected}]" if expected else ""
     return "COLLISION: " + "; ".join(parts) + tail
+
+
+def collision_fails(metrics: Mapping[str, Any], fail_on_collision: bool) -> bool:
+    """Exit 4 for this run (or results row)? Only when asked, for a completed run whose robots
+    touched, and never for a contact the scenario declares expected (`[safety] expected_contact`:
+    the contact is the scenario's point; the flag is still recorded)."""
+    return bool(fail_on_collision and metrics.get("status") == "ok" and metrics.get("collision")
+                and not metrics.get("expected_contact"))

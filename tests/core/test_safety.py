@@ -159,8 +159,8 @@ def test_meet_run_reports_the_contact_and_exits_4_with_the_flag(meet, plant, cap
     rr = m["contacts"]["robot_robot"]
     assert [(p["a"], p["b"]) for p in rr["pairs"]] == [("leader", "f1")]
     assert 1.0 < rr["first_t_s"] < 2.5 and rr["last_t_s"] == pytest.approx(3.0)
-    if plant == "nominal":  # the footprints overlap as deep as the slot puts them
-        assert rr["max_penetration_m"] == pytest.approx(OVERLAP_M, abs=5e-4)
+    if plant == "nominal":  # the footprints overlap as deep as the slot puts them (still settling at 3 s)
+        assert rr["max_penetration_m"] == pytest.approx(OVERLAP_M, abs=1e-3)
     else:  # MuJoCo's contact holds the chassis apart: shallow penetration, the follower pushes
         assert 0 < rr["max_penetration_m"] < 2e-3
     tr = np.load(out / "trajectory.npz")
