@@ -81,7 +81,7 @@ def test_one_row_per_run_with_every_metric(batch):
     assert [(r["scenario"], r["follower_controller"]) for r in rows] == [
         (Path(s).stem, law) for s in SCENARIOS for law in LAWS]  # matrix order, not completion order
     header = list(rows[0])
-    assert not any("wall" in h or "real_time" in h for h in header)
+    assert not any("wall_time" in h or "total_wall" in h or "real_time" in h for h in header)  # contacts.robot_wall.* is a metric
     for r in rows:
         metrics = json.loads((batch["out"] / "runs" / r["run_id"] / "metrics.json").read_text())
         flat = flatten_metrics(metrics)
