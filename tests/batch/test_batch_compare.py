@@ -97,8 +97,10 @@ def test_one_row_per_run_with_every_metric(batch):
                          "command1_sign_changes_per_s", "wheel0_saturation_fraction"):
                 assert r[f"{robot}.{name}"] != "", (r["run_id"], robot, name)
         undefined = [k for k, v in flat.items() if v is None]
-        # in 0.3 s nobody settles, and the shipped scenarios have no obstacles: nothing else may be missing
-        assert all(k.endswith(("settling_time_s", "min_obstacle_clearance_m")) for k in undefined), undefined
+        # in 0.3 s nobody settles, the shipped scenarios have no obstacles, and nothing touches (no
+        # penetration depth, no expected contact): nothing else may be missing
+        assert all(k.endswith(("settling_time_s", "min_obstacle_clearance_m", "max_penetration_m", "expected_contact"))
+                   for k in undefined), undefined
         assert float(r["formation.min_interrobot_distance_m"]) > 0.0  # the shipped starts leave gaps
         assert r["formation.robot_contacts"] == "0"
 
