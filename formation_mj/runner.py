@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 import subprocess
 import time
 from collections.abc import Callable
@@ -29,6 +28,7 @@ from formation_mj.scene.builder import ArenaSpec, compile_scene, compose
 from formation_mj.sim.loop import Loop, Robot
 from formation_mj.sim.mujoco_plant import MujocoPlant
 from formation_mj.sim.nominal import NominalPlant
+from formation_mj.sim.start import jittered_poses, start_problem
 
 
 @dataclass
@@ -62,8 +62,7 @@ def as_scenario(scenario: Scenario | str | Path) -> Scenario:
     return scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
 
 
-def prepare(scenario: Scenario) -> Prepared:
-    """Compose and compile the scene, read nominal parameters, check the start is feasible."""
+def _compile(scenario: Scenario) -> tuple[Any, mujoco.MjModel]:
     try:
         root = compose(
             scenario.robots,
@@ -71,9 +70,17 @@ def prepare(scenario: Scenario) -> Prepared:
             ArenaSpec(half_size=scenario.arena_half_size, walls=scenario.walls, timestep=scenario.timestep),
             scenario.options.floor_patches,
         )
-        model = compile_scene(root)
+        return root, compile_scene(root)
     except (ValueError, KeyError) as exc:
         raise ScenarioError(f"the scene does not compile: {exc}", "robots", scenario.source) from None
+
+
+def prepare(scenario: Scenario) -> Prepared:
+    """Compose and compile the scene, read nominal parameters, check the start is feasible.
+
+    With `[start_jitter]` the returned `Prepared.scenario` carries the jittered start poses (the
+    scene is composed again at them); the leader's reference still starts at the printed pose."""
+    root, model = _compile(scenario)
     params = [read_params(model, f"{r.name}/", r.robot_type) for r in scenario.robots]
     _check_start(scenario, params)
     leader = scenario.leader
@@ -84,28 +91,17 @@ def prepare(scenario: Scenario) -> Prepared:
             reference = build_reference(scenario.reference, path="reference", start_pose=start, duration=scenario.duration)
         except ScenarioError as exc:
             raise exc.with_file(scenario.source) from None
+    if scenario.options.start_jitter is not None:
+        poses = jittered_poses(scenario, [p.body_radius for p in params])
+        scenario = replace(scenario, robots=tuple(replace(r, pose=p) for r, p in zip(scenario.robots, poses, strict=True)))
+        root, model = _compile(scenario)
     return Prepared(scenario, root, model, params, reference)
 
 
 def _check_start(scenario: Scenario, params: list[RobotParams]) -> None:
-    robots = scenario.robots
-    for i, (ri, pi) in enumerate(zip(robots, params, strict=True)):
-        x, y = ri.pose[:2]
-        hx, hy = scenario.arena_half_size
-        if abs(x) + pi.body_radius > hx or abs(y) + pi.body_radius > hy:
-            raise ScenarioError(f"robot {ri.name!r} starts outside the arena (half size {hx} x {hy} m)",
-                                f"robots[{i}].pose", scenario.source)
-        for j in range(i):
-            rj, pj = robots[j], params[j]
-            gap = math.hypot(x - rj.pose[0], y - rj.pose[1]) - pi.body_radius - pj.body_radius
-            if gap < 0:
-                raise ScenarioError(f"robot {ri.name!r} starts inside robot {rj.name!r} (overlap {-gap * 1000:.1f} mm)",
-                                    f"robots[{i}].pose", scenario.source)
-        for o in scenario.obstacles:
-            gap = math.hypot(x - o.pos[0], y - o.pos[1]) - pi.body_radius - o.footprint_radius
-            if gap < 0:
-                raise ScenarioError(f"robot {ri.name!r} starts inside obstacle {o.name!r}", f"robots[{i}].pose",
-                                    scenario.source)
+    problem = start_problem(scenario, [r.pose for r in scenario.robots], [p.body_radius for p in params])
+    if problem is not None:
+        raise ScenarioError(problem[1], f"robots[{problem[0]}].pose", scenario.source)
 
 
 def build_robots(scenario: Scenario, params: list[RobotParams]) -> list[Robot]:
@@ -180,7 +176,7 @@ def run(
         plant_obj: MujocoPlant | NominalPlant = MujocoPlant(prep.model, prep.params)
         plant_obj.set_velocities([r.velocity for r in sc.robots])
     else:
-        plant_obj = NominalPlant(prep.params, np.array([r.pose for r in sc.robots]), timestep=sc.timestep,
+        plant_obj = NominalPlant(prep.params, np.array([r.pose for r in prep.scenario.robots]), timestep=sc.timestep,
                                  velocities=np.array([r.velocity for r in sc.robots]))
     loop = Loop(sc, robots, plant_obj, prep.reference.sample if prep.reference else None,
                 obstacles_for_laws(sc), progress=progress, batch=batch)

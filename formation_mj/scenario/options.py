@@ -135,6 +135,22 @@ class LeaderFailure:
 
 
 @dataclass(frozen=True)
+class StartJitter:
+    """Monte Carlo variation of the start poses, drawn once per run from the run's seed.
+
+    Each selected robot's x and y move by independent draws of `position` [m] and its heading by
+    `heading` [rad]: uniform in [-x, +x], or normal with standard deviation x. A draw that makes
+    robots overlap (or leave the arena, or enter an obstacle) is redrawn, at most `attempts` times.
+    """
+
+    position: float = 0.0
+    heading: float = 0.0
+    distribution: str = "uniform"  # "uniform" | "normal"
+    robots: tuple[str, ...] = (ALL,)
+    attempts: int = 100
+
+
+@dataclass(frozen=True)
 class Options:
     uncertainty: Uncertainty | None = None
     disturbances: tuple[Disturbance, ...] = ()
@@ -144,11 +160,12 @@ class Options:
     communication: Communication | None = None
     faults: tuple[MotorFault, ...] = ()
     leader_failure: LeaderFailure | None = None
+    start_jitter: StartJitter | None = None
 
     @property
     def any(self) -> bool:
         return any((self.uncertainty, self.disturbances, self.wheel_loss, self.floor_patches, self.sensors, self.communication,
-                    self.faults, self.leader_failure))
+                    self.faults, self.leader_failure, self.start_jitter))
 
 
 def _robots(table: Mapping[str, Any], path: str, names: Sequence[str], default: str = ALL) -> tuple[str, ...]:
@@ -181,9 +198,18 @@ def _fraction(table: Mapping[str, Any], key: str, path: str) -> float:
     return x
 
 
+def _spread_angle(table: Mapping[str, Any], path: str) -> float:
+    """A non-negative angle spread given as `heading_rad` or `heading_deg` (not both), in radians."""
+    if "heading_rad" in table and "heading_deg" in table:
+        raise ScenarioError("give either heading_rad or heading_deg, not both", join(path, "heading_deg"))
+    if "heading_deg" in table:
+        return math.radians(get_float(table, "heading_deg", path, non_negative=True))
+    return get_float(table, "heading_rad", path, 0.0, non_negative=True)
+
+
 def parse_options(raw: Mapping[str, Any], names: Sequence[str], n_wheels: Mapping[str, int] | None = None) -> Options:
     """Validate the option tables (`uncertainty`, `disturbances`, `sensors`, `communication`,
-    `faults`, `leader_failure`)."""
+    `faults`, `leader_failure`, `start_jitter`)."""
     out: dict[str, Any] = {}
     if "uncertainty" in raw:
         p = "uncertainty"
@@ -289,5 +315,16 @@ def parse_options(raw: Mapping[str, Any], names: Sequence[str], n_wheels: Mappin
             mode=get_str(t, "mode", p, "silent", choices=("silent", "stop")),
             fallback=get_str(t, "fallback", p, "extrapolate", choices=("extrapolate", "hold")),
             timeout=get_float(t, "timeout_s", p, 0.1, positive=True),
+        )
+    if "start_jitter" in raw:
+        p = "start_jitter"
+        t = require_table(raw[p], p)
+        check_keys(t, ["position_m", "heading_rad", "heading_deg", "distribution", "robots", "attempts"], p)
+        out["start_jitter"] = StartJitter(
+            position=get_float(t, "position_m", p, 0.0, non_negative=True),
+            heading=_spread_angle(t, p),
+            distribution=get_str(t, "distribution", p, "uniform", choices=("uniform", "normal")),
+            robots=_robots(t, p, names),
+            attempts=get_int(t, "attempts", p, 100, minimum=1),
         )
     return Options(**out)

@@ -139,7 +139,7 @@ class Scenario:
         return replace(self, **changes)
 
 
-OPTION_KEYS = ["uncertainty", "disturbances", "sensors", "communication", "faults", "leader_failure"]
+OPTION_KEYS = ["uncertainty", "disturbances", "sensors", "communication", "faults", "leader_failure", "start_jitter"]
 TOP_KEYS = [
     "name", "description", "seed", "duration_s", "timestep_s", "control_period_s", "metrics_from_s", "plant",
     "arena", "reference", "robots", "controllers", "formation_changes", "obstacles", *OPTION_KEYS,
