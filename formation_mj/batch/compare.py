@@ -3,6 +3,7 @@ results folder (results.csv, timings.csv, results.md, figures, report.md)."""
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
@@ -16,6 +17,9 @@ def run_plan(plan: Plan, out: str | Path, *, title: str, engine: str = "local", 
              scheduler: str | None = None, force: bool = False, progress: bool | None = None,
              echo: Callable[[str], None] = print) -> BatchResult:
     """Run a planned batch (resuming what `out` already holds) and write its reports."""
+    for file in plan.seedless:
+        print(f"warning: {file}: its seeds cannot change anything (no start jitter, sensor noise, parameter "
+              "uncertainty or radio jitter/loss): every seed repeats the same run", file=sys.stderr)
     with make_engine(engine, jobs, scheduler) as eng:
         result = run_batch(plan.specs, out, eng, provenance=plan.provenance, force=force, progress=progress, echo=echo)
     write_reports(plan, result, out, title)

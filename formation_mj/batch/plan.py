@@ -26,6 +26,12 @@ class Plan:
     provenance: dict[str, str]
     varies_controllers: bool = False
     params: list[str] = field(default_factory=list)
+    seedless: list[str] = field(default_factory=list)  # scenario files whose seeds change nothing
+
+
+def seeds_change_nothing(sc: Scenario, plant: str) -> bool:
+    """True when a scenario has no random element on `plant`: all its seeds give one trajectory."""
+    return not sc.options.random_elements(plant)
 
 
 def parse_controllers(values: Sequence[str] | None) -> dict[str, list[str]]:
@@ -86,6 +92,7 @@ def plan_runs(files: Sequence[str], *, controllers: Mapping[str, Sequence[str]] 
     scenarios: list[Scenario] = []
     prov: dict[str, str] = {}
     code: tuple[tuple[str, str], ...] = ()
+    seedless: list[str] = []
     for file in files:
         text = load_scenario(file).text  # the loader's own messages for unreadable files
         for combo in itertools.product(*choices):
@@ -99,6 +106,8 @@ def plan_runs(files: Sequence[str], *, controllers: Mapping[str, Sequence[str]] 
                     prov = provenance(sc)
                     code = code_version(prov, plugin_paths)
                 leader, follower = laws_of(sc)
+                if seeds > 1 and seeds_change_nothing(sc, plant or sc.plant) and str(file) not in seedless:
+                    seedless.append(str(file))
                 for i in range(seeds):
                     spec = RunSpec(
                         index=len(specs), scenario_file=str(file), scenario_text=text, controllers=laws,
@@ -114,4 +123,5 @@ def plan_runs(files: Sequence[str], *, controllers: Mapping[str, Sequence[str]] 
     if len(set(ids)) != len(ids):
         dup = next(i for i in ids if ids.count(i) > 1)
         raise ScenarioError(f"the batch names two runs {dup!r}: give each scenario file once", "SCENARIO")
-    return Plan(specs, scenarios, prov, varies_controllers=any(len(v) > 1 for v in controllers.values()), params=keys)
+    return Plan(specs, scenarios, prov, varies_controllers=any(len(v) > 1 for v in controllers.values()), params=keys,
+                seedless=seedless)

@@ -18,6 +18,7 @@ from formation_mj.batch.plan import Plan
 from formation_mj.batch.results import HEAD, PARAM_PREFIX, TAIL, ResultStore, cell
 from formation_mj.batch.specs import RunSpec
 from formation_mj.record.files import atomic_write_text, read_npz
+from formation_mj.stats import t_interval
 
 NOT_STATS = {"status", "reason"}
 
@@ -70,16 +71,65 @@ def _metric_keys(rows: Sequence[Mapping[str, Any]]) -> list[str]:
     return list(dict.fromkeys(k for r in rows for k in r if k not in skip and not k.startswith(PARAM_PREFIX)))
 
 
-def results_markdown(groups: Sequence[Group], title: str) -> str:
-    """One table per scenario: a row per metric, a column per variant, mean ± std over ok seeds."""
-    lines = [f"# {title}", "",
+# The headline quantities of a run, each the worst robot's value: (label, metric suffix, pick).
+HEADLINE = (
+    ("worst follower position error RMS [m]", ".position_error_rms_m", max),
+    ("worst follower position error final [m]", ".position_error_final_m", max),
+    ("leader tracking error RMS [m]", ".tracking_error_rms_m", max),
+    ("max motor saturation fraction", ".motor_saturation_fraction", max),
+    ("max input saturation fraction", ".input_saturation_fraction", max),
+)
+
+
+def _headline_value(row: Mapping[str, Any], suffix: str, pick: Any) -> float | None:
+    values = [v for k, v in row.items() if k.endswith(suffix) and isinstance(v, int | float)
+              and not isinstance(v, bool) and math.isfinite(v)]
+    return float(pick(values)) if values else None
+
+
+def _interval_cells(values: Sequence[float]) -> str:
+    mean, sd, lo, hi = t_interval(values)
+    sd_text = f"{sd:.3g}" if math.isfinite(sd) else "–"
+    ci = f"[{lo:.4g}, {hi:.4g}]" if math.isfinite(lo) else "– (fewer than 3 seeds)"
+    return f"{len(values)} | {mean:.4g} | {sd_text} | {ci}"
+
+
+def headline_markdown(groups: Sequence[Group]) -> list[str]:
+    """Per variant: mean, sd and 95 % t interval over its ok seeds of the main errors and saturation
+    fractions (worst robot of each run), and the share of runs in which robots touched."""
+    lines = ["## Headline", "",
+             "Per variant, over its runs with status ok: n, mean, sample sd and the 95 % Student t interval of "
+             "the mean (none below 3 seeds). Each run contributes its worst robot's value.", "",
+             "| scenario | variant | quantity | n | mean | sd | 95 % interval |", "|---|---|---|---|---|---|---|"]
+    for g in groups:
+        rows = [r for r in g.rows if r["status"] == "ok"]
+        label = g.label.replace("|", "\\|")
+        for name, suffix, pick in HEADLINE:
+            values = [v for v in (_headline_value(r, suffix, pick) for r in rows) if v is not None]
+            if values:
+                lines.append(f"| {g.scenario} | {label} | {name} | {_interval_cells(values)} |")
+        touched = sum(bool(r.get("collision", False)) for r in rows)  # a row without the key: no contact
+        share = f"{touched / len(rows):.0%}" if rows else "–"
+        lines.append(f"| {g.scenario} | {label} | runs with collision | {len(rows)} | {share} ({touched}/{len(rows)}) "
+                     "| | |")
+    return [*lines, ""]
+
+
+def results_markdown(groups: Sequence[Group], title: str, seedless: Sequence[str] = ()) -> str:
+    """The headline table, then one table per scenario: a row per metric, a column per variant,
+    mean ± std over ok seeds."""
+    lines = [f"# {title}", "", *headline_markdown(groups), "## All metrics", "",
              "Cells: mean ± sample standard deviation over the seeds' runs with status ok (one value: a single "
              "run; –: undefined, see docs/batch.md). Units are in the metric names.", ""]
     by_file: dict[str, list[Group]] = {}
     for g in groups:
         by_file.setdefault(g.scenario_file, []).append(g)
     for file, gs in by_file.items():
-        lines += [f"## {gs[0].scenario} (`{file}`)", ""]
+        lines += [f"### {gs[0].scenario} (`{file}`)", ""]
+        if file in seedless:
+            lines += [f"**The seeds of this scenario cannot change anything** (no start jitter, sensor noise, "
+                      f"parameter uncertainty or radio jitter/loss): its {len(gs[0].specs)} seeds per variant are "
+                      "repeats of one run, and their spread is zero by construction, not a measured spread.", ""]
         lines.append("| metric | " + " | ".join(g.label.replace("|", "\\|") for g in gs) + " |")
         lines.append("|---|" + "---|" * len(gs))
         lines.append("| runs ok | " + " | ".join(f"{sum(r['status'] == 'ok' for r in g.rows)}/{len(g.specs)}"
@@ -90,7 +140,7 @@ def results_markdown(groups: Sequence[Group], title: str) -> str:
         lines.append("")
     failed = [(g, r) for g in groups for r in g.rows if r["status"] != "ok"]
     if failed:
-        lines += ["## Failed runs", ""]
+        lines += ["### Failed runs", ""]
         lines += [f"- `{r['run_id']}`: {r['reason']}" for _, r in failed]
         lines.append("")
     return "\n".join(lines)
@@ -135,7 +185,7 @@ def report_markdown(plan: Plan, result: BatchResult, groups: Sequence[Group], wr
              f"formation_mj {prov.get('formation_mj', '?')}, git {prov.get('git', '?')}, "
              f"MuJoCo {prov.get('mujoco', '?')}.", "",
              "- [results.csv](results.csv): one row per run, every metric (docs/batch.md defines them)",
-             "- [results.md](results.md): mean ± std over seeds",
+             "- [results.md](results.md): headline table (mean, sd, 95 % interval), then mean ± std of every metric",
              "- [timings.csv](timings.csv): wall time and real-time factor per run",
              "- `runs/<run_id>/`: metrics.json and trajectory.npz of each run", ""]
     by_file: dict[str, list[Group]] = {}
@@ -160,7 +210,7 @@ def write_reports(plan: Plan, result: BatchResult, out: str | Path, title: str) 
     """results.md, the figures and report.md; returns the paths written."""
     out = Path(out)
     groups = group_runs(plan, result)
-    paths = [atomic_write_text(out / "results.md", results_markdown(groups, f"{title}: results"))]
+    paths = [atomic_write_text(out / "results.md", results_markdown(groups, f"{title}: results", plan.seedless))]
     written = write_figures(plan, groups, out)
     paths += [p for ps in written.values() for p in ps]
     paths.append(atomic_write_text(out / "report.md", report_markdown(plan, result, groups, written, out, title)))

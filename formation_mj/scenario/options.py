@@ -167,6 +167,24 @@ class Options:
         return any((self.uncertainty, self.disturbances, self.wheel_loss, self.floor_patches, self.sensors, self.communication,
                     self.faults, self.leader_failure, self.start_jitter))
 
+    def random_elements(self, plant: str) -> list[str]:
+        """The options that draw random numbers on `plant`; empty: every seed gives the same run."""
+        out = []
+        u = self.uncertainty
+        if plant == "mujoco" and u is not None and any(
+                getattr(u, k) > 0 and k not in u.fixed for k in ("mass", "inertia", "friction", "motor_k", "motor_r")):
+            out.append("uncertainty")  # the nominal plant keeps the nominal parameters
+        s = self.sensors
+        if s is not None and max(s.position, s.heading, s.velocity, s.yaw_rate) > 0:
+            out.append("sensor noise")
+        c = self.communication
+        if c is not None and (c.jitter > 0 or c.loss > 0):
+            out.append("radio jitter or loss")
+        j = self.start_jitter
+        if j is not None and max(j.position, j.heading) > 0:
+            out.append("start jitter")
+        return out
+
 
 def _robots(table: Mapping[str, Any], path: str, names: Sequence[str], default: str = ALL) -> tuple[str, ...]:
     value = table.get("robots", default)
