@@ -1,0 +1,337 @@
+"""The paper-claims audit: does each seed's checkable claim hold on the nominal plant and in MuJoCo?
+
+`scenarios/claims.toml` lists the claims (`audit/claims.py`): each names a scenario, the laws, a
+measure of the run (`audit/measures.py`), the robots it covers, a test with its threshold, where
+threshold and window come from, how many seeds it runs and what varies between them, and the
+verdict last measured on each plant for the full-length runs (`expected`) and the shortened CI
+runs (`expected_quick`). `formation-mj audit` runs every claim over its seeds, decides at
+alpha = 0.05 (`audit/verdicts.py`), and writes `audit.md`; it exits 1 when a verdict differs from
+its expectation. A claim that fails under physics is a finding, not a bug. docs/audit.md explains
+the rules and records every verdict change.
+"""
+
+from __future__ import annotations
+
+import sys
+import tomllib
+from collections import Counter
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from formation_mj.audit.claims import PLANTS, Claim, Source, load_claims, merge_tables
+from formation_mj.audit.measures import MEASURES, NotApplicable
+from formation_mj.audit.verdicts import (
+    FAILS,
+    HOLDS,
+    NOT_APPLICABLE,
+    decide,
+    nearest_flips,
+    threshold_candidates,
+)
+from formation_mj.record.files import atomic_write_text
+from formation_mj.scenario.errors import ScenarioError
+from formation_mj.scenario.options import select
+
+__all__ = ["MEASURES", "PLANTS", "Claim", "Source", "Verdict", "evaluate", "load_claims", "report", "run_audit"]
+
+SCENARIO_DIR = Path(__file__).resolve().parents[2] / "scenarios"
+
+
+@dataclass
+class Run:
+    """What a claim needs of one run."""
+
+    ok: bool
+    reason: str
+    trajectory: Mapping[str, np.ndarray]
+    metrics: Mapping[str, Any]
+
+
+class Runner:
+    """Runs each (scenario, laws, plant, duration, variation, seed) once, however many claims use it."""
+
+    def __init__(self, quick: bool, progress: Callable[[str], None] | None = None):
+        self.quick, self.cache, self.progress = quick, {}, progress
+
+    def scenario(self, claim: Claim, laws: Mapping[str, str], seed_offset: int):
+        """The claim's scenario with its variation tables merged in and the seed moved on."""
+        from formation_mj.scenario.schema import parse_scenario, set_controllers
+
+        path = SCENARIO_DIR / claim.scenario
+        text = path.read_text()
+        data = merge_tables(tomllib.loads(text), claim.vary)
+        set_controllers(data, dict(laws))
+        data["seed"] = int(data.get("seed", 0)) + seed_offset
+        try:
+            return parse_scenario(data, name=path.stem, source=str(path), text=text)
+        except ScenarioError as exc:
+            raise ScenarioError(f"{claim.id}: {exc.message} (with the claim's `vary`)", exc.key, str(path)) from None
+
+    def __call__(self, claim: Claim, laws: Mapping[str, str], plant: str, seed_offset: int) -> Run:
+        from formation_mj.runner import run
+
+        duration = claim.quick_duration if self.quick else None
+        key = (claim.scenario, tuple(sorted(laws.items())), plant, duration, repr(sorted(claim.vary.items())),
+               seed_offset)
+        if key not in self.cache:
+            if self.progress:
+                self.progress(f"{claim.scenario} {dict(laws)} {plant} seed+{seed_offset}"
+                              + (f" {duration:g} s" if duration else ""))
+            res = run(self.scenario(claim, laws, seed_offset), plant=plant, duration=duration)
+            self.cache[key] = Run(res.ok, res.reason, res.trajectory, res.metrics)
+        return self.cache[key]
+
+
+@dataclass
+class Verdict:
+    claim: Claim
+    plant: str
+    verdict: str
+    expected: str | None
+    detail: str = ""
+    means: list[float] = field(default_factory=list)  # per law set: mean over seeds of the worst robot's value
+    worst: str = ""  # the robot most often worst, for the claimed law
+    contacts: str = "-"
+    flips: list[str] = field(default_factory=list)
+    reason: str = ""
+
+    @property
+    def matches(self) -> bool:
+        return self.expected is None or self.expected == self.verdict
+
+
+def robots_of(claim: Claim, run: Run) -> list[str]:
+    """The robots a claim's selector covers in this run."""
+    names = [str(n) for n in run.trajectory["robot_names"]]
+    roles = [run.metrics["robots"][n]["role"] for n in names]
+    return [names[i] for i in select(claim.robots, names, roles)]
+
+
+def _worst(test: str, values: Sequence[float]) -> int:
+    """Index of the worst robot's value for the test (nan first: it fails)."""
+    x = np.asarray(values, float)
+    if np.any(np.isnan(x)):
+        return int(np.argmax(np.isnan(x)))
+    if test == "above":
+        return int(np.argmin(x))
+    if test == "within":
+        return int(np.argmax(np.abs(x - 1.0)))
+    return int(np.argmax(x))  # below, less_than: lower is better
+
+
+def seed_values(claim: Claim, runs: Sequence[Run], args: Mapping[str, Any]) -> tuple[list[float], list[str]]:
+    """Per seed: the worst covered robot's value and its name (nan for a failed run).
+
+    Raises:
+        NotApplicable: the plant of these runs cannot produce the measure.
+    """
+    fn = MEASURES[claim.measure].fn
+    values, worst = [], []
+    for run in runs:
+        if not run.ok:
+            values.append(float("nan"))
+            worst.append("")
+            continue
+        robots = robots_of(claim, run)
+        per_robot = [float(fn(run.trajectory, run.metrics, r, **args)) for r in robots]
+        k = _worst(claim.test, per_robot)
+        values.append(per_robot[k])
+        worst.append(robots[k])
+    return values, worst
+
+
+@dataclass(frozen=True)
+class Contacts:
+    touched: int  # seeds with any contact in the window
+    seeds: int
+    robot_steps: int
+    obstacle_steps: int
+    first_t: float | None
+
+    def __str__(self) -> str:
+        if not self.touched:
+            return f"none (0/{self.seeds})"
+        return (f"{self.touched}/{self.seeds} seeds: robot-robot {self.robot_steps}, obstacle {self.obstacle_steps} "
+                f"steps, from {self.first_t:.2f} s")
+
+
+def contacts_in_window(runs: Sequence[Run], start: float) -> Contacts:
+    """Chassis contacts at control instants t >= start, over the seeds' runs (per-sample counts of
+    touching pairs, `robot_contacts` and `obstacle_contacts`, on both plants)."""
+    touched = robot = obstacle = 0
+    first: float | None = None
+    for run in runs:
+        traj = run.trajectory
+        if "t" not in traj:
+            continue
+        w = traj["t"] >= start
+        rc = np.asarray(traj.get("robot_contacts", np.zeros(len(w))))[w] > 0
+        oc = np.asarray(traj.get("obstacle_contacts", np.zeros(len(w))))[w] > 0
+        robot, obstacle = robot + int(rc.sum()), obstacle + int(oc.sum())
+        if rc.any() or oc.any():
+            touched += 1
+            t0 = float(traj["t"][w][np.argmax(rc | oc)])
+            first = t0 if first is None else min(first, t0)
+    return Contacts(touched, len(runs), robot, obstacle, first)
+
+
+def check_seeds_vary(claim: Claim, per_law_runs: Sequence[Sequence[Run]]) -> None:
+    """A comparison over seeds that all give the same trajectory would report a zero-width
+    interval; that is a claims-file error.
+
+    Raises:
+        ScenarioError: some law's seeds give bit-identical trajectories.
+    """
+    for laws, runs in zip((claim.controllers, *claim.against), per_law_runs, strict=True):
+        poses = [r.trajectory["pose"] for r in runs if r.ok]
+        if len(poses) > 1 and all(np.array_equal(poses[0], p, equal_nan=True) for p in poses[1:]):
+            raise ScenarioError(
+                f"{claim.id}: the {len(poses)} seeds of {dict(laws) or 'the scenario laws'} give identical trajectories; "
+                "expected a random element in `vary` (start_jitter, sensors, ...)", f"claims[{claim.index}].vary")
+
+
+def _window_start(claim: Claim, args: Mapping[str, Any]) -> float:
+    name = MEASURES[claim.measure].window
+    return float(args.get(name, 0.0)) if name else 0.0
+
+
+def _verdict(claim: Claim, per_law: Sequence[Sequence[float]], threshold: float, contacts: Contacts) -> tuple[str, str]:
+    d = decide(claim.test, threshold, per_law, paired=claim.paired, method=claim.method)
+    if d.verdict == HOLDS and contacts.touched:
+        return FAILS, f"{d.detail}; would hold, but robots touched in the window ({contacts})"
+    return d.verdict, d.detail
+
+
+def _flips(claim: Claim, per_law_runs: Sequence[Sequence[Run]], per_law: Sequence[Sequence[float]],
+           contacts: Contacts) -> list[str]:
+    """For each project threshold or window: the nearest values at which the verdict changes."""
+    out = []
+    if claim.source.kind == "project":
+        found = nearest_flips(lambda x: _verdict(claim, per_law, x, contacts)[0], claim.threshold,
+                              threshold_candidates(claim.threshold))
+        out.append("threshold " + ("; ".join(f"{x:.4g} -> {v}" for x, v in found) or "no flip within x1000"))
+    name = MEASURES[claim.measure].window
+    if claim.window.kind == "project" and name:
+        runs0 = [r for r in per_law_runs[0] if r.ok]
+        end = min(float(r.trajectory["t"][-1]) for r in runs0) if runs0 else 0.0
+
+        def at(start: float) -> str:
+            args = {**claim.args, name: start}
+            values = [seed_values(claim, runs, args)[0] for runs in per_law_runs]
+            return _verdict(claim, values, claim.threshold, contacts_in_window(per_law_runs[0], start))[0]
+
+        found = nearest_flips(at, float(claim.args.get(name, 0.0)), list(np.linspace(0.0, 0.9 * end, 19)), refine=8)
+        out.append(f"window `{name}` " + ("; ".join(f"{x:.3g} s -> {v}" for x, v in found) or "no flip in the run"))
+    return out
+
+
+def evaluate_one(claim: Claim, plant: str, runner: Runner, quick: bool) -> Verdict:
+    """Run one claim on one plant over its seeds and decide."""
+    expected = (claim.expected_quick if quick else claim.expected).get(plant)
+    n = claim.quick_seeds if quick else claim.seeds
+    law_sets = (claim.controllers, *claim.against)
+    per_law_runs = [[runner(claim, laws, plant, k) for k in range(n)] for laws in law_sets]
+    failed = next((f"run with {dict(laws)} failed: {r.reason}" for laws, runs in zip(law_sets, per_law_runs, strict=True)
+                   for r in runs if not r.ok), "")
+    contacts = contacts_in_window(per_law_runs[0], _window_start(claim, claim.args))
+    try:
+        evaluated = [seed_values(claim, runs, claim.args) for runs in per_law_runs]
+    except NotApplicable as exc:
+        return Verdict(claim, plant, NOT_APPLICABLE, expected, str(exc), contacts=str(contacts))
+    if claim.test == "less_than":
+        check_seeds_vary(claim, per_law_runs)
+    per_law = [v for v, _ in evaluated]
+    verdict, detail = _verdict(claim, per_law, claim.threshold, contacts)
+    worst = Counter(w for w in evaluated[0][1] if w).most_common(1)
+    return Verdict(claim, plant, verdict, expected, detail, means=[float(np.mean(v)) for v in per_law],
+                   worst=worst[0][0] if worst else "", contacts=str(contacts),
+                   flips=_flips(claim, per_law_runs, per_law, contacts), reason=failed)
+
+
+def evaluate(claims: list[Claim], *, quick: bool, plants: tuple[str, ...] = PLANTS,
+             progress: Callable[[str], None] | None = None) -> list[Verdict]:
+    runner = Runner(quick, progress)
+    out = []
+    for i, claim in enumerate(claims):
+        for plant in plants:
+            out.append(evaluate_one(claim, plant, runner, quick))
+        if all(c.scenario != claim.scenario for c in claims[i + 1:]):
+            runner.cache.clear()  # no later claim reuses these runs: free their trajectories
+    return out
+
+
+def _fmt(values: Sequence[float]) -> str:
+    return " vs ".join(f"{v:.4g}" for v in values) or "-"
+
+
+def _test_text(c: Claim) -> str:
+    return {"below": f"< {c.threshold:g}", "above": f"> {c.threshold:g}", "within": f"within {c.threshold:.0%} of 1",
+            "less_than": f"first < {c.threshold:g} x others ({c.paired}, {c.method})"}[c.test]
+
+
+def _source_text(s: Source) -> str:
+    return f"{s.kind}: {s.basis}"
+
+
+def report(verdicts: list[Verdict], *, quick: bool) -> str:
+    lines = [
+        "# Paper-claims audit",
+        "",
+        f"Mode: {'quick (shortened durations and seeds, as in CI)' if quick else 'full-length runs'}. Each claim runs "
+        "over its seeds; values are means over the seeds of the worst covered robot's value; verdicts at alpha = 0.05 "
+        "(docs/audit.md). Contacts: seeds of the claimed law with chassis contact in the claim's window.",
+        "",
+        "| claim | plant | seeds | mean value(s) | worst robot | test | statistic | contacts | verdict | expected | |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for v in verdicts:
+        c = v.claim
+        flag = "" if v.matches else "**changed**"
+        n = c.quick_seeds if quick else c.seeds
+        lines.append(f"| {c.id} | {v.plant} | {n} | {_fmt(v.means)} | {v.worst or '-'} | {_test_text(c)} | "
+                     f"{v.detail} | {v.contacts} | {v.verdict} | {v.expected or '-'} | {flag} |")
+    lines += ["", "## Claims", ""]
+    seen = set()
+    for v in verdicts:
+        c = v.claim
+        if c.id in seen:
+            continue
+        seen.add(c.id)
+        laws = ", ".join(f"{k}={val}" for k, val in c.controllers.items()) or "the scenario's laws"
+        against = " | ".join(", ".join(f"{k}={val}" for k, val in a.items()) for a in c.against)
+        others = f"; against {against}" if c.against else ""
+        vary = "; ".join(f"[{k}] {dict(t)}" for k, t in c.vary.items()) or "nothing"
+        lines += [f"- **{c.id}** — {c.text} (`{c.scenario}`, {laws}{others}; measure `{c.measure}` "
+                  f"{dict(c.args) if c.args else ''} of {', '.join(c.robots)}, worst robot).",
+                  f"  - Threshold: {_source_text(c.source)}",
+                  f"  - Window: {_source_text(c.window)}",
+                  f"  - Seeds vary by: {vary}"]
+        if c.by_construction:
+            lines.append(f"  - **True by construction:** {c.by_construction}")
+        for w in verdicts:
+            if w.claim.id != c.id:
+                continue
+            flips = f" Flips: {'; '.join(w.flips)}." if w.flips else ""
+            cause = f" Run failure: {w.reason}." if w.reason else ""
+            why = f" {c.why}" if c.why and w.verdict == FAILS else ""
+            lines.append(f"  - {w.plant}: {w.verdict} ({w.detail}).{flips}{cause}{why}")
+    return "\n".join(lines) + "\n"
+
+
+def run_audit(args: Any) -> int:
+    claims = load_claims(args.claims)
+    if args.only:
+        claims = [c for c in claims if c.id in args.only]
+    verdicts = evaluate(claims, quick=args.quick, plants=tuple(args.plant or PLANTS),
+                        progress=lambda s: print(f"  running {s}", file=sys.stderr))
+    out = Path(args.out)
+    atomic_write_text(out / "audit.md", report(verdicts, quick=args.quick))
+    changed = [v for v in verdicts if not v.matches]
+    for v in verdicts:
+        print(f"{v.claim.id:8s} {v.plant:8s} {v.verdict:14s} {_fmt(v.means)}" + ("   <- changed" if not v.matches else ""))
+    print(f"wrote {out / 'audit.md'}: {len(verdicts)} verdicts, {len(changed)} differ from the stored expectation")
+    return 1 if changed else 0
