@@ -176,6 +176,8 @@ def build_parser() -> argparse.ArgumentParser:
     au.add_argument("--quick", action="store_true", help="shortened runs checked against the quick expectations (CI)")
     au.add_argument("--plant", choices=("nominal", "mujoco"), action="append", help="only this plant")
     au.add_argument("--only", action="append", metavar="ID", help="only these claim ids")
+    au.add_argument("--jobs", type=int, default=min(4, len(os.sched_getaffinity(0))) if hasattr(os, "sched_getaffinity")
+                    else 1, metavar="N", help="worker processes for the runs (default: the usable CPUs, at most 4)")
     au.set_defaults(func=cmd_audit)
 
     from formation_mj import batch_cli

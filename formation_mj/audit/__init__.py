@@ -51,38 +51,73 @@ class Run:
     metrics: Mapping[str, Any]
 
 
+def scenario_for(claim: Claim, laws: Mapping[str, str], seed_offset: int):
+    """The claim's scenario with its variation tables merged in, the laws set and the seed moved on."""
+    from formation_mj.scenario.schema import parse_scenario, set_controllers
+
+    path = SCENARIO_DIR / claim.scenario
+    text = path.read_text()
+    data = merge_tables(tomllib.loads(text), claim.vary)
+    set_controllers(data, dict(laws))
+    data["seed"] = int(data.get("seed", 0)) + seed_offset
+    try:
+        return parse_scenario(data, name=path.stem, source=str(path), text=text)
+    except ScenarioError as exc:
+        raise ScenarioError(f"{claim.id}: {exc.message} (with the claim's `vary`)", exc.key, str(path)) from None
+
+
+def _run_job(claim: Claim, laws: Mapping[str, str], plant: str, duration: float | None, seed_offset: int) -> Run:
+    from formation_mj.runner import run
+
+    res = run(scenario_for(claim, laws, seed_offset), plant=plant, duration=duration)
+    return Run(res.ok, res.reason, res.trajectory, res.metrics)
+
+
 class Runner:
-    """Runs each (scenario, laws, plant, duration, variation, seed) once, however many claims use it."""
+    """Runs each (scenario, laws, plant, duration, variation, seed) once, however many claims use it;
+    `prefetch` computes a set of them in `jobs` worker processes first."""
 
-    def __init__(self, quick: bool, progress: Callable[[str], None] | None = None):
-        self.quick, self.cache, self.progress = quick, {}, progress
+    def __init__(self, quick: bool, progress: Callable[[str], None] | None = None, jobs: int = 1):
+        self.quick, self.cache, self.progress, self.jobs = quick, {}, progress, jobs
 
-    def scenario(self, claim: Claim, laws: Mapping[str, str], seed_offset: int):
-        """The claim's scenario with its variation tables merged in and the seed moved on."""
-        from formation_mj.scenario.schema import parse_scenario, set_controllers
+    scenario = staticmethod(scenario_for)
 
-        path = SCENARIO_DIR / claim.scenario
-        text = path.read_text()
-        data = merge_tables(tomllib.loads(text), claim.vary)
-        set_controllers(data, dict(laws))
-        data["seed"] = int(data.get("seed", 0)) + seed_offset
-        try:
-            return parse_scenario(data, name=path.stem, source=str(path), text=text)
-        except ScenarioError as exc:
-            raise ScenarioError(f"{claim.id}: {exc.message} (with the claim's `vary`)", exc.key, str(path)) from None
+    def key(self, claim: Claim, laws: Mapping[str, str], plant: str, seed_offset: int) -> tuple:
+        return (claim.scenario, tuple(sorted(laws.items())), plant, self.duration(claim),
+                repr(sorted(claim.vary.items())), seed_offset)
+
+    def duration(self, claim: Claim) -> float | None:
+        return claim.quick_duration if self.quick else None
+
+    def _say(self, claim: Claim, laws: Mapping[str, str], plant: str, seed_offset: int) -> None:
+        if self.progress:
+            d = self.duration(claim)
+            self.progress(f"{claim.scenario} {dict(laws)} {plant} seed+{seed_offset}" + (f" {d:g} s" if d else ""))
+
+    def prefetch(self, jobs: Sequence[tuple[Claim, Mapping[str, str], str, int]]) -> None:
+        """Run what `jobs` (claim, laws, plant, seed offset) need and the cache lacks, in parallel."""
+        todo = {}
+        for job in jobs:
+            todo.setdefault(self.key(*job), job)
+        todo = {k: j for k, j in todo.items() if k not in self.cache}
+        if self.jobs <= 1 or len(todo) <= 1:
+            return
+        from concurrent.futures import ProcessPoolExecutor
+        from multiprocessing import get_context
+
+        with ProcessPoolExecutor(max_workers=self.jobs, mp_context=get_context("spawn")) as pool:
+            futures = {}
+            for key, (claim, laws, plant, k) in todo.items():
+                self._say(claim, laws, plant, k)
+                futures[key] = pool.submit(_run_job, claim, laws, plant, self.duration(claim), k)
+            for key, future in futures.items():
+                self.cache[key] = future.result()
 
     def __call__(self, claim: Claim, laws: Mapping[str, str], plant: str, seed_offset: int) -> Run:
-        from formation_mj.runner import run
-
-        duration = claim.quick_duration if self.quick else None
-        key = (claim.scenario, tuple(sorted(laws.items())), plant, duration, repr(sorted(claim.vary.items())),
-               seed_offset)
+        key = self.key(claim, laws, plant, seed_offset)
         if key not in self.cache:
-            if self.progress:
-                self.progress(f"{claim.scenario} {dict(laws)} {plant} seed+{seed_offset}"
-                              + (f" {duration:g} s" if duration else ""))
-            res = run(self.scenario(claim, laws, seed_offset), plant=plant, duration=duration)
-            self.cache[key] = Run(res.ok, res.reason, res.trajectory, res.metrics)
+            self._say(claim, laws, plant, seed_offset)
+            self.cache[key] = _run_job(claim, laws, plant, self.duration(claim), seed_offset)
         return self.cache[key]
 
 
@@ -253,10 +288,16 @@ def evaluate_one(claim: Claim, plant: str, runner: Runner, quick: bool) -> Verdi
 
 
 def evaluate(claims: list[Claim], *, quick: bool, plants: tuple[str, ...] = PLANTS,
-             progress: Callable[[str], None] | None = None) -> list[Verdict]:
-    runner = Runner(quick, progress)
+             progress: Callable[[str], None] | None = None, jobs: int = 1) -> list[Verdict]:
+    """Every claim on every plant, scenario by scenario (the runs of one scenario are computed
+    together, in `jobs` processes, and dropped once no later claim needs them)."""
+    runner = Runner(quick, progress, jobs)
     out = []
     for i, claim in enumerate(claims):
+        if i == 0 or claims[i - 1].scenario != claim.scenario:
+            group = [c for c in claims[i:] if c.scenario == claim.scenario]
+            runner.prefetch([(c, laws, plant, k) for c in group for plant in plants
+                             for laws in (c.controllers, *c.against) for k in range(c.quick_seeds if quick else c.seeds)])
         for plant in plants:
             out.append(evaluate_one(claim, plant, runner, quick))
         if all(c.scenario != claim.scenario for c in claims[i + 1:]):
@@ -323,11 +364,13 @@ def report(verdicts: list[Verdict], *, quick: bool) -> str:
 
 
 def run_audit(args: Any) -> int:
+    if args.jobs < 1:
+        raise ScenarioError(f"expected at least 1 worker, got {args.jobs}", "--jobs")
     claims = load_claims(args.claims)
     if args.only:
         claims = [c for c in claims if c.id in args.only]
     verdicts = evaluate(claims, quick=args.quick, plants=tuple(args.plant or PLANTS),
-                        progress=lambda s: print(f"  running {s}", file=sys.stderr))
+                        progress=lambda s: print(f"  running {s}", file=sys.stderr), jobs=args.jobs)
     out = Path(args.out)
     atomic_write_text(out / "audit.md", report(verdicts, quick=args.quick))
     changed = [v for v in verdicts if not v.matches]

@@ -1,46 +1,88 @@
-"""The claims file is well formed, and the audit's verdict logic says what its tests mean."""
+"""The claims file is well formed: every claim names what exists, says where its threshold and
+window come from, runs over at least 10 seeds that really vary, and stores only known verdicts."""
 
 from pathlib import Path
 
 import pytest
 
-from formation_mj.audit import MEASURES, Claim, _decide, load_claims
+from formation_mj.audit import MEASURES, Runner, load_claims, robots_of
+from formation_mj.audit.verdicts import VERDICTS
 from formation_mj.control.registry import get_controller
-from formation_mj.scenario.schema import load_scenario
+from formation_mj.scenario.errors import ScenarioError
+from formation_mj.scenario.options import select
 
 ROOT = Path(__file__).resolve().parents[2]
+CLAIMS = load_claims(ROOT / "scenarios" / "claims.toml")
 
 
-def test_every_claim_names_a_scenario_laws_and_a_measure_that_exist():
-    claims = load_claims(ROOT / "scenarios" / "claims.toml")
-    assert len({c.id for c in claims}) == len(claims) >= 10
-    for c in claims:
-        sc = load_scenario(ROOT / "scenarios" / c.scenario, controllers=dict(c.controllers))
-        assert c.robot == "" or c.robot in [r.name for r in sc.robots], c.id
+def test_every_claim_names_a_scenario_laws_robots_and_a_measure_that_exist():
+    assert len({c.id for c in CLAIMS}) == len(CLAIMS) >= 10
+    runner = Runner(quick=False)
+    for c in CLAIMS:
         for laws in (c.controllers, *c.against):
+            sc = runner.scenario(c, laws, 0)
             for law in laws.values():
                 get_controller(law)
+            names, roles = [r.name for r in sc.robots], [r.role for r in sc.robots]
+            assert select(c.robots, names, roles), f"{c.id}: its robots select nobody"
         assert c.measure in MEASURES
         assert c.quick_duration is not None, f"{c.id} needs a shortened duration for CI"
 
 
-def _claim(test: str, threshold: float) -> Claim:
-    return Claim("X", "", "s.toml", "metric", "r", {}, test, threshold)
+def test_every_claim_states_its_sources_and_runs_over_seeds_that_vary():
+    for c in CLAIMS:
+        assert c.source.kind in ("paper", "project") and c.source.basis, c.id
+        assert c.window.kind in ("paper", "project") and c.window.basis, c.id
+        assert c.seeds >= 10, c.id
+        assert c.quick_seeds >= 3, f"{c.id}: no interval below 3 seeds"
+        for plant in ("nominal", "mujoco"):
+            sc = Runner(quick=False).scenario(c, c.controllers, 0)
+            assert sc.options.random_elements(plant), f"{c.id}: its seeds cannot change anything on {plant}"
+        for verdict in (*c.expected.values(), *c.expected_quick.values()):
+            assert verdict in VERDICTS
 
 
-@pytest.mark.parametrize(
-    ("test", "threshold", "values", "verdict"),
-    [
-        ("below", 0.01, [0.005], "holds"),
-        ("below", 0.01, [0.02], "does not hold"),
-        ("above", 1.0, [2.0], "holds"),
-        ("within", 0.1, [1.05], "holds"),
-        ("within", 0.1, [0.85], "does not hold"),
-        ("less_than", 1.0, [1.0, 2.0, 3.0], "holds"),
-        ("less_than", 1.0, [2.5, 2.0, 3.0], "does not hold"),
-        ("less_than", 0.5, [1.5, 2.0], "does not hold"),
-        ("below", 1.0, [float("nan")], "does not hold"),
-    ],
-)
-def test_verdicts(test, threshold, values, verdict):
-    assert _decide(_claim(test, threshold), values) == verdict
+def test_the_variation_moves_the_start_by_seed():
+    c = CLAIMS[0]
+    a, b = Runner(quick=True).scenario(c, c.controllers, 0), Runner(quick=True).scenario(c, c.controllers, 1)
+    assert b.seed == a.seed + 1 and a.options.start_jitter is not None
+
+
+@pytest.mark.parametrize(("text", "key"), [
+    ('[[claims]]\nid = "X"\n', "claims[0].test"),
+    ("[defaults]\nseeds = 0\n", "defaults.seeds"),
+    ('[[claims]]\nid = "X"\ntext = ""\nscenario = "a.toml"\nmeasure = "metric"\ntest = "below"\nthreshold = 1.0\n'
+     'source = "paper"\nbasis = "Fig. 1"\n', "claims[0].window"),
+    ('[[claims]]\nid = "X"\ntext = ""\nscenario = "a.toml"\nmeasure = "metric"\ntest = "below"\nthreshold = 1.0\n'
+     'source = "guess"\nbasis = ""\nwindow = { source = "paper", basis = "" }\n', "claims[0].source"),
+    ('[[claims]]\nid = "X"\ntext = ""\nscenario = "a.toml"\nmeasure = "metric"\ntest = "less_than"\nthreshold = 1.0\n'
+     'source = "paper"\nbasis = ""\nwindow = { source = "paper", basis = "" }\n', "claims[0].against"),
+])
+def test_malformed_claims_name_their_key(tmp_path, text, key):
+    f = tmp_path / "claims.toml"
+    f.write_text(text)
+    with pytest.raises(ScenarioError) as exc:
+        load_claims(f)
+    assert exc.value.key == key and exc.value.file == str(f)
+
+
+def test_robots_of_resolves_the_selector():
+    from tests.core.test_audit_verdicts import base_run, claim
+
+    assert robots_of(claim("metric", "below", 1.0, {}), base_run()) == ["f1"]
+
+
+def test_parallel_prefetch_gives_the_same_runs_as_one_process():
+    from dataclasses import replace
+
+    import numpy as np
+
+    c = replace(next(c for c in CLAIMS if c.scenario == "triangle_line.toml"), quick_duration=0.1)
+    jobs = [(c, c.controllers, "nominal", k) for k in range(2)]
+    parallel = Runner(quick=True, jobs=2)
+    parallel.prefetch(jobs)
+    assert len(parallel.cache) == 2
+    serial = Runner(quick=True)
+    for job in jobs:
+        a, b = parallel(*job).trajectory, serial(*job).trajectory
+        assert np.array_equal(a["pose"], b["pose"]) and np.array_equal(a["command"], b["command"], equal_nan=True)
