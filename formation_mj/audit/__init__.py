@@ -13,7 +13,6 @@ the rules and records every verdict change.
 from __future__ import annotations
 
 import sys
-import tomllib
 from collections import Counter
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -21,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import tomllib
 
 from formation_mj.audit.claims import PLANTS, Claim, Source, load_claims, merge_tables
 from formation_mj.audit.measures import MEASURES, NotApplicable

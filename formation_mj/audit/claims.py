@@ -8,11 +8,12 @@ option tables merged into the scenario, by default `[defaults] vary`).
 
 from __future__ import annotations
 
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+import tomllib
 
 from formation_mj.audit.measures import MEASURES
 from formation_mj.audit.verdicts import TESTS, VERDICTS

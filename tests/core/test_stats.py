@@ -36,7 +36,7 @@ def test_paired_interval_removes_the_common_seed_effect():
     rng = np.random.default_rng(0)
     seed_effect = rng.normal(0, 1.0, 10)  # large spread between seeds, shared by both laws
     a, b = 5 + seed_effect, 5.1 + seed_effect + rng.normal(0, 0.01, 10)
-    mean, _, lo, hi = paired_interval(a, b)
+    mean, _, _, hi = paired_interval(a, b)
     assert hi < 0 and mean == pytest.approx(-0.1, abs=0.02)
     _, _, lo_u, hi_u = t_interval(a - 0)  # unpaired, the same samples straddle anything near 5
     assert hi_u - lo_u > 1.0
