@@ -369,8 +369,11 @@ def run_audit(args: Any) -> int:
     claims = load_claims(args.claims)
     if args.only:
         claims = [c for c in claims if c.id in args.only]
-    verdicts = evaluate(claims, quick=args.quick, plants=tuple(args.plant or PLANTS),
-                        progress=lambda s: print(f"  running {s}", file=sys.stderr), jobs=args.jobs)
+    try:
+        verdicts = evaluate(claims, quick=args.quick, plants=tuple(args.plant or PLANTS),
+                            progress=lambda s: print(f"  running {s}", file=sys.stderr), jobs=args.jobs)
+    except ScenarioError as exc:
+        raise (exc if exc.file else exc.with_file(str(args.claims))) from None
     out = Path(args.out)
     atomic_write_text(out / "audit.md", report(verdicts, quick=args.quick))
     changed = [v for v in verdicts if not v.matches]

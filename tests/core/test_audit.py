@@ -86,3 +86,33 @@ def test_parallel_prefetch_gives_the_same_runs_as_one_process():
     for job in jobs:
         a, b = parallel(*job).trajectory, serial(*job).trajectory
         assert np.array_equal(a["pose"], b["pose"]) and np.array_equal(a["command"], b["command"], equal_nan=True)
+
+
+def test_a_comparison_over_seeds_that_cannot_differ_exits_2_naming_the_claim(tmp_path, capsys):
+    from formation_mj.cli import main
+
+    text = (ROOT / "scenarios" / "claims.toml").read_text().split("[[claims]]")[0].replace(
+        'vary = { start_jitter = { position_m = 0.01, heading_deg = 2.0, robots = "all" } }', "")
+    text += '''[[claims]]
+id = "Z"
+text = "no variation"
+scenario = "triangle_line.toml"
+robots = "followers"
+controllers = { follower = "l_psi_fl" }
+against = [{ follower = "kanayama_follower_absent" }]
+measure = "metric"
+args = { key = "position_error_rms_m" }
+test = "less_than"
+threshold = 1.0
+source = "project"
+basis = "test"
+window = { source = "project", basis = "test" }
+quick_duration_s = 0.1
+quick_seeds = 3
+'''
+    f = tmp_path / "claims.toml"
+    f.write_text(text.replace("kanayama_follower_absent", "l_psi_fl"))
+    status = main(["audit", "--quick", "--claims", str(f), "--plant", "nominal", "--jobs", "1", "--out", str(tmp_path)])
+    err = capsys.readouterr().err
+    assert status == 2
+    assert f"error: {f}: claims[0].vary: Z: the 3 seeds" in err and "identical trajectories" in err
