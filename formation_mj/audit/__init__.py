@@ -288,9 +288,11 @@ def evaluate_one(claim: Claim, plant: str, runner: Runner, quick: bool) -> Verdi
 
 
 def evaluate(claims: list[Claim], *, quick: bool, plants: tuple[str, ...] = PLANTS,
-             progress: Callable[[str], None] | None = None, jobs: int = 1) -> list[Verdict]:
+             progress: Callable[[str], None] | None = None, jobs: int = 1,
+             decided: Callable[[list[Verdict]], None] | None = None) -> list[Verdict]:
     """Every claim on every plant, scenario by scenario (the runs of one scenario are computed
-    together, in `jobs` processes, and dropped once no later claim needs them)."""
+    together, in `jobs` processes, and dropped once no later claim needs them). `decided` is
+    called with the verdicts so far after each claim (a long audit reports as it goes)."""
     runner = Runner(quick, progress, jobs)
     out = []
     for i, claim in enumerate(claims):
@@ -300,6 +302,8 @@ def evaluate(claims: list[Claim], *, quick: bool, plants: tuple[str, ...] = PLAN
                              for laws in (c.controllers, *c.against) for k in range(c.quick_seeds if quick else c.seeds)])
         for plant in plants:
             out.append(evaluate_one(claim, plant, runner, quick))
+        if decided is not None:
+            decided(out)
         if all(c.scenario != claim.scenario for c in claims[i + 1:]):
             runner.cache.clear()  # no later claim reuses these runs: free their trajectories
     return out
@@ -369,15 +373,21 @@ def run_audit(args: Any) -> int:
     claims = load_claims(args.claims)
     if args.only:
         claims = [c for c in claims if c.id in args.only]
+    out = Path(args.out)
+
+    def decided(so_far: list[Verdict]) -> None:
+        atomic_write_text(out / "audit.md", report(so_far, quick=args.quick))
+        for v in so_far[-len(plants):]:
+            print(f"{v.claim.id:8s} {v.plant:8s} {v.verdict:14s} {_fmt(v.means)}" + ("" if v.matches else "   <- changed"),
+                  flush=True)
+
+    plants = tuple(args.plant or PLANTS)
     try:
-        verdicts = evaluate(claims, quick=args.quick, plants=tuple(args.plant or PLANTS),
-                            progress=lambda s: print(f"  running {s}", file=sys.stderr), jobs=args.jobs)
+        verdicts = evaluate(claims, quick=args.quick, plants=plants, jobs=args.jobs, decided=decided,
+                            progress=lambda s: print(f"  running {s}", file=sys.stderr))
     except ScenarioError as exc:
         raise (exc if exc.file else exc.with_file(str(args.claims))) from None
-    out = Path(args.out)
     atomic_write_text(out / "audit.md", report(verdicts, quick=args.quick))
     changed = [v for v in verdicts if not v.matches]
-    for v in verdicts:
-        print(f"{v.claim.id:8s} {v.plant:8s} {v.verdict:14s} {_fmt(v.means)}" + ("   <- changed" if not v.matches else ""))
     print(f"wrote {out / 'audit.md'}: {len(verdicts)} verdicts, {len(changed)} differ from the stored expectation")
     return 1 if changed else 0
