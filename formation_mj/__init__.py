@@ -1,10 +1,5 @@
 """formation-mj: a MuJoCo physics testbed for multi-robot leader-follower formation control."""
 
-import os
-
-# Headless by default (CLI, workers, notebooks): dm_control would otherwise try GLFW and warn.
-os.environ.setdefault("MUJOCO_GL", "disable")
-
 __version__ = "0.1.0"
 
 

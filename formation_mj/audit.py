@@ -21,12 +21,13 @@ import numpy as np
 
 from formation_mj.metrics import decay_rate, lumped_disturbance, rms, total_variation_per_s
 from formation_mj.record.files import atomic_write_text
+from formation_mj.resources import scenario_dir
 from formation_mj.scenario.errors import ScenarioError
 from formation_mj.scenario.fields import check_keys, get_float, get_str, require_table
 
 PLANTS = ("nominal", "mujoco")
 VERDICTS = ("holds", "does not hold")
-SCENARIO_DIR = Path(__file__).resolve().parents[1] / "scenarios"
+SCENARIO_DIR = scenario_dir()
 
 Measure = Callable[..., float]
 MEASURES: dict[str, tuple[Measure, str]] = {}

@@ -12,10 +12,12 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from formation_mj import __version__
+from formation_mj.resources import claims_file, scenario_dir, shipped_scenarios
 from formation_mj.scenario.errors import ScenarioError
 
 EXIT_BAD_INPUT, EXIT_RUN_FAILED = 2, 3
-SCENARIO_DIR = Path(__file__).resolve().parents[1] / "scenarios"
+SCENARIO_DIR = scenario_dir()
 
 
 class _Parser(argparse.ArgumentParser):
@@ -111,10 +113,9 @@ def cmd_list(args: argparse.Namespace) -> int:
     from formation_mj.scenario.profiles import REFERENCE_TYPES
 
     _load_plugins(args.plugin)
-    print("Scenarios (scenarios/):")
-    for p in sorted(SCENARIO_DIR.glob("*.toml")):
-        if p.name != "claims.toml":  # the audit's claims, not a scenario
-            print(f"  {p.name}")
+    print("Scenarios (shipped; run one by name, e.g. formation-mj run triangle_line):")
+    for p in shipped_scenarios():
+        print(f"  {p.stem}")
     print("\nRobot types and presets:")
     for rt in ROBOT_TYPES.values():
         print(f"  {rt.name} {rt.kind}: {rt.description}; fidelity: {', '.join(rt.fidelities)}")
@@ -140,6 +141,7 @@ def cmd_audit(args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="formation-mj", description="MuJoCo testbed for leader-follower formation control.")
+    p.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     r = sub.add_parser("run", help="run one scenario headless; writes metrics.json and trajectory.npz")
@@ -171,7 +173,7 @@ def build_parser() -> argparse.ArgumentParser:
     ls.set_defaults(func=cmd_list)
 
     au = sub.add_parser("audit", help="check the seeds' claims on both plants; writes audit.md")
-    au.add_argument("--claims", default=str(SCENARIO_DIR / "claims.toml"))
+    au.add_argument("--claims", default=str(claims_file()), help="the claims file (default: the shipped claims.toml)")
     au.add_argument("--out", default="audit", help="output folder (default audit/)")
     au.add_argument("--quick", action="store_true", help="shortened runs checked against the quick expectations (CI)")
     au.add_argument("--plant", choices=("nominal", "mujoco"), action="append", help="only this plant")

@@ -336,7 +336,7 @@ def test_omni_pair_friction_matches_custom_numeric() -> None:
 
 def test_omni_roller_file_is_regenerated_from_the_fast_model() -> None:
     """omni_rollers.xml is generated: it must equal what make_rollers.py writes from the current omni.xml."""
-    spec = importlib.util.spec_from_file_location("make_rollers", ASSETS / "omni" / "make_rollers.py")
+    spec = importlib.util.spec_from_file_location("make_rollers", ASSETS.parents[1] / "tools" / "make_rollers.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     assert module.build() == (ASSETS / "omni" / "omni_rollers.xml").read_text()

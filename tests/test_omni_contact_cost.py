@@ -1,7 +1,7 @@
 """What the fast omni robot costs the solver: contacts per robot, the scene's impratio, Newton iterations.
 
 Deterministic counts, not timings (docs/performance.md, "The physics itself ..."; the timings come
-from assets/mjcf/omni/measure_cost.py). Each fast omni robot touches the floor through its four
+from tools/measure_cost.py). Each fast omni robot touches the floor through its four
 wheel-capsule pairs only: 2 contacts per capsule, 3 constraint rows each, nothing from the chassis.
 Its file states arena_impratio = 1, which the arena uses when no other robot needs more; at the
 old impratio 10 the same closed-loop formation takes 3-6 Newton iterations per step instead of ~1.

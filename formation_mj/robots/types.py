@@ -14,9 +14,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from dm_control import mjcf
+from formation_mj.resources import mjcf_dir
+from formation_mj.scene.pymjcf import mjcf
 
-ASSETS = Path(__file__).resolve().parents[2] / "assets" / "mjcf"
+ASSETS = mjcf_dir()
 
 
 @dataclass(frozen=True)

@@ -20,6 +20,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
+from formation_mj.resources import scenario_path
 from formation_mj.scenario.errors import ScenarioError
 from formation_mj.scenario.fields import (
     angle_keys,
@@ -157,7 +158,7 @@ def load_scenario(path: str | Path, *, controllers: Mapping[str, str] | None = N
         controllers: role (`leader` / `follower`) -> law name, replacing the file's choice for
             every robot of that role (the CLI's `--controller follower=apf`).
     """
-    p = Path(path)
+    p = scenario_path(path)
     try:
         raw = p.read_bytes()
     except FileNotFoundError:

@@ -17,11 +17,11 @@ from dataclasses import dataclass
 
 import mujoco
 import numpy as np
-from dm_control import mjcf
 
 from formation_mj.robots.types import attr, get_robot_type
 from formation_mj.scenario.options import FloorPatch
 from formation_mj.scenario.schema import ObstacleSpec, RobotSpec
+from formation_mj.scene.pymjcf import mjcf
 
 
 @dataclass(frozen=True)

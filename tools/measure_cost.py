@@ -13,11 +13,12 @@ contacts other than the floor-wheel pairs (chassis on the floor, ...), which mus
 `--before PATH` adds another omni robot file, measured like the shipped one (fidelity "before";
 a file without `arena_impratio` runs at 10), e.g. the model before the 1 nm capsule and
 arena_impratio: `git show b156bc0:assets/mjcf/omni/omni.xml > /tmp/omni_before.xml`.
-`--prototype PATH` adds mujoco-modeling.md's prototype (om_aniso_voltage.xml), replicated N
+`--prototype PATH` adds a single-robot omni file (the numbers in docs/performance.md used the
+anisotropic-friction prototype the shipped model was developed from, not part of the repository), replicated N
 times on a grid, driving forward at 0.3 m/s on its no-load voltages.
 
-    python assets/mjcf/omni/measure_cost.py [--robots 1,3,5,20] [--duration 3] [--repeats 5]
-        [--before /tmp/omni_before.xml] [--prototype ../shared/notes/mjcf-prototypes/om_aniso_voltage.xml]
+    python tools/measure_cost.py [--robots 1,3,5,20] [--duration 3] [--repeats 5]
+        [--before /tmp/omni_before.xml] [--prototype FILE.xml]
 
 Timings are medians of `--repeats` runs; iterations and contact counts are deterministic.
 """
@@ -34,7 +35,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[3]))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the repository's package, installed or not
 
 from formation_mj.batch.bench import formation_scenario, mean_controls, physics_state, recorded_controls
 from formation_mj.runner import run
