@@ -1,8 +1,8 @@
 """The paper-claims audit: does each seed's checkable claim hold on the nominal plant and in MuJoCo?
 
-`scenarios/claims.toml` lists the claims (control-laws note §8): each names a scenario, the
+`scenarios/claims.toml` lists the claims (docs/models.md §8): each names a scenario, the
 laws, a measure computed from the run's trajectory, a test (`below`, `above`, `within`, or a
-comparison `less_than` between laws) with a threshold taken from the note, and the verdict last
+comparison `less_than` between laws) with a threshold taken from docs/models.md, and the verdict last
 measured on each plant, for the full-length runs (`expected`) and for the shortened CI runs
 (`expected_quick`). `formation-mj audit` runs them all and writes `audit.md`; it exits 1 when a
 verdict differs from its expectation. A claim that fails under physics is a finding, not a bug.
@@ -249,7 +249,7 @@ def report(verdicts: list[Verdict], *, quick: bool) -> str:
         "# Paper-claims audit",
         "",
         f"Mode: {'quick (shortened durations, as in CI)' if quick else 'full-length runs'}. "
-        "Thresholds come from the control-laws note §8, not from these results.",
+        "Thresholds come from docs/models.md §8, not from these results.",
         "",
         "| claim | plant | value(s) | test | verdict | expected | |",
         "|---|---|---|---|---|---|---|",

@@ -298,7 +298,7 @@ def lumped_disturbance(traj: Mapping[str, np.ndarray], i: int, *, smooth_s: floa
     """Seed 002's lumped formation disturbance d = T'' - G u of follower i (eq. 7), from the run.
 
     T = (l, psi) is differentiated twice (central differences of the recorded samples), G is the
-    l-psi input matrix at the recorded geometry (note §1.2, d = the follower's look-ahead) and u the
+    l-psi input matrix at the recorded geometry (docs/models.md §1.2, d = the follower's look-ahead) and u the
     applied acceleration command; the result is averaged over `smooth_s` to remove the sampling
     ripple of the piecewise-constant input. Returns (n, 2), NaN at the ends.
     """

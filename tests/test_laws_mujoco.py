@@ -153,7 +153,7 @@ def _single(preset: str, period: float) -> tuple[MujocoPlant, Any]:
 
 @pytest.mark.parametrize("preset", ["seed002", "seed001"])
 def test_acceleration_commands_arrive_with_their_sign_and_size(preset):
-    """Command (a, beta) = (v_dot, w_dot) of the body: the measured rates match it (note §7.1 (ii))."""
+    """Command (a, beta) = (v_dot, w_dot) of the body: the measured rates match it (docs/models.md §7.1 (ii))."""
     plant, p = _single(preset, 0.001)
     drive = Drive(p, control_period=0.001)
     cmd = Command("acceleration", np.array([0.8, -6.0]))

@@ -211,7 +211,7 @@ def test_semicircle_passes_the_paper_points() -> None:
     ref = build_reference({"type": "graph", "shape": "semicircle", "a": 0.5, "period": 20.0})
     s = ref.sample_many(np.array([0.0, 5.0, 10.0, 15.0]))
     np.testing.assert_allclose(s["p"], [[0, 0], [0.5, 0.4], [0, 0], [-0.5, -0.4]], rtol=0, atol=1e-12)
-    # y' = 2.85 at the origin (note §6.2): the heading is continuous across x = 0
+    # y' = 2.85 at the origin (docs/models.md §6.2): the heading is continuous across x = 0
     assert math.tan(s["theta"][0]) == pytest.approx(0.57 / 0.2, rel=1e-9)
     left, right = ref.sample_many(np.array([10.0 - 1e-6, 10.0 + 1e-6]))["theta"]
     assert abs(left - right) < 1e-4

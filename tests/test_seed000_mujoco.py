@@ -1,7 +1,7 @@
 """Seed 000 in MuJoCo: scenarios/seed000_sine*.toml with each follower law (issue 4).
 
 The shipped files run the omni_planner leader on the sine p_w(t) = (0.3 t, 0.5 sin(2 pi 0.3 t / 4))
-with two omni followers in a 1 m wedge at +-135 deg (control-laws note §2.5). Acceptance:
+with two omni followers in a 1 m wedge at +-135 deg (docs/models.md §2.5). Acceptance:
 - without obstacles, each follower's final look-ahead-point error is at most 3 cm;
 - with the two posts: no centre within r_c of a post, no chassis-chassis contact, and the error
   back below 5 cm within 5 s after the last robot leaves the last detection band;
@@ -41,7 +41,7 @@ OBSTACLES = ROOT / "scenarios" / "seed000_sine_obstacles.toml"
 FOLLOWERS = ("rbf_dsmc_omni", "apf", "consensus")
 # The obstacle runs end 6 s after the last band exit (about 17 s: docs/seed000.md §6).
 OBSTACLE_RUN_S = 23.0
-DELAY_S = load_scenario(OBSTACLES).options.communication.delay  # note §2.5: 0.1 s
+DELAY_S = load_scenario(OBSTACLES).options.communication.delay  # docs/models.md §2.5: 0.1 s
 
 
 def scenario(path: Path, follower: str, *, delay: float = 0.0, **changes: object) -> Scenario:

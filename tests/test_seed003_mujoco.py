@@ -1,7 +1,7 @@
 """Seed 003 (Shojaei 2017, reconstruction) on MuJoCo physics: the shipped scenarios end to end.
 
 `shojaei_nn_of` reads only noisy poses (σ = 2 mm, `[sensors] position_noise_m`), and commands wheel
-torques (type (2,0)) or rear-axle torque and steering rate (type (1,1)). Claims (control-laws note
+torques (type (2,0)) or rear-axle torque and steering rate (type (1,1)). Claims (docs/models.md
 §5.6): C003-1, the formation is reached without velocity measurements (final error in a small ball;
 the task's bound is 5 cm); C003-2, no sustained actuator saturation (no motor saturated for more than
 10 % of the run). The default suite runs shortened durations chosen from the measured transients

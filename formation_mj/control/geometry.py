@@ -1,6 +1,6 @@
 """Leader-follower geometry: l-psi (Desai/Das) and leader-frame Cartesian offsets.
 
-Convention (README, control-laws note §0-§1.2): angles CCW from +x; psi is the CCW angle from
+Convention (README, docs/models.md §0-§1.2): angles CCW from +x; psi is the CCW angle from
 the leader's heading to the ray from the leader's origin to the follower's look-ahead point
 P_j = p_j + d e(theta_j); psi = pi is straight behind; gamma = theta_i + psi - theta_j.
 """
@@ -65,7 +65,7 @@ def _wrap1(a: float) -> float:
 
 
 def l_psi_rates(lp: LPsi, v_i: float, w_i: float, v_j: float, w_j: float, d: float) -> tuple[float, float]:
-    """(l_dot, psi_dot) from the l-psi kinematics (control-laws note §1.2)."""
+    """(l_dot, psi_dot) from the l-psi kinematics (docs/models.md §1.2)."""
     l, psi, g = lp
     l_dot = v_j * np.cos(g) - v_i * np.cos(psi) + d * w_j * np.sin(g)
     psi_dot = (v_i * np.sin(psi) - v_j * np.sin(g) + d * w_j * np.cos(g)) / l - w_i
@@ -73,7 +73,7 @@ def l_psi_rates(lp: LPsi, v_i: float, w_i: float, v_j: float, w_j: float, d: flo
 
 
 def leader_frame_offset(leader_pose: np.ndarray, follower_pose: np.ndarray, d: float) -> np.ndarray:
-    """(l_X, l_Y): the follower's look-ahead point in the leader frame (note §1.1)."""
+    """(l_X, l_Y): the follower's look-ahead point in the leader frame (docs/models.md §1.1)."""
     xi, yi, ti = leader_pose
     xj, yj, tj = follower_pose
     px, py = xj + d * np.cos(tj) - xi, yj + d * np.sin(tj) - yi

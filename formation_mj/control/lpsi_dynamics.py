@@ -1,4 +1,4 @@
-"""Second-order l-psi dynamics: l-psi_ddot = G u_j + L u_i + F (seed 002 eq. 6; control-laws note §1.2).
+"""Second-order l-psi dynamics: l-psi_ddot = G u_j + L u_i + F (seed 002 eq. 6; docs/models.md §1.2).
 
 u_j = (a_j, beta_j) and u_i = (a_i, beta_i) are the follower's and the leader's forward and yaw
 accelerations. Differentiating the l-psi kinematics of `geometry.l_psi_rates` once more gives,

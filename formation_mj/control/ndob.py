@@ -1,4 +1,4 @@
-"""Nonlinear disturbance observer with a linear gain (Chen et al. 2000; seed 002 eq. 12-15, note §1.4).
+"""Nonlinear disturbance observer with a linear gain (Chen et al. 2000; seed 002 eq. 12-15, docs/models.md §1.4).
 
 For x_dot = f(x) + g1(x) u + g2 d with p(x) = L x the observer is
 
@@ -16,7 +16,7 @@ import numpy as np
 # Seed 002 eq. 8: two double integrators (l and psi); d enters the accelerations.
 LPSI_A = np.array([[0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0], [0.0, 0.0, 0.0, 0.0]])
 LPSI_B2 = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 0.0], [0.0, 1.0]])
-# Seed 002 §V, the literal reading of the garbled print (note §4.5): H = L B2 = [[2, 0.1], [2, 1]].
+# Seed 002 §V, the literal reading of the garbled print (docs/models.md §4.5): H = L B2 = [[2, 0.1], [2, 1]].
 SEED002_GAIN = ((0.0, 2.0, 0.0, 0.1), (0.0, 2.0, 0.0, 1.0))
 
 

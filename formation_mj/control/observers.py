@@ -1,5 +1,5 @@
 """Output-rate observers for seed 003: the saturated nonlinear velocity observer (eqs. 21-22,
-reconstructed, control-laws note §5.3 step 6) and the Tee & Ge (2006) high-gain observer (§5.4).
+reconstructed, docs/models.md §5.3 step 6) and the Tee & Ge (2006) high-gain observer (§5.4).
 
 Both estimate ḣ from samples of h alone. The saturated observer injects k Tanh(h̃/ε_o), so a
 large initial or noisy output error drives the estimate with a bounded rate (no peaking); the

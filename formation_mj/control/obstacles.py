@@ -1,7 +1,7 @@
 """Seed 000's obstacle-avoidance planner: distance function, avoidance function and its gradient,
 modified error and desired heading (eqs. 6-14), and the reference freeze of hypothesis 2.
 
-Typos of the seed fixed as in control-laws note §2.2: the obstacle position is (x_z, y_z); the
+Typos of the seed fixed as in docs/models.md §2.2: the obstacle position is (x_z, y_z); the
 gradient's middle case is r_c < D < r_b; hypothesis 3 uses a backward difference. With shape
 parameters phi_x, phi_y != 1 the chain rule adds a factor 1/phi^2 that the paper (phi = 1) hides.
 A box is replaced by its circumscribed disc. The radii are margins over obstacle + body radius or,

@@ -1,7 +1,7 @@
 """Seed 003's output h (eq. 7, reading A): a body-fixed virtual reference point, its Jacobian Φ
 and the decoupling matrix G_h of the second-order model ḧ = f_h + G_h τ (eqs. 8-11).
 
-Reconstruction (control-laws note §5.2, docs/seed003.md §2): h = p_o + R(θ) p_b with
+Reconstruction (docs/models.md §5.2, docs/seed003.md §2): h = p_o + R(θ) p_b with
 p_b = (L + ρ cos φ, ρ sin φ). For a unicycle (type (2,0)) ḣ = Φ(θ) ν with ν = (v, ω),
 Φ = R(θ) P, P = [[1, -p_by], [0, p_bx]], det Φ = p_bx. With the nominal rigid-body model of
 `formation_mj.sim.nominal` (M_ν ν̇ = B τ + q(ν)) this gives G_h = Φ M_ν⁻¹ B and the known part of
@@ -105,7 +105,7 @@ class CarLikeOutput:
     """Type (1,1) output h = p_o + R(θ) p_b + l_s e(θ + β_s), p_o the rear-axle midpoint.
 
     The steering angle β_s must enter h, or the input matrix in η = (v, ω_s) is singular
-    (control-laws note §5.2, after Wang & Xu 2003). Kinematics: θ̇ = v tan β_s / L_w, β̇_s = ω_s.
+    (docs/models.md §5.2, after Wang & Xu 2003). Kinematics: θ̇ = v tan β_s / L_w, β̇_s = ω_s.
 
     Args:
         p_b: (2,) body-frame point, normally (L_w + ρ cos φ, ρ sin φ) (from the steering axis).

@@ -1,4 +1,4 @@
-"""RBF-network switching gain of seed 000 eqs. 21-24 (control-laws note §1.6; after Asif, Khan & Cai 2014).
+"""RBF-network switching gain of seed 000 eqs. 21-24 (docs/models.md §1.6; after Asif, Khan & Cai 2014).
 
 One network per sliding channel i with the channel's sliding variable U_i as its only input:
 b_ij = exp(-(U_i - a_ij)^2 / (2 lambda^2)) (the seed lost the minus sign and the square),

@@ -82,7 +82,7 @@ class CarlikeDrive(Drive):
                                            p.wheelbase), self._held(state))
             return self._split * (p.mass_effective * a)
         elif kind == "acceleration":
-            # (a, beta) integrated into (v_ref, omega_ref), as the base drive's "track" (note §7.1)
+            # (a, beta) integrated into (v_ref, omega_ref), as the base drive's "track" (docs/models.md §7.1)
             self._prev_velocity = None
             if self._v_ref is None or len(self._v_ref) != 2 or self.saturated:
                 self._v_ref = np.array([state.u, state.omega])  # (re)start; track-back anti-windup

@@ -1,10 +1,10 @@
 """Drive layer: a law's body command -> wheel torque requests -> motor voltages.
 
-Uses only the nominal `RobotParams` (control-laws note §7.1-7.2):
+Uses only the nominal `RobotParams` (docs/models.md §7.1-7.2):
 - velocity (v, w) / (u, w, w): velocity feedback a = v_c' + k_v (v_c - v), beta = w_c' + k_w (w_c - w),
   where v_c' is the backward difference of the command over the control period; then as below;
 - acceleration (a, beta), per `DriveGains.acceleration`:
-  "direct" (default): the law's accelerations go straight into the nominal dynamics (note §7.1 (ii));
+  "direct" (default): the law's accelerations go straight into the nominal dynamics (docs/models.md §7.1 (ii));
   every acceleration-level law of the project closes its own loop on the measured v, w, so a second
   velocity loop is not needed and would fight it whenever the robot cannot follow (docs/physics-results.md);
   "track": integrated into a velocity reference, tracked as above with the accelerations as feed-forward;
@@ -13,7 +13,7 @@ Uses only the nominal `RobotParams` (control-laws note §7.1-7.2):
 - wrench: as given; a unicycle command on an omni robot gets the lateral hold F_w = m_e (w u - k_lat w);
 - wheel torques: as given.
 The body wrench is allocated to the wheels with the minimum-norm inverse of the wheel map
-(f_n = tau_n / r_w along each drive direction), which is the note's allocation for four omni
+(f_n = tau_n / r_w along each drive direction), which is docs/models.md's allocation for four omni
 wheels and the exact inverse for two wheels. Traction control (velocity, acceleration and wrench
 commands): a wheel whose rim speed leaves the ground speed of its contact point by more than a
 dead band gets a torque opposing the excess, so a wheel that loses grip comes back to rolling
@@ -35,7 +35,7 @@ ACCELERATION_POLICIES = ("direct", "track")
 
 @dataclass(frozen=True)
 class DriveGains:
-    """Gains of the drive layer (note §7.1, [T]).
+    """Gains of the drive layer (docs/models.md §7.1, [T]).
 
     k_v, k_omega, k_lateral [1/s]: proportional; k_i [1/s^2]: integral action on each velocity
     channel, which rejects steady loads the nominal model lacks (tread scrub, bearing damping);
@@ -110,7 +110,7 @@ class Drive:
             kind = "acceleration"
         elif kind == "acceleration" and self.gains.acceleration == "track":
             # The law's accelerations are integrated into a velocity reference that the loop tracks
-            # (control-laws note §7.1, "for 001").
+            # (docs/models.md §7.1, "for 001").
             self._prev_velocity = None
             measured = self._measured(state, len(values))
             if self._v_ref is None or len(self._v_ref) != len(values) or self.saturated or self.slipping:

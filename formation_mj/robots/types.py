@@ -147,9 +147,9 @@ ROBOT_TYPES: dict[str, RobotType] = {
         files={"fast": ASSETS / "diffdrive" / "diffdrive.xml"},
         presets={
             "default": Preset("the robot file as it is: seed 002's round robot, radius 0.05 m, d = r = 0.05 m"),
-            "seed002": Preset("seed 002: round robot of radius r = 0.05 m, d = r (note §4.5); same as default"),
+            "seed002": Preset("seed 002: round robot of radius r = 0.05 m, d = r (docs/models.md §4.5); same as default"),
             "seed004": Preset(
-                "seed 004: body radius 0.045 m to fit the 0.12 m triangle, castor offset d = 0.06 m (note §6.4)",
+                "seed 004: body radius 0.045 m to fit the 0.12 m triangle, castor offset d = 0.06 m (docs/models.md §6.4)",
                 {"chassis_radius": 0.045, "half_track": 0.04, "lookahead": 0.06},
             ),
             "seed001": Preset(
@@ -171,9 +171,9 @@ ROBOT_TYPES: dict[str, RobotType] = {
             ),
             "seed003": Preset(
                 "seed 003 example 2 (reconstruction, docs/seed003.md §9): a 10 kg robot of radius 0.25 m for the"
-                " 2-4 m V of note §5.5, d = 0.3 m, 0.75 N m per wheel",
+                " 2-4 m V of docs/models.md §5.5, d = 0.3 m, 0.75 N m per wheel",
                 {
-                    # [T] Not Fukao's robot (note §5.1: 1.5 m track, CoM 0.3 m ahead of the axle): the robot
+                    # [T] Not Fukao's robot (docs/models.md §5.1: 1.5 m track, CoM 0.3 m ahead of the axle): the robot
                     # file has a rear caster only and a preset cannot move its CoM (20 mm behind the axle),
                     # and 1.8 m chassis would crowd the 2 m V. 0.5 m across leaves >= 1.5 m between chassis.
                     "chassis_radius": 0.25,
@@ -200,7 +200,7 @@ ROBOT_TYPES: dict[str, RobotType] = {
         kind="(3,0)",
         description="four omni wheels at 0/90/180/270 deg (seed 000 eq. 5), driven axles, passive rollers",
         files={"fast": ASSETS / "omni" / "omni.xml", "rollers": ASSETS / "omni" / "omni_rollers.xml"},
-        presets={"default": Preset("seed 000 as chosen in note §2.5: D = 0.2 m, r_w = 0.05 m, 20 kg, d = l_c = 0.2 m")},
+        presets={"default": Preset("seed 000 as chosen in docs/models.md §2.5: D = 0.2 m, r_w = 0.05 m, 20 kg, d = l_c = 0.2 m")},
         apply=apply_omni,
         floor_pairs=omni_floor_pairs,
     ),
@@ -209,7 +209,7 @@ ROBOT_TYPES: dict[str, RobotType] = {
         kind="(1,1)",
         description="car-like: steered front wheel on a position servo, driven rear axle (open differential)",
         files={"fast": ASSETS / "carlike" / "carlike.xml"},
-        presets={"default": Preset("seed 003 example 1 as chosen in note §5.5 (wheelbase 0.25 m)")},
+        presets={"default": Preset("seed 003 example 1 as chosen in docs/models.md §5.5 (wheelbase 0.25 m)")},
         apply=apply_carlike,
         drive="formation_mj.robots.carlike:CarlikeDrive",
     ),

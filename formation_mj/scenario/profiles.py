@@ -7,7 +7,7 @@ ddp (and the third derivative, so dv and domega are analytic too); the `velocity
 its unicycle to round-off (closed-form heading, Gauss-Legendre position). docs/references.md is
 the user's reference, with the derivations and a TOML example per type.
 
-Sources: seed 000 sinusoid p_w(t) (control-laws note §2.5), seed 001 v = 1.5 + t/(t+10)
+Sources: seed 000 sinusoid p_w(t) (docs/models.md §2.5), seed 001 v = 1.5 + t/(t+10)
 (§3.4), seed 002 circle and v = 0.5, omega = sin t (§4.6), seed 004 eq. 7 paths y = f(x)
 driven by eq. 9 x_d = a sin(2 pi t / P) with reversal (§6.2).
 """
@@ -350,7 +350,7 @@ def _cubic_f(x: np.ndarray) -> tuple[np.ndarray, ...]:
 
 
 def _semicircle_f(a_s: float, b_s: float, r_s: float) -> Callable[[np.ndarray], tuple[np.ndarray, ...]]:
-    """Odd extension y = sgn(x) y+(|x|), y+ = sqrt(r_s^2 - (x - a_s)^2) + b_s (note §6.2)."""
+    """Odd extension y = sgn(x) y+(|x|), y+ = sqrt(r_s^2 - (x - a_s)^2) + b_s (docs/models.md §6.2)."""
 
     def f(x: np.ndarray) -> tuple[np.ndarray, ...]:
         sgn, u = np.sign(x), np.abs(x) - a_s

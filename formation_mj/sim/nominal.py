@@ -4,7 +4,7 @@ State per robot: pose (x, y, theta) and body-frame velocities (u, w, omega). A u
 robot (diffdrive, carlike) keeps w = 0. Command kinds map onto this model as the papers assume:
 `velocity` sets the velocities (kinematic model), `acceleration` integrates them (seed 002's
 double-integrator l-psi dynamics follow), `wrench` and `wheel_torque` pass through the nominal
-rigid-body dynamics of control-laws note §7.1-7.2 built from `RobotParams`.
+rigid-body dynamics of docs/models.md §7.1-7.2 built from `RobotParams`.
 
 A car-like robot (type (1,1)) is the bicycle model about its rear-axle midpoint, with the
 steering angle delta as a seventh state: x' = v cos theta, y' = v sin theta,

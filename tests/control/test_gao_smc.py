@@ -92,7 +92,7 @@ def test_seed001_initial_errors_and_surfaces() -> None:
     own = RobotState(*FOLLOWER0)
     law.step(Observation(0.0, own, SLOT, leader=lead))
     diag = law.diagnostics()
-    assert (diag["e1"], diag["e2"]) == pytest.approx((0.6, 0.8), abs=1e-12)  # note §3.4: e(0) = (0.6, 0.8)
+    assert (diag["e1"], diag["e2"]) == pytest.approx((0.6, 0.8), abs=1e-12)  # docs/models.md §3.4: e(0) = (0.6, 0.8)
     geom = np.array([2.8, 0.6]) - leader_frame_offset(np.array([0.0, -1.5, 0.0]), FOLLOWER0, D1)
     assert geom == pytest.approx([0.6, 0.8], abs=1e-12)
     # The follower is at rest, so e_dot = -d l / dt comes from the leader's motion alone: check it numerically.
@@ -192,7 +192,7 @@ def test_seed001_experiment_time_compressed(boundary_layer: float) -> None:
 
 @pytest.mark.slow
 def test_seed001_experiment() -> None:
-    # The paper's gains f = 0.5: s(0) = (8.9, 11.8) from rest, so s reaches 0 near 17.8 s and 23.6 s (note §3.5).
+    # The paper's gains f = 0.5: s(0) = (8.9, 11.8) from rest, so s reaches 0 near 17.8 s and 23.6 s (docs/models.md §3.5).
     out = seed001_run(26.5)
     assert out["e"][0] == pytest.approx([0.6, 0.8], abs=1e-12)
     check_theorem(out, 0.5)

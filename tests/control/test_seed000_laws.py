@@ -3,7 +3,7 @@
 The leader is the exact seed-000 sine reference p_w(t) = (0.3 t, 0.5 sin(2 pi 0.3 t / 4)) (an
 omni leader that tracks it perfectly: heading on the tangent, w = 0), or a straight line where a
 test checks a theorem's rate. Followers are seed-000 omni robots (make_omni: 20 kg, D = 0.2 m,
-l_c = 0.2 m) unless a test says otherwise. Sliding-mode runs use a 2 ms control period (the note's
+l_c = 0.2 m) unless a test says otherwise. Sliding-mode runs use a 2 ms control period (docs/models.md's
 1 ms halves the chattering but doubles the run time; neither changes the assertions).
 """
 
@@ -27,7 +27,7 @@ from formation_mj.params import RobotParams
 from formation_mj.sim.nominal import NominalPlant, wrench_to_acceleration
 
 WEDGE = {"f1": FormationSlot("leader", 1.0, 3 * np.pi / 4), "f2": FormationSlot("leader", 1.0, -3 * np.pi / 4)}
-K_W = 20.0  # lateral-hold gain of the omni drive layer (note §7.2)
+K_W = 20.0  # lateral-hold gain of the omni drive layer (docs/models.md §7.2)
 
 
 @dataclass(frozen=True)
@@ -61,7 +61,7 @@ def leader_on(reference: Callable[[float], ReferenceSample]) -> Callable[[float]
 
 
 def with_lateral_hold(params: RobotParams, state: RobotState, cmd: Command) -> Command:
-    """What the omni drive layer does with a unicycle wrench: F_w = m_e (omega u - k_w w) (note §7.2)."""
+    """What the omni drive layer does with a unicycle wrench: F_w = m_e (omega u - k_w w) (docs/models.md §7.2)."""
     if params.robot_type == "omni" and cmd.kind == "wrench" and len(cmd.values) == 2:
         f_w = params.mass_effective * (state.omega * state.u - K_W * state.w)
         return Command("wrench", np.array([cmd.values[0], f_w, cmd.values[1]]))

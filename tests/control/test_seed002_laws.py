@@ -295,7 +295,7 @@ def test_ndob_smc_estimates_constant_input_disturbance(surface: str) -> None:
 @pytest.mark.slow
 def test_defoort_variants_under_input_limits(request: pytest.FixtureRequest) -> None:
     """Under |a| <= 0.5 pi, |beta| <= 15 the fallback still reaches the formation; the literal twisting on e
-    (note §4.4 predicts it fails) is recorded and must at least stay bounded."""
+    (docs/models.md §4.4 predicts it fails) is recorded and must at least stay bounded."""
     for key in ("defoort_literal", "defoort_fallback"):
         followers = [Harness(make_law(key), box=BOX), Harness(make_law(key), box=BOX)]
         out = run_task1(followers, 20.0)

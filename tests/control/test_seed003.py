@@ -1,6 +1,6 @@
 """Seed 003 (Shojaei 2017) reconstruction: output map, RBFNN, observers, both laws and the chain.
 
-Closed loops run on `NominalPlant` with Fukao-sized robots (control-laws note §5.1, docs/seed003.md)
+Closed loops run on `NominalPlant` with Fukao-sized robots (docs/models.md §5.1, docs/seed003.md)
 behind an exact unicycle virtual leader v_d = 0.5 m/s, ω_d = 0.05 rad/s, at the paper's 20 ms. The
 laws drive each robot's look-ahead point P = p + d e(θ) onto its l-ψ slot p_L + l_d e(θ_L + ψ_d)
 (docs/seed003.md §2), so every error below is P - slot, the loop's recorded position error.
@@ -34,7 +34,7 @@ from formation_mj.scenario.profiles import build_reference
 from formation_mj.sim.nominal import NominalPlant
 from formation_mj.sim.states import leader_state_from_reference
 
-L = 0.5  # the paper's look-ahead L_i (note §5.5), the Fukao robot's d
+L = 0.5  # the paper's look-ahead L_i (docs/models.md §5.5), the Fukao robot's d
 DT = 0.02
 V_D, W_D = 0.5, 0.05
 # Note §5.5's V, ρ = (0, 2, 2, 4, 4), φ = (0, ±π/6, ±π/6) in the follower frame, as l-ψ slots:
@@ -46,7 +46,7 @@ MOTOR = MotorParams(k=0.05, resistance=1.0, gear=20.0, v_max=48.0, i_max=10.0, r
 
 
 def seed003_robot(name: str = "r") -> RobotParams:
-    """Fukao et al. 2000 parameters (note §5.1): m = m_c + 2 m_w, I about the axle midpoint."""
+    """Fukao et al. 2000 parameters (docs/models.md §5.1): m = m_c + 2 m_w, I about the axle midpoint."""
     m_c, m_w, d_c, b = 30.0, 1.0, 0.3, 0.75
     inertia = m_c * d_c**2 + 2 * m_w * b**2 + 15.625 + 2 * 0.0025
     return RobotParams(
@@ -182,7 +182,7 @@ def test_carlike_jacobian_includes_the_steering_angle(rho: float) -> None:
     pbx, pby = reference_point(wb, rho, phi)
     det = l_s * (np.cos(beta) + np.tan(beta) * (pbx * np.sin(beta) - pby * np.cos(beta)) / wb)
     np.testing.assert_allclose(np.linalg.det(phi_m), det, atol=1e-12)
-    if rho == 0.0:  # the note's l_s / cos β
+    if rho == 0.0:  # docs/models.md's l_s / cos β
         np.testing.assert_allclose(det, l_s / np.cos(beta), atol=1e-12)
 
 

@@ -38,7 +38,7 @@ def seed004_reference(path: str, a: float = 0.5, period: float = 20.0) -> Refere
     """Seed 004's back-and-forth paths: x_d = a sin(2 pi t / P) on y = 0 (line) or y = x^3 (cubic).
 
     theta_d = atan(y'), v_d = +-|p_dot_d| with the sign of x_dot_d, w_d = y'' x_dot_d / (1 + y'^2)
-    (control-laws note §1.3, §6.2): the robot stops and reverses at x = +-a.
+    (docs/models.md §1.3, §6.2): the robot stops and reverses at x = +-a.
     """
     om = 2.0 * np.pi / period
 
@@ -83,7 +83,7 @@ def test_tracker_converges_on_circle(name: str) -> None:
     out = circle_run(name)
     t, err = out["t"], out["err"]
     assert err[0] >= 0.1 and out["heading_err"][0] >= 0.3
-    # Every contender's linearised loop has its slowest pole near -1.4 ... -2 s^-1 with the note's gains,
+    # Every contender's linearised loop has its slowest pole near -1.4 ... -2 s^-1 with docs/models.md's gains,
     # so 1 mm is reached inside P / 4 = 5 s, the time seed 004's path takes to its first stop.
     assert err[t >= 4.5].max() < 1e-3
     assert out["heading_err"][-1] < 1e-3
@@ -168,10 +168,10 @@ def test_static_law_regulates_x_and_theta(x: float, theta: float) -> None:
 
 # --- C004-1: DSFL vs DFL on seed 004's back-and-forth paths ------------------------------------------
 
-DT_004 = 1e-2  # the note's control period for seed 004 (§0)
+DT_004 = 1e-2  # docs/models.md's control period for seed 004 (§0)
 # The first stop, x_d = +a at P / 4 (the one at -a, 3P / 4, is its mirror image on both odd paths).
 REVERSALS = (5.0,)
-OFFSET = np.array([0.0, 0.01, np.deg2rad(10.0)])  # the note's start offset (§6.4): 1 cm lateral, 10 deg
+OFFSET = np.array([0.0, 0.01, np.deg2rad(10.0)])  # docs/models.md's start offset (§6.4): 1 cm lateral, 10 deg
 
 
 @cache

@@ -1,4 +1,4 @@
-"""Artificial-potential-field follower, seed 000's first baseline (§3 text; formula: control-laws note §2.5 [T]).
+"""Artificial-potential-field follower, seed 000's first baseline (§3 text; formula: docs/models.md §2.5 [T]).
 
 The look-ahead point P is attracted to its slot with slot-velocity feed-forward and repelled
 from obstacles and other robots by the Khatib term k_rep (1/rho - 1/rho_0) rho^-2 grad rho.
@@ -69,7 +69,7 @@ def repulsion(position: np.ndarray, center: np.ndarray, clearance: float, k_rep:
 class APF(Controller):
     name = "apf"
     role = "follower"
-    source = "seed 000 §3 baseline (artificial potential field); formula control-laws note §2.5 [T]"
+    source = "seed 000 §3 baseline (artificial potential field); formula docs/models.md §2.5 [T]"
     description = "slot attraction + obstacle/robot repulsion on the look-ahead point, slot-velocity feed-forward"
     robot_types = ("omni", "diffdrive")
     defaults = {

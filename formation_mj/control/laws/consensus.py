@@ -1,10 +1,10 @@
 """Consensus (graph-theory) formation follower, seed 000's second baseline (§3 text; formula
-control-laws note §2.5 [R: Ren-type consensus with leader pinning]).
+docs/models.md §2.5 [R: Ren-type consensus with leader pinning]).
 
 v_k = ds*_k - k_c [sum_j a_kj ((P_k - delta_k) - (P_j - delta_j)) + b_k (P_k - delta_k - p_q)]
 with delta = R(theta_q) l* the leader-rotated offsets. With eps = P - slot this is
 d(eps)/dt = -k_c ((L + B) (x) I_2) eps on a kinematic plant (docs/seed000.md §4).
-While P is inside a detection radius the follower is in planner mode (note §2.7 item 3): the
+While P is inside a detection radius the follower is in planner mode (docs/models.md §2.7 item 3): the
 planner's obstacle term of eq. 9, -k_c grad f(P), is added, with radii enlarged by d as for
 rbf_dsmc_omni so the centre keeps r_c; |V| <= v_max.
 """
@@ -24,7 +24,7 @@ from formation_mj.control.registry import register_controller
 class Consensus(Controller):
     name = "consensus"
     role = "follower"
-    source = "seed 000 §3 baseline (graph theory); control-laws note §2.5, Ren-type consensus with pinning"
+    source = "seed 000 §3 baseline (graph theory); docs/models.md §2.5, Ren-type consensus with pinning"
     description = "consensus on offset-corrected look-ahead points, leader pinning b_k, slot feed-forward"
     robot_types = ("omni", "diffdrive")
     # neighbours: names this follower listens to (a_kj = 1); None = every other follower of the same leader.

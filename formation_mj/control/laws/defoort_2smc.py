@@ -1,4 +1,4 @@
-"""Second-order (sampled twisting) SMC baseline of seed 002, after Defoort et al. 2008 (note §4.4).
+"""Second-order (sampled twisting) SMC baseline of seed 002, after Defoort et al. 2008 (docs/models.md §4.4).
 
 Reconstruction; the original was not available. variant "literal": twisting on sigma = e
 (relative degree 2), u = G^-1 (nu - F - L u_i), or u = G^-1 nu with F, L u_i lumped. variant
@@ -51,7 +51,7 @@ class Defoort2SMC(Controller):
 
     name = "defoort_2smc"
     role = "follower"
-    source = "seed 002 §V comparison, Defoort et al. 2008 sampled twisting (reconstructed, note §4.4)"
+    source = "seed 002 §V comparison, Defoort et al. 2008 sampled twisting (reconstructed, docs/models.md §4.4)"
     description = "second-order sliding mode by sampled twisting (default variant: fallback, on J e + K e_dot)"
     defaults: ClassVar[dict[str, Any]] = {
         "variant": "fallback",

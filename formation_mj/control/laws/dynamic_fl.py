@@ -1,7 +1,7 @@
 """Dynamic feedback linearization tracker of seed 004 eq. 10-13 (Oriolo, De Luca & Vendittelli 2002).
 
 Outputs (x, y); controller state xi (the paper's varsigma) is the forward speed: xi_dot = u1 cos th + u2 sin th,
-v = xi, w = (u2 cos th - u1 sin th)/xi, so (x_ddot, y_ddot) = (u1, u2) (control-laws note §1.3c). The
+v = xi, w = (u2 cos th - u1 sin th)/xi, so (x_ddot, y_ddot) = (u1, u2) (docs/models.md §1.3c). The
 paper's eq. 13 signs are replaced by the stable form derived in docs/trackers.md.
 """
 
@@ -46,7 +46,7 @@ def initial_speed(obs: Observation) -> float:
 class DynamicFL(Controller):
     name = "dynamic_fl"
     role = "leader"
-    source = "seed 004 eq. 10-13 (Oriolo, De Luca & Vendittelli 2002); note §1.3c"
+    source = "seed 004 eq. 10-13 (Oriolo, De Luca & Vendittelli 2002); docs/models.md §1.3c"
     description = "dynamic feedback linearization on (x, y) with speed state xi; singular at xi = 0"
     robot_types = ("diffdrive", "omni", "carlike")
     defaults: ClassVar[dict[str, Any]] = {"k_p1": 4.0, "k_p2": 4.0, "k_d1": 4.0, "k_d2": 4.0, "xi_min": 1e-3}

@@ -1,7 +1,7 @@
 """Dynamic-static switching tracker, seed 004's winner: DFL (eq. 10-13) with the static law of eq. 14-16.
 
 The switching thresholds, the forced-dynamic band |cos th| < 0.2 and the bumpless transfer (xi re-initialised
-to the commanded speed, plus a linearly decaying command offset) are testbed choices (note §1.3e);
+to the commanded speed, plus a linearly decaying command offset) are testbed choices (docs/models.md §1.3e);
 see docs/trackers.md for why the transfer is continuous.
 """
 
@@ -23,7 +23,7 @@ def static_fl(ref: ReferenceSample, own: RobotState, gains: dict[str, Any]) -> n
     """(v, w) of seed 004 eq. 14-16 on the outputs (x, theta): x_dot = x_dot_d - k_x (x - x_d), theta_dot likewise.
 
     Singular at cos(theta) = 0; y is not an output, so a lateral offset is only corrected through theta_d.
-    The paper's "theta_d_dot - k_theta e_x" is read as e_theta (note §1.3d).
+    The paper's "theta_d_dot - k_theta e_x" is read as e_theta (docs/models.md §1.3d).
     """
     v = (ref.dp[0] - gains["k_x"] * (own.x - ref.p[0])) / np.cos(own.theta)
     w = ref.omega - gains["k_theta"] * wrap(own.theta - ref.theta)
@@ -34,7 +34,7 @@ def static_fl(ref: ReferenceSample, own: RobotState, gains: dict[str, Any]) -> n
 class DynamicStaticFL(Controller):
     name = "dynamic_static_fl"
     role = "leader"
-    source = "seed 004 eq. 10-16 and §3 'switching control' (García et al.); note §1.3c-e"
+    source = "seed 004 eq. 10-16 and §3 'switching control' (García et al.); docs/models.md §1.3c-e"
     description = "DFL away from stops, static (x, theta) linearization near xi = 0, bumpless switching"
     robot_types = ("diffdrive", "omni", "carlike")
     defaults: ClassVar[dict[str, Any]] = {

@@ -1,4 +1,4 @@
-"""Sliding-mode leader-follower law of seed 001 (Gao, Huang, Wan & Liu 2010, eq. 3-9; note §3.2-3.3).
+"""Sliding-mode leader-follower law of seed 001 (Gao, Huang, Wan & Liu 2010, eq. 3-9; docs/models.md §3.2-3.3).
 
 e = l* - l on the leader-frame offset of the look-ahead point N = p + d1 e(theta), s = e_dot + k e,
 (v_dot_j, w_dot_j) = A^-1 [-h - G switch(s)], so that s_dot = -G sgn(s); the drift h is the complete
@@ -30,7 +30,7 @@ def slot_offset_derivatives(slot: FormationSlot) -> tuple[np.ndarray, np.ndarray
 
 
 def input_matrix(beta: float, d: float) -> tuple[np.ndarray, np.ndarray]:
-    """A = de_dot/d(v_j, w_j) of the leader-frame offset model (note §1.1) and its inverse; det A = d."""
+    """A = de_dot/d(v_j, w_j) of the leader-frame offset model (docs/models.md §1.1) and its inverse; det A = d."""
     c, s = np.cos(beta), np.sin(beta)
     return np.array([[-c, d * s], [-s, -d * c]]), np.array([[-c, -s], [s / d, -c / d]])
 
@@ -39,7 +39,7 @@ def input_matrix(beta: float, d: float) -> tuple[np.ndarray, np.ndarray]:
 class GaoSMC(Controller):
     name = "gao_smc"
     role = "follower"
-    source = "seed 001 eq. 3-9 (Gao, Huang, Wan & Liu, AICI 2010); note §3.2-3.3"
+    source = "seed 001 eq. 3-9 (Gao, Huang, Wan & Liu, AICI 2010); docs/models.md §3.2-3.3"
     description = "acceleration-level sliding mode on leader-frame offsets; s reaches 0 in |s(0)|/f"
     robot_types = ("diffdrive", "carlike")
     defaults: ClassVar[dict[str, Any]] = {"k1": 12.0, "k2": 12.0, "f1": 0.5, "f2": 0.5, "boundary_layer": 0.0}
@@ -55,7 +55,7 @@ class GaoSMC(Controller):
         v_i, w_i, dv_i, dw_i = lead.u, lead.omega, lead.a, lead.alpha
         v_j, w_j = own.u, own.omega
         a, a_inv = input_matrix(beta, d)
-        # e_dot from the model, Q e + A mu + Psi (note §1.1), so no differentiation of measured positions.
+        # e_dot from the model, Q e + A mu + Psi (docs/models.md §1.1), so no differentiation of measured positions.
         e_dot = np.array([w_i * e[1], -w_i * e[0]]) + a @ np.array([v_j, w_j])
         e_dot += np.array([v_i - w_i * l_star[1] + dl_star[0], w_i * l_star[0] + dl_star[1]])
         k = np.array([g["k1"], g["k2"]])

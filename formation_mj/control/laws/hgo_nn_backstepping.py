@@ -1,7 +1,7 @@
 """Seed 003's comparison controller (eq. 47): Tee & Ge (2006) NN backstepping with a high-gain
 observer and a feed-forward RBF approximator of reference signals; poses only.
 
-Reconstruction (control-laws note §5.4, docs/seed003.md §5), on the same output h (the look-ahead
+Reconstruction (docs/models.md §5.4, docs/seed003.md §5), on the same output h (the look-ahead
 point) and slot point h_d as `shojaei_nn_of`: z1 = h - h_d, α1 = ḣ_d - K1 z1, z2 = ĥ̇ - α1,
 τ = sat(Ĝ_h⁻¹[-z1 - K2 z2 + α̇1 - R(θ) Ŵᵀ S(Z_d)], τ_max), Ŵ̇ = Γ(S (R(θ)ᵀ z2)ᵀ - σ_w Ŵ).
 """
@@ -27,7 +27,7 @@ class HGONNBackstepping(OutputFeedbackBase):
     """High-gain-observer NN backstepping follower (type (2,0)), the baseline of claim C003-5."""
 
     name = "hgo_nn_backstepping"
-    source = "seed 003 eq. 47 (Tee & Ge 2006, IEEE TCST 14(4)); reconstruction, control-laws note §5.4"
+    source = "seed 003 eq. 47 (Tee & Ge 2006, IEEE TCST 14(4)); reconstruction, docs/models.md §5.4"
     description = "backstepping of the look-ahead point onto its slot + high-gain observer + feed-forward RBFNN"
     defaults = {
         "K1": 2.0,

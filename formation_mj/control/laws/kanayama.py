@@ -1,4 +1,4 @@
-"""Kanayama et al. (1990) trajectory tracking; seed 002's leader law [27] (control-laws note §1.3a).
+"""Kanayama et al. (1990) trajectory tracking; seed 002's leader law [27] (docs/models.md §1.3a).
 
 v = v_r cos e3 + K_x e1, w = w_r + v_r K_y e2 + |v_r| K_theta sin e3. The paper's v_r K_theta sin e3
 assumes v_r >= 0: with Kanayama's V = (e1^2 + e2^2)/2 + (1 - cos e3)/K_y it gives
@@ -36,7 +36,7 @@ def pose_error(ref: ReferenceSample, x: float | np.ndarray, y: float | np.ndarra
 class Kanayama(Controller):
     name = "kanayama"
     role = "leader"
-    source = "Kanayama, Kimura, Miyazaki & Noguchi 1990 (seed 002 ref. [27]); note §1.3a"
+    source = "Kanayama, Kimura, Miyazaki & Noguchi 1990 (seed 002 ref. [27]); docs/models.md §1.3a"
     description = "stable tracking v = v_r cos e3 + Kx e1, w = w_r + v_r Ky e2 + |v_r| Kth sin e3"
     robot_types = ("diffdrive", "omni", "carlike")
     defaults = {"k_x": 10.0, "k_y": 64.0, "k_theta": 16.0}

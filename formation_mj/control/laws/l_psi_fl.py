@@ -1,4 +1,4 @@
-"""l-psi feedback linearization of Desai/Das (seed 004 eq. 23-27; control-laws note §1.2).
+"""l-psi feedback linearization of Desai/Das (seed 004 eq. 23-27; docs/models.md §1.2).
 
 Implemented in the form without division by cos(gamma): v_j = a cos g - b sin g,
 w_j = (a sin g + b cos g)/d, which gives l_dot = alpha1 (l_d - l), psi_dot = alpha2 (psi_d - psi).

@@ -1,4 +1,4 @@
-"""NDOB-based sliding-mode l-psi follower of seed 002 (Qian, Tong & Li 2016, eq. 12-17; note §4.2-4.3).
+"""NDOB-based sliding-mode l-psi follower of seed 002 (Qian, Tong & Li 2016, eq. 12-17; docs/models.md §4.2-4.3).
 
 d_hat from the NDOB of eq. 12 on the state space of eq. 8; s = J e + K e_dot + d_hat (eq. 16) and
 u = (K G)^-1 [-kappa sgn(s) - eta s - J e_dot - K d_hat] (eq. 17), so that

@@ -1,5 +1,5 @@
 """Seed 000's leader: the obstacle-avoidance direction planner of eqs. 6-14 with hypothesis 2's
-reference freeze, driven by the implementable motion law of control-laws note §2.2 [T]:
+reference freeze, driven by the implementable motion law of docs/models.md §2.2 [T]:
 v_cmd = s_ref dp_w - k_p E' (|v_cmd| <= v_max, s_ref = 0 while frozen), gamma_dot = s_ref omega_w
 + k_gamma wrap(gamma_d - gamma). While frozen, v_cmd = -k_p grad(|E|^2/2 + f): a descent of a
 potential that is infinite on r_c (docs/seed000.md §1.3).
@@ -26,7 +26,7 @@ from formation_mj.control.registry import register_controller
 class OmniPlanner(Controller):
     name = "omni_planner"
     role = "leader"
-    source = "seed 000 eqs. 6-14 (obstacle function, modified error, hypotheses 2-3); control-laws note §2.2"
+    source = "seed 000 eqs. 6-14 (obstacle function, modified error, hypotheses 2-3); docs/models.md §2.2"
     description = "holonomic reference tracking with the avoidance function's modified error and a paused reference"
     robot_types = ("omni",)
     defaults = {

@@ -1,5 +1,5 @@
 """Seed 000's follower: RBF-adaptive dynamic sliding mode on the leader-frame offset model, eqs. 15-25
-(control-laws note §1.1, §1.6, §2.3-2.4; Variant A after Asif, Khan & Cai 2014, Variant B after seed 001).
+(docs/models.md §1.1, §1.6, §2.3-2.4; Variant A after Asif, Khan & Cai 2014, Variant B after seed 001).
 
 Variant A: mu_c = Z^-1(-Q e - Psi - K_e e'), e_c = mu_c - mu, U = e_c + kappa int e_c,
 (F_u, M) = M_bar (dmu_c + kappa e_c + sigma (.) switch(U)) + N_bar, so dU/dt = -sigma (.) switch(U).
@@ -33,7 +33,7 @@ def offset_derivatives(slot: FormationSlot) -> tuple[np.ndarray, np.ndarray, np.
 
 
 class OffsetModel:
-    """The error model de = Q e + Z mu + Psi of note §1.1 at one instant, omni-generalised.
+    """The error model de = Q e + Z mu + Psi of docs/models.md §1.1 at one instant, omni-generalised.
 
     Psi = (u_q - omega_q l*_Y + dl*_X, w_q + omega_q l*_X + dl*_Y) + w_k (sin beta, -cos beta):
     the leader's and the follower's lateral velocities w_q, w_k (zero for unicycles) enter as
@@ -63,7 +63,7 @@ class OffsetModel:
         return self.Q @ self.e + self.Z @ mu + self.Psi
 
     def drift(self, mu: np.ndarray, kappa: float) -> np.ndarray:
-        """h = d/dt(de + kappa e) - Z dmu (seed 001's drift, note §3.3, omni terms included).
+        """h = d/dt(de + kappa e) - Z dmu (seed 001's drift, docs/models.md §3.3, omni terms included).
 
         h = dQ e + Q de + dZ mu + dPsi + kappa de; the leader's lateral acceleration and the
         derivative of the follower's lateral-slip term are not measured and are left to sigma.
@@ -86,7 +86,7 @@ class OffsetModel:
 class RBFDSMCOmni(Controller):
     name = "rbf_dsmc_omni"
     role = "follower"
-    source = "seed 000 eqs. 15-25 (RBF-adaptive PI dynamic SMC; Asif, Khan & Cai 2014); note §2.4"
+    source = "seed 000 eqs. 15-25 (RBF-adaptive PI dynamic SMC; Asif, Khan & Cai 2014); docs/models.md §2.4"
     description = "kinematic offset law + torque-level PI sliding mode with an RBF-adapted switching gain"
     robot_types = ("omni", "diffdrive")
     defaults = {

@@ -1,7 +1,7 @@
 """Nonlinear time-invariant tracker of seed 004 eq. 17-22 (Samson 1993; De Luca, Oriolo & Vendittelli 2001).
 
 v = v_d cos e3 + k1 e1, w = w_d + k2 v_d sinc(e3) e2 + k3 e3 with k1 = k3 = 2 zeta sqrt(w_d^2 + b v_d^2),
-k2 = b (control-laws note §1.3b); derivation and linearised poles in docs/trackers.md.
+k2 = b (docs/models.md §1.3b); derivation and linearised poles in docs/trackers.md.
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ def nti_gains(zeta: float, b: float, v_d: float, w_d: float) -> tuple[float, flo
 class SamsonNTI(Controller):
     name = "samson_nti"
     role = "leader"
-    source = "seed 004 eq. 17-22 (Samson 1993 via De Luca, Oriolo & Vendittelli 2001); note §1.3b"
+    source = "seed 004 eq. 17-22 (Samson 1993 via De Luca, Oriolo & Vendittelli 2001); docs/models.md §1.3b"
     description = "nonlinear time-invariant tracking v = v_d cos e3 + k1 e1, w = w_d + b v_d sinc(e3) e2 + k3 e3"
     robot_types = ("diffdrive", "omni", "carlike")
     defaults: ClassVar[dict[str, Any]] = {"zeta": 0.7, "b": 100.0}

@@ -1,10 +1,10 @@
 """Shojaei (2017), seed 003 eqs. 14-22: saturated feedback-linearizing formation law with an RBFNN,
 adaptive robust gains and a saturated velocity observer; poses only, no velocity sensing.
 
-Reconstruction (control-laws note §5.3; derivation and every choice in docs/seed003.md): each robot
+Reconstruction (docs/models.md §5.3; derivation and every choice in docs/seed003.md): each robot
 drives its output h onto its slot point h_d. Type (2,0): h is the look-ahead point
 P = p + d e(θ) (eq. 7 with L = d, ρ = 0); type (1,1): h = p + (d - l_s) e(θ) + l_s e(θ + β_s),
-which equals P at β_s = 0 (note §5.2, last bullet). h_d = p_L + l_d e(θ_L + ψ_d), the project's
+which equals P at β_s = 0 (docs/models.md §5.2, last bullet). h_d = p_L + l_d e(θ_L + ψ_d), the project's
 l-ψ slot, rigid in the leader frame, so the loop's recorded position error is the law's own.
 Per control period, with r̂ = (ẑ - ḣ_d) + Λ Tanh(e):
 u = sat(Ĝ_h⁻¹[ḧ_d - Λ Cosh⁻²(e)(ẑ - ḣ_d) - f̂ - K Tanh(r̂) - â ⊙ Tanh(r̂/ε)]).
@@ -81,7 +81,7 @@ class UnicycleChannel:
         return nu
 
     def known_drift(self, own: RobotState, nu: np.ndarray) -> np.ndarray:
-        """Nothing: the whole drift f_h is the NN's (the note's reading of eq. 12)."""
+        """Nothing: the whole drift f_h is the NN's (docs/models.md's reading of eq. 12)."""
         return np.zeros(2)
 
     def gain(self, own: RobotState) -> np.ndarray:
@@ -213,7 +213,7 @@ class ShojaeiNNOF(OutputFeedbackBase):
     """Seed 003's neural adaptive output-feedback follower (types (2,0) and (1,1))."""
 
     name = "shojaei_nn_of"
-    source = "seed 003 eqs. 7, 14-22 (Shojaei 2017, IET CTA 11(4)); reconstruction, control-laws note §5.3"
+    source = "seed 003 eqs. 7, 14-22 (Shojaei 2017, IET CTA 11(4)); reconstruction, docs/models.md §5.3"
     description = "saturated FL of the look-ahead point onto its slot + RBFNN + adaptive robust term + saturated observer"
     robot_types = ("diffdrive", "carlike")
     defaults = {

@@ -1,4 +1,4 @@
-"""Sole sliding-mode l-psi follower of seed 002 (Qian, Tong & Li 2016, eq. 9-11; note §4.2-4.3).
+"""Sole sliding-mode l-psi follower of seed 002 (Qian, Tong & Li 2016, eq. 9-11; docs/models.md §4.2-4.3).
 
 s~ = J~ e + K~ e_dot,  u = (K~ G)^-1 [-kappa~ sgn(s~) - eta~ s~ - J~ e_dot], so that
 s~_dot = -kappa~ sgn(s~) - eta~ s~ + K~ d with d the lumped term of eq. 7 (docs/seed002.md §3).
