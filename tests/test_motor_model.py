@@ -1,6 +1,6 @@
 """DC-motor actuators: the compiled `<general>` voltage form is the README's torque-speed line and rotor inertia.
 
-tau_wheel = clip(K_w/R (clip(V, +-V_max) - K_w w), +-K_w I_max),  K_w = N K  (mujoco-modeling.md §5).
+tau_wheel = clip(K_w/R (clip(V, +-V_max) - K_w w), +-K_w I_max),  K_w = N K  (docs/mjcf-modeling.md §5).
 The analytic side always uses the README's numbers, the MuJoCo side the compiled model, so a
 mismatch in either the XML or the documentation fails.
 """

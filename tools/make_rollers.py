@@ -2,7 +2,7 @@
 
 The roller model keeps every name, class, motor constant and mass of the fast model; only the wheel
 contact changes. Each wheel gets two staggered rows of barrel-shaped ellipsoid rollers on passive
-hinges (mujoco-modeling.md §3, "rollers"):
+hinges (docs/mjcf-modeling.md §3, "rollers"):
 
 * semi-axes b = R/4 across the roller and a = sqrt(b R) along it, centre at radius R - b. With
   a^2 = b R the roller profile has the rim's curvature at its middle, so the envelope of each row

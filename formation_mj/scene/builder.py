@@ -41,7 +41,7 @@ def build_arena(spec: ArenaSpec, *, sparse: bool = False) -> mjcf.RootElement:
     arena.option.integrator = "implicitfast"
     arena.option.cone = "elliptic"
     arena.option.impratio = spec.impratio
-    if sparse:  # roller wheels: 'auto' would pick a dense Jacobian (mujoco-modeling.md §3)
+    if sparse:  # roller wheels: 'auto' would pick a dense Jacobian (docs/mjcf-modeling.md §3)
         arena.option.jacobian = "sparse"
     arena.visual.__getattr__("global").offwidth = 1280
     arena.visual.__getattr__("global").offheight = 720
@@ -138,7 +138,7 @@ def robot_impratio(robot: mjcf.RootElement, default: float) -> float:
     """The impratio a robot file states its contacts need, else `default`.
 
     impratio hardens friction against the normal direction to suppress creep of isotropic tyres
-    (mujoco-modeling.md §1). The fast omni wheel's anisotropic pair gains nothing from it: its
+    (docs/mjcf-modeling.md §1). The fast omni wheel's anisotropic pair gains nothing from it: its
     rim-direction friction rows already get R = R_normal / impratio * (0.005 / 0.8)^2 from the
     elliptic cone's scaling (25 600 times harder than an isotropic tyre's), and its roller
     direction is meant to slide. impratio 10 there only makes the Newton solver take 3-6

@@ -1,6 +1,6 @@
 """The repository explains itself: no tracked file, and no report formation-mj writes, cites the
 development notes or the papers' text files that live outside the repository (docs/papers.md and
-docs/models.md carry what the code relies on)."""
+docs/models.md and docs/mjcf-modeling.md carry what the code relies on)."""
 
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ from formation_mj.cli import main
 from formation_mj.resources import claims_file
 
 ROOT = Path(__file__).resolve().parents[2]
-OUTSIDE = re.compile(r"\.\./shared|shared/(?:notes|seeds)|note §|control-laws\.md")
+OUTSIDE = re.compile(r"\.\./shared|shared/(?:notes|seeds)|note §|control-laws\.md|mujoco-modeling\.md|mjcf-prototypes/")
 
 
 def _citations(text: str) -> list[str]:
@@ -24,9 +24,10 @@ def _citations(text: str) -> list[str]:
 
 
 def test_the_pattern_finds_the_old_citations():
-    cited = ["(control-laws note §1.2)", "../shared/seeds/004_*.txt, section 3", "[T] control-laws.md §4.5"]
+    cited = ["(control-laws note §1.2)", "../shared/seeds/004_*.txt, section 3", "[T] control-laws.md §4.5",
+             "(mujoco-modeling.md §3)"]
     assert all(_citations(c) for c in cited)
-    assert not _citations("docs/models.md §1.2, docs/papers.md, the shared memory")
+    assert not _citations("docs/models.md §1.2, docs/papers.md, docs/mjcf-modeling.md §3, the shared memory")
 
 
 def test_no_tracked_file_cites_outside_the_repository():

@@ -2,7 +2,7 @@
   <include file="omni_rollers.xml"/>
 
   <option timestep="0.001" integrator="implicitfast" cone="elliptic" impratio="10" jacobian="sparse"/>
-  <!-- Roller robots have ~58 dofs: the "auto" jacobian would pick dense, 2-4x slower (mujoco-modeling.md §3). -->
+  <!-- Roller robots have ~58 dofs: the "auto" jacobian would pick dense, 2-4x slower (docs/mjcf-modeling.md §3). -->
 
   <visual>
     <headlight diffuse="0.6 0.6 0.6" ambient="0.3 0.3 0.3" specular="0 0 0"/>
