@@ -17,7 +17,7 @@ from formation_mj.resources import claims_file, scenario_dir, shipped_scenarios
 from formation_mj.scenario.errors import ScenarioError
 
 EXIT_BAD_INPUT, EXIT_RUN_FAILED = 2, 3
-SCENARIO_DIR = scenario_dir()
+SCENARIO_DIR = scenario_dir()  # kept for code that imports it; formation_mj.resources is the source
 
 
 class _Parser(argparse.ArgumentParser):
