@@ -33,12 +33,13 @@ from formation_mj.audit.verdicts import (
     threshold_candidates,
 )
 from formation_mj.record.files import atomic_write_text
+from formation_mj.resources import scenario_dir
 from formation_mj.scenario.errors import ScenarioError
 from formation_mj.scenario.options import select
 
 __all__ = ["MEASURES", "PLANTS", "Claim", "Source", "Verdict", "evaluate", "load_claims", "report", "run_audit"]
 
-SCENARIO_DIR = Path(__file__).resolve().parents[2] / "scenarios"
+SCENARIO_DIR = scenario_dir()
 
 
 @dataclass
