@@ -52,11 +52,11 @@ def test_no_tracked_file_cites_outside_the_repository():
 def test_the_generated_audit_report_cites_only_the_repository():
     claims = load_claims(claims_file())
     # "does not hold" on both plants: the report then prints every claim's text and explanation
-    verdicts = [Verdict(c, plant, [1.0], "does not hold", "holds", reason="diverged") for c in claims for plant in PLANTS]
+    verdicts = [Verdict(c, plant, "does not hold", "holds", means=[1.0], reason="diverged") for c in claims for plant in PLANTS]
     text = report(verdicts, quick=False)
     assert all(c.id in text for c in claims)
     assert _citations(text) == []
-    assert "docs/models.md §8" in text  # where the thresholds come from
+    assert all(c.source.basis in text for c in claims)  # where each threshold comes from
 
 
 def test_a_generated_comparison_report_cites_only_the_repository(tmp_path):
