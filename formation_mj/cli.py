@@ -61,7 +61,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         if progress:
             progress.close()
     print_summary(res.metrics, file=sys.stdout)
-    print(f"wrote {out / 'metrics.json'} and {out / 'trajectory.npz'}" + (f" and {args.rerun}" if args.rerun else ""))
+    print(f"wrote {out / 'metrics.json'}, {out / 'trajectory.npz'} and {out / 'scenario.toml'}"
+          + (f" and {args.rerun}" if args.rerun else ""))
     if not res.ok:
         print(f"run failed: {res.reason}", file=sys.stderr)
         return EXIT_RUN_FAILED

@@ -33,6 +33,9 @@ from formation_mj.scenario.errors import ScenarioError
 
 ENTRY_POINT_GROUP = "formation_mj.controllers"
 
+# plugin files imported by this process -> SHA-256 of the bytes imported (the effective scenario names them)
+LOADED: dict[Path, str] = {}
+
 # None: not loaded yet; "loading": in progress (a plugin asking the registry re-enters); "done"
 _entry_points_state: str | None = None
 
@@ -71,6 +74,7 @@ def load_plugins(paths: Sequence[str | Path]) -> list[types.ModuleType]:
         except (Exception, SystemExit) as exc:
             del sys.modules[name]
             raise ScenarioError(f"plugin failed to import: {_describe(exc, str(p))}", "--plugin", str(path)) from None
+        LOADED[p] = hashlib.sha256(p.read_bytes()).hexdigest()
         modules.append(module)
     return modules
 

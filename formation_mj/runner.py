@@ -18,10 +18,12 @@ from formation_mj.control.base import FormationSlot, Obstacle
 from formation_mj.control.registry import get_controller
 from formation_mj.metrics import compute_metrics, extra_metrics, formation_metrics
 from formation_mj.params import RobotParams
-from formation_mj.record.files import write_json, write_npz
+from formation_mj.record.files import atomic_write_text, write_json, write_npz
 from formation_mj.robots.drive import DriveGains
 from formation_mj.robots.params import read_params
 from formation_mj.robots.types import drive_class, get_robot_type
+from formation_mj.scenario.effective import FILE_NAME as EFFECTIVE_FILE
+from formation_mj.scenario.effective import effective_toml
 from formation_mj.scenario.errors import ScenarioError
 from formation_mj.scenario.profiles import build_reference
 from formation_mj.scenario.schema import Scenario, load_scenario
@@ -52,6 +54,7 @@ class RunResult:
     model: mujoco.MjModel
     params: list[RobotParams]
     out: Path | None = None
+    effective: str = ""  # the effective scenario as TOML (what ran: written as scenario.toml)
 
     @property
     def ok(self) -> bool:
@@ -150,7 +153,8 @@ def run(
         scenario: a `Scenario` or the path of a scenario file.
         plant: `mujoco` (physics) or `nominal` (the papers' own model); default: the scenario's.
         seed: overrides the scenario's seed; duration: overrides its duration [s].
-        out: folder for `metrics.json` and `trajectory.npz` (written atomically).
+        out: folder for `metrics.json`, `trajectory.npz` and the effective `scenario.toml` (written
+            atomically).
         rerun: path of a rerun `.rrd` recording to write.
         progress: called with the simulated time after each control step.
         on_start: called with the plant before the first step (the live viewer attaches here).
@@ -210,7 +214,8 @@ def run(
         "formation": formation_metrics(traj, sc.obstacles),
         "provenance": provenance(sc),
     }
-    res = RunResult(sc, result.status, result.reason, traj, metrics, prep.model, prep.params)
+    res = RunResult(sc, result.status, result.reason, traj, metrics, prep.model, prep.params,
+                    effective=effective_toml(sc))
     if out is not None:
         res.out = write_outputs(res, out)
     if rerun is not None:
@@ -238,6 +243,7 @@ def write_outputs(res: RunResult, out: str | Path) -> Path:
     folder = Path(out)
     write_npz(folder / "trajectory.npz", res.trajectory)
     write_json(folder / "metrics.json", res.metrics)
+    atomic_write_text(folder / EFFECTIVE_FILE, res.effective)
     return folder
 
 
@@ -253,7 +259,7 @@ def write_rerun(res: RunResult, path: str | Path) -> Path:
     ]
     laws = sorted({r.controller for r in res.scenario.robots})
     return write_recording(path, res.trajectory, model=model, robot_bodies=bodies, obstacles=obstacles,
-                           scenario_text=res.scenario.text, metrics=res.metrics,
+                           scenario_text=res.effective, metrics=res.metrics,
                            recording_name=f"{res.scenario.name}:{'+'.join(laws)}:seed{res.scenario.seed}")
 
 

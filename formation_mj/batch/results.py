@@ -1,6 +1,7 @@
 """The results folder of a batch: one folder per run, and the tables assembled from them.
 
     DIR/runs/<run_id>/trajectory.npz, metrics.json   what `formation-mj run` writes
+    DIR/runs/<run_id>/scenario.toml                   the effective scenario: `formation-mj run` it to repeat the run
     DIR/runs/<run_id>/timing.json                     wall time of the run
     DIR/runs/<run_id>/row.json                        its results.csv row and resume key, written last
     DIR/results.csv, DIR/timings.csv                  one row per run of the batch, in matrix order
@@ -124,7 +125,7 @@ class ResultStore:
             return None
         if not record.get("final") or record.get("key") != json.loads(json.dumps(spec.key)):
             return None
-        if not all((folder / f).is_file() for f in ("metrics.json", "trajectory.npz")):
+        if not all((folder / f).is_file() for f in ("metrics.json", "trajectory.npz", "scenario.toml")):
             return None
         return record
 
@@ -135,6 +136,8 @@ class ResultStore:
             write_npz(folder / "trajectory.npz", outcome.trajectory)
         if outcome.metrics:
             write_json(folder / "metrics.json", outcome.metrics)
+        if outcome.scenario_toml:
+            atomic_write_text(folder / "scenario.toml", outcome.scenario_toml)
         timing = make_timing(spec, outcome)
         write_json(folder / "timing.json", timing)
         record = {"key": spec.key, "final": not outcome.lost, "row": make_row(spec, outcome, provenance),

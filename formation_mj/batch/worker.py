@@ -22,6 +22,7 @@ class Outcome:
         index: the spec's index; status: `ok` / `failed`; reason: why it failed.
         metrics: the metrics.json content (empty when the worker died).
         trajectory: the trajectory arrays (empty when the worker died).
+        scenario_toml: the effective scenario as TOML (`scenario.toml` of the run folder).
         total_wall_s: worker time for the whole run, scenario rebuild and compile included.
         lost: True when the worker died or the engine lost the run: the row is kept, but a rerun
             of the batch computes it again (a crash is not a property of the run).
@@ -34,6 +35,7 @@ class Outcome:
     trajectory: dict[str, np.ndarray] = field(default_factory=dict)
     total_wall_s: float = float("nan")
     lost: bool = False
+    scenario_toml: str = ""  # the effective scenario (empty when the run did not start)
 
 
 def lost(spec: RunSpec, reason: str) -> Outcome:
@@ -73,4 +75,5 @@ def execute(spec: RunSpec) -> Outcome:
         return Outcome(spec.index, "failed", f"bad input: {exc}", total_wall_s=time.perf_counter() - start)
     except Exception as exc:  # a bug anywhere in one run must not stop the batch
         return Outcome(spec.index, "failed", f"{type(exc).__name__}: {exc}", total_wall_s=time.perf_counter() - start)
-    return Outcome(spec.index, res.status, res.reason, res.metrics, res.trajectory, time.perf_counter() - start)
+    return Outcome(spec.index, res.status, res.reason, res.metrics, res.trajectory, time.perf_counter() - start,
+                   scenario_toml=res.effective)

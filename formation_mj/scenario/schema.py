@@ -6,6 +6,7 @@ turns it into exit status 2. See README "Writing a scenario" for the format.
 
 from __future__ import annotations
 
+import copy
 import hashlib
 import math
 import re
@@ -118,6 +119,9 @@ class Scenario:
     options: Options = field(default_factory=Options)  # uncertainty, disturbances, sensors, communication, faults
     source: str = "<scenario>"
     text: str = ""
+    # the validated TOML data (after `--controller` and sweep overrides): what `effective_data`
+    # starts from, so the effective scenario.toml keeps the author's own keys (degrees, offsets)
+    data: Mapping[str, Any] = field(default_factory=dict, compare=False, repr=False)
 
     @property
     def leader(self) -> RobotSpec | None:
@@ -298,6 +302,7 @@ def parse_scenario(data: Mapping[str, Any], *, name: str = "scenario", source: s
         options=options,
         source=source,
         text=text,
+        data=copy.deepcopy(dict(data)),
     )
 
 

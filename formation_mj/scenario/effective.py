@@ -1,0 +1,62 @@
+"""The effective scenario: what a run actually ran, as a scenario file that runs it again.
+
+A parsed `Scenario` keeps the validated TOML data it was built from (`Scenario.data`, after
+`--controller` and sweep overrides). `effective_data` starts from that data, so the author's own
+keys (angles in degrees, offsets, comments aside) survive, and writes into it every value the
+runner may have changed after parsing (`--seed`, `--duration` and the metrics window it moves,
+`--plant`) and the top-level defaults, so the file no longer depends on this version's defaults.
+Scenario files hold no file paths today; plugin files, which a scenario can only name laws of,
+are listed with their SHA-256 in the header comment, since a scenario file is data and never
+loads code itself.
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import tomli_w
+
+from formation_mj.scenario.schema import Scenario
+
+FILE_NAME = "scenario.toml"
+
+
+def effective_data(sc: Scenario) -> dict[str, Any]:
+    """The TOML data that `parse_scenario` turns into a scenario equal to `sc` (round trip)."""
+    data: dict[str, Any] = copy.deepcopy(dict(sc.data))
+    data.update(name=sc.name, seed=sc.seed, plant=sc.plant, duration_s=sc.duration, timestep_s=sc.timestep,
+                control_period_s=sc.control_period, metrics_from_s=sc.metrics_from)
+    if sc.description:
+        data["description"] = sc.description
+    arena = dict(data.get("arena", {}))
+    arena.update(half_size_m=list(sc.arena_half_size), walls=sc.walls)
+    data["arena"] = arena
+    for raw, spec in zip(data.get("robots", []), sc.robots, strict=True):
+        raw.setdefault("preset", spec.preset)
+        raw.setdefault("fidelity", spec.fidelity)
+    return data
+
+
+def effective_toml(sc: Scenario, plugins: Mapping[Path, str] | None = None) -> str:
+    """`effective_data` as TOML text, headed by a comment naming the source file and the plugin
+    files (with their SHA-256) the run had loaded; `plugins` defaults to those of this process."""
+    if plugins is None:
+        from formation_mj.plugins import LOADED
+
+        plugins = LOADED
+    head = [f"# effective scenario of a formation-mj run of {sc.source} (sha256 {sc.digest})",
+            "# run it again: formation-mj run scenario.toml" + "".join(f" --plugin {p}" for p in plugins)]
+    head += [f"# plugin {p} sha256 {digest}" for p, digest in plugins.items()]
+    return "\n".join(head) + "\n\n" + tomli_w.dumps(_plain(effective_data(sc)))
+
+
+def _plain(value: Any) -> Any:
+    """Tuples to lists, mappings to dicts: what tomli-w writes."""
+    if isinstance(value, Mapping):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    return value
