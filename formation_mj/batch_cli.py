@@ -48,6 +48,16 @@ def _rerun_dir(path: str | None) -> str | None:
     return path
 
 
+def _figure_formats(text: str) -> tuple[str, ...]:
+    from formation_mj.batch.style import parse_formats
+    from formation_mj.scenario.errors import ScenarioError
+
+    try:
+        return parse_formats(text)
+    except ValueError as exc:
+        raise ScenarioError(str(exc), "--figure-format") from None
+
+
 def _jobs(value: int | None) -> int:
     return value if value is not None else max(1, os.cpu_count() or 1)
 
@@ -69,7 +79,7 @@ def _run(kind: str, args: argparse.Namespace) -> int:
     if _dask_missing(args.engine):
         return EXIT_BAD_INPUT
     controllers = parse_controllers(args.controllers)
-    common = dict(seeds=args.seeds, controllers=controllers, jobs=_jobs(args.jobs), duration=args.duration,
+    common = dict(figure_formats=_figure_formats(args.figure_format), seeds=args.seeds, controllers=controllers, jobs=_jobs(args.jobs), duration=args.duration,
                   plant=args.plant, plugins=args.plugin or (), rerun_dir=_rerun_dir(args.rerun_dir),
                   engine=args.engine, scheduler=args.scheduler, force=args.force,
                   progress=False if args.quiet else None)
@@ -114,6 +124,8 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address (default: a LocalCluster)")
     p.add_argument("--force", action="store_true", help="recompute runs whose results exist")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--figure-format", default="png", metavar="png,pdf,svg",
+                   help="figure files to write, comma-separated (default png, at 200 dpi)")
 
 
 def cmd_bench(args: argparse.Namespace) -> int:

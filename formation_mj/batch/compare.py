@@ -14,11 +14,12 @@ from formation_mj.batch.report import write_reports
 
 def run_plan(plan: Plan, out: str | Path, *, title: str, engine: str = "local", jobs: int = 1,
              scheduler: str | None = None, force: bool = False, progress: bool | None = None,
-             echo: Callable[[str], None] = print) -> BatchResult:
-    """Run a planned batch (resuming what `out` already holds) and write its reports."""
+             echo: Callable[[str], None] = print, figure_formats: Sequence[str] = ("png",)) -> BatchResult:
+    """Run a planned batch (resuming what `out` already holds) and write its reports, the figures
+    in each of `figure_formats` (png, pdf, svg)."""
     with make_engine(engine, jobs, scheduler) as eng:
         result = run_batch(plan.specs, out, eng, provenance=plan.provenance, force=force, progress=progress, echo=echo)
-    write_reports(plan, result, out, title)
+    write_reports(plan, result, out, title, formats=figure_formats)
     return result
 
 
@@ -26,7 +27,7 @@ def compare(files: Sequence[str], out: str | Path, *, controllers: Mapping[str, 
             seeds: int = 1, jobs: int = 1, duration: float | None = None, plant: str | None = None,
             plugins: Sequence[str] = (), rerun_dir: str | None = None, engine: str = "local",
             scheduler: str | None = None, force: bool = False, progress: bool | None = None,
-            echo: Callable[[str], None] = print) -> tuple[Plan, BatchResult]:
+            echo: Callable[[str], None] = print, figure_formats: Sequence[str] = ("png",)) -> tuple[Plan, BatchResult]:
     """Compare laws on scenarios: every (scenario, leader law, follower law, seed) is one run.
 
     Args:
@@ -40,6 +41,7 @@ def compare(files: Sequence[str], out: str | Path, *, controllers: Mapping[str, 
         rerun_dir: folder for one rerun recording per run.
         engine, scheduler: `local` or `dask` (and a scheduler address).
         force: recompute runs even where results exist.
+        figure_formats: figure files written, any of png (200 dpi), pdf, svg.
 
     Raises:
         ScenarioError: bad input (nothing has run).
@@ -48,5 +50,5 @@ def compare(files: Sequence[str], out: str | Path, *, controllers: Mapping[str, 
     plan = plan_runs(files, controllers=controllers, seeds=seeds, plant=plant, duration=duration, plugins=plugins,
                      rerun_dir=rerun_dir)
     result = run_plan(plan, out, title="formation-mj compare", engine=engine, jobs=jobs, scheduler=scheduler,
-                      force=force, progress=progress, echo=echo)
+                      force=force, progress=progress, echo=echo, figure_formats=figure_formats)
     return plan, result

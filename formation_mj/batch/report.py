@@ -11,8 +11,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from matplotlib.figure import Figure
 
-from formation_mj.batch import figures
+from formation_mj.batch import figures, spread
 from formation_mj.batch.execute import BatchResult
 from formation_mj.batch.plan import Plan
 from formation_mj.batch.results import HEAD, PARAM_PREFIX, TAIL, ResultStore, cell
@@ -97,7 +98,7 @@ def results_markdown(groups: Sequence[Group], title: str) -> str:
 
 
 def figure_runs(group: Group, store: ResultStore) -> figures.Shown | None:
-    """The group's first seed with a stored trajectory, for the figures."""
+    """The group's first seed with a stored trajectory, for the time-series figures."""
     for spec in group.specs:
         path = store.folder(spec) / "trajectory.npz"
         if path.is_file():
@@ -105,8 +106,30 @@ def figure_runs(group: Group, store: ResultStore) -> figures.Shown | None:
     return None
 
 
-def write_figures(plan: Plan, groups: Sequence[Group], out: Path) -> dict[str, list[Path]]:
-    """PNG figures per scenario file under out/figures; scenario file -> written paths."""
+def variants_of(groups: Sequence[Group]) -> list[spread.Variant]:
+    """The groups' ok rows as variants of the spread figures."""
+    return [spread.Variant(g.label, [r for r in g.rows if r["status"] == "ok"], dict(g.specs[0].overrides))
+            for g in groups]
+
+
+def spread_figures(groups: Sequence[Group], name: str) -> dict[str, Figure]:
+    """Distribution over seeds (when some variant has two or more ok seeds) and, for a sweep,
+    one metric-versus-parameter figure per numeric parameter."""
+    variants = variants_of(groups)
+    keys = spread.headline_keys(variants)
+    if not keys:
+        return {}
+    figs: dict[str, Figure] = {}
+    if any(len(v.rows) > 1 for v in variants):
+        figs["seeds"] = spread.seeds_figure(variants, keys, name)
+    for k, param in enumerate(spread.numeric_params(variants)):
+        figs[f"sweep{k + 1}"] = spread.sweep_figure(variants, keys, param, name)
+    return figs
+
+
+def write_figures(plan: Plan, groups: Sequence[Group], out: Path,
+                  formats: Sequence[str] = ("png",)) -> dict[str, list[Path]]:
+    """Figures per scenario file under out/figures, in each format; scenario file -> written paths."""
     store = ResultStore(out)
     written: dict[str, list[Path]] = {}
     stems: dict[str, int] = {}
@@ -121,13 +144,36 @@ def write_figures(plan: Plan, groups: Sequence[Group], out: Path) -> dict[str, l
         stems[name] = stems.get(name, 0) + 1
         stem = name if stems[name] == 1 else f"{name}_{stems[name]}"
         sc = plan.scenarios[gs[0].specs[0].index]
-        figs = figures.scenario_figures(shown, name, sc.obstacles)
-        written[file] = [figures.save(fig, out / "figures" / f"{stem}_{kind}.png") for kind, fig in figs.items()]
+        figs = {**figures.scenario_figures(shown, name, sc.obstacles), **spread_figures(gs, name)}
+        written[file] = [p for kind, fig in figs.items()
+                         for p in figures.save(fig, out / "figures" / f"{stem}_{kind}", formats)]
     return written
 
 
+def _link(path: Path | None, out: Path, text: str) -> str:
+    if path is None or not path.is_file():
+        return "–"
+    try:
+        return f"[{text}]({path.resolve().relative_to(out.resolve()).as_posix()})"
+    except ValueError:  # outside the results folder (--rerun-dir elsewhere): an absolute link
+        return f"[{text}]({path.resolve().as_uri()})"
+
+
+def runs_table(specs: Sequence[RunSpec], out: Path, videos: Mapping[int, Path] | None = None) -> list[str]:
+    """One line per run: its folder's files, its recording and video where written."""
+    store = ResultStore(out)
+    lines = ["| run | scenario.toml | metrics | trajectory | recording | video |", "|---|---|---|---|---|---|"]
+    for spec in specs:
+        folder = store.folder(spec)
+        video = (videos or {}).get(spec.index)
+        lines.append(f"| `{spec.run_id}` | {_link(folder / 'scenario.toml', out, 'toml')} | "
+                     f"{_link(folder / 'metrics.json', out, 'json')} | {_link(folder / 'trajectory.npz', out, 'npz')} | "
+                     f"{_link(Path(spec.rerun) if spec.rerun else None, out, 'rrd')} | {_link(video, out, 'mp4')} |")
+    return lines
+
+
 def report_markdown(plan: Plan, result: BatchResult, groups: Sequence[Group], written: Mapping[str, list[Path]],
-                    out: Path, title: str) -> str:
+                    out: Path, title: str, videos: Mapping[int, Path] | None = None) -> str:
     prov = plan.provenance
     n_ok = sum(r["row"]["status"] == "ok" for r in result.records)
     lines = [f"# {title}", "",
@@ -135,9 +181,10 @@ def report_markdown(plan: Plan, result: BatchResult, groups: Sequence[Group], wr
              f"formation_mj {prov.get('formation_mj', '?')}, git {prov.get('git', '?')}, "
              f"MuJoCo {prov.get('mujoco', '?')}.", "",
              "- [results.csv](results.csv): one row per run, every metric (docs/batch.md defines them)",
-             "- [results.md](results.md): mean ± std over seeds",
+             "- [results.md](results.md): the headline table, then mean ± std over seeds of every metric",
              "- [timings.csv](timings.csv): wall time and real-time factor per run",
-             "- `runs/<run_id>/`: metrics.json and trajectory.npz of each run", ""]
+             "- `runs/<run_id>/`: metrics.json, trajectory.npz and the effective scenario.toml of each run "
+             "(`formation-mj run` it to repeat the run bit for bit; table at the end)", ""]
     by_file: dict[str, list[Group]] = {}
     for g in groups:
         by_file.setdefault(g.scenario_file, []).append(g)
@@ -146,22 +193,32 @@ def report_markdown(plan: Plan, result: BatchResult, groups: Sequence[Group], wr
         lines += [f"## {gs[0].scenario}", "",
                   f"`{file}` (sha256 {spec.sha256[:12]}), plant {spec.plant}, {spec.duration:g} s simulated, "
                   f"{len(gs[0].specs)} seed(s) per variant. Compared: " + "; ".join(f"**{g.label}**" for g in gs) + ".",
-                  "", "Figures show each variant's first seed.", ""]
-        for path in written.get(file, []):
-            rel = path.relative_to(out).as_posix()
-            lines += [f"![{path.stem}]({rel})", ""]
+                  "", "Paths, errors, inputs and diagnostics show each variant's first seed; the distribution "
+                  "and sweep figures use every seed that ran ok.", ""]
+        paths = written.get(file, [])
+        for png in (p for p in paths if p.suffix == ".png"):
+            others = [p for p in paths if p.stem == png.stem and p.suffix != ".png"]
+            extra = " (" + ", ".join(f"[{p.suffix[1:]}]({p.relative_to(out).as_posix()})" for p in others) + ")" \
+                if others else ""
+            lines += [f"![{png.stem}]({png.relative_to(out).as_posix()}){extra}", ""]
+        if not any(p.suffix == ".png" for p in paths):
+            lines += [f"- [{p.name}]({p.relative_to(out).as_posix()})" for p in paths] + [""]
     failed = [r["row"] for r in result.records if r["row"]["status"] != "ok"]
     if failed:
         lines += ["## Failed runs", ""] + [f"- `{r['run_id']}`: {r['reason']}" for r in failed] + [""]
+    lines += ["## Runs", ""] + runs_table(plan.specs, out, videos) + [""]
     return "\n".join(lines)
 
 
-def write_reports(plan: Plan, result: BatchResult, out: str | Path, title: str) -> list[Path]:
-    """results.md, the figures and report.md; returns the paths written."""
+def write_reports(plan: Plan, result: BatchResult, out: str | Path, title: str, *, formats: Sequence[str] = ("png",),
+                  videos: Mapping[int, Path] | None = None) -> list[Path]:
+    """results.md, the figures (in each of `formats`) and report.md; returns the paths written.
+    `videos`: spec index -> video file, linked from the runs table."""
     out = Path(out)
     groups = group_runs(plan, result)
     paths = [atomic_write_text(out / "results.md", results_markdown(groups, f"{title}: results"))]
-    written = write_figures(plan, groups, out)
+    written = write_figures(plan, groups, out, formats)
     paths += [p for ps in written.values() for p in ps]
-    paths.append(atomic_write_text(out / "report.md", report_markdown(plan, result, groups, written, out, title)))
+    paths.append(atomic_write_text(out / "report.md",
+                                   report_markdown(plan, result, groups, written, out, title, videos)))
     return paths

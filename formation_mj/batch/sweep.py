@@ -16,7 +16,7 @@ def sweep(file: str, out: str | Path, *, params: Sequence[tuple[str, Sequence[An
           controllers: Mapping[str, Sequence[str]] | None = None, jobs: int = 1, duration: float | None = None,
           plant: str | None = None, plugins: Sequence[str] = (), rerun_dir: str | None = None,
           engine: str = "local", scheduler: str | None = None, force: bool = False, progress: bool | None = None,
-          echo: Callable[[str], None] = print) -> tuple[Plan, BatchResult]:
+          echo: Callable[[str], None] = print, figure_formats: Sequence[str] = ("png",)) -> tuple[Plan, BatchResult]:
     """Run the Cartesian product of the parameter values, `seeds` runs each.
 
     Args:
@@ -33,5 +33,5 @@ def sweep(file: str, out: str | Path, *, params: Sequence[tuple[str, Sequence[An
     plan = plan_runs([file], controllers=controllers, params=params, seeds=seeds, plant=plant, duration=duration,
                      plugins=plugins, rerun_dir=rerun_dir)
     result = run_plan(plan, out, title="formation-mj sweep", engine=engine, jobs=jobs, scheduler=scheduler, force=force,
-                      progress=progress, echo=echo)
+                      progress=progress, echo=echo, figure_formats=figure_formats)
     return plan, result

@@ -14,6 +14,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from formation_mj.control.channels import Channel, default_channels
 from formation_mj.params import RobotParams
 
 # kind -> meaning of `Command.values`
@@ -220,6 +221,10 @@ class Controller:
         defaults: default gains (the paper's where it prints them).
         signals: names of the diagnostic signals `diagnostics()` returns (sliding surfaces,
             observer estimates), recorded each control step.
+        signal_units: unit of each signal where it has one (figures label their axes with it).
+        channels: what the command's values are (symbol, unit); None: they follow from the
+            command kind (`default_channels`), which is right for every law that returns a
+            kind's own quantities.
     """
 
     name: ClassVar[str] = ""
@@ -229,6 +234,15 @@ class Controller:
     robot_types: ClassVar[tuple[str, ...]] = ("diffdrive", "omni")
     defaults: ClassVar[dict[str, Any]] = {}
     signals: ClassVar[tuple[str, ...]] = ()
+    signal_units: ClassVar[dict[str, str]] = {}
+    channels: ClassVar[tuple[Channel, ...] | None] = None
+
+    @classmethod
+    def command_channels(cls, kind: str, width: int) -> tuple[Channel, ...]:
+        """The channels of this law's commands of `kind` and `width`: its own declaration, else the kind's."""
+        if cls.channels is not None and len(cls.channels) == width:
+            return cls.channels
+        return default_channels(kind, width)
 
     def __init__(self, params: RobotParams, gains: Mapping[str, Any] | None = None, dt: float = 0.01):
         unknown = set(gains or {}) - set(self.defaults)

@@ -140,21 +140,26 @@ def test_figures_have_one_line_per_compared_controller(batch):
              for r in rows]
     figs = figures.scenario_figures(shown, "triangle_line")
     labels = [s.label for s in shown]
-    err = figs["errors"].axes
-    assert len([ax for ax in err if ax.get_visible()]) == 4  # f1, f2 x distance, bearing
+    for fig in figs.values():  # one figure legend naming every compared law
+        assert sorted(t.get_text() for t in fig.legends[0].get_texts()) == sorted(labels) or fig is figs["paths"]
+    err = [ax for ax in figs["errors"].axes if ax.get_visible()]
+    assert len(err) == 1 + 4  # leader tracking; f1, f2 x distance, bearing
     for ax in err:
-        assert sorted(line.get_label() for line in ax.get_lines()) == sorted(labels)
+        assert len(ax.get_lines()) == len(labels)
         for line in ax.get_lines():
             assert len(line.get_xdata()) > 1
-    by_label = {line.get_label(): line.get_ydata() for line in err[0].get_lines()}
-    assert len(by_label["batch_test_boom"]) < len(by_label["l_psi_fl"]) == 31  # the failed run stops at step 3
-    assert not np.allclose(by_label["l_psi_fl"], by_label["batch_test_soft"])  # slower rates: another curve
+    lengths = sorted(len(line.get_ydata()) for line in err[1].get_lines())
+    assert lengths[0] < lengths[-1] == 31  # the failed run stops at step 3
+    full = [line.get_ydata() for line in err[1].get_lines() if len(line.get_ydata()) == 31]
+    assert not np.allclose(full[0], full[1])  # slower rates: another curve
     for ax in figs["inputs"].axes:
-        assert sorted(line.get_label() for line in ax.get_lines()) == sorted(labels), ax.get_title()
-    paths = [line for line in figs["paths"].axes[0].get_lines() if (line.get_gid() or "").startswith("path:")]
+        if ax.get_visible() and "f1" in ax.get_title():
+            assert len(ax.get_lines()) == 2 * len(labels), ax.get_title()  # raw trace + moving average each
+    paths = [line for ax in figs["paths"].axes for line in ax.get_lines() if (line.get_gid() or "").startswith("path:")]
     assert len(paths) == 3 * len(labels)  # every robot's path for every controller
+    assert [ax.get_title() for ax in figs["paths"].axes] == labels
     diag_titles = [ax.get_title() for ax in figs["diagnostics"].axes]
-    assert "f1/l" in diag_titles and "leader/e1" in diag_titles
+    assert "f1: l (l_psi_fl, batch_test_soft)" in diag_titles and "leader: e1 (kanayama)" in diag_titles
 
 
 def test_one_rerun_recording_per_run(batch):

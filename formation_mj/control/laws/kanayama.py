@@ -41,6 +41,7 @@ class Kanayama(Controller):
     robot_types = ("diffdrive", "omni", "carlike")
     defaults = {"k_x": 10.0, "k_y": 64.0, "k_theta": 16.0}
     signals = ("e1", "e2", "e3")
+    signal_units = {"e1": "m", "e2": "m", "e3": "rad"}  # tracking error in the robot frame
 
     def step(self, obs: Observation) -> Command:
         own = obs.own

@@ -25,6 +25,7 @@ class LPsiFL(Controller):
     description = "separation-bearing feedback linearization; l and psi errors decay at rates alpha1, alpha2"
     defaults = {"alpha1": 2.0, "alpha2": 2.0}
     signals = ("l", "psi")
+    signal_units = {"l": "m", "psi": "rad"}
 
     def step(self, obs: Observation) -> Command:
         own, lead, slot = obs.own, obs.leader, obs.goal

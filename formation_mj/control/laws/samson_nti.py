@@ -33,6 +33,7 @@ class SamsonNTI(Controller):
     robot_types = ("diffdrive", "omni", "carlike")
     defaults: ClassVar[dict[str, Any]] = {"zeta": 0.7, "b": 100.0}
     signals = ("e1", "e2", "e3")
+    signal_units: ClassVar[dict[str, str]] = {"e1": "m", "e2": "m", "e3": "rad"}  # tracking error, robot frame
 
     def step(self, obs: Observation) -> Command:
         e1, e2, e3 = tracking_error(obs)
