@@ -162,7 +162,7 @@ def input_figure(runs: Sequence[Shown], title: str) -> Figure:
         columns[name] = list(chans.values())
     ncols = max(len(c) for c in columns.values()) + 1 if columns else 1
     fig = style.figure(3.3 * ncols, 2.1 * max(len(names), 1) + 0.9)
-    fig.suptitle(f"{title}: control inputs (thin: raw; bold: {style.SMOOTH_S:g} s moving average)",
+    fig.suptitle(f"{title}: control inputs\nthin: raw; bold: {style.SMOOTH_S:g} s moving average",
                  fontsize=style.FONT_SIZE + 2)
     grid = fig.subplots(max(len(names), 1), ncols, squeeze=False, sharex=True)
     handles = {}

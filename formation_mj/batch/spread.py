@@ -65,7 +65,7 @@ def seeds_figure(variants: Sequence[Variant], keys: Sequence[str], title: str) -
     """One panel per metric: each variant's seeds as points over a box, its mean (◆) and the 95 %
     t-interval of the mean (bar; none below 3 seeds)."""
     n_seeds = max((len(v.rows) for v in variants), default=0)
-    fig, axes = _panels(len(keys), 3.4, 2.9, f"{title}: distribution over {n_seeds} seed(s); "
+    fig, axes = _panels(len(keys), 3.4, 2.9, f"{title}: distribution over {n_seeds} seed(s)\n"
                                               f"◆ mean, bar {LEVEL:.0%} t-interval of the mean")
     pos = np.arange(len(variants))
     for ax, key in zip(axes, keys, strict=True):
@@ -106,7 +106,7 @@ def sweep_figure(variants: Sequence[Variant], keys: Sequence[str], param: str, t
     for v in variants:
         rest = ", ".join(p for p in v.label.split(", ") if not p.startswith(f"{param}="))
         series.setdefault(rest, []).append(v)
-    fig, axes = _panels(len(keys), 3.6, 2.9, f"{title}: metrics against {param}; line mean, band {LEVEL:.0%} "
+    fig, axes = _panels(len(keys), 3.6, 2.9, f"{title}: metrics against {param}\nline mean, band {LEVEL:.0%} "
                                               "t-interval of the mean, dots seeds")
     handles = {}
     for ax, key in zip(axes, keys, strict=True):
@@ -121,6 +121,8 @@ def sweep_figure(variants: Sequence[Variant], keys: Sequence[str], param: str, t
             for xv, v in zip(x, members, strict=True):
                 d = values(v, key)
                 ax.plot(np.full(d.size, xv), d, ls="none", marker=".", ms=3, color=c, alpha=0.5)
-        style.style_axes(ax, param, style.metric_label(key))
+        # a key path carries a unit only where its name does (`duration_s`); gains stay bare
+        xlabel = param if style.metric_unit(param) == "–" else f"{param} [{style.metric_unit(param)}]"
+        style.style_axes(ax, xlabel, style.metric_label(key))
     style.variant_legend(fig, list(handles.values()), list(handles))
     return fig
