@@ -34,12 +34,12 @@ def atomic_write_text(path: str | Path, text: str) -> Path:
     return atomic_write(path, lambda f: f.write(text.encode("utf-8")))
 
 
-def _clean(value: Any) -> Any:
+def clean(value: Any) -> Any:
     """JSON-safe: numpy scalars to Python, NaN/Inf to None."""
     if isinstance(value, Mapping):
-        return {str(k): _clean(v) for k, v in value.items()}
+        return {str(k): clean(v) for k, v in value.items()}
     if isinstance(value, list | tuple):
-        return [_clean(v) for v in value]
+        return [clean(v) for v in value]
     if isinstance(value, np.generic):
         value = value.item()
     if isinstance(value, float) and not math.isfinite(value):
@@ -48,7 +48,7 @@ def _clean(value: Any) -> Any:
 
 
 def write_json(path: str | Path, data: Mapping[str, Any]) -> Path:
-    return atomic_write_text(path, json.dumps(_clean(data), indent=2, sort_keys=False) + "\n")
+    return atomic_write_text(path, json.dumps(clean(data), indent=2, sort_keys=False) + "\n")
 
 
 def write_npz(path: str | Path, arrays: Mapping[str, np.ndarray]) -> Path:

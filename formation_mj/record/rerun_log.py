@@ -40,6 +40,7 @@ MAX_PATH_VERTICES = 600
 # Lift of lines drawn on the floor, so they do not z-fight with it [m].
 FLOOR_LIFT = 0.002
 FLOOR_MARGIN = 0.5
+LABEL_HEIGHT = 0.15  # a robot's name label above its frame origin [m]
 
 # Names of the command components, by command kind and number of values used.
 COMMAND_COMPONENTS: dict[tuple[str, int], tuple[str, ...]] = {
@@ -56,10 +57,7 @@ FOLLOWER_SIGNALS = ("distance_error", "bearing_error", "l", "l_d", "psi", "psi_d
 WHEEL_SIGNALS = ("torque_request", "torque_delivered", "voltage", "wheel_rate")
 SATURATION_SIGNALS = ("motor_saturated", "input_saturated")
 
-LEADER_COLOR = (230, 120, 30, 255)
-FOLLOWER_COLORS = ((40, 120, 220, 255), (50, 170, 80, 255), (200, 60, 160, 255), (140, 90, 200, 255),
-                   (20, 170, 180, 255), (180, 160, 30, 255), (120, 120, 120, 255))
-REFERENCE_COLOR = (230, 120, 30, 120)
+REFERENCE_COLOR = (90, 90, 90, 160)
 LIMIT_COLOR = (220, 40, 40, 255)
 LINK_COLOR = (90, 90, 90, 255)
 OBSTACLE_COLOR = (150, 110, 80, 255)
@@ -115,10 +113,10 @@ class _Run:
         return a[: self.n]
 
     def color(self, i: int) -> tuple[int, int, int, int]:
-        if self.roles[i] == "leader":
-            return LEADER_COLOR
-        followers = [j for j in range(len(self.names)) if self.roles[j] != "leader"]
-        return FOLLOWER_COLORS[followers.index(i) % len(FOLLOWER_COLORS)]
+        """Robot i's colour: the same in its mesh, path, slot, plots, the figures and the video."""
+        from formation_mj.record.colours import robot_rgba8
+
+        return robot_rgba8(i)
 
 
 def _strings(a: Any, n: int, default: str) -> list[str]:
@@ -279,6 +277,9 @@ def _log_robots(rec: rr.RecordingStream, run: _Run, model: mujoco.MjModel, robot
                              vertex_normals=mesh.vertex_normals.astype(np.float32),
                              vertex_colors=np.asarray(mesh.visual.vertex_colors, dtype=np.uint8))
             _static(rec, f"{entity}/body", body)
+        # the name floats above the robot and moves with it (a child of its moving frame)
+        _static(rec, f"{entity}/label", rr.Points3D([[0.0, 0.0, LABEL_HEIGHT]], labels=[name], colors=[run.color(i)],
+                                                    radii=[0.002], show_labels=True))
         pos, quat = run.pos3[:, i], run.quat_xyzw[:, i]
         keep = np.isfinite(pos).all(axis=1) & np.isfinite(quat).all(axis=1)
         tk, pk, qk = run.t[keep], pos[keep], quat[keep]
@@ -347,6 +348,16 @@ def _log_flag(rec: rr.RecordingStream, entity: str, t: np.ndarray, flag: np.ndar
     _send_scalars(rec, entity, t[idx], flag[idx].astype(float))
 
 
+def _robot_series(rec: rr.RecordingStream, entity: str, t: np.ndarray, values: np.ndarray,
+                  color: tuple[int, ...]) -> None:
+    """A robot's single time series, drawn in the robot's colour."""
+    import rerun as rr
+
+    if np.isfinite(np.asarray(values, dtype=float)).any():
+        _static(rec, entity, rr.SeriesLines(colors=[color]))
+    _send_scalars(rec, entity, t, values)
+
+
 def _log_plots(rec: rr.RecordingStream, run: _Run) -> None:
     import rerun as rr
 
@@ -357,13 +368,13 @@ def _log_plots(rec: rr.RecordingStream, run: _Run) -> None:
         for key in FOLLOWER_SIGNALS:
             a = run.get(key)
             if a is not None:
-                _send_scalars(rec, plot_entity(name, key), t, a[:, i])
+                _robot_series(rec, plot_entity(name, key), t, a[:, i], run.color(i))
         if command is not None:
             c = np.asarray(command[:, i], dtype=float)
             used = _used_columns(c)
             default = tuple(f"tau{j}" if kinds[i] == "wheel_torque" else f"c{j}" for j in range(used))
             for j, label in enumerate(COMMAND_COMPONENTS.get((kinds[i], used), default)):
-                _send_scalars(rec, plot_entity(name, "command", label), t, c[:, j])
+                _robot_series(rec, plot_entity(name, "command", label), t, c[:, j], run.color(i))
         for key in WHEEL_SIGNALS:
             a = run.get(key)
             if a is not None:
@@ -384,12 +395,13 @@ def _log_plots(rec: rr.RecordingStream, run: _Run) -> None:
     tracking = run.get("tracking_error")
     if tracking is not None:
         for i in (i for i, role in enumerate(run.roles) if role == "leader"):
-            _send_scalars(rec, plot_entity(run.names[i], "tracking_error"), t, tracking)
+            _robot_series(rec, plot_entity(run.names[i], "tracking_error"), t, tracking, run.color(i))
     for key in run.traj:
         owner = _diag_owner(key, run.names)
         if owner is not None:
             signal = key[len(f"diag/{owner}/"):]
-            _send_scalars(rec, plot_entity(owner, "diag", *signal.split("/")), t, run.get(key))
+            _robot_series(rec, plot_entity(owner, "diag", *signal.split("/")), t, run.get(key),
+                          run.color(run.names.index(owner)))
 
 
 def _diag_owner(key: str, names: Sequence[str]) -> str | None:
@@ -462,8 +474,11 @@ def _jsonable(value: Any) -> Any:
 def _log_meta(rec: rr.RecordingStream, scenario_text: str, metrics: Mapping | None) -> None:
     import rerun as rr
 
+    from formation_mj.record.files import clean
+
     _static(rec, "meta/scenario", rr.TextDocument(scenario_text, media_type=rr.MediaType.TEXT))
-    text = json.dumps(dict(metrics or {}), indent=2, sort_keys=True, default=_jsonable)
+    # cleaned as metrics.json is (NaN -> null), so a recording rebuilt from the run folder says the same
+    text = json.dumps(clean(dict(metrics or {})), indent=2, sort_keys=True, default=_jsonable)
     _static(rec, "meta/metrics", rr.TextDocument(text, media_type=rr.MediaType.TEXT))
 
 
@@ -518,7 +533,7 @@ def write_recording(path: str | Path, traj: Mapping[str, np.ndarray], *, model: 
         robot_bodies: robot name -> root body id in `model`; a robot missing here has no mesh.
         obstacles: dicts {name, shape 'cylinder'|'box', pos (x, y), radius, half_size (x, y, z),
             yaw, height}.
-        scenario_text: the scenario file's text, shown under `meta/scenario`.
+        scenario_text: the effective scenario (what ran, as TOML), shown under `meta/scenario`.
         metrics: the run's metrics, shown as JSON under `meta/metrics`.
         application_id: rerun application id (recordings of one comparison share it).
         recording_name: names scenario and controller; it is also the recording id, so writing
@@ -542,7 +557,8 @@ def write_recording(path: str | Path, traj: Mapping[str, np.ndarray], *, model: 
     tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex}.partial")
     rec = None
     try:
-        rec = rr.RecordingStream(application_id, recording_id=name)
+        # no automatic properties: they carry the wall-clock start time; only simulated time here
+        rec = rr.RecordingStream(application_id, recording_id=name, send_properties=False)
         rec.set_log_time_enabled(False)
         rec.save(tmp, default_blueprint=blueprint(run.names, run.roles, bounds))
         rec.send_recording_name(name)

@@ -20,6 +20,7 @@ import numpy as np
 from dm_control import mjcf
 
 from formation_mj.robots.types import attr, get_robot_type
+from formation_mj.scene import look
 from formation_mj.scenario.options import FloorPatch
 from formation_mj.scenario.schema import ObstacleSpec, RobotSpec
 
@@ -99,8 +100,10 @@ def compose(
     root = build_arena(arena_spec, sparse=any(r.fidelity == "rollers" for r in robots))
     floor = root.find("geom", "floor")
     impratio_needs = []
-    for placement in robots:
+    for index, placement in enumerate(robots):
         robot = load_robot(placement)
+        look.paint(robot, index)
+        look.add_chase_camera(robot)
         impratio_needs.append(robot_impratio(robot, arena_spec.impratio))
         x, y, yaw = placement.pose
         frame = root.worldbody.attach(robot)
@@ -117,6 +120,7 @@ def compose(
                 root.contact.add("pair", geom1=floor, geom2=geom, condim=3, friction=friction)
     if impratio_needs:
         root.option.impratio = max(impratio_needs)
+    look.add_top_camera(root, _overview_height(robots))
     for i, p in enumerate(floor_patches):
         root.worldbody.add("geom", name=f"floor_patch_{i}", type="box",
                            pos=[p.pos[0], p.pos[1], PATCH_RISE - 0.005], size=[p.half_size[0], p.half_size[1], 0.005],
@@ -132,6 +136,13 @@ def compose(
                                size=[hx, hy, hz], euler=[0, 0, ob.yaw], contype=1, conaffinity=2,
                                rgba=[0.8, 0.3, 0.2, 1])
     return root
+
+
+def _overview_height(robots: Sequence[RobotSpec]) -> float:
+    """Height of the top camera: the start formation's extent fills about half the view (fovy 45°)."""
+    xs, ys = [r.pose[0] for r in robots], [r.pose[1] for r in robots]
+    spread = max(max(xs) - min(xs), max(ys) - min(ys), 0.5) if robots else 1.0
+    return 2.0 * spread / (2 * math.tan(math.radians(22.5)))
 
 
 def robot_impratio(robot: mjcf.RootElement, default: float) -> float:
