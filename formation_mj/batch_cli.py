@@ -78,11 +78,16 @@ def _run(kind: str, args: argparse.Namespace) -> int:
 
     if _dask_missing(args.engine):
         return EXIT_BAD_INPUT
+    video = {}
+    if args.video_dir:
+        from formation_mj.video_cli import video_spec
+
+        video = dict(video_dir=args.video_dir, video_spec=video_spec(args, "--video-dir"))
     controllers = parse_controllers(args.controllers)
     common = dict(figure_formats=_figure_formats(args.figure_format), seeds=args.seeds, controllers=controllers, jobs=_jobs(args.jobs), duration=args.duration,
                   plant=args.plant, plugins=args.plugin or (), rerun_dir=_rerun_dir(args.rerun_dir),
                   engine=args.engine, scheduler=args.scheduler, force=args.force,
-                  progress=False if args.quiet else None)
+                  progress=False if args.quiet else None, **video)
     try:
         if kind == "compare":
             from formation_mj.batch.compare import compare
@@ -124,6 +129,10 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address (default: a LocalCluster)")
     p.add_argument("--force", action="store_true", help="recompute runs whose results exist")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--video-dir", metavar="DIR", help="render one mp4 per run into DIR (offscreen, EGL or OSMesa)")
+    from formation_mj import video_cli
+
+    video_cli.add_options(p)
     p.add_argument("--figure-format", default="png", metavar="png,pdf,svg",
                    help="figure files to write, comma-separated (default png, at 200 dpi)")
 

@@ -42,6 +42,11 @@ def _load_plugins(paths: Sequence[str] | None) -> None:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    spec = None
+    if args.video:
+        from formation_mj.video_cli import video_spec
+
+        spec = video_spec(args, "--video")  # before MuJoCo is imported: it picks its GL backend then
     from formation_mj.report import print_summary
     from formation_mj.runner import run
     from formation_mj.scenario.schema import load_scenario
@@ -55,14 +60,17 @@ def cmd_run(args: argparse.Namespace) -> int:
         return run_with_viewer(sc, duration=args.duration, seed=args.seed, plant=args.plant)
     progress = _progress_bar(args.duration or sc.duration, args.quiet)
     try:
+        from formation_mj.record.video import VideoSpec
+
         res = run(sc, plant=args.plant, seed=args.seed, duration=args.duration, out=out, rerun=args.rerun,
-                  progress=progress.update_to if progress else None)
+                  progress=progress.update_to if progress else None, video=args.video,
+                  video_spec=VideoSpec(*spec) if spec else None)
     finally:
         if progress:
             progress.close()
     print_summary(res.metrics, file=sys.stdout)
     print(f"wrote {out / 'metrics.json'}, {out / 'trajectory.npz'} and {out / 'scenario.toml'}"
-          + (f" and {args.rerun}" if args.rerun else ""))
+          + (f" and {args.rerun}" if args.rerun else "") + (f" and {args.video}" if args.video else ""))
     if not res.ok:
         print(f"run failed: {res.reason}", file=sys.stderr)
         return EXIT_RUN_FAILED
@@ -151,9 +159,13 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--plant", choices=("mujoco", "nominal"), help="physics or the papers' nominal model")
     r.add_argument("--controller", action="append", metavar="ROLE=NAME", help="use law NAME for every leader/follower")
     r.add_argument("--rerun", metavar="FILE.rrd", help="also write a rerun recording")
+    r.add_argument("--video", metavar="FILE.mp4", help="also render the run offscreen into an H.264 video")
     r.add_argument("--viewer", action="store_true", help="watch the live simulation in MuJoCo's viewer (needs a display)")
     r.add_argument("--plugin", action="append", metavar="FILE.py", help="load user laws from a Python file")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
+    from formation_mj import video_cli
+
+    video_cli.add_options(r)
     r.set_defaults(func=cmd_run)
 
     v = sub.add_parser("validate", help="check scenario files without running them")

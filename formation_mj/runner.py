@@ -19,6 +19,7 @@ from formation_mj.control.registry import get_controller
 from formation_mj.metrics import compute_metrics, extra_metrics, formation_metrics
 from formation_mj.params import RobotParams
 from formation_mj.record.files import atomic_write_text, write_json, write_npz
+from formation_mj.record.video import VideoSpec
 from formation_mj.robots.drive import DriveGains
 from formation_mj.robots.params import read_params
 from formation_mj.robots.types import drive_class, get_robot_type
@@ -146,6 +147,8 @@ def run(
     progress: Callable[[float], None] | None = None,
     on_start: Callable[[MujocoPlant | NominalPlant], None] | None = None,
     batch: bool = True,
+    video: str | Path | None = None,
+    video_spec: VideoSpec | None = None,
 ) -> RunResult:
     """Run a scenario headless and return its trajectory and metrics.
 
@@ -160,6 +163,9 @@ def run(
         on_start: called with the plant before the first step (the live viewer attaches here).
         batch: run laws that have a vectorised form once for all their robots (False: one call per
             robot, the reference path the batch is tested against).
+        video: path of an mp4 to render the run into (`record.video`; MuJoCo must have been
+            imported with an offscreen GL backend, see `video.select_backend`).
+        video_spec: camera, frame size and rate of the video (default: top camera, 640 x 480, 30 fps).
 
     Raises:
         ScenarioError: the scenario is malformed (the run does not start).
@@ -220,6 +226,10 @@ def run(
         res.out = write_outputs(res, out)
     if rerun is not None:
         write_rerun(res, rerun)
+    if video is not None:
+        from formation_mj.record.video import render_video
+
+        render_video(video, res.trajectory, res.model, video_spec or VideoSpec())
     return res
 
 

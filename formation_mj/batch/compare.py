@@ -26,6 +26,7 @@ def run_plan(plan: Plan, out: str | Path, *, title: str, engine: str = "local", 
 def compare(files: Sequence[str], out: str | Path, *, controllers: Mapping[str, Sequence[str]] | None = None,
             seeds: int = 1, jobs: int = 1, duration: float | None = None, plant: str | None = None,
             plugins: Sequence[str] = (), rerun_dir: str | None = None, engine: str = "local",
+            video_dir: str | None = None, video_spec: tuple[str, int, int, int] = ("top", 640, 480, 30),
             scheduler: str | None = None, force: bool = False, progress: bool | None = None,
             echo: Callable[[str], None] = print, figure_formats: Sequence[str] = ("png",)) -> tuple[Plan, BatchResult]:
     """Compare laws on scenarios: every (scenario, leader law, follower law, seed) is one run.
@@ -39,6 +40,7 @@ def compare(files: Sequence[str], out: str | Path, *, controllers: Mapping[str, 
         duration, plant: overrides for every run.
         plugins: plugin files with user laws.
         rerun_dir: folder for one rerun recording per run.
+        video_dir: folder for one mp4 per run; video_spec: (camera, width, height, fps).
         engine, scheduler: `local` or `dask` (and a scheduler address).
         force: recompute runs even where results exist.
         figure_formats: figure files written, any of png (200 dpi), pdf, svg.
@@ -48,7 +50,7 @@ def compare(files: Sequence[str], out: str | Path, *, controllers: Mapping[str, 
         EngineUnavailable: the engine cannot run here.
     """
     plan = plan_runs(files, controllers=controllers, seeds=seeds, plant=plant, duration=duration, plugins=plugins,
-                     rerun_dir=rerun_dir)
+                     rerun_dir=rerun_dir, video_dir=video_dir, video_spec=video_spec)
     result = run_plan(plan, out, title="formation-mj compare", engine=engine, jobs=jobs, scheduler=scheduler,
                       force=force, progress=progress, echo=echo, figure_formats=figure_formats)
     return plan, result

@@ -52,7 +52,8 @@ def code_version(provenance: Mapping[str, str], plugins: Sequence[str]) -> tuple
 def plan_runs(files: Sequence[str], *, controllers: Mapping[str, Sequence[str]] | None = None,
               params: Sequence[tuple[str, Sequence[Any]]] = (), seeds: int = 1, plant: str | None = None,
               duration: float | None = None, plugins: Sequence[str] = (), rerun_dir: str | None = None,
-              check_start: bool = True) -> Plan:
+              check_start: bool = True, video_dir: str | None = None,
+              video_spec: tuple[str, int, int, int] = ("top", 640, 480, 30)) -> Plan:
     """Build and validate the run specs of a batch.
 
     Args:
@@ -63,6 +64,7 @@ def plan_runs(files: Sequence[str], *, controllers: Mapping[str, Sequence[str]] 
         plant, duration: overrides for every run (None: each scenario's own).
         plugins: plugin files (loaded here and by every worker).
         rerun_dir: folder for one rerun recording per run, or None.
+        video_dir: folder for one mp4 per run, or None; video_spec: (camera, width, height, fps).
         check_start: also compile each variant's scene and check its start (no overlaps).
 
     Raises:
@@ -108,6 +110,9 @@ def plan_runs(files: Sequence[str], *, controllers: Mapping[str, Sequence[str]] 
                         follower_controller=follower, code=code)
                     if rerun_dir is not None:
                         spec = replace(spec, rerun=str(Path(rerun_dir).resolve() / f"{spec.run_id}.rrd"))
+                    if video_dir is not None:
+                        spec = replace(spec, video=str(Path(video_dir).resolve() / f"{spec.run_id}.mp4"),
+                                       video_spec=tuple(video_spec))
                     specs.append(spec)
                     scenarios.append(sc)
     ids = [s.run_id for s in specs]

@@ -159,13 +159,13 @@ def _link(path: Path | None, out: Path, text: str) -> str:
         return f"[{text}]({path.resolve().as_uri()})"
 
 
-def runs_table(specs: Sequence[RunSpec], out: Path, videos: Mapping[int, Path] | None = None) -> list[str]:
+def runs_table(specs: Sequence[RunSpec], out: Path) -> list[str]:
     """One line per run: its folder's files, its recording and video where written."""
     store = ResultStore(out)
     lines = ["| run | scenario.toml | metrics | trajectory | recording | video |", "|---|---|---|---|---|---|"]
     for spec in specs:
         folder = store.folder(spec)
-        video = (videos or {}).get(spec.index)
+        video = Path(spec.video) if spec.video else None
         lines.append(f"| `{spec.run_id}` | {_link(folder / 'scenario.toml', out, 'toml')} | "
                      f"{_link(folder / 'metrics.json', out, 'json')} | {_link(folder / 'trajectory.npz', out, 'npz')} | "
                      f"{_link(Path(spec.rerun) if spec.rerun else None, out, 'rrd')} | {_link(video, out, 'mp4')} |")
@@ -173,7 +173,7 @@ def runs_table(specs: Sequence[RunSpec], out: Path, videos: Mapping[int, Path] |
 
 
 def report_markdown(plan: Plan, result: BatchResult, groups: Sequence[Group], written: Mapping[str, list[Path]],
-                    out: Path, title: str, videos: Mapping[int, Path] | None = None) -> str:
+                    out: Path, title: str) -> str:
     prov = plan.provenance
     n_ok = sum(r["row"]["status"] == "ok" for r in result.records)
     lines = [f"# {title}", "",
@@ -206,19 +206,18 @@ def report_markdown(plan: Plan, result: BatchResult, groups: Sequence[Group], wr
     failed = [r["row"] for r in result.records if r["row"]["status"] != "ok"]
     if failed:
         lines += ["## Failed runs", ""] + [f"- `{r['run_id']}`: {r['reason']}" for r in failed] + [""]
-    lines += ["## Runs", ""] + runs_table(plan.specs, out, videos) + [""]
+    lines += ["## Runs", ""] + runs_table(plan.specs, out) + [""]
     return "\n".join(lines)
 
 
-def write_reports(plan: Plan, result: BatchResult, out: str | Path, title: str, *, formats: Sequence[str] = ("png",),
-                  videos: Mapping[int, Path] | None = None) -> list[Path]:
-    """results.md, the figures (in each of `formats`) and report.md; returns the paths written.
-    `videos`: spec index -> video file, linked from the runs table."""
+def write_reports(plan: Plan, result: BatchResult, out: str | Path, title: str, *,
+                  formats: Sequence[str] = ("png",)) -> list[Path]:
+    """results.md, the figures (in each of `formats`) and report.md; returns the paths written."""
     out = Path(out)
     groups = group_runs(plan, result)
     paths = [atomic_write_text(out / "results.md", results_markdown(groups, f"{title}: results"))]
     written = write_figures(plan, groups, out, formats)
     paths += [p for ps in written.values() for p in ps]
     paths.append(atomic_write_text(out / "report.md",
-                                   report_markdown(plan, result, groups, written, out, title, videos)))
+                                   report_markdown(plan, result, groups, written, out, title)))
     return paths

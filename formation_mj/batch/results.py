@@ -127,6 +127,8 @@ class ResultStore:
             return None
         if not all((folder / f).is_file() for f in ("metrics.json", "trajectory.npz", "scenario.toml")):
             return None
+        if spec.video and not Path(spec.video).is_file():  # a video asked for now, not rendered then
+            return None
         return record
 
     def save(self, spec: RunSpec, outcome: Outcome, provenance: Mapping[str, str]) -> dict[str, Any]:

@@ -41,6 +41,7 @@ class RunSpec:
         scenario: the scenario's name; sha256: of its text.
         leader_controller, follower_controller: the laws in use ('+'-joined when followers differ).
         code: versions that must match for a stored result to be reused.
+        video: path of an mp4 to render the run into, or None; video_spec: its camera, size, fps.
     """
 
     index: int
@@ -58,6 +59,8 @@ class RunSpec:
     leader_controller: str
     follower_controller: str
     code: tuple[tuple[str, str], ...]
+    video: str | None = None
+    video_spec: tuple[str, int, int, int] = ("top", 640, 480, 30)  # camera, width, height, fps
 
     @property
     def run_id(self) -> str:

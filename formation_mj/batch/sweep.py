@@ -15,6 +15,7 @@ from formation_mj.batch.plan import Plan, plan_runs
 def sweep(file: str, out: str | Path, *, params: Sequence[tuple[str, Sequence[Any]]] = (), seeds: int = 1,
           controllers: Mapping[str, Sequence[str]] | None = None, jobs: int = 1, duration: float | None = None,
           plant: str | None = None, plugins: Sequence[str] = (), rerun_dir: str | None = None,
+          video_dir: str | None = None, video_spec: tuple[str, int, int, int] = ("top", 640, 480, 30),
           engine: str = "local", scheduler: str | None = None, force: bool = False, progress: bool | None = None,
           echo: Callable[[str], None] = print, figure_formats: Sequence[str] = ("png",)) -> tuple[Plan, BatchResult]:
     """Run the Cartesian product of the parameter values, `seeds` runs each.
@@ -31,7 +32,7 @@ def sweep(file: str, out: str | Path, *, params: Sequence[tuple[str, Sequence[An
         EngineUnavailable: the engine cannot run here (dask not installed).
     """
     plan = plan_runs([file], controllers=controllers, params=params, seeds=seeds, plant=plant, duration=duration,
-                     plugins=plugins, rerun_dir=rerun_dir)
+                     plugins=plugins, rerun_dir=rerun_dir, video_dir=video_dir, video_spec=video_spec)
     result = run_plan(plan, out, title="formation-mj sweep", engine=engine, jobs=jobs, scheduler=scheduler, force=force,
                       progress=progress, echo=echo, figure_formats=figure_formats)
     return plan, result

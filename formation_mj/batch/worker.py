@@ -69,7 +69,10 @@ def execute(spec: RunSpec) -> Outcome:
 
             load_plugins(spec.plugins)
         sc = scenario_of(spec)
-        res = run(sc, plant=spec.plant, seed=spec.seed, duration=spec.duration, rerun=spec.rerun)
+        from formation_mj.record.video import VideoSpec
+
+        res = run(sc, plant=spec.plant, seed=spec.seed, duration=spec.duration, rerun=spec.rerun, video=spec.video,
+                  video_spec=VideoSpec(*spec.video_spec))
         complete_metrics(res.metrics, res.trajectory, res.scenario)
     except ScenarioError as exc:
         return Outcome(spec.index, "failed", f"bad input: {exc}", total_wall_s=time.perf_counter() - start)

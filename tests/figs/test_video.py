@@ -1,0 +1,104 @@
+"""Video: a 2 s run gives an mp4 of the stated size and frame count in which the leader moves by
+the distance it travelled; no OpenGL backend is bad input (exit 2) naming what to install."""
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from formation_mj.cli import main
+from formation_mj.record import video
+from formation_mj.record.files import read_npz
+
+ROOT = Path(__file__).resolve().parents[2]
+SCENARIO = ROOT / "scenarios" / "triangle_line.toml"
+W, H, FPS, DURATION = 320, 240, 20, 2.0
+
+
+def _backend_or_skip() -> str:
+    reasons = []
+    for name in video.BACKENDS:
+        why = video.probe_backend(name)
+        if why is None:
+            return name
+        reasons.append(f"{name}: {why}")
+    print(f"no OpenGL context: {'; '.join(reasons)}")
+    pytest.skip(f"creating a GL context failed ({'; '.join(reasons)})")
+
+
+def _frames(path: Path) -> tuple[dict, list[np.ndarray]]:
+    import imageio_ffmpeg
+
+    reader = imageio_ffmpeg.read_frames(str(path))
+    meta = next(reader)
+    w, h = meta["size"]
+    return meta, [np.frombuffer(f, np.uint8).reshape(h, w, 3) for f in reader]
+
+
+def _leader_pixel(frame: np.ndarray) -> np.ndarray:
+    """Centroid of the leader's shell (robot 0: Okabe-Ito orange, lit towards yellow): red and
+    green high, blue low; the floor is blue-grey and the followers are blue and green."""
+    r, g, b = (frame[..., c].astype(int) for c in range(3))
+    mask = (r > 170) & (g > 110) & (b < 110)
+    assert mask.sum() > 30, "leader not found in the frame"
+    ys, xs = np.nonzero(mask)
+    return np.array([xs.mean(), ys.mean()])
+
+
+def test_two_second_video_shows_the_leader_travel(tmp_path):
+    backend = _backend_or_skip()
+    out, mp4 = tmp_path / "run", tmp_path / "run.mp4"
+    env = {**os.environ, "MUJOCO_GL": backend, "PYTHONPATH": str(ROOT)}
+    done = subprocess.run([sys.executable, "-m", "formation_mj.cli", "run", str(SCENARIO), "--duration", str(DURATION),
+                           "--out", str(out), "--quiet", "--video", str(mp4), "--video-camera", "overview",
+                           "--video-size", f"{W}x{H}", "--video-fps", str(FPS)],
+                          env=env, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    meta, frames = _frames(mp4)
+    assert tuple(meta["size"]) == (W, H) and meta["fps"] == FPS
+    assert len(frames) == int(DURATION * FPS) + 1  # frames at 0, 1/fps, ..., 2 s
+    traj = read_npz(out / "trajectory.npz")
+    k = video.frame_indices(traj["t"], FPS)
+    assert len(k) == len(frames)
+    travelled = np.hypot(*(traj["pos3"][k[-1], 0, :2] - traj["pos3"][k[0], 0, :2]))
+    assert travelled > 0.1  # the leader does move
+    import mujoco  # the scale of the camera the video used, from the same model
+
+    from formation_mj.runner import prepare
+    from formation_mj.scenario.schema import load_scenario
+
+    model = prepare(load_scenario(out / "scenario.toml")).model
+    spec = video.VideoSpec("overview", W, H, FPS)
+    scale = video.pixels_per_metre(video.view_camera(model, spec, traj), spec, float(model.vis.global_.fovy),
+                                   height_m=float(traj["pos3"][0, 0, 2]))
+    moved_px = np.hypot(*(_leader_pixel(frames[-1]) - _leader_pixel(frames[0])))
+    assert moved_px == pytest.approx(travelled * scale, rel=0.2)
+    assert mujoco is not None
+
+
+def test_no_gl_backend_is_bad_input_naming_what_to_install(tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("MUJOCO_GL", "disable")
+    monkeypatch.setattr(video, "probe_backend", lambda name: f"{name} cannot start here (test)")
+    status = main(["run", str(SCENARIO), "--duration", "0.1", "--out", str(tmp_path / "o"), "--quiet",
+                   "--video", str(tmp_path / "x.mp4")])
+    err = capsys.readouterr().err
+    assert status == 2 and err.startswith("error: ") and "libosmesa6" in err and "libegl1" in err
+    assert "Traceback" not in err and not (tmp_path / "o").exists()
+
+
+def test_bad_video_options_are_bad_input(tmp_path, capsys):
+    for extra in (["--video-size", "641x480"], ["--video-fps", "0"]):
+        assert main(["run", str(SCENARIO), "--out", str(tmp_path / "o"), "--video", str(tmp_path / "v.mp4"),
+                     *extra]) == 2
+    assert capsys.readouterr().err.count("error: ") == 2
+
+
+def test_frame_times_are_simulated_time():
+    t = np.arange(0, 201) * 0.01
+    idx = video.frame_indices(t, 30)
+    assert len(idx) == 61 and idx[0] == 0 and idx[-1] == 200
+    np.testing.assert_array_less(t[idx] - np.arange(61) / 30, 1e-9)  # the sample at or before each frame time
+    np.testing.assert_array_less(np.arange(61) / 30 - t[idx], 0.01 + 1e-9)
