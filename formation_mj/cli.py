@@ -114,6 +114,18 @@ def cmd_export(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_record(args: argparse.Namespace) -> int:
+    from formation_mj.record.rebuild import load_run
+    from formation_mj.runner import write_rerun
+
+    _load_plugins(args.plugin)
+    res = load_run(args.run_dir)
+    out = Path(args.out) if args.out else Path(args.run_dir) / "recording.rrd"
+    write_rerun(res, out)
+    print(f"wrote {out} from {Path(args.run_dir) / 'trajectory.npz'} and {Path(args.run_dir) / 'scenario.toml'}")
+    return 0
+
+
 def cmd_list(args: argparse.Namespace) -> int:
     from formation_mj.control.registry import all_controllers
     from formation_mj.robots.types import ROBOT_TYPES
@@ -178,6 +190,12 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("scenario")
     e.add_argument("file")
     e.set_defaults(func=cmd_export)
+
+    rc = sub.add_parser("record", help="rebuild a run's rerun recording from its folder (trajectory.npz, scenario.toml)")
+    rc.add_argument("run_dir", metavar="RUN_DIR")
+    rc.add_argument("--out", metavar="FILE.rrd", help="recording to write (default RUN_DIR/recording.rrd)")
+    rc.add_argument("--plugin", action="append", metavar="FILE.py", help="plugin files whose laws the scenario names")
+    rc.set_defaults(func=cmd_record)
 
     ls = sub.add_parser("list", help="scenarios, robot types and presets, controllers, reference profiles")
     ls.add_argument("--plugin", action="append", metavar="FILE.py")
