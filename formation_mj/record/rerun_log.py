@@ -261,22 +261,52 @@ def _log_growing_path(rec: rr.RecordingStream, entity: str, t: np.ndarray, xyz: 
     _send_strips(rec, entity, t[keyframes], xyz[index], lengths, np.ones(len(keyframes), dtype=int))
 
 
-def _log_robots(rec: rr.RecordingStream, run: _Run, model: mujoco.MjModel, robot_bodies: Mapping[str, int],
-                floor_z: float, groups: Sequence[int]) -> None:
-    """Each robot: static mesh, time-varying pose, growing path."""
+def _mesh3d(mesh: Any) -> Any:
+    import rerun as rr
+
+    return rr.Mesh3D(vertex_positions=mesh.vertices.astype(np.float32), triangle_indices=mesh.faces.astype(np.uint32),
+                     vertex_normals=mesh.vertex_normals.astype(np.float32),
+                     vertex_colors=np.asarray(mesh.visual.vertex_colors, dtype=np.uint8))
+
+
+def _log_wheel(rec: rr.RecordingStream, entity: str, t: np.ndarray, model: mujoco.MjModel, part: Any,
+               angle: np.ndarray) -> None:
+    """A driven wheel: its static mesh in its own frame under `<entity>/body`, and its pose in the
+    chassis frame per sample from the recorded wheel angle."""
     import rerun as rr
 
     from formation_mj.record.meshes import robot_mesh
+    from formation_mj.record.wheels import wheel_transforms
 
+    if not part.geoms:
+        return
+    _static(rec, f"{entity}/body", _mesh3d(robot_mesh(model, part.body, geoms=part.geoms)))
+    keep = np.isfinite(angle)
+    if keep.any():
+        pos, quat = wheel_transforms(part, angle[keep])
+        _send(rec, entity, t[keep], lambda rows: rr.Transform3D.columns(translation=pos[rows], quaternion=quat[rows]))
+
+
+def _log_robots(rec: rr.RecordingStream, run: _Run, model: mujoco.MjModel, robot_bodies: Mapping[str, int],
+                floor_z: float, groups: Sequence[int]) -> None:
+    """Each robot: static mesh (the chassis; driven wheels as parts of their own that turn with
+    `wheel_angle` when the trajectory has it), time-varying pose, name label, growing path."""
+    import rerun as rr
+
+    from formation_mj.record.meshes import robot_geoms, robot_mesh
+    from formation_mj.record.wheels import wheel_parts
+
+    angles = run.get("wheel_angle")
     for i, name in enumerate(run.names):
         entity = robot_entity(name)
         if name in robot_bodies:
-            mesh = robot_mesh(model, int(robot_bodies[name]), groups=groups)
-            body = rr.Mesh3D(vertex_positions=mesh.vertices.astype(np.float32),
-                             triangle_indices=mesh.faces.astype(np.uint32),
-                             vertex_normals=mesh.vertex_normals.astype(np.float32),
-                             vertex_colors=np.asarray(mesh.visual.vertex_colors, dtype=np.uint8))
-            _static(rec, f"{entity}/body", body)
+            root = int(robot_bodies[name])
+            parts = wheel_parts(model, root, f"{name}/", tuple(groups)) if angles is not None else []
+            turning = {g for part in parts for g in part.geoms}
+            chassis = [g for g in robot_geoms(model, root, groups) if g not in turning] if parts else None
+            _static(rec, f"{entity}/body", _mesh3d(robot_mesh(model, root, groups=groups, geoms=chassis)))
+            for j, part in enumerate(parts):
+                _log_wheel(rec, f"{entity}/wheels/{j}", run.t, model, part, angles[:, i, j])
         # the name floats above the robot and moves with it (a child of its moving frame)
         _static(rec, f"{entity}/label", rr.Points3D([[0.0, 0.0, LABEL_HEIGHT]], labels=[name], colors=[run.color(i)],
                                                     radii=[0.002], show_labels=True))

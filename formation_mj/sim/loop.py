@@ -240,7 +240,7 @@ class Loop:
             "t": np.arange(n) * self.period,
             "pose": nan(n, r, 3), "pos3": nan(n, r, 3), "quat": nan(n, r, 4), "vel": nan(n, r, 3),
             "command": nan(n, r, 3), "torque_request": nan(n, r, w), "torque_delivered": nan(n, r, w),
-            "voltage": nan(n, r, w), "wheel_rate": nan(n, r, w), "reference": nan(n, 3),
+            "voltage": nan(n, r, w), "wheel_rate": nan(n, r, w), "wheel_angle": nan(n, r, w), "reference": nan(n, 3),
             "l": nan(n, r), "psi": nan(n, r), "l_d": nan(n, r), "psi_d": nan(n, r),
             "distance_error": nan(n, r), "bearing_error": nan(n, r), "position_error": nan(n, r),
             "slot": nan(n, r, 2), "tracking_error": nan(n),
@@ -482,9 +482,13 @@ class Loop:
         arrays["steer"][k] = steer
         arrays["wheel_rate"][k] = rates
         if self.mujoco:
+            arrays["wheel_angle"][k] = self.plant.wheel_angles()
             arrays["pos3"][k], arrays["quat"][k] = self.plant.pos3, self.plant.quat
             arrays["robot_contacts"][k], arrays["obstacle_contacts"][k] = self.plant.chassis_contacts()
         else:
+            # the nominal model has no wheel state: the rolling angle, trapezoidal over the rates
+            arrays["wheel_angle"][k] = np.where(np.isfinite(rates), 0.0, np.nan) if k == 0 else \
+                arrays["wheel_angle"][k - 1] + 0.5 * self.period * (arrays["wheel_rate"][k - 1] + rates)
             arrays["pos3"][k, :, :2] = truth[:, :2]
             arrays["pos3"][k, :, 2] = 0.0
             half = truth[:, 2] / 2

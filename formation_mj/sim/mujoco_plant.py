@@ -103,6 +103,9 @@ class MujocoPlant:
         self._warnings = self.data.warning.number  # a view: the counts as MuJoCo updates them
         self._has_steer = np.array([ix.steer_pos >= 0 for ix in self.index])
         self._w_max = w_max
+        # qpos of each driven wheel's hinge, in the wheel order of the rates (padding reads qpos[0])
+        self._wheel_qpos = pad([[model.jnt_qposadr[model.actuator_trnid[a, 0]] for a in ix.actuators]
+                                for ix in self.index], 0).astype(int)
         self.pos3, self.quat = np.zeros((len(self.index), 3)), np.zeros((len(self.index), 4))
         mujoco.mj_forward(model, self.data)
 
@@ -134,6 +137,12 @@ class MujocoPlant:
         t = self.time
         return [RobotState(*r.tolist(), wheel_rates=w[: len(ix.actuators)].copy(), steer=float(st), stamp=t)
                 for r, w, st, ix in zip(rows, rates, steer, self.index, strict=True)]
+
+    def wheel_angles(self) -> np.ndarray:
+        """(R, W_max) driven-wheel joint angles [rad] (NaN padding): the wheels as simulated."""
+        angles = self.data.qpos[self._wheel_qpos]
+        angles[self.wheel_pad] = np.nan
+        return angles
 
     def set_velocities(self, velocities: Sequence[tuple[float, float, float]]) -> None:
         """Initial body velocities (u, w, omega), with the wheels rolling to match."""

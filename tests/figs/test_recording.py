@@ -109,3 +109,36 @@ def test_record_of_a_folder_that_is_not_a_run_is_bad_input(tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.startswith(f"error: {tmp_path}") and "no scenario.toml" in err and not (tmp_path / "x.rrd").exists()
     assert np.isfinite(1.0)
+
+
+def test_wheels_turn_with_the_measured_wheel_angle(recorded):
+    from formation_mj.record.files import read_npz
+
+    _, out, during, _ = recorded
+    traj = read_npz(out / "trajectory.npz")
+    angle, rate, t = traj["wheel_angle"], traj["wheel_rate"], traj["t"]
+    assert angle.shape == rate.shape
+    # the simulated wheel joint angle advances by the integral of the measured wheel rate
+    for i in range(3):
+        for j in range(2):
+            turned = angle[-1, i, j] - angle[0, i, j]
+            integral = np.trapezoid(rate[:, i, j], t)
+            assert abs(turned) > 0.5 and turned == pytest.approx(integral, rel=0.03, abs=0.02), (i, j)
+    wheel = during["/world/robots/f1/wheels/0"]
+    quats = np.array([q[0] for q in wheel["Transform3D:quaternion"]], float)
+    assert len(quats) == len(t)
+    # rotation between consecutive samples = the change of the recorded angle
+    dots = np.abs(np.sum(quats[1:] * quats[:-1], axis=1)).clip(0, 1)
+    np.testing.assert_allclose(2 * np.arccos(dots), np.abs(np.diff(angle[:, 1, 0])), atol=2e-3)
+    assert "/world/robots/f1/wheels/0/body" in during and "/world/robots/f1/body" in during
+
+
+def test_nominal_wheel_angle_is_the_rolling_angle(tmp_path):
+    from formation_mj.runner import run
+
+    traj = run(SCENARIO, duration=0.3, plant="nominal").trajectory
+    rate, angle, t = traj["wheel_rate"], traj["wheel_angle"], traj["t"]
+    expected = np.concatenate([np.zeros((1, *rate.shape[1:])),
+                               np.cumsum(0.5 * np.diff(t)[:, None, None] * (rate[1:] + rate[:-1]), axis=0)])
+    np.testing.assert_allclose(angle, expected, rtol=1e-12, atol=1e-12)
+    assert np.abs(angle[-1]).max() > 0.5
