@@ -84,7 +84,8 @@ def _run(kind: str, args: argparse.Namespace) -> int:
 
         video = dict(video_dir=args.video_dir, video_spec=video_spec(args, "--video-dir"))
     controllers = parse_controllers(args.controllers)
-    common = dict(figure_formats=_figure_formats(args.figure_format), seeds=args.seeds, controllers=controllers, jobs=_jobs(args.jobs), duration=args.duration,
+    common = dict(seeds=args.seeds, controllers=controllers, jobs=_jobs(args.jobs), duration=args.duration,
+                  figure_formats=_figure_formats(args.figure_format),
                   plant=args.plant, plugins=args.plugin or (), rerun_dir=_rerun_dir(args.rerun_dir),
                   engine=args.engine, scheduler=args.scheduler, force=args.force,
                   progress=False if args.quiet else None, **video)

@@ -206,7 +206,7 @@ def report_markdown(plan: Plan, result: BatchResult, groups: Sequence[Group], wr
     failed = [r["row"] for r in result.records if r["row"]["status"] != "ok"]
     if failed:
         lines += ["## Failed runs", ""] + [f"- `{r['run_id']}`: {r['reason']}" for r in failed] + [""]
-    lines += ["## Runs", ""] + runs_table(plan.specs, out) + [""]
+    lines += ["## Runs", "", *runs_table(plan.specs, out), ""]
     return "\n".join(lines)
 
 

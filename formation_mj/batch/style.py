@@ -97,7 +97,7 @@ def moving_average(t: np.ndarray, y: np.ndarray, window_s: float = SMOOTH_S) -> 
     if len(t) < 2:
         return y.copy()
     dt = float(np.median(np.diff(t)))
-    k = max(1, int(round(window_s / dt)) | 1)  # odd, so the window is centred
+    k = max(1, round(window_s / dt) | 1)  # odd, so the window is centred
     k = min(k, len(y) - (1 - len(y) % 2))  # no longer than the series (np.convolve "same" would grow it)
     ok = np.isfinite(y)
     kernel = np.ones(k)

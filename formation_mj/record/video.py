@@ -15,6 +15,7 @@ first imported: `select_backend` sets MUJOCO_GL (EGL, else OSMesa) before that h
 
 from __future__ import annotations
 
+import itertools
 import math
 import os
 import subprocess
@@ -92,7 +93,7 @@ def frame_indices(t: np.ndarray, fps: int) -> np.ndarray:
     """Sample index shown in each frame: frames at 0, 1/fps, ... up to the last sample's time."""
     if len(t) == 0:
         return np.zeros(0, dtype=int)
-    n_frames = int(math.floor(float(t[-1]) * fps + 1e-9)) + 1
+    n_frames = math.floor(float(t[-1]) * fps + 1e-9) + 1
     times = np.arange(n_frames) / fps
     return np.clip(np.searchsorted(t, times + 1e-9, side="right") - 1, 0, len(t) - 1)
 
@@ -186,7 +187,7 @@ def decorate(scene: Any, traj: Mapping[str, np.ndarray], k: int, reference: np.n
     import mujoco
 
     z = 0.003
-    for a, b in zip(reference[:-1], reference[1:], strict=True):
+    for a, b in itertools.pairwise(reference):
         g = _add_geom(scene, mujoco.mjtGeom.mjGEOM_LINE, np.zeros(3), np.zeros(3), (0.35, 0.35, 0.35, 1))
         if g is None:
             break

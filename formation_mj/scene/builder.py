@@ -20,9 +20,9 @@ import numpy as np
 from dm_control import mjcf
 
 from formation_mj.robots.types import attr, get_robot_type
-from formation_mj.scene import look
 from formation_mj.scenario.options import FloorPatch
 from formation_mj.scenario.schema import ObstacleSpec, RobotSpec
+from formation_mj.scene import look
 
 
 @dataclass(frozen=True)

@@ -159,7 +159,7 @@ def test_moving_average_shows_the_mean_of_a_chattering_input():
 
 def test_command_channels_come_from_the_law():
     assert [c.label for c in default_channels("acceleration", 2)] == ["$a$ [m/s²]", r"$\beta$ [rad/s²]"]
-    assert [c.label for c in default_channels("wrench", 3)][0] == "$F_x$ [N]"
+    assert default_channels("wrench", 3)[0].label == "$F_x$ [N]"
     assert [c.unit for c in default_channels("wheel_torque", 4)] == ["N·m"] * 4
 
     class Declared(Controller):

@@ -60,7 +60,7 @@ def test_rebuilt_recording_equals_the_one_written_during_the_run(recorded):
 
 
 def test_the_comparison_sees_a_different_run(recorded, tmp_path):
-    root, out, during, _ = recorded
+    _, _, during, _ = recorded
     other = tmp_path / "other"
     assert main(["run", str(SCENARIO), "--duration", "0.3", "--out", str(other), "--quiet"]) == 0  # l_psi_fl
     assert main(["record", str(other), "--out", str(tmp_path / "x.rrd")]) == 0
@@ -90,7 +90,7 @@ def test_each_robot_has_its_colour_and_a_label(recorded):
 
 
 def test_no_wall_clock_in_the_recording(recorded, tmp_path):
-    root, _, during, _ = recorded
+    _, _, during, _ = recorded
     columns = {c for entity in during.values() for c in entity}
     assert not any("log_time" in c or "start_time" in c for c in columns)
     assert {c for c in columns if c in ("sim_time", "log_tick")} == {"sim_time"}
