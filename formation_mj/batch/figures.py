@@ -217,7 +217,8 @@ def diagnostics_figure(runs: Sequence[Shown], title: str) -> Figure | None:
         laws = list(dict.fromkeys(laws))
         units = {_signal_unit(law, signal) for law in laws}
         unit = units.pop() if len(units) == 1 else "–"  # laws that disagree on a unit get none
-        style.style_axes(ax, style.T_LABEL, f"{signal} [{unit}]", f"{robot}: {signal} ({', '.join(laws)})")
+        style.style_axes(ax, style.T_LABEL, f"{style.signal_symbol(signal)} [{unit}]",
+                         f"{robot}: {signal} ({', '.join(laws)})")
     style.variant_legend(fig, list(handles.values()), list(handles))
     return fig
 

@@ -8,6 +8,7 @@ in mathtext. Robots keep their colour from `formation_mj.record.colours` in ever
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -79,6 +80,20 @@ def metric_label(key: str) -> str:
             stem = key[: -len(suffix)]
             break
     return f"{stem.replace('.', ' ').replace('_', ' ')} [{unit}]"
+
+
+_GREEK = re.compile(r"^(alpha|beta|gamma|delta|epsilon|zeta|eta|theta|kappa|lambda|mu|nu|xi|rho|sigma|tau|phi|chi|psi|"
+                    r"omega)(\d*|_\w+)$")
+
+
+def signal_symbol(name: str) -> str:
+    """A diagnostic signal's name with a Greek letter as mathtext: `psi` -> `$\\psi$`, `sigma1` ->
+    `$\\sigma_{1}$`; other names as they are."""
+    m = _GREEK.match(name)
+    if not m:
+        return name
+    sub = m.group(2).removeprefix("_")
+    return f"$\\{m.group(1)}" + (f"_{{{sub}}}" if sub else "") + "$"
 
 
 def unwrap_deg(angle_rad: np.ndarray) -> np.ndarray:

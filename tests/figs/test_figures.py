@@ -148,6 +148,12 @@ def test_bearing_error_has_no_jump_at_the_wrap():
     assert np.isnan(style.unwrap_deg(psi)[50]) and np.isfinite(style.unwrap_deg(psi)[51])
 
 
+def test_greek_signal_names_become_symbols():
+    assert style.signal_symbol("psi") == r"$\psi$" and style.signal_symbol("sigma1") == r"$\sigma_{1}$"
+    assert style.signal_symbol("beta_w_rate") == r"$\beta_{w_rate}$" and style.signal_symbol("e1") == "e1"
+    assert style.signal_symbol("tau") == r"$\tau$" and style.signal_symbol("taux") == "taux"
+
+
 def test_moving_average_shows_the_mean_of_a_chattering_input():
     t = np.arange(200) * 0.01
     chatter = 1.0 + np.where(np.arange(200) % 2, 0.5, -0.5)
