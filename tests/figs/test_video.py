@@ -102,3 +102,17 @@ def test_frame_times_are_simulated_time():
     assert len(idx) == 61 and idx[0] == 0 and idx[-1] == 200
     np.testing.assert_array_less(t[idx] - np.arange(61) / 30, 1e-9)  # the sample at or before each frame time
     np.testing.assert_array_less(np.arange(61) / 30 - t[idx], 0.01 + 1e-9)
+
+
+def test_video_dir_gives_each_run_its_mp4_and_the_report_links_it(tmp_path):
+    from formation_mj.batch.plan import plan_runs
+    from formation_mj.batch.report import runs_table
+
+    plan = plan_runs([str(SCENARIO)], controllers={"follower": ["l_psi_fl", "apf"]}, duration=0.2,
+                     video_dir=str(tmp_path / "videos"), video_spec=("chase", 320, 240, 10), check_start=False)
+    assert [Path(s.video).name for s in plan.specs] == [f"{s.run_id}.mp4" for s in plan.specs]
+    assert all(s.video_spec == ("chase", 320, 240, 10) for s in plan.specs)
+    Path(plan.specs[0].video).parent.mkdir(parents=True)
+    Path(plan.specs[0].video).write_bytes(b"\x00")  # as if rendered
+    table = runs_table(plan.specs, tmp_path)
+    assert f"[mp4](videos/{plan.specs[0].run_id}.mp4)" in table[2] and table[3].endswith("| – |")
