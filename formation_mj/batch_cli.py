@@ -51,6 +51,16 @@ def _rerun_dir(path: str | None) -> str | None:
     return path
 
 
+def _figure_formats(text: str) -> tuple[str, ...]:
+    from formation_mj.batch.style import parse_formats
+    from formation_mj.scenario.errors import ScenarioError
+
+    try:
+        return parse_formats(text)
+    except ValueError as exc:
+        raise ScenarioError(str(exc), "--figure-format") from None
+
+
 def _jobs(value: int | None) -> int:
     return value if value is not None else max(1, os.cpu_count() or 1)
 
@@ -77,11 +87,17 @@ def _run(kind: str, args: argparse.Namespace) -> int:
 
     if _dask_missing(args.engine):
         return EXIT_BAD_INPUT
+    video = {}
+    if args.video_dir:
+        from formation_mj.video_cli import video_spec
+
+        video = dict(video_dir=args.video_dir, video_spec=video_spec(args, "--video-dir"))
     controllers = parse_controllers(args.controllers)
     common = dict(seeds=args.seeds, controllers=controllers, jobs=_jobs(args.jobs), duration=args.duration,
+                  figure_formats=_figure_formats(args.figure_format),
                   plant=args.plant, plugins=args.plugin or (), rerun_dir=_rerun_dir(args.rerun_dir),
                   engine=args.engine, scheduler=args.scheduler, force=args.force,
-                  progress=False if args.quiet else None)
+                  progress=False if args.quiet else None, **video)
     try:
         if kind == "compare":
             from formation_mj.batch.compare import compare
@@ -125,6 +141,12 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--fail-on-collision", action="store_true",
                    help="exit 4 when robots touched in some run and none failed (unless expected)")
+    p.add_argument("--video-dir", metavar="DIR", help="render one mp4 per run into DIR (offscreen, EGL or OSMesa)")
+    from formation_mj import video_cli
+
+    video_cli.add_options(p)
+    p.add_argument("--figure-format", default="png", metavar="png,pdf,svg",
+                   help="figure files to write, comma-separated (default png, at 200 dpi)")
 
 
 def cmd_bench(args: argparse.Namespace) -> int:

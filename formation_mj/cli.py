@@ -48,6 +48,11 @@ def _load_plugins(paths: Sequence[str] | None) -> None:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    spec = None
+    if args.video:
+        from formation_mj.video_cli import video_spec
+
+        spec = video_spec(args, "--video")  # before MuJoCo is imported: it picks its GL backend then
     from formation_mj.report import print_summary
     from formation_mj.runner import run
     from formation_mj.scenario.schema import load_scenario
@@ -61,13 +66,17 @@ def cmd_run(args: argparse.Namespace) -> int:
         return run_with_viewer(sc, duration=args.duration, seed=args.seed, plant=args.plant)
     progress = _progress_bar(args.duration or sc.duration, args.quiet)
     try:
+        from formation_mj.record.video import VideoSpec
+
         res = run(sc, plant=args.plant, seed=args.seed, duration=args.duration, out=out, rerun=args.rerun,
-                  progress=progress.update_to if progress else None)
+                  progress=progress.update_to if progress else None, video=args.video,
+                  video_spec=VideoSpec(*spec) if spec else None)
     finally:
         if progress:
             progress.close()
     print_summary(res.metrics, file=sys.stdout)
-    print(f"wrote {out / 'metrics.json'} and {out / 'trajectory.npz'}" + (f" and {args.rerun}" if args.rerun else ""))
+    print(f"wrote {out / 'metrics.json'}, {out / 'trajectory.npz'} and {out / 'scenario.toml'}"
+          + (f" and {args.rerun}" if args.rerun else "") + (f" and {args.video}" if args.video else ""))
     if not res.ok:
         print(f"run failed: {res.reason}", file=sys.stderr)
         return EXIT_RUN_FAILED
@@ -113,6 +122,18 @@ def cmd_export(args: argparse.Namespace) -> int:
     atomic_write_text(args.file, prep.mjcf_root.to_xml_string())
     print(f"wrote {args.file}: {prep.model.nbody} bodies, {prep.model.nu} actuators; "
           f"open with: python -m mujoco.viewer --mjcf {args.file}")
+    return 0
+
+
+def cmd_record(args: argparse.Namespace) -> int:
+    from formation_mj.record.rebuild import load_run
+    from formation_mj.runner import write_rerun
+
+    _load_plugins(args.plugin)
+    res = load_run(args.run_dir)
+    out = Path(args.out) if args.out else Path(args.run_dir) / "recording.rrd"
+    write_rerun(res, out)
+    print(f"wrote {out} from {Path(args.run_dir) / 'trajectory.npz'} and {Path(args.run_dir) / 'scenario.toml'}")
     return 0
 
 
@@ -163,10 +184,14 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--plant", choices=("mujoco", "nominal"), help="physics or the papers' nominal model")
     r.add_argument("--controller", action="append", metavar="ROLE=NAME", help="use law NAME for every leader/follower")
     r.add_argument("--rerun", metavar="FILE.rrd", help="also write a rerun recording")
+    r.add_argument("--video", metavar="FILE.mp4", help="also render the run offscreen into an H.264 video")
     r.add_argument("--viewer", action="store_true", help="watch the live simulation in MuJoCo's viewer (needs a display)")
     r.add_argument("--plugin", action="append", metavar="FILE.py", help="load user laws from a Python file")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.add_argument("--fail-on-collision", action="store_true", help="exit 4 when robots touched (unless expected)")
+    from formation_mj import video_cli
+
+    video_cli.add_options(r)
     r.set_defaults(func=cmd_run)
 
     v = sub.add_parser("validate", help="check scenario files without running them")
@@ -179,6 +204,12 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("scenario")
     e.add_argument("file")
     e.set_defaults(func=cmd_export)
+
+    rc = sub.add_parser("record", help="rebuild a run's rerun recording from its folder (trajectory.npz, scenario.toml)")
+    rc.add_argument("run_dir", metavar="RUN_DIR")
+    rc.add_argument("--out", metavar="FILE.rrd", help="recording to write (default RUN_DIR/recording.rrd)")
+    rc.add_argument("--plugin", action="append", metavar="FILE.py", help="plugin files whose laws the scenario names")
+    rc.set_defaults(func=cmd_record)
 
     ls = sub.add_parser("list", help="scenarios, robot types and presets, controllers, reference profiles")
     ls.add_argument("--plugin", action="append", metavar="FILE.py")

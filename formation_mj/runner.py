@@ -17,11 +17,14 @@ from formation_mj.control.base import FormationSlot, Obstacle
 from formation_mj.control.registry import get_controller
 from formation_mj.metrics import compute_metrics, extra_metrics, formation_metrics
 from formation_mj.params import RobotParams
-from formation_mj.record.files import write_json, write_npz
+from formation_mj.record.files import atomic_write_text, write_json, write_npz
+from formation_mj.record.video import VideoSpec
 from formation_mj.robots.drive import DriveGains
 from formation_mj.robots.params import read_params
 from formation_mj.robots.types import drive_class, get_robot_type
 from formation_mj.safety import annotate, bodies_of, contact_metrics
+from formation_mj.scenario.effective import FILE_NAME as EFFECTIVE_FILE
+from formation_mj.scenario.effective import effective_toml
 from formation_mj.scenario.errors import ScenarioError
 from formation_mj.scenario.profiles import build_reference
 from formation_mj.scenario.schema import Scenario, load_scenario
@@ -53,6 +56,7 @@ class RunResult:
     model: mujoco.MjModel
     params: list[RobotParams]
     out: Path | None = None
+    effective: str = ""  # the effective scenario as TOML (what ran: written as scenario.toml)
 
     @property
     def ok(self) -> bool:
@@ -140,6 +144,8 @@ def run(
     progress: Callable[[float], None] | None = None,
     on_start: Callable[[MujocoPlant | NominalPlant], None] | None = None,
     batch: bool = True,
+    video: str | Path | None = None,
+    video_spec: VideoSpec | None = None,
 ) -> RunResult:
     """Run a scenario headless and return its trajectory and metrics.
 
@@ -147,12 +153,16 @@ def run(
         scenario: a `Scenario` or the path of a scenario file.
         plant: `mujoco` (physics) or `nominal` (the papers' own model); default: the scenario's.
         seed: overrides the scenario's seed; duration: overrides its duration [s].
-        out: folder for `metrics.json` and `trajectory.npz` (written atomically).
+        out: folder for `metrics.json`, `trajectory.npz` and the effective `scenario.toml` (written
+            atomically).
         rerun: path of a rerun `.rrd` recording to write.
         progress: called with the simulated time after each control step.
         on_start: called with the plant before the first step (the live viewer attaches here).
         batch: run laws that have a vectorised form once for all their robots (False: one call per
             robot, the reference path the batch is tested against).
+        video: path of an mp4 to render the run into (`record.video`; MuJoCo must have been
+            imported with an offscreen GL backend, see `video.select_backend`).
+        video_spec: camera, frame size and rate of the video (default: top camera, 640 x 480, 30 fps).
 
     Raises:
         ScenarioError: the scenario is malformed (the run does not start).
@@ -212,11 +222,16 @@ def run(
         **safety,
         "provenance": provenance(sc),
     }
-    res = RunResult(sc, result.status, result.reason, traj, metrics, prep.model, prep.params)
+    res = RunResult(sc, result.status, result.reason, traj, metrics, prep.model, prep.params,
+                    effective=effective_toml(sc))
     if out is not None:
         res.out = write_outputs(res, out)
     if rerun is not None:
         write_rerun(res, rerun)
+    if video is not None:
+        from formation_mj.record.video import render_video
+
+        render_video(video, res.trajectory, res.model, video_spec or VideoSpec())
     return res
 
 
@@ -240,6 +255,7 @@ def write_outputs(res: RunResult, out: str | Path) -> Path:
     folder = Path(out)
     write_npz(folder / "trajectory.npz", res.trajectory)
     write_json(folder / "metrics.json", res.metrics)
+    atomic_write_text(folder / EFFECTIVE_FILE, res.effective)
     return folder
 
 
@@ -255,7 +271,7 @@ def write_rerun(res: RunResult, path: str | Path) -> Path:
     ]
     laws = sorted({r.controller for r in res.scenario.robots})
     return write_recording(path, res.trajectory, model=model, robot_bodies=bodies, obstacles=obstacles,
-                           scenario_text=res.scenario.text, metrics=res.metrics,
+                           scenario_text=res.effective, metrics=res.metrics,
                            recording_name=f"{res.scenario.name}:{'+'.join(laws)}:seed{res.scenario.seed}")
 
 

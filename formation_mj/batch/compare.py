@@ -15,22 +15,24 @@ from formation_mj.batch.report import write_reports
 
 def run_plan(plan: Plan, out: str | Path, *, title: str, engine: str = "local", jobs: int = 1,
              scheduler: str | None = None, force: bool = False, progress: bool | None = None,
-             echo: Callable[[str], None] = print) -> BatchResult:
-    """Run a planned batch (resuming what `out` already holds) and write its reports."""
+             echo: Callable[[str], None] = print, figure_formats: Sequence[str] = ("png",)) -> BatchResult:
+    """Run a planned batch (resuming what `out` already holds) and write its reports, the figures
+    in each of `figure_formats` (png, pdf, svg)."""
     for file in plan.seedless:
         print(f"warning: {file}: its seeds cannot change anything (no start jitter, sensor noise, parameter "
               "uncertainty or radio jitter/loss): every seed repeats the same run", file=sys.stderr)
     with make_engine(engine, jobs, scheduler) as eng:
         result = run_batch(plan.specs, out, eng, provenance=plan.provenance, force=force, progress=progress, echo=echo)
-    write_reports(plan, result, out, title)
+    write_reports(plan, result, out, title, formats=figure_formats)
     return result
 
 
 def compare(files: Sequence[str], out: str | Path, *, controllers: Mapping[str, Sequence[str]] | None = None,
             seeds: int = 1, jobs: int = 1, duration: float | None = None, plant: str | None = None,
             plugins: Sequence[str] = (), rerun_dir: str | None = None, engine: str = "local",
+            video_dir: str | None = None, video_spec: tuple[str, int, int, int] = ("top", 640, 480, 30),
             scheduler: str | None = None, force: bool = False, progress: bool | None = None,
-            echo: Callable[[str], None] = print) -> tuple[Plan, BatchResult]:
+            echo: Callable[[str], None] = print, figure_formats: Sequence[str] = ("png",)) -> tuple[Plan, BatchResult]:
     """Compare laws on scenarios: every (scenario, leader law, follower law, seed) is one run.
 
     Args:
@@ -42,15 +44,17 @@ def compare(files: Sequence[str], out: str | Path, *, controllers: Mapping[str, 
         duration, plant: overrides for every run.
         plugins: plugin files with user laws.
         rerun_dir: folder for one rerun recording per run.
+        video_dir: folder for one mp4 per run; video_spec: (camera, width, height, fps).
         engine, scheduler: `local` or `dask` (and a scheduler address).
         force: recompute runs even where results exist.
+        figure_formats: figure files written, any of png (200 dpi), pdf, svg.
 
     Raises:
         ScenarioError: bad input (nothing has run).
         EngineUnavailable: the engine cannot run here.
     """
     plan = plan_runs(files, controllers=controllers, seeds=seeds, plant=plant, duration=duration, plugins=plugins,
-                     rerun_dir=rerun_dir)
+                     rerun_dir=rerun_dir, video_dir=video_dir, video_spec=video_spec)
     result = run_plan(plan, out, title="formation-mj compare", engine=engine, jobs=jobs, scheduler=scheduler,
-                      force=force, progress=progress, echo=echo)
+                      force=force, progress=progress, echo=echo, figure_formats=figure_formats)
     return plan, result

@@ -6,6 +6,7 @@ turns it into exit status 2. See README "Writing a scenario" for the format.
 
 from __future__ import annotations
 
+import copy
 import hashlib
 import math
 import re
@@ -121,6 +122,9 @@ class Scenario:
     expected_contact: str | None = None  # [safety]: why contact is the point of this scenario
     source: str = "<scenario>"
     text: str = ""
+    # the validated TOML data (after `--controller` and sweep overrides): what `effective_data`
+    # starts from, so the effective scenario.toml keeps the author's own keys (degrees, offsets)
+    data: Mapping[str, Any] = field(default_factory=dict, compare=False, repr=False)
 
     @property
     def leader(self) -> RobotSpec | None:
@@ -309,6 +313,7 @@ def parse_scenario(data: Mapping[str, Any], *, name: str = "scenario", source: s
         expected_contact=expected,
         source=source,
         text=text,
+        data=copy.deepcopy(dict(data)),
     )
 
 
