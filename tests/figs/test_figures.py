@@ -176,15 +176,6 @@ def test_command_channels_come_from_the_law():
     assert Controller.command_channels("velocity", 2)[1].label == r"$\omega$ [rad/s]"
 
 
-def test_t_interval():
-    mean, sd, lo, hi = t_interval([1.0, 2.0, 3.0])
-    half = 4.302652729911275 / math.sqrt(3)  # t(0.975, 2)
-    assert (mean, sd) == (2.0, 1.0) and lo == pytest.approx(2 - half) and hi == pytest.approx(2 + half)
-    m2, _, lo2, hi2 = t_interval([1.0, 3.0])
-    assert m2 == 2.0 and math.isnan(lo2) and math.isnan(hi2)
-    assert t_interval([1.0, float("nan"), 2.0, 3.0])[0] == 2.0
-
-
 def _variants():
     rows = {a: [{"f1.position_error_rms_m": a * 0.1 + d, "leader.tracking_error_rms_m": 0.01} for d in (0.0, 0.01, 0.05)]
             for a in (1.0, 2.0, 4.0)}

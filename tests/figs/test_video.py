@@ -2,6 +2,7 @@
 the distance it travelled; no OpenGL backend is bad input (exit 2) naming what to install."""
 
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -30,12 +31,16 @@ def _backend_or_skip() -> str:
 
 
 def _frames(path: Path) -> tuple[dict, list[np.ndarray]]:
+    """Decode with the bundled ffmpeg in one subprocess call (imageio-ffmpeg's frame reader leaves
+    its pipes open, which the warnings-as-errors suite reports)."""
     import imageio_ffmpeg
 
-    reader = imageio_ffmpeg.read_frames(str(path))
-    meta = next(reader)
-    w, h = meta["size"]
-    return meta, [np.frombuffer(f, np.uint8).reshape(h, w, 3) for f in reader]
+    out = subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-nostdin", "-i", str(path), "-f", "rawvideo",
+                          "-pix_fmt", "rgb24", "-"], capture_output=True, check=True)
+    video = re.search(r"Video:.*?(\d{2,5})x(\d{2,5}).*?([\d.]+) fps", out.stderr.decode(errors="replace"))
+    w, h, fps = int(video[1]), int(video[2]), float(video[3])
+    frames = np.frombuffer(out.stdout, np.uint8).reshape(-1, h, w, 3)
+    return {"size": (w, h), "fps": fps}, list(frames)
 
 
 def _leader_pixel(frame: np.ndarray) -> np.ndarray:
