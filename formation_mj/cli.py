@@ -48,7 +48,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     _load_plugins(args.plugin)
     sc = load_scenario(args.scenario, controllers=_controllers(args.controller))
-    out = Path(args.out) if args.out else Path("runs") / sc.name
+    out = check_output_dir(args.out, "--out") if args.out else safe_join(DEFAULT_ROOT, sc.name, key="name")
     if args.viewer:
         from formation_mj.viewer import run_with_viewer
 

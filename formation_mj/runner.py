@@ -88,21 +88,32 @@ def prepare(scenario: Scenario) -> Prepared:
 
 
 def _check_start(scenario: Scenario, params: list[RobotParams]) -> None:
+    """Every robot starts inside the arena, clear of the others and of the obstacles.
+
+    Robot pairs are looked up in a grid of cells as wide as the largest robot's diameter, so only
+    neighbouring cells are compared: linear in the robot count, not quadratic.
+    """
     robots = scenario.robots
-    for i, (ri, pi) in enumerate(zip(robots, params, strict=True)):
+    hx, hy = scenario.arena_half_size
+    radius = [p.body_radius for p in params]
+    cell = 2.0 * max(radius)
+    grid: dict[tuple[int, int], list[int]] = {}
+    for i, (ri, ra) in enumerate(zip(robots, radius, strict=True)):
         x, y = ri.pose[:2]
-        hx, hy = scenario.arena_half_size
-        if abs(x) + pi.body_radius > hx or abs(y) + pi.body_radius > hy:
+        if abs(x) + ra > hx or abs(y) + ra > hy:
             raise ScenarioError(f"robot {ri.name!r} starts outside the arena (half size {hx} x {hy} m)",
                                 f"robots[{i}].pose", scenario.source)
-        for j in range(i):
-            rj, pj = robots[j], params[j]
-            gap = math.hypot(x - rj.pose[0], y - rj.pose[1]) - pi.body_radius - pj.body_radius
+        cx, cy = math.floor(x / cell), math.floor(y / cell)
+        near = [j for dx in (-1, 0, 1) for dy in (-1, 0, 1) for j in grid.get((cx + dx, cy + dy), ())]
+        for j in sorted(near):  # the first robot in file order, as the pairwise loop reported it
+            rj = robots[j]
+            gap = math.hypot(x - rj.pose[0], y - rj.pose[1]) - ra - radius[j]
             if gap < 0:
                 raise ScenarioError(f"robot {ri.name!r} starts inside robot {rj.name!r} (overlap {-gap * 1000:.1f} mm)",
                                     f"robots[{i}].pose", scenario.source)
+        grid.setdefault((cx, cy), []).append(i)
         for o in scenario.obstacles:
-            gap = math.hypot(x - o.pos[0], y - o.pos[1]) - pi.body_radius - o.footprint_radius
+            gap = math.hypot(x - o.pos[0], y - o.pos[1]) - ra - o.footprint_radius
             if gap < 0:
                 raise ScenarioError(f"robot {ri.name!r} starts inside obstacle {o.name!r}", f"robots[{i}].pose",
                                     scenario.source)

@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from formation_mj.batch.specs import RunSpec, build_scenario, file_sha256, laws_of
+from formation_mj.record.paths import safe_join
 from formation_mj.scenario.errors import ScenarioError
 from formation_mj.scenario.schema import Scenario, load_scenario
 
@@ -107,7 +108,7 @@ def plan_runs(files: Sequence[str], *, controllers: Mapping[str, Sequence[str]] 
                         rerun=None, scenario=sc.name, sha256=sc.digest, leader_controller=leader,
                         follower_controller=follower, code=code)
                     if rerun_dir is not None:
-                        spec = replace(spec, rerun=str(Path(rerun_dir).resolve() / f"{spec.run_id}.rrd"))
+                        spec = replace(spec, rerun=str(safe_join(Path(rerun_dir).resolve(), f"{spec.run_id}.rrd")))
                     specs.append(spec)
                     scenarios.append(sc)
     ids = [s.run_id for s in specs]

@@ -18,6 +18,7 @@ from formation_mj.batch.plan import Plan
 from formation_mj.batch.results import HEAD, PARAM_PREFIX, TAIL, ResultStore, cell
 from formation_mj.batch.specs import RunSpec
 from formation_mj.record.files import atomic_write_text, read_npz
+from formation_mj.record.paths import safe_join
 
 NOT_STATS = {"status", "reason"}
 
@@ -122,7 +123,7 @@ def write_figures(plan: Plan, groups: Sequence[Group], out: Path) -> dict[str, l
         stem = name if stems[name] == 1 else f"{name}_{stems[name]}"
         sc = plan.scenarios[gs[0].specs[0].index]
         figs = figures.scenario_figures(shown, name, sc.obstacles)
-        written[file] = [figures.save(fig, out / "figures" / f"{stem}_{kind}.png") for kind, fig in figs.items()]
+        written[file] = [figures.save(fig, safe_join(out, "figures", f"{stem}_{kind}.png")) for kind, fig in figs.items()]
     return written
 
 

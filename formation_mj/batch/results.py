@@ -22,6 +22,7 @@ from typing import Any
 from formation_mj.batch.specs import RunSpec
 from formation_mj.batch.worker import Outcome
 from formation_mj.record.files import atomic_write_text, write_json, write_npz
+from formation_mj.record.paths import safe_join
 
 HEAD = ["run_id", "scenario", "leader_controller", "follower_controller", "seed", "plant", "duration_s"]
 TAIL = ["formation_mj_version", "git", "mujoco_version", "scenario_sha256"]
@@ -113,7 +114,7 @@ class ResultStore:
         self.out = Path(out)
 
     def folder(self, spec: RunSpec) -> Path:
-        return self.out / "runs" / spec.run_id
+        return safe_join(self.out, "runs", spec.run_id)
 
     def stored(self, spec: RunSpec) -> dict[str, Any] | None:
         """The stored record of a finished run with the same resume key, else None."""

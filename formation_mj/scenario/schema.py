@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import hashlib
 import math
-import re
 import sys
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
@@ -20,6 +19,8 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
+from formation_mj.budget import check_robot_count, check_run
+from formation_mj.record.paths import check_name, sanitise_name
 from formation_mj.scenario.errors import ScenarioError
 from formation_mj.scenario.fields import (
     angle_keys,
@@ -39,7 +40,6 @@ from formation_mj.scenario.options import Options, parse_options
 
 PLANTS = ("mujoco", "nominal")
 VIRTUAL_LEADER = "virtual"
-_NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_-]{0,31}$")
 
 
 @dataclass(frozen=True)
@@ -228,11 +228,11 @@ def parse_scenario(data: Mapping[str, Any], *, name: str = "scenario", source: s
     robots_raw = data.get("robots")
     if not isinstance(robots_raw, list) or not robots_raw:
         raise ScenarioError("expected an array of robot tables ([[robots]]) with at least one robot", "robots")
+    check_robot_count(len(robots_raw))
+    check_run(duration, timestep, period, len(robots_raw))
     robots = [_parse_robot(r, f"robots[{i}]", ROBOT_TYPES) for i, r in enumerate(robots_raw)]
     names = [r.name for r in robots]
-    for i, r in enumerate(robots):
-        if names.index(r.name) != i:
-            raise ScenarioError(f"duplicate robot name {r.name!r}", f"robots[{i}].name")
+    index = _unique(names, "duplicate robot name", "robots[{}].name")
     leaders = [i for i, r in enumerate(robots) if r.follows is None]
     if len(leaders) > 1:
         raise ScenarioError("only one robot may lead (have no `follows`)", f"robots[{leaders[1]}].follows")
@@ -243,7 +243,7 @@ def parse_scenario(data: Mapping[str, Any], *, name: str = "scenario", source: s
     if needs_reference and reference is None:
         raise ScenarioError("missing required table: the leader needs a reference", "reference")
     for i, r in enumerate(robots):
-        if r.follows is not None and r.follows != VIRTUAL_LEADER and r.follows not in names:
+        if r.follows is not None and r.follows != VIRTUAL_LEADER and r.follows not in index:
             raise ScenarioError(f"no robot named {r.follows!r}", f"robots[{i}].follows")
         if r.follows == r.name:
             raise ScenarioError("a robot cannot follow itself", f"robots[{i}].follows")
@@ -280,7 +280,7 @@ def parse_scenario(data: Mapping[str, Any], *, name: str = "scenario", source: s
     obstacles = _parse_obstacles(data.get("obstacles", []))
     options = parse_options({k: data[k] for k in OPTION_KEYS if k in data}, names)
     return Scenario(
-        name=get_str(data, "name", "", name),
+        name=check_name(get_str(data, "name", ""), "name") if "name" in data else sanitise_name(name),
         description=get_str(data, "description", "", ""),
         robots=tuple(robots),
         reference=reference,
@@ -304,9 +304,9 @@ def parse_scenario(data: Mapping[str, Any], *, name: str = "scenario", source: s
 def _parse_robot(raw: Any, path: str, robot_types: Mapping[str, Any]) -> RobotSpec:
     r = require_table(raw, path)
     check_keys(r, ROBOT_KEYS, path)
-    name = get_str(r, "name", path)
-    if not _NAME.match(name) or name == VIRTUAL_LEADER:
-        raise ScenarioError("expected a name of letters, digits, '_' or '-' starting with a letter (not 'virtual')",
+    name = check_name(get_str(r, "name", path), join(path, "name"))
+    if name == VIRTUAL_LEADER:
+        raise ScenarioError(f"{VIRTUAL_LEADER!r} is reserved for the virtual leader; expected another name",
                             join(path, "name"))
     rtype = get_str(r, "type", path, choices=tuple(robot_types))
     preset = get_str(r, "preset", path, "default", choices=tuple(robot_types[rtype].presets))
@@ -352,15 +352,33 @@ def _parse_robot(raw: Any, path: str, robot_types: Mapping[str, Any]) -> RobotSp
     )
 
 
+def _unique(names: list[str], what: str, key: str) -> dict[str, int]:
+    """name -> index; the first repeat is an error at `key` (formatted with its index)."""
+    index: dict[str, int] = {}
+    for i, n in enumerate(names):
+        if n in index:
+            raise ScenarioError(f"{what} {n!r}", key.format(i))
+        index[n] = i
+    return index
+
+
 def _check_acyclic(robots: list[RobotSpec]) -> None:
-    by_name = {r.name: r for r in robots}
-    for i, r in enumerate(robots):
-        seen, cur = {r.name}, r
-        while cur.follows is not None and cur.follows in by_name:
-            cur = by_name[cur.follows]
-            if cur.name in seen:
+    """No follower chain closes on itself; each robot is walked once (linear in the robot count)."""
+    by_name = {r.name: i for i, r in enumerate(robots)}
+    done: set[int] = set()  # robots whose chain is known to end at a leader
+    for i in range(len(robots)):
+        chain, cur = [], i
+        on_chain: set[int] = set()
+        while cur not in done:
+            if cur in on_chain:
                 raise ScenarioError("robots follow each other in a cycle", f"robots[{i}].follows")
-            seen.add(cur.name)
+            on_chain.add(cur)
+            chain.append(cur)
+            follows = robots[cur].follows
+            if follows is None or follows not in by_name:
+                break
+            cur = by_name[follows]
+        done.update(chain)
 
 
 def _parse_changes(raw: Any, names: list[str], robots: list[RobotSpec]) -> tuple[FormationChange, ...]:
@@ -388,9 +406,7 @@ def _parse_obstacles(raw: Any) -> tuple[ObstacleSpec, ...]:
         o = require_table(o, path)
         check_keys(o, ["name", "shape", "pos", "radius", "half_size", *angle_keys("yaw"), "height"], path)
         shape = get_str(o, "shape", path, "cylinder", choices=("cylinder", "box"))
-        name = get_str(o, "name", path, f"obstacle_{i}")
-        if not _NAME.match(name):
-            raise ScenarioError("expected a name of letters, digits, '_' or '-'", join(path, "name"))
+        name = check_name(get_str(o, "name", path, f"obstacle_{i}"), join(path, "name"))
         pos = get_vector(o, "pos", path, 2)
         height = get_float(o, "height", path, 0.3, positive=True)
         if shape == "cylinder":
@@ -402,8 +418,5 @@ def _parse_obstacles(raw: Any) -> tuple[ObstacleSpec, ...]:
                 raise ScenarioError("expected two positive numbers", join(path, "half_size"))
             out.append(ObstacleSpec(name, shape, (pos[0], pos[1]), half_size=(hs[0], hs[1], height / 2),
                                     yaw=get_angle(o, "yaw", path, 0.0), height=height))
-    names = [o.name for o in out]
-    for i, n in enumerate(names):
-        if names.index(n) != i:
-            raise ScenarioError(f"duplicate obstacle name {n!r}", f"obstacles[{i}].name")
+    _unique([o.name for o in out], "duplicate obstacle name", "obstacles[{}].name")
     return tuple(out)
