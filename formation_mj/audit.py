@@ -138,13 +138,14 @@ class Claim:
 
 
 def load_claims(path: str | Path) -> list[Claim]:
-    import tomllib
+    from formation_mj.scenario.schema import parse_toml
 
     p = Path(path)
     try:
-        data = tomllib.loads(p.read_text())
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        text = p.read_text()
+    except (OSError, UnicodeDecodeError) as exc:
         raise ScenarioError(f"cannot read the claims: {exc}", file=str(p)) from None
+    data = parse_toml(text, str(p))
     claims = []
     for i, c in enumerate(data.get("claims", [])):
         path_ = f"claims[{i}]"

@@ -1,7 +1,7 @@
 """Sub-commands of the batch tools (compare, sweep, view): argument parsing and printing only.
 
-Exit status: 0 all runs ok; 2 bad input (nothing ran); 3 some runs failed (their rows say why);
-130 interrupted (finished runs are kept; the same command resumes).
+Exit status (formation_mj/exit_codes.py): 0 all runs ok; 2 bad input (nothing ran); 3 some runs
+failed (their rows say why); 130 interrupted (finished runs are kept; the same command resumes).
 """
 
 from __future__ import annotations
@@ -15,12 +15,17 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:
     from formation_mj.batch.execute import BatchResult
 
-EXIT_BAD_INPUT, EXIT_RUN_FAILED = 2, 3
+from formation_mj import cli_args
+from formation_mj.exit_codes import EXIT_BAD_INPUT, EXIT_RUN_FAILED, PLUGIN_HELP
+from formation_mj.record.paths import DEFAULT_ROOT, check_output_dir, safe_join, sanitise_name
+from formation_mj.scenario.errors import ScenarioError
 
 
 def cmd_view(args: argparse.Namespace) -> int:
     from formation_mj.record.rerun_log import view
 
+    if not Path(args.file).is_file():
+        raise ScenarioError(f"no recording at {args.file}: expected an .rrd file", "FILE")
     return view(args.file)
 
 
@@ -40,6 +45,7 @@ def _dask_missing(engine: str) -> bool:
 def _rerun_dir(path: str | None) -> str | None:
     if path is None:
         return None
+    check_output_dir(path, "--rerun-dir")
     import importlib.util
 
     if importlib.util.find_spec("formation_mj.record.rerun_log") is None:
@@ -68,7 +74,9 @@ def _run(kind: str, args: argparse.Namespace) -> int:
 
     if _dask_missing(args.engine):
         return EXIT_BAD_INPUT
-    controllers = parse_controllers(args.controllers)
+    controllers = parse_controllers(args.controller)
+    if args.out:
+        check_output_dir(args.out, "--out")
     common = dict(seeds=args.seeds, controllers=controllers, jobs=_jobs(args.jobs), duration=args.duration,
                   plant=args.plant, plugins=args.plugin or (), rerun_dir=_rerun_dir(args.rerun_dir),
                   engine=args.engine, scheduler=args.scheduler, force=args.force,
@@ -77,14 +85,14 @@ def _run(kind: str, args: argparse.Namespace) -> int:
         if kind == "compare":
             from formation_mj.batch.compare import compare
 
-            out = Path(args.out or "runs/compare")
+            out = Path(args.out) if args.out else safe_join(DEFAULT_ROOT, "compare")
             _, result = compare(args.scenario, out, **common)
         else:
             from formation_mj.batch.keypath import parse_param
             from formation_mj.batch.sweep import sweep
 
             params = [parse_param(p) for p in args.param or ()]
-            out = Path(args.out or f"runs/sweep_{Path(args.scenario).stem}")
+            out = Path(args.out) if args.out else safe_join(DEFAULT_ROOT, f"sweep_{sanitise_name(Path(args.scenario).stem)}")
             _, result = sweep(args.scenario, out, params=params, **common)
     except EngineUnavailable as exc:
         print(f"error: {exc}", file=sys.stderr)
@@ -101,19 +109,24 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def _common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--controllers", action="append", metavar="ROLE=a,b,...",
-                   help="laws to compare for every leader/follower (repeatable; default: the file's)")
-    p.add_argument("--seeds", type=int, default=1, help="runs per combination; run i uses the scenario seed + i")
-    p.add_argument("--jobs", type=int, help="parallel workers (default: the number of CPUs)")
-    p.add_argument("--duration", type=float, help="simulated seconds of every run (default: each scenario's)")
+    from formation_mj.cli import add_controller
+
+    add_controller(p, "--controllers", single=False)
+    p.add_argument("--seeds", type=cli_args.positive_int, default=1, metavar="N",
+                   help="runs per combination; run i uses the scenario seed + i")
+    p.add_argument("--jobs", type=cli_args.positive_int, metavar="N", help="parallel workers, >= 1 (default: the number of CPUs)")
+    p.add_argument("--duration", type=cli_args.duration, metavar="S",
+                   help="simulated seconds of every run (default: each scenario's)")
     p.add_argument("--plant", choices=("mujoco", "nominal"), help="physics or the papers' nominal model")
-    p.add_argument("--plugin", action="append", metavar="FILE.py", help="load user laws (workers load them too)")
+    p.add_argument("--plugin", action="append", metavar="FILE.py", help=PLUGIN_HELP + "; workers load it too")
     p.add_argument("--rerun-dir", metavar="DIR", help="write one rerun recording per run into DIR")
     p.add_argument("--engine", choices=("local", "dask"), default="local",
                    help="local worker processes, or dask.distributed")
-    p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address (default: a LocalCluster)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="Dask scheduler address, e.g. tcp://host:8786 (default: a LocalCluster); "
+                        "an address where nothing answers within 10 s is bad input")
     p.add_argument("--force", action="store_true", help="recompute runs whose results exist")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--quiet", action="store_true", help="no progress bar or progress lines")
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
@@ -123,26 +136,30 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 
 def add_commands(sub: argparse._SubParsersAction) -> None:
-    c = sub.add_parser("compare", help="run scenarios x controllers x seeds in parallel; tables, figures, report")
-    c.add_argument("scenario", nargs="+")
+    c = sub.add_parser("compare", help="run scenarios x controllers x seeds in parallel; tables, figures, report",
+                       description="Run scenarios x controllers x seeds in parallel; write tables, figures, a report.")
+    c.add_argument("scenario", nargs="+", metavar="SCENARIO", help="scenario files (TOML)")
     c.add_argument("--out", metavar="DIR", help="results folder (default runs/compare); rerunning resumes")
     _common(c)
     c.set_defaults(func=cmd_compare)
 
-    s = sub.add_parser("sweep", help="Monte Carlo and parameter sweeps of one scenario")
-    s.add_argument("scenario")
+    s = sub.add_parser("sweep", help="Monte Carlo and parameter sweeps of one scenario",
+                       description="Monte Carlo and parameter sweeps of one scenario.")
+    s.add_argument("scenario", metavar="SCENARIO", help="scenario file (TOML)")
     s.add_argument("--param", action="append", metavar="KEY.PATH=V1,V2,...",
                    help="values for a key of the scenario's TOML (repeatable: Cartesian product)")
     s.add_argument("--out", metavar="DIR", help="results folder (default runs/sweep_<scenario>); rerunning resumes")
     _common(s)
     s.set_defaults(func=cmd_sweep)
 
-    b = sub.add_parser("bench", help="formation-mj's overhead against raw MuJoCo stepping; many-robot scenes; batch")
+    b = sub.add_parser("bench", help="formation-mj's overhead against raw MuJoCo stepping; many-robot scenes; batch",
+                       description="formation-mj's overhead against raw MuJoCo stepping; many-robot scenes; batch.")
     b.add_argument("--json", metavar="FILE", help="also write the results as JSON")
     b.add_argument("--quick", action="store_true", help="few robots, short runs: a smoke test, not a measurement")
     b.set_defaults(func=cmd_bench)
 
-    v = sub.add_parser("view", help="open a rerun recording (or say how to open it)")
-    v.add_argument("file")
+    v = sub.add_parser("view", help="open a rerun recording (or say how to open it)",
+                       description="Open a rerun recording in the rerun viewer, or say how to open it.")
+    v.add_argument("file", metavar="FILE", help="the .rrd recording")
     v.set_defaults(func=cmd_view)
 

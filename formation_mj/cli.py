@@ -1,7 +1,9 @@
 """`formation-mj`: parses arguments, calls the runner or the batch tools, prints. No logic of its own.
 
-Exit status: 0 success; 2 bad input (a message naming the file and key, no traceback);
-3 a run failed (diverged, or a law raised); 130 interrupted.
+Exit status (formation_mj/exit_codes.py, listed by `--help`): 0 success; 1 an audit verdict
+differs from its stored expectation; 2 bad input (one line naming the file and key or the
+option, no traceback); 3 a run failed (diverged, a MuJoCo warning, or a law raised); 4 the runs
+completed but robots touched, under --fail-on-collision; 130 interrupted.
 """
 
 from __future__ import annotations
@@ -12,26 +14,25 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from formation_mj import cli_args
+from formation_mj.exit_codes import EPILOG, EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_RUN_FAILED, PLUGIN_HELP
+from formation_mj.progress import progress
+from formation_mj.record.paths import DEFAULT_ROOT, check_output_dir, check_output_file, safe_join
 from formation_mj.scenario.errors import ScenarioError
 
-EXIT_BAD_INPUT, EXIT_RUN_FAILED = 2, 3
 SCENARIO_DIR = Path(__file__).resolve().parents[1] / "scenarios"
 
 
 class _Parser(argparse.ArgumentParser):
+    """argparse with the project's one-line errors (no usage block) and the exit codes in --help."""
+
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("epilog", EPILOG)
+        kwargs.setdefault("formatter_class", argparse.RawDescriptionHelpFormatter)
+        super().__init__(*args, **kwargs)
+
     def error(self, message: str) -> None:  # argparse's own exit status is 2 as well
-        self.print_usage(sys.stderr)
-        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
-
-
-def _controllers(values: Sequence[str] | None) -> dict[str, str]:
-    out = {}
-    for v in values or ():
-        role, sep, law = v.partition("=")
-        if not sep or not law:
-            raise ScenarioError(f"expected ROLE=NAME (e.g. follower=apf), got {v!r}", "--controller")
-        out[role] = law
-    return out
+        self.exit(EXIT_BAD_INPUT, f"error: {self.prog}: {message}; see {self.prog} --help\n")
 
 
 def _load_plugins(paths: Sequence[str] | None) -> None:
@@ -46,39 +47,28 @@ def cmd_run(args: argparse.Namespace) -> int:
     from formation_mj.runner import run
     from formation_mj.scenario.schema import load_scenario
 
+    out = check_output_dir(args.out, "--out") if args.out else None
+    rerun = check_output_file(args.rerun, "--rerun") if args.rerun else None
     _load_plugins(args.plugin)
-    sc = load_scenario(args.scenario, controllers=_controllers(args.controller))
-    out = check_output_dir(args.out, "--out") if args.out else safe_join(DEFAULT_ROOT, sc.name, key="name")
+    sc = load_scenario(args.scenario, controllers=cli_args.one_law_per_role(args.controller))
+    out = out or safe_join(DEFAULT_ROOT, sc.name, key="name")
     if args.viewer:
         from formation_mj.viewer import run_with_viewer
 
         return run_with_viewer(sc, duration=args.duration, seed=args.seed, plant=args.plant)
-    progress = _progress_bar(args.duration or sc.duration, args.quiet)
+    bar = progress(args.duration or sc.duration, "sim-s", sc.name, enabled=False if args.quiet else None)
     try:
-        res = run(sc, plant=args.plant, seed=args.seed, duration=args.duration, out=out, rerun=args.rerun,
-                  progress=progress.update_to if progress else None)
+        res = run(sc, plant=args.plant, seed=args.seed, duration=args.duration, out=out, rerun=rerun,
+                  progress=bar.update_to if bar else None)
     finally:
-        if progress:
-            progress.close()
+        if bar:
+            bar.close()
     print_summary(res.metrics, file=sys.stdout)
-    print(f"wrote {out / 'metrics.json'} and {out / 'trajectory.npz'}" + (f" and {args.rerun}" if args.rerun else ""))
+    print(f"wrote {out / 'metrics.json'} and {out / 'trajectory.npz'}" + (f" and {rerun}" if rerun else ""))
     if not res.ok:
         print(f"run failed: {res.reason}", file=sys.stderr)
         return EXIT_RUN_FAILED
     return 0
-
-
-def _progress_bar(total: float, quiet: bool):
-    if quiet or not sys.stderr.isatty():
-        return None
-    from tqdm import tqdm
-
-    class Bar(tqdm):
-        def update_to(self, t: float) -> None:
-            self.update(t - self.n)
-
-    return Bar(total=total, unit="sim-s", bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} sim-s [{elapsed}<{remaining}]",
-               file=sys.stderr, leave=False)
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
@@ -86,8 +76,9 @@ def cmd_validate(args: argparse.Namespace) -> int:
     from formation_mj.scenario.schema import load_scenario
 
     _load_plugins(args.plugin)
+    controllers = cli_args.one_law_per_role(args.controller)
     for path in args.scenario:
-        sc = load_scenario(path, controllers=_controllers(args.controller))
+        sc = load_scenario(path, controllers=controllers)
         build_robots(sc, prepare(sc).params)
         print(f"{path}: ok ({len(sc.robots)} robots, {sc.duration:g} s, plant {sc.plant})")
     return 0
@@ -98,10 +89,14 @@ def cmd_export(args: argparse.Namespace) -> int:
     from formation_mj.runner import prepare
     from formation_mj.scenario.schema import load_scenario
 
+    target = check_output_file(args.file, "FILE")
     prep = prepare(load_scenario(args.scenario))
-    atomic_write_text(args.file, prep.mjcf_root.to_xml_string())
-    print(f"wrote {args.file}: {prep.model.nbody} bodies, {prep.model.nu} actuators; "
-          f"open with: python -m mujoco.viewer --mjcf {args.file}")
+    try:
+        atomic_write_text(target, prep.mjcf_root.to_xml_string())
+    except OSError as exc:
+        raise ScenarioError(f"cannot write {target}: {exc.strerror or exc}", "FILE") from None
+    print(f"wrote {target}: {prep.model.nbody} bodies, {prep.model.nu} actuators; "
+          f"open with: python -m mujoco.viewer --mjcf {target}")
     return 0
 
 
@@ -135,47 +130,69 @@ def cmd_list(args: argparse.Namespace) -> int:
 def cmd_audit(args: argparse.Namespace) -> int:
     from formation_mj.audit import run_audit
 
+    check_output_dir(args.out, "--out")
     return run_audit(args)
 
 
-def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="formation-mj", description="MuJoCo testbed for leader-follower formation control.")
-    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+def add_plugin(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--plugin", action="append", metavar="FILE.py", help=PLUGIN_HELP)
 
-    r = sub.add_parser("run", help="run one scenario headless; writes metrics.json and trajectory.npz")
-    r.add_argument("scenario")
-    r.add_argument("--out", help="output folder (default runs/<scenario name>)")
-    r.add_argument("--duration", type=float, help="simulated seconds (default: the scenario's)")
-    r.add_argument("--seed", type=int, help="random seed (default: the scenario's)")
+
+def add_controller(p: argparse.ArgumentParser, *aliases: str, single: bool) -> None:
+    what = ("law NAME for every robot of ROLE (leader or follower)" if single else
+            "laws compared for every robot of ROLE (leader or follower); repeatable; default: the file's")
+    p.add_argument("--controller", *aliases, dest="controller", action="append",
+                   metavar="ROLE=NAME" if single else "ROLE=NAME[,NAME...]", help=what)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from formation_mj import __version__
+
+    p = _Parser(prog="formation-mj", description="MuJoCo testbed for leader-follower formation control.")
+    p.add_argument("--version", action="version", version=f"formation-mj {__version__}")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser, metavar="COMMAND")
+
+    r = sub.add_parser("run", help="run one scenario headless; writes metrics.json and trajectory.npz",
+                       description="Run one scenario headless; write metrics.json and trajectory.npz.")
+    r.add_argument("scenario", metavar="SCENARIO", help="scenario file (TOML)")
+    r.add_argument("--out", metavar="DIR", help="output folder (default runs/<scenario name>)")
+    r.add_argument("--duration", type=cli_args.duration, metavar="S", help="simulated seconds (default: the scenario's)")
+    r.add_argument("--seed", type=cli_args.seed, metavar="N", help="random seed, >= 0 (default: the scenario's)")
     r.add_argument("--plant", choices=("mujoco", "nominal"), help="physics or the papers' nominal model")
-    r.add_argument("--controller", action="append", metavar="ROLE=NAME", help="use law NAME for every leader/follower")
+    add_controller(r, single=True)
     r.add_argument("--rerun", metavar="FILE.rrd", help="also write a rerun recording")
     r.add_argument("--viewer", action="store_true", help="watch the live simulation in MuJoCo's viewer (needs a display)")
-    r.add_argument("--plugin", action="append", metavar="FILE.py", help="load user laws from a Python file")
-    r.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_plugin(r)
+    r.add_argument("--quiet", action="store_true", help="no progress bar or progress lines")
     r.set_defaults(func=cmd_run)
 
-    v = sub.add_parser("validate", help="check scenario files without running them")
-    v.add_argument("scenario", nargs="+")
-    v.add_argument("--controller", action="append", metavar="ROLE=NAME", help="check with law NAME for every leader/follower")
-    v.add_argument("--plugin", action="append", metavar="FILE.py")
+    v = sub.add_parser("validate", help="check scenario files without running them",
+                       description="Parse, compose and compile scenario files without running them.")
+    v.add_argument("scenario", nargs="+", metavar="SCENARIO", help="scenario files (TOML)")
+    add_controller(v, single=True)
+    add_plugin(v)
     v.set_defaults(func=cmd_validate)
 
-    e = sub.add_parser("export", help="write the composed scene as one MJCF file")
-    e.add_argument("scenario")
-    e.add_argument("file")
+    e = sub.add_parser("export", help="write the composed scene as one MJCF file",
+                       description="Write the composed scene of a scenario as one MJCF file.")
+    e.add_argument("scenario", metavar="SCENARIO", help="scenario file (TOML)")
+    e.add_argument("file", metavar="FILE", help="the MJCF (.xml) file to write")
     e.set_defaults(func=cmd_export)
 
-    ls = sub.add_parser("list", help="scenarios, robot types and presets, controllers, reference profiles")
-    ls.add_argument("--plugin", action="append", metavar="FILE.py")
+    ls = sub.add_parser("list", help="scenarios, robot types and presets, controllers, reference profiles",
+                        description="List shipped scenarios, robot types and presets, controllers, reference profiles.")
+    add_plugin(ls)
     ls.set_defaults(func=cmd_list)
 
-    au = sub.add_parser("audit", help="check the seeds' claims on both plants; writes audit.md")
-    au.add_argument("--claims", default=str(SCENARIO_DIR / "claims.toml"))
-    au.add_argument("--out", default="audit", help="output folder (default audit/)")
+    au = sub.add_parser("audit", help="check the seeds' claims on both plants; writes audit.md",
+                        description="Check the papers' claims on both plants; write audit.md.")
+    au.add_argument("--claims", default=str(SCENARIO_DIR / "claims.toml"), metavar="FILE",
+                    help="the claims file (default: the shipped scenarios/claims.toml)")
+    au.add_argument("--out", default="audit", metavar="DIR", help="output folder (default audit/)")
     au.add_argument("--quick", action="store_true", help="shortened runs checked against the quick expectations (CI)")
-    au.add_argument("--plant", choices=("nominal", "mujoco"), action="append", help="only this plant")
-    au.add_argument("--only", action="append", metavar="ID", help="only these claim ids")
+    au.add_argument("--plant", choices=("nominal", "mujoco"), action="append", help="only this plant (repeatable)")
+    au.add_argument("--only", action="append", metavar="ID", help="only these claim ids (repeatable)")
+    au.add_argument("--quiet", action="store_true", help="no progress lines")
     au.set_defaults(func=cmd_audit)
 
     from formation_mj import batch_cli
@@ -186,7 +203,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help, --version, or a bad option (already printed): its status, returned
+        return exc.code if isinstance(exc.code, int) else 0
     try:
         return int(args.func(args) or 0)
     except ScenarioError as exc:
@@ -194,7 +214,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
     except BrokenPipeError:  # output piped into `head` and the like
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0

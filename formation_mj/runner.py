@@ -14,6 +14,7 @@ import mujoco
 import numpy as np
 
 import formation_mj
+from formation_mj.budget import check_run
 from formation_mj.control.base import FormationSlot, Obstacle
 from formation_mj.control.registry import get_controller
 from formation_mj.metrics import compute_metrics, extra_metrics, formation_metrics
@@ -27,7 +28,7 @@ from formation_mj.scenario.profiles import build_reference
 from formation_mj.scenario.schema import Scenario, load_scenario
 from formation_mj.scene.builder import ArenaSpec, compile_scene, compose
 from formation_mj.sim.loop import Loop, Robot
-from formation_mj.sim.mujoco_plant import MujocoPlant
+from formation_mj.sim.mujoco_plant import MujocoPlant, quiet_warnings
 from formation_mj.sim.nominal import NominalPlant
 
 
@@ -185,6 +186,11 @@ def run(
         changes["duration"] = float(duration)
         changes["metrics_from"] = min(sc.metrics_from, 0.5 * float(duration))
     sc = replace(sc, **changes)
+    try:
+        check_run(sc.duration, sc.timestep, sc.control_period, len(sc.robots), rerun=rerun is not None,
+                  diag_signals=sum(len(get_controller(r.controller).signals) for r in sc.robots))
+    except ScenarioError as exc:
+        raise exc.with_file(sc.source) from None
     prep = prepare(sc)
     robots = build_robots(sc, prep.params)
     if sc.plant == "mujoco":
@@ -198,7 +204,8 @@ def run(
     if on_start is not None:
         on_start(plant_obj)
     start = time.perf_counter()
-    result = loop.run()
+    with quiet_warnings():
+        result = loop.run()
     wall = time.perf_counter() - start
     traj = dict(result.arrays)
     traj.update(robot_columns(sc, robots))

@@ -26,6 +26,7 @@ from formation_mj.batch.worker import Outcome, execute, lost
 
 OnStart = Callable[[RunSpec, int | None], None]
 DASK_HINT = "the dask engine needs dask.distributed: pip install formation-mj[dask]"
+SCHEDULER_TIMEOUT_S = 3.0  # connecting to --scheduler; bad input is reported well within 10 s
 
 
 class EngineUnavailable(RuntimeError):
@@ -178,7 +179,12 @@ class DaskEngine(Engine):
             raise EngineUnavailable(DASK_HINT) from None
         self._cluster = None
         if address:
-            self._client = Client(address)
+            try:
+                self._client = Client(address, timeout=SCHEDULER_TIMEOUT_S)
+            except (OSError, TimeoutError, ValueError) as exc:  # refused, unresolvable, silent, malformed
+                raise EngineUnavailable(f"--scheduler: no Dask scheduler answered at {address} within "
+                                        f"{SCHEDULER_TIMEOUT_S:g} s ({type(exc).__name__}): expected a running "
+                                        f"scheduler's address, e.g. tcp://host:8786") from None
         else:
             self._cluster = LocalCluster(n_workers=max(1, int(jobs)), threads_per_worker=1, processes=True,
                                          dashboard_address=None)

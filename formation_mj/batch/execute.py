@@ -20,6 +20,7 @@ from typing import Any, TextIO
 from formation_mj.batch.engine import Engine
 from formation_mj.batch.results import ResultStore
 from formation_mj.batch.specs import RunSpec
+from formation_mj.progress import progress as make_progress
 
 TABLE_INTERVAL_S = 2.0
 LOG = "batch.log"
@@ -79,7 +80,8 @@ def run_batch(specs: Sequence[RunSpec], out: str | Path, engine: Engine, *, prov
         engine: where runs execute (closed by the caller).
         provenance: versions for rows of runs that produced no metrics (a dead worker).
         force: recompute every run, even those with stored results.
-        progress: tqdm bar on `stream` (None: only when it is a terminal).
+        progress: True: a bar on `stream`; False: nothing; None: a bar on a terminal, else a line
+            every few seconds (runs done, ETA).
         echo: where to print one-line messages (default: print to stdout).
 
     Raises:
@@ -98,10 +100,7 @@ def run_batch(specs: Sequence[RunSpec], out: str | Path, engine: Engine, *, prov
     if skipped:
         echo(f"skipped {skipped} of {len(specs)} runs: results exist for the same scenario, controllers, seed "
              f"and code version")
-    from tqdm import tqdm
-
-    bar = tqdm(total=len(specs), initial=skipped, unit="run", file=stream, leave=False, dynamic_ncols=True,
-               disable=None if progress is None else not progress)
+    bar = make_progress(len(specs), "runs", "batch", enabled=progress, stream=stream, initial=skipped)
     by_index = {s.index: k for k, s in enumerate(specs)}
     ran, last_tables, interrupted = 0, 0.0, False
     try:
@@ -112,9 +111,14 @@ def run_batch(specs: Sequence[RunSpec], out: str | Path, engine: Engine, *, prov
                 records[k] = store.save(specs[k], outcome, provenance)
                 log("done", specs[k], f"{outcome.status}{' lost' if outcome.lost else ''}")
                 ran += 1
-                bar.update(1)
+                if bar is not None:
+                    bar.update(1)
                 if outcome.status != "ok":
-                    bar.write(f"{specs[k].run_id}: failed: {outcome.reason}", file=stream)
+                    msg = f"{specs[k].run_id}: failed: {outcome.reason}"
+                    if bar is not None:  # above the bar, not through it
+                        bar.write(msg, file=stream)
+                    else:
+                        print(msg, file=stream, flush=True)
                 if time.monotonic() - last_tables > TABLE_INTERVAL_S:
                     store.write_tables(records)
                     last_tables = time.monotonic()
@@ -122,7 +126,8 @@ def run_batch(specs: Sequence[RunSpec], out: str | Path, engine: Engine, *, prov
         interrupted = True
         raise
     finally:
-        bar.close()
+        if bar is not None:
+            bar.close()
         store.write_tables(records)
         log.close()
         if interrupted:

@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from formation_mj.batch.specs import RunSpec, build_scenario, file_sha256, laws_of
+from formation_mj.budget import check_batch, check_run
 from formation_mj.record.paths import safe_join
 from formation_mj.scenario.errors import ScenarioError
 from formation_mj.scenario.schema import Scenario, load_scenario
@@ -29,16 +30,16 @@ class Plan:
     params: list[str] = field(default_factory=list)
 
 
-def parse_controllers(values: Sequence[str] | None) -> dict[str, list[str]]:
+def parse_controllers(values: Sequence[str] | None, option: str = "--controller") -> dict[str, list[str]]:
     """`ROLE=a,b` arguments (repeatable) -> role -> laws, in order, without repeats."""
     out: dict[str, list[str]] = {}
     for v in values or ():
         role, sep, laws = v.partition("=")
         names = [n.strip() for n in laws.split(",") if n.strip()]
         if not sep or not names:
-            raise ScenarioError(f"expected ROLE=NAME,NAME,... (e.g. follower=l_psi_fl,apf), got {v!r}", "--controllers")
+            raise ScenarioError(f"expected ROLE=NAME,NAME,... (e.g. follower=l_psi_fl,apf), got {v!r}", option)
         if role not in ROLES:
-            raise ScenarioError(f"unknown role {role!r}; expected leader or follower", "--controllers")
+            raise ScenarioError(f"unknown role {role!r}; expected leader or follower", option)
         out[role] = list(dict.fromkeys([*out.get(role, []), *names]))
     return out
 
@@ -94,6 +95,11 @@ def plan_runs(files: Sequence[str], *, controllers: Mapping[str, Sequence[str]] 
             for values in itertools.product(*(v for _, v in params)):
                 overrides = tuple(zip(keys, values, strict=True))
                 sc = build_scenario(file, text, laws, overrides)
+                try:
+                    check_run(float(duration) if duration is not None else sc.duration, sc.timestep,
+                              sc.control_period, len(sc.robots), rerun=rerun_dir is not None)
+                except ScenarioError as exc:
+                    raise exc.with_file(str(file)) from None
                 if check_start:
                     prepare(sc)
                 if not prov:
@@ -111,6 +117,7 @@ def plan_runs(files: Sequence[str], *, controllers: Mapping[str, Sequence[str]] 
                         spec = replace(spec, rerun=str(safe_join(Path(rerun_dir).resolve(), f"{spec.run_id}.rrd")))
                     specs.append(spec)
                     scenarios.append(sc)
+    check_batch([(s.duration, sc.timestep, len(sc.robots)) for s, sc in zip(specs, scenarios, strict=True)], "--seeds")
     ids = [s.run_id for s in specs]
     if len(set(ids)) != len(ids):
         dup = next(i for i in ids if ids.count(i) > 1)

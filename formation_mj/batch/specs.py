@@ -7,20 +7,14 @@ import copy
 import hashlib
 import json
 import re
-import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
-
 from formation_mj.batch.keypath import apply_overrides
 from formation_mj.scenario.errors import ScenarioError
-from formation_mj.scenario.schema import Scenario, parse_scenario, set_controllers
+from formation_mj.scenario.schema import Scenario, parse_scenario, parse_toml, set_controllers
 
 
 @dataclass(frozen=True)
@@ -92,10 +86,7 @@ def build_scenario(file: str, text: str, controllers: Mapping[str, str] | Sequen
     Raises:
         ScenarioError: the text, an override or the result is invalid (with the file named).
     """
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"TOML syntax error: {exc}", file=file) from None
+    data = parse_toml(text, file)
     try:
         data = copy.deepcopy(data)
         if controllers:

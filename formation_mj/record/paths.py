@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import os
 import re
+import tempfile
 from pathlib import Path
 
 from formation_mj.scenario.errors import ScenarioError
@@ -68,9 +69,19 @@ def check_output_dir(path: str | Path, option: str) -> Path:
         probe = probe.parent
     if not probe.is_dir():
         raise ScenarioError(f"{p} lies under the file {probe}: expected a folder", option)
-    if not os.access(probe, os.W_OK | os.X_OK):
-        raise ScenarioError(f"cannot write under {probe}: permission denied", option)
+    _probe_writable(probe, option)
     return p
+
+
+def _probe_writable(folder: Path, option: str) -> None:
+    """Create and remove a temporary file in `folder`: the only test that holds for every user
+    (root passes `os.access`) and file system (/proc, read-only mounts)."""
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=".formation-mj-probe.", dir=folder)
+    except OSError as exc:
+        raise ScenarioError(f"cannot write under {folder}: {exc.strerror or exc}", option) from None
+    os.close(fd)
+    os.unlink(tmp)
 
 
 def check_output_file(path: str | Path, option: str) -> Path:
@@ -82,5 +93,5 @@ def check_output_file(path: str | Path, option: str) -> Path:
         raise ScenarioError(f"{p} is a folder: expected a file name", option)
     if p.exists() and not os.access(p, os.W_OK):
         raise ScenarioError(f"cannot overwrite {p}: permission denied", option)
-    check_output_dir(p.parent if str(p.parent) else ".", option)
+    check_output_dir(p.parent, option)
     return p

@@ -17,6 +17,8 @@ class ScenarioError(Exception):
         super().__init__(str(self))
 
     def __str__(self) -> str:
+        if self.file is None and self.key and (self.key.startswith("-") or self.key.isupper()):
+            return f"{self.key}: {self.message}"  # a command-line option or positional, not a scenario key
         where = self.file or "<scenario>"
         return f"{where}: {self.key}: {self.message}" if self.key else f"{where}: {self.message}"
 

@@ -13,12 +13,28 @@ from typing import Any
 from formation_mj.scenario.errors import ScenarioError
 
 _MISSING = object()
+MAX_DEPTH = 32  # arrays / tables nested deeper than this are refused (no scenario needs more than 4)
+INT_MAX = 2**63 - 1  # integer keys (seeds, indices) beyond this are refused, not carried into numpy
 
 
 def join(path: str, key: str | int) -> str:
     if isinstance(key, int):
         return f"{path}[{key}]"
     return f"{path}.{key}" if path else key
+
+
+def check_depth(data: Any, path: str = "") -> None:
+    """Refuse structures nested deeper than MAX_DEPTH (walked without recursion)."""
+    stack = [(data, path, 0)]
+    while stack:
+        value, where, depth = stack.pop()
+        if depth > MAX_DEPTH:
+            raise ScenarioError(f"arrays or tables nested more than {MAX_DEPTH} levels deep: expected a flat "
+                                f"scenario", where or "")
+        if isinstance(value, Mapping):
+            stack.extend((v, join(where, str(k)), depth + 1) for k, v in value.items())
+        elif isinstance(value, list | tuple):
+            stack.extend((v, join(where, i), depth + 1) for i, v in enumerate(value))
 
 
 def check_keys(table: Mapping[str, Any], allowed: Sequence[str], path: str) -> None:
@@ -61,7 +77,10 @@ def get_float(
 def to_float(value: Any, path: str, *, positive: bool = False, non_negative: bool = False) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise ScenarioError(f"expected a number, got {_kind(value)}", path)
-    x = float(value)
+    try:
+        x = float(value)
+    except OverflowError:  # an integer of hundreds of digits
+        raise ScenarioError(f"expected a finite number, got an integer of {len(str(abs(value)))} digits", path) from None
     if not math.isfinite(x):
         raise ScenarioError("expected a finite number", path)
     if positive and x <= 0.0:
@@ -80,7 +99,9 @@ def get_int(table: Mapping[str, Any], key: str, path: str, default: Any = _MISSI
     if isinstance(value, bool) or not isinstance(value, int):
         raise ScenarioError(f"expected an integer, got {_kind(value)}", join(path, key))
     if minimum is not None and value < minimum:
-        raise ScenarioError(f"expected an integer >= {minimum}, got {value}", join(path, key))
+        raise ScenarioError(f"expected an integer >= {minimum}, got {_kind(value)}", join(path, key))
+    if abs(value) > INT_MAX:
+        raise ScenarioError(f"expected an integer of magnitude at most {INT_MAX}, got {_kind(value)}", join(path, key))
     return value
 
 
@@ -158,6 +179,8 @@ def angle_keys(*names: str) -> list[str]:
 def _kind(value: Any) -> str:
     if isinstance(value, bool):
         return "a boolean"
+    if isinstance(value, int) and abs(value) > INT_MAX:
+        return f"an integer of {len(str(abs(value)))} digits"
     if isinstance(value, int | float):
         return f"the number {value}"
     if isinstance(value, str):

@@ -24,6 +24,7 @@ from formation_mj.record.paths import check_name, sanitise_name
 from formation_mj.scenario.errors import ScenarioError
 from formation_mj.scenario.fields import (
     angle_keys,
+    check_depth,
     check_keys,
     get_angle,
     get_bool,
@@ -174,16 +175,31 @@ def load_scenario(path: str | Path, *, controllers: Mapping[str, str] | None = N
         raise ScenarioError("not a text file (contains NUL bytes)", file=str(p))
     if not text.strip():
         raise ScenarioError("file is empty", file=str(p))
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"TOML syntax error: {exc}", file=str(p)) from None
+    data = parse_toml(text, str(p))
     if controllers:
         set_controllers(data, controllers)
     try:
         return parse_scenario(data, name=p.stem, source=str(p), text=text)
     except ScenarioError as exc:
         raise exc.with_file(str(p)) from None
+
+
+def parse_toml(text: str, file: str) -> dict[str, Any]:
+    """TOML text -> data, every parser failure a ScenarioError (syntax, nesting, huge integers)."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"TOML syntax error: {exc}", file=file) from None
+    except RecursionError:
+        raise ScenarioError("arrays or tables nested too deeply for the TOML parser: expected a flat scenario",
+                            file=file) from None
+    except ValueError:  # Python's limit on the digits of an integer (4300)
+        raise ScenarioError("an integer of thousands of digits: expected an ordinary number", file=file) from None
+    try:
+        check_depth(data)
+    except ScenarioError as exc:
+        raise exc.with_file(file) from None
+    return data
 
 
 def set_controllers(data: dict[str, Any], controllers: Mapping[str, str]) -> None:
@@ -204,6 +220,7 @@ def parse_scenario(data: Mapping[str, Any], *, name: str = "scenario", source: s
     from formation_mj.robots.types import ROBOT_TYPES
 
     data = require_table(data, "")
+    check_depth(data)
     check_keys(data, TOP_KEYS, "")
     timestep = get_float(data, "timestep_s", "", 1e-3, positive=True)
     period = get_float(data, "control_period_s", "", 1e-2, positive=True)

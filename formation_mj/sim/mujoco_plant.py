@@ -7,8 +7,9 @@ with `mujoco.mj_step(model, data, nstep=k)`.
 
 from __future__ import annotations
 
+import contextlib
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 
 import mujoco
@@ -17,6 +18,19 @@ import numpy as np
 from formation_mj.control.base import RobotState
 from formation_mj.params import RobotParams
 from formation_mj.robots.params import wheel_actuators
+
+
+@contextlib.contextmanager
+def quiet_warnings() -> Iterator[None]:
+    """MuJoCo's warnings silenced while a run steps: `problem()` reads the same warning from the
+    model's counters and fails the run with one formation-mj line, instead of the dozens of log
+    lines MuJoCo's (or dm_control's) handler would print, one per step, before the loop stops."""
+    previous = mujoco.get_mju_user_warning()
+    mujoco.set_mju_user_warning(lambda message: None)
+    try:
+        yield
+    finally:
+        mujoco.set_mju_user_warning(previous)
 
 
 @dataclass(frozen=True)

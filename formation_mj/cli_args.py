@@ -1,0 +1,54 @@
+"""Value types of command-line options: each rejects a bad value with one line naming the
+option and what it expects (argparse turns the message into exit status 2)."""
+
+from __future__ import annotations
+
+import argparse
+import math
+from collections.abc import Sequence
+
+from formation_mj.scenario.errors import ScenarioError
+
+SEED_MAX = 2**63 - 1  # numpy's generators take any integer; a bound keeps seeds printable and portable
+
+
+def duration(text: str) -> float:
+    """Simulated seconds: a finite positive number (the budget check bounds it further)."""
+    try:
+        x = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of seconds, got {text!r}") from None
+    if not (math.isfinite(x) and x > 0):
+        raise argparse.ArgumentTypeError(f"expected a finite positive number of seconds, got {text!r}")
+    return x
+
+
+def _integer(text: str, lo: int, hi: int, what: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected {what}, got {text[:40]!r}") from None
+    if not lo <= n <= hi:
+        raise argparse.ArgumentTypeError(f"expected {what}, got {text[:40]!r}")
+    return n
+
+
+def seed(text: str) -> int:
+    return _integer(text, 0, SEED_MAX, f"an integer from 0 to {SEED_MAX}")
+
+
+def positive_int(text: str) -> int:
+    return _integer(text, 1, 100_000, "an integer from 1 to 100000")
+
+
+def one_law_per_role(values: Sequence[str] | None, option: str = "--controller") -> dict[str, str]:
+    """`ROLE=NAME` options of a single run: a list of laws is refused (that is what compare is for)."""
+    from formation_mj.batch.plan import parse_controllers
+
+    out = {}
+    for role, laws in parse_controllers(values, option).items():
+        if len(laws) > 1:
+            raise ScenarioError(f"one law per role in a single run, got {role}={','.join(laws)}: compare several "
+                                f"with `formation-mj compare --controller {role}={','.join(laws)}`", option)
+        out[role] = laws[0]
+    return out
