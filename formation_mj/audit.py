@@ -21,6 +21,7 @@ import numpy as np
 
 from formation_mj.metrics import decay_rate, lumped_disturbance, rms, total_variation_per_s
 from formation_mj.record.files import atomic_write_text
+from formation_mj.progress import progress as make_progress
 from formation_mj.scenario.errors import ScenarioError
 from formation_mj.scenario.fields import check_keys, get_float, get_str, require_table
 
@@ -216,7 +217,12 @@ class Runner:
             if self.progress:
                 self.progress(f"{claim.scenario} {dict(laws)} {plant}" + (f" {duration:g} s" if duration else ""))
             sc = load_scenario(SCENARIO_DIR / claim.scenario, controllers=dict(laws))
-            self.cache[key] = run(sc, plant=plant, duration=duration)
+            bar = make_progress(duration or sc.duration, "sim-s", f"{sc.name} {plant}") if self.progress else None
+            try:
+                self.cache[key] = run(sc, plant=plant, duration=duration, progress=bar.update_to if bar else None)
+            finally:
+                if bar:
+                    bar.close()
         return self.cache[key]
 
 
@@ -283,8 +289,9 @@ def run_audit(args: Any) -> int:
     claims = load_claims(args.claims)
     if args.only:
         claims = [c for c in claims if c.id in args.only]
+    quiet = getattr(args, "quiet", False)
     verdicts = evaluate(claims, quick=args.quick, plants=tuple(args.plant or PLANTS),
-                        progress=lambda s: print(f"  running {s}", file=sys.stderr))
+                        progress=None if quiet else lambda s: print(f"  running {s}", file=sys.stderr, flush=True))
     out = Path(args.out)
     atomic_write_text(out / "audit.md", report(verdicts, quick=args.quick))
     changed = [v for v in verdicts if not v.matches]

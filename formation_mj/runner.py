@@ -77,6 +77,7 @@ def prepare(scenario: Scenario) -> Prepared:
         raise ScenarioError(f"the scene does not compile: {exc}", "robots", scenario.source) from None
     params = [read_params(model, f"{r.name}/", r.robot_type) for r in scenario.robots]
     _check_start(scenario, params)
+    _check_against_robots(scenario, params)
     leader = scenario.leader
     reference = None
     if scenario.reference is not None:
@@ -118,6 +119,28 @@ def _check_start(scenario: Scenario, params: list[RobotParams]) -> None:
             if gap < 0:
                 raise ScenarioError(f"robot {ri.name!r} starts inside obstacle {o.name!r}", f"robots[{i}].pose",
                                     scenario.source)
+
+
+def _check_against_robots(scenario: Scenario, params: list[RobotParams]) -> None:
+    """Values bounded by each robot's own limits: a start speed the motors cannot reach (their
+    no-load speed at the wheel rim, and the yaw rate that speed gives at the nearest driven wheel),
+    and motor faults on wheels the robot does not have."""
+    for i, (r, p) in enumerate(zip(scenario.robots, params, strict=True)):
+        v_max = p.motor.no_load_speed * p.wheel_radius
+        u, w, omega = r.velocity
+        if math.hypot(u, w) > v_max:
+            raise ScenarioError(f"start speed {math.hypot(u, w):g} m/s is above the no-load speed of robot {r.name!r}: "
+                                f"expected at most {v_max:.3g} m/s", f"robots[{i}].velocity", scenario.source)
+        lever = float(np.min(np.hypot(p.wheel_positions[:, 0], p.wheel_positions[:, 1])))
+        if lever > 0 and abs(omega) > v_max / lever:
+            raise ScenarioError(f"start yaw rate {omega:g} rad/s is above the no-load limit of robot {r.name!r}: expected at "
+                                f"most {v_max / lever:.3g} rad/s", f"robots[{i}].velocity", scenario.source)
+    index = {r.name: i for i, r in enumerate(scenario.robots)}
+    for k, f in enumerate(scenario.options.faults):
+        n = params[index[f.robot]].n_wheels
+        if f.wheel >= n:
+            raise ScenarioError(f"robot {f.robot!r} has driven wheels 0..{n - 1}, not {f.wheel}",
+                                f"faults.motor[{k}].wheel", scenario.source)
 
 
 def build_robots(scenario: Scenario, params: list[RobotParams]) -> list[Robot]:
@@ -227,6 +250,7 @@ def run(
         "robots": robot_metrics,
         "formation": formation_metrics(traj, sc.obstacles),
         "provenance": provenance(sc),
+        "allow_unstable_gains": sc.allow_unstable_gains,  # the study's reason for gains outside their ranges
     }
     res = RunResult(sc, result.status, result.reason, traj, metrics, prep.model, prep.params)
     if out is not None:

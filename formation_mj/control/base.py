@@ -14,6 +14,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from formation_mj.control.gains import GainRange
 from formation_mj.params import RobotParams
 
 # kind -> meaning of `Command.values`
@@ -218,6 +219,8 @@ class Controller:
         description: one line for `formation-mj list`.
         robot_types: robot types the law can drive.
         defaults: default gains (the paper's where it prints them).
+        gain_ranges: gain -> `GainRange` (formation_mj/control/gains.py): the sign and range the
+            law's stability argument needs, enforced by `validate` (a law without one is unchecked).
         signals: names of the diagnostic signals `diagnostics()` returns (sliding surfaces,
             observer estimates), recorded each control step.
     """
@@ -228,6 +231,7 @@ class Controller:
     description: ClassVar[str] = ""
     robot_types: ClassVar[tuple[str, ...]] = ("diffdrive", "omni")
     defaults: ClassVar[dict[str, Any]] = {}
+    gain_ranges: ClassVar[dict[str, GainRange]] = {}
     signals: ClassVar[tuple[str, ...]] = ()
 
     def __init__(self, params: RobotParams, gains: Mapping[str, Any] | None = None, dt: float = 0.01):

@@ -14,6 +14,7 @@ from formation_mj.scenario.errors import ScenarioError
 
 _MISSING = object()
 MAX_DEPTH = 32  # arrays / tables nested deeper than this are refused (no scenario needs more than 4)
+DEG_TURNS = 4  # degree keys: at most this many turns (a larger value is a typo, not a heading)
 INT_MAX = 2**63 - 1  # integer keys (seeds, indices) beyond this are refused, not carried into numpy
 
 
@@ -149,14 +150,35 @@ def to_vector(value: Any, path: str, length: int | None = None) -> tuple[float, 
     return tuple(to_float(v, join(path, i)) for i, v in enumerate(value))
 
 
-def get_angle(table: Mapping[str, Any], key: str, path: str, default: Any = _MISSING) -> float:
-    """Read `key` in radians or `key_deg` in degrees (not both)."""
+def check_angle(value: float, key: str, path: str, *, degrees: bool, turns: float | None = None) -> float:
+    """Refuse an angle that is surely a unit mistake: beyond +-2 pi in a radian key (a value in
+    degrees, most likely), or beyond +-`DEG_TURNS` turns in a degree key (x `turns` where given)."""
+    if degrees:
+        limit = 360.0 * (turns or DEG_TURNS)
+        if abs(value) > limit:
+            raise ScenarioError(f"{value:g} deg is more than {limit / 360:g} turns: expected an angle within "
+                                f"+-{limit:g} deg", join(path, key))
+    else:
+        limit = 2 * math.pi * (turns or 1.0)
+        if abs(value) > limit:
+            hint = f"; an angle in degrees goes in `{key}_deg`" if abs(value) <= 360.0 * (turns or DEG_TURNS) else ""
+            raise ScenarioError(f"{value:g} rad is beyond +-{limit:.4g} rad{hint}", join(path, key))
+    return value
+
+
+def get_angle(table: Mapping[str, Any], key: str, path: str, default: Any = _MISSING, *,
+              turns: float | None = None) -> float:
+    """Read `key` in radians or `key_deg` in degrees (not both), within +-2 pi rad / +-DEG_TURNS
+    turns (`turns` for keys that may wind several times, such as an arc's sweep)."""
     deg = f"{key}_deg"
     if key in table and deg in table:
         raise ScenarioError(f"give either {key} or {deg}, not both", join(path, deg))
     if deg in table:
-        return math.radians(get_float(table, deg, path))
-    return get_float(table, key, path, default)
+        return math.radians(check_angle(get_float(table, deg, path), deg, path, degrees=True, turns=turns))
+    value = get_float(table, key, path, default)
+    if value is default:
+        return value
+    return check_angle(value, key, path, degrees=False, turns=turns)
 
 
 def get_pose(table: Mapping[str, Any], key: str, path: str, default: Any = _MISSING) -> tuple[float, float, float]:
@@ -166,9 +188,12 @@ def get_pose(table: Mapping[str, Any], key: str, path: str, default: Any = _MISS
         raise ScenarioError(f"give either {key} or {deg}, not both", join(path, deg))
     if deg in table:
         x, y, th = get_vector(table, deg, path, 3)
-        return x, y, math.radians(th)
+        return x, y, math.radians(check_angle(th, f"{deg}[2]", path, degrees=True))
     value = get_vector(table, key, path, 3, default)
-    return value if value is default else (value[0], value[1], value[2])
+    if value is default:
+        return value
+    check_angle(value[2], f"{key}[2]", path, degrees=False)
+    return value[0], value[1], value[2]
 
 
 def angle_keys(*names: str) -> list[str]:

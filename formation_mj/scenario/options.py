@@ -181,6 +181,19 @@ def _fraction(table: Mapping[str, Any], key: str, path: str) -> float:
     return x
 
 
+FACTOR_RANGE = (0.25, 4.0)  # a robot 4x heavier (or weaker) than its model is another robot, not an uncertainty
+
+
+def _factor(table: Mapping[str, Any], key: str, path: str) -> float:
+    """A fixed parameter factor, relative to the robot's own compiled value (mass x 1.15 and the like)."""
+    x = get_float(table, key, path, positive=True)
+    lo, hi = FACTOR_RANGE
+    if not lo <= x <= hi:
+        raise ScenarioError(f"factor {x:g} on the robot's own {key}: expected {lo:g} to {hi:g} (1 = as modelled)",
+                            join(path, key))
+    return x
+
+
 def parse_options(raw: Mapping[str, Any], names: Sequence[str], n_wheels: Mapping[str, int] | None = None) -> Options:
     """Validate the option tables (`uncertainty`, `disturbances`, `sensors`, `communication`,
     `faults`, `leader_failure`)."""
@@ -195,7 +208,7 @@ def parse_options(raw: Mapping[str, Any], names: Sequence[str], n_wheels: Mappin
             **{k: _fraction(t, k, p) for k in ("mass", "inertia", "friction", "motor_k", "motor_r")},
             resample=get_str(t, "resample", p, "run", choices=("run", "step")),
             robots=_robots(t, p, names),
-            fixed={k: get_float(fixed, k, join(p, "fixed"), positive=True) for k in fixed},
+            fixed={k: _factor(fixed, k, join(p, "fixed")) for k in fixed},
         )
     if "disturbances" in raw:
         p = "disturbances"

@@ -57,6 +57,7 @@ PROFILE_TERMS: dict[str, str] = {
     "piecewise": "piecewise constant or linear through (times, values)",
 }
 
+ARC_TURNS = 100  # an arc's sweep may wind this many turns (a circle run many times over)
 # Below this speed [m/s] a path point counts as "at rest": the heading holds, omega = dv = 0.
 _REST_SPEED = 1e-12
 # peak_speed samples this densely [s].
@@ -667,7 +668,7 @@ def _build_arc(spec: Mapping[str, Any], path: str, start_pose: Any, duration: fl
     center = get_vector(spec, "center", path, 2)
     radius = get_float(spec, "radius", path, positive=True)
     start_angle = get_angle(spec, "start_angle", path, 0.0)
-    sweep = get_angle(spec, "sweep", path)
+    sweep = get_angle(spec, "sweep", path, turns=ARC_TURNS)
     if sweep == 0.0:
         raise ScenarioError("expected a non-zero sweep (negative runs clockwise)", join(path, "sweep"))
     return ArcReference(center, radius, start_angle, sweep, get_float(spec, "duration", path, positive=True))

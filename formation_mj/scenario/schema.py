@@ -117,6 +117,7 @@ class Scenario:
     formation_changes: tuple[FormationChange, ...] = ()
     obstacles: tuple[ObstacleSpec, ...] = ()
     options: Options = field(default_factory=Options)  # uncertainty, disturbances, sensors, communication, faults
+    allow_unstable_gains: str | None = None  # why this study runs gains outside the ranges their laws' proofs need
     source: str = "<scenario>"
     text: str = ""
 
@@ -143,7 +144,7 @@ class Scenario:
 OPTION_KEYS = ["uncertainty", "disturbances", "sensors", "communication", "faults", "leader_failure"]
 TOP_KEYS = [
     "name", "description", "seed", "duration_s", "timestep_s", "control_period_s", "metrics_from_s", "plant",
-    "arena", "reference", "robots", "controllers", "formation_changes", "obstacles", *OPTION_KEYS,
+    "arena", "reference", "robots", "controllers", "formation_changes", "obstacles", "allow_unstable_gains", *OPTION_KEYS,
 ]
 ROBOT_KEYS = [
     "name", "type", "preset", "fidelity", "pose", "pose_deg", "controller", "follows", "l_d", *angle_keys("psi_d"),
@@ -242,6 +243,10 @@ def parse_scenario(data: Mapping[str, Any], *, name: str = "scenario", source: s
     for law, table in controllers.items():
         require_table(table, join("controllers", law))
 
+    allow_unstable = get_str(data, "allow_unstable_gains", "", None)
+    if allow_unstable is not None and not allow_unstable.strip():
+        raise ScenarioError("expected the reason this study runs gains outside their stable range", "allow_unstable_gains")
+
     robots_raw = data.get("robots")
     if not isinstance(robots_raw, list) or not robots_raw:
         raise ScenarioError("expected an array of robot tables ([[robots]]) with at least one robot", "robots")
@@ -283,10 +288,12 @@ def parse_scenario(data: Mapping[str, Any], *, name: str = "scenario", source: s
             raise ScenarioError(
                 f"{r.controller!r} drives {', '.join(law.robot_types)} robots, not {r.robot_type}", f"robots[{i}].controller"
             )
-        for key in {**controllers.get(r.controller, {}), **r.gains}:
+        merged = {**controllers.get(r.controller, {}), **r.gains}
+        for key in merged:
             if key not in law.defaults:
-                where = f"robots[{i}].gains.{key}" if key in r.gains else f"controllers.{r.controller}.{key}"
-                raise ScenarioError(f"unknown gain for {r.controller}; expected one of {', '.join(sorted(law.defaults))}", where)
+                raise ScenarioError(f"unknown gain for {r.controller}; expected one of {', '.join(sorted(law.defaults))}",
+                                    _gain_key(i, r, key))
+        _check_gains(law, merged, i, r, allow_unstable)
     for law in controllers:
         try:
             get_controller(law)
@@ -295,6 +302,7 @@ def parse_scenario(data: Mapping[str, Any], *, name: str = "scenario", source: s
 
     changes = _parse_changes(data.get("formation_changes", []), names, robots)
     obstacles = _parse_obstacles(data.get("obstacles", []))
+    _check_distances(robots, changes, obstacles, (half[0], half[1]))
     options = parse_options({k: data[k] for k in OPTION_KEYS if k in data}, names)
     return Scenario(
         name=check_name(get_str(data, "name", ""), "name") if "name" in data else sanitise_name(name),
@@ -313,6 +321,7 @@ def parse_scenario(data: Mapping[str, Any], *, name: str = "scenario", source: s
         formation_changes=changes,
         obstacles=obstacles,
         options=options,
+        allow_unstable_gains=allow_unstable,
         source=source,
         text=text,
     )
@@ -367,6 +376,46 @@ def _parse_robot(raw: Any, path: str, robot_types: Mapping[str, Any]) -> RobotSp
         follows=follows, l_d=l_d, psi_d=psi_d, fidelity=fidelity, gains=dict(get_table(r, "gains", path, {})),
         limits=limits, drive=drive_gains, velocity=velocity,
     )
+
+
+def _check_distances(robots: list[RobotSpec], changes: tuple[FormationChange, ...], obstacles: tuple[ObstacleSpec, ...],
+                     half: tuple[float, float]) -> None:
+    """Distances larger than the arena are unit mistakes: a formation slot farther than the arena's
+    diagonal, a robot or obstacle centred outside it (checked before anything is composed)."""
+    hx, hy = half
+    diagonal = 2.0 * math.hypot(hx, hy)
+    for i, r in enumerate(robots):
+        if abs(r.pose[0]) > hx or abs(r.pose[1]) > hy:
+            raise ScenarioError(f"({r.pose[0]:g}, {r.pose[1]:g}) m is outside the arena: expected |x| <= {hx:g} and "
+                                f"|y| <= {hy:g} (arena.half_size_m)", f"robots[{i}].pose")
+        if r.l_d > diagonal:
+            raise ScenarioError(f"{r.l_d:g} m is longer than the arena's diagonal: expected at most {diagonal:g} m",
+                                f"robots[{i}].l_d")
+    for i, c in enumerate(changes):
+        if c.l_d > diagonal:
+            raise ScenarioError(f"{c.l_d:g} m is longer than the arena's diagonal: expected at most {diagonal:g} m",
+                                f"formation_changes[{i}].l_d")
+    for i, o in enumerate(obstacles):
+        if abs(o.pos[0]) > hx or abs(o.pos[1]) > hy or o.footprint_radius > diagonal:
+            raise ScenarioError(f"an obstacle at ({o.pos[0]:g}, {o.pos[1]:g}) m of size {o.footprint_radius:g} m does "
+                                f"not fit the arena: expected its centre within +-{hx:g} x +-{hy:g} m", f"obstacles[{i}]")
+
+
+def _gain_key(i: int, r: RobotSpec, key: str) -> str:
+    return f"robots[{i}].gains.{key}" if key in r.gains else f"controllers.{r.controller}.{key}"
+
+
+def _check_gains(law: Any, gains: Mapping[str, Any], i: int, r: RobotSpec, allow_unstable: str | None) -> None:
+    """The law's declared gain ranges (control/gains.py); out of range passes only with the opt-out."""
+    from formation_mj.control.gains import GainError, check_gains
+
+    def fail(err: GainError) -> None:
+        if err.unstable and allow_unstable is not None:
+            return
+        hint = '; a study of instability sets allow_unstable_gains = "why"' if err.unstable else ""
+        raise ScenarioError(err.message + hint, _gain_key(i, r, err.key))
+
+    check_gains(law.name, law.gain_ranges, gains, law.defaults, fail)
 
 
 def _unique(names: list[str], what: str, key: str) -> dict[str, int]:

@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from formation_mj.control.base import Command, Controller, FormationSlot, Observation, Obstacle, RobotState
+from formation_mj.control.gains import non_negative, positive
 from formation_mj.control.geometry import rot, wrap
 from formation_mj.control.obstacles import obstacle_radius
 from formation_mj.control.registry import register_controller
@@ -79,6 +80,14 @@ class APF(Controller):
         "rho0_robot": 0.5,
         "rho_min": 0.01,
         "k_gamma": 2.0,
+    }
+    gain_ranges = {
+        "k_att": positive("the attractive potential's gradient pulls the look-ahead point to its slot"),
+        "k_rep": non_negative("repulsion pushes away from obstacles (0: none); negative would attract"),
+        "rho0": positive("influence distance of an obstacle's repulsion"),
+        "rho0_robot": non_negative("influence distance of another robot's repulsion (0: none)"),
+        "rho_min": positive("floor on the distance in the 1/rho repulsion, which is singular at 0"),
+        "k_gamma": positive("heading of a differential-drive robot converges to the field's direction"),
     }
     signals = ("error", "repulsion")
 

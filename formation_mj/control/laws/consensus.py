@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from formation_mj.control.base import Command, Controller, Observation, Obstacle
+from formation_mj.control.gains import choice, flag, free, non_negative, positive
 from formation_mj.control.geometry import rot
 from formation_mj.control.laws.apf import heading_hold, point_velocity_command, slot_state
 from formation_mj.control.obstacles import avoidance_discs, check_radii, in_band, total_gradient
@@ -31,6 +32,19 @@ class Consensus(Controller):
     # avoid: planner mode near obstacles; radii, r_c, r_b, phi_x, phi_y as for omni_planner.
     defaults = {"k_c": 1.0, "neighbours": None, "pinned": 1.0, "k_gamma": 2.0, "v_max": 1.0, "avoid": True,
                 "radii": "margin", "r_c": 0.05, "r_b": 0.6, "phi_x": 1.0, "phi_y": 1.0}
+    gain_ranges = {
+        "k_c": positive("consensus on a connected graph converges for a positive coupling gain"),
+        "neighbours": free("names of the followers listened to; checked against the scenario's robots"),
+        "pinned": non_negative("the leader pinning weight b_k is 0 (not pinned) or positive"),
+        "k_gamma": positive("heading of a differential-drive robot converges to the command's direction"),
+        "v_max": positive("speed bound of the avoidance planner"),
+        "avoid": flag("planner mode near obstacles on or off"),
+        "radii": choice("margin", "absolute", why="how r_c and r_b are measured"),
+        "r_c": non_negative("collision radius margin (a distance)"),
+        "r_b": positive("band radius around an obstacle (a distance)"),
+        "phi_x": positive("planner shaping gain of the avoidance direction"),
+        "phi_y": positive("planner shaping gain of the avoidance direction"),
+    }
     signals = ("error", "disagreement", "in_band")
 
     def check(self, obstacles: tuple[Obstacle, ...]) -> None:

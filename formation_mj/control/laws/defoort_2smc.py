@@ -15,6 +15,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from formation_mj.control.base import Command, Controller, Observation
+from formation_mj.control.gains import GainRange, choice, flag, non_negative, positive
 from formation_mj.control.lpsi_dynamics import (
     channel_gain,
     drift,
@@ -63,6 +64,17 @@ class Defoort2SMC(Controller):
         "a_max": 0.5 * np.pi,
         "b_max": 15.0,
         "boundary_layer": 0.0,
+    }
+    gain_ranges: ClassVar[dict[str, GainRange]] = {
+        "variant": choice("literal", "fallback", why="the reconstructed twisting law or its fallback"),
+        "literal_gains": positive("twisting needs alpha_M > alpha_m > 0"),
+        "fallback_gains": positive("twisting needs alpha_M > alpha_m > 0"),
+        "lumped": flag("drop the model terms F, L u_i (literal variant)"),
+        "J": positive("the sliding surface J e + K e_dot is Hurwitz for J, K > 0"),
+        "K": positive("the sliding surface J e + K e_dot is Hurwitz for J, K > 0"),
+        "a_max": positive("bound of the integrated input a"),
+        "b_max": positive("bound of the integrated input beta"),
+        "boundary_layer": non_negative("width of the sgn boundary layer (0: the discontinuous law)"),
     }
     signals = ("s1", "s2", "variant")
 

@@ -12,6 +12,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from formation_mj.control.base import Command, Controller, Observation, ReferenceSample, RobotState
+from formation_mj.control.gains import GainRange, positive
 from formation_mj.control.registry import register_controller
 
 
@@ -50,6 +51,13 @@ class DynamicFL(Controller):
     description = "dynamic feedback linearization on (x, y) with speed state xi; singular at xi = 0"
     robot_types = ("diffdrive", "omni", "carlike")
     defaults: ClassVar[dict[str, Any]] = {"k_p1": 4.0, "k_p2": 4.0, "k_d1": 4.0, "k_d2": 4.0, "xi_min": 1e-3}
+    gain_ranges: ClassVar[dict[str, GainRange]] = {
+        "k_p1": positive("s^2 + k_d s + k_p is Hurwitz only for k_p, k_d > 0"),
+        "k_p2": positive("s^2 + k_d s + k_p is Hurwitz only for k_p, k_d > 0"),
+        "k_d1": positive("s^2 + k_d s + k_p is Hurwitz only for k_p, k_d > 0"),
+        "k_d2": positive("s^2 + k_d s + k_p is Hurwitz only for k_p, k_d > 0"),
+        "xi_min": positive("floor on |xi|, where the decoupling matrix is singular"),
+    }
     signals = ("xi", "e_x", "e_y")
 
     def reset(self, obs: Observation) -> None:

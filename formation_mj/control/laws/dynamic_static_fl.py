@@ -12,6 +12,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from formation_mj.control.base import Command, Controller, Observation, ReferenceSample, RobotState
+from formation_mj.control.gains import GainRange, between, non_negative, positive
 from formation_mj.control.geometry import wrap
 from formation_mj.control.laws.dynamic_fl import DynamicFL, dfl_command, dfl_inputs, initial_speed
 from formation_mj.control.registry import register_controller
@@ -46,6 +47,16 @@ class DynamicStaticFL(Controller):
         "v_sw": 0.015,
         "cos_min": 0.2,
         "blend_time": 0.5,
+    }
+    gain_ranges: ClassVar[dict[str, GainRange]] = {
+        **DynamicFL.gain_ranges,
+        "k_x": positive("the static (x, theta) linearization converges for k_x > 0"),
+        "k_theta": positive("the static (x, theta) linearization converges for k_theta > 0"),
+        "xi_off": positive("speed below which the static law takes over"),
+        "xi_on": positive("speed above which the dynamic law returns"),
+        "v_sw": non_negative("reference speed of the switch"),
+        "cos_min": between(0.0, 1.0, "a cosine bound of the static law's heading condition"),
+        "blend_time": non_negative("bumpless transfer time [s]"),
     }
     signals = ("xi", "mode", "e_x", "e_y")
 

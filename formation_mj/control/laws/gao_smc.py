@@ -12,6 +12,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from formation_mj.control.base import Command, Controller, FormationSlot, Observation
+from formation_mj.control.gains import GainRange, non_negative, positive
 from formation_mj.control.geometry import leader_frame_offset, wrap
 from formation_mj.control.registry import register_controller
 from formation_mj.control.switching import switch
@@ -43,6 +44,13 @@ class GaoSMC(Controller):
     description = "acceleration-level sliding mode on leader-frame offsets; s reaches 0 in |s(0)|/f"
     robot_types = ("diffdrive", "carlike")
     defaults: ClassVar[dict[str, Any]] = {"k1": 12.0, "k2": 12.0, "f1": 0.5, "f2": 0.5, "boundary_layer": 0.0}
+    gain_ranges: ClassVar[dict[str, GainRange]] = {
+        "k1": positive("s_i = e_dot_i + k_i e_i slides to e_i = 0 only for k_i > 0"),
+        "k2": positive("s_i = e_dot_i + k_i e_i slides to e_i = 0 only for k_i > 0"),
+        "f1": positive("reaching law s_dot = -f sgn(s): s reaches 0 in |s(0)|/f only for f > 0"),
+        "f2": positive("reaching law s_dot = -f sgn(s): s reaches 0 in |s(0)|/f only for f > 0"),
+        "boundary_layer": non_negative("width of the sgn boundary layer (0: the discontinuous law)"),
+    }
     signals = ("s1", "s2", "e1", "e2")
 
     def step(self, obs: Observation) -> Command:

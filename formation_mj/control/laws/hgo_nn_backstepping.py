@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from formation_mj.control.base import Command, Observation
+from formation_mj.control.gains import between, flag, non_negative, positive
 from formation_mj.control.geometry import rot
 from formation_mj.control.laws.shojaei_nn_of import OutputFeedbackBase, slot_reference
 from formation_mj.control.nn import velocity_network
@@ -43,6 +44,21 @@ class HGONNBackstepping(OutputFeedbackBase):
         "nn_w_range": 1.0,
         "nn_grid": 5,
         "nn_sigma": 1.0,
+    }
+    gain_ranges = {
+        "K1": positive("backstepping Lyapunov function decreases for K1 > 0"),
+        "K2": positive("backstepping Lyapunov function decreases for K2 > 0"),
+        "gamma_W": positive("NN weight adaptation rate"),
+        "sigma_W": non_negative("sigma-modification keeps the weights bounded (0: none)"),
+        "hgo_eps": positive("high-gain observer parameter epsilon, small and positive"),
+        "hgo_lambda1": positive("observer polynomial coefficient, Hurwitz for lambda1 > 0"),
+        "hgo_substep": positive("observer integration step [s]"),
+        "init_from_output": flag("start the observer at the measured output"),
+        "tau_max": positive("torque bound [N m]"),
+        "nn_v_range": positive("half-width of the NN's speed grid"),
+        "nn_w_range": positive("half-width of the NN's yaw-rate grid"),
+        "nn_grid": between(1, 100, "nodes per axis of the NN grid", integer=True),
+        "nn_sigma": positive("width of the NN's Gaussian nodes"),
     }
     signals = ("e1", "e2", "hdot_hat1", "hdot_hat2", "W_norm")
 

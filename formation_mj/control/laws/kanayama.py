@@ -15,6 +15,7 @@ from functools import cached_property
 import numpy as np
 
 from formation_mj.control.base import BatchLaw, BatchObservation, Command, Controller, Observation, ReferenceSample
+from formation_mj.control.gains import positive
 from formation_mj.control.geometry import wrap
 from formation_mj.control.registry import register_controller
 
@@ -40,6 +41,11 @@ class Kanayama(Controller):
     description = "stable tracking v = v_r cos e3 + Kx e1, w = w_r + v_r Ky e2 + |v_r| Kth sin e3"
     robot_types = ("diffdrive", "omni", "carlike")
     defaults = {"k_x": 10.0, "k_y": 64.0, "k_theta": 16.0}
+    gain_ranges = {
+        "k_x": positive("Kanayama's Lyapunov proof needs K_x > 0"),
+        "k_y": positive("Kanayama's Lyapunov proof needs K_y > 0"),
+        "k_theta": positive("Kanayama's Lyapunov proof needs K_theta > 0"),
+    }
     signals = ("e1", "e2", "e3")
 
     def step(self, obs: Observation) -> Command:

@@ -13,6 +13,7 @@ from functools import cached_property
 import numpy as np
 
 from formation_mj.control.base import BatchLaw, BatchObservation, Command, Controller, Observation
+from formation_mj.control.gains import positive
 from formation_mj.control.geometry import l_psi_many, wrap
 from formation_mj.control.registry import register_controller
 
@@ -24,6 +25,10 @@ class LPsiFL(Controller):
     source = "seed 004 eq. 23-27 (Desai, Ostrowski & Kumar 2001; Das et al. 2002 SBC)"
     description = "separation-bearing feedback linearization; l and psi errors decay at rates alpha1, alpha2"
     defaults = {"alpha1": 2.0, "alpha2": 2.0}
+    gain_ranges = {
+        "alpha1": positive("the closed loop l_dot = alpha1 (l_d - l) converges only for alpha1 > 0"),
+        "alpha2": positive("the closed loop psi_dot = alpha2 (psi_d - psi) converges only for alpha2 > 0"),
+    }
     signals = ("l", "psi")
 
     def step(self, obs: Observation) -> Command:

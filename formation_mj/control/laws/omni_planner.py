@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from formation_mj.control.base import Command, Controller, Observation, Obstacle
+from formation_mj.control.gains import choice, flag, non_negative, positive
 from formation_mj.control.geometry import rot, wrap
 from formation_mj.control.obstacles import (
     HeadingRateEstimator,
@@ -44,6 +45,22 @@ class OmniPlanner(Controller):
         "horizon": 60.0,
         "search_step": 0.05,
         "rate_window": 0.05,
+    }
+    gain_ranges = {
+        "k_p": positive("proportional convergence to the slot"),
+        "v_max": positive("speed bound"),
+        "k_gamma": positive("heading of a differential-drive robot converges to the command's direction"),
+        "k_t": non_negative("tangential gain around obstacles (0: none)"),
+        "radii": choice("margin", "absolute", why="how r_c and r_b are measured"),
+        "r_c": non_negative("collision radius margin (a distance)"),
+        "r_b": positive("band radius around an obstacle (a distance)"),
+        "phi_x": positive("shaping gain of the avoidance direction"),
+        "phi_y": positive("shaping gain of the avoidance direction"),
+        "skip_occluded": flag("ignore obstacles hidden behind nearer ones"),
+        "exit_margin": non_negative("distance beyond the band before leaving avoidance"),
+        "horizon": positive("planning horizon [s]"),
+        "search_step": positive("search step [s]"),
+        "rate_window": positive("window of the rate estimate [s]"),
     }
     signals = ("tau", "frozen", "collision", "error", "beta_w", "beta_w_rate")
 

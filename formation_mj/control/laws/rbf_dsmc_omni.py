@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from formation_mj.control.base import Command, Controller, FormationSlot, Observation, Obstacle, RobotState
+from formation_mj.control.gains import any_number, choice, non_negative, positive
 from formation_mj.control.geometry import leader_frame_offset, rot, wrap
 from formation_mj.control.obstacles import avoidance_discs, check_radii, in_band, total_gradient, total_hessian
 from formation_mj.control.rbf import RBFSwitchingGain
@@ -108,6 +109,26 @@ class RBFDSMCOmni(Controller):
         "r_b": 0.6,
         "phi_x": 1.0,
         "phi_y": 1.0,
+    }
+    gain_ranges = {
+        "variant": choice("A", "B", why="the two reconstructions of the law"),
+        "k_e": positive("error feedback gain of the sliding surface"),
+        "kappa": positive("reaching gain"),
+        "centres": any_number("RBF node centres (any sign)"),
+        "width": positive("width of the RBF nodes"),
+        "rate": positive("weight adaptation rate"),
+        "initial_weight": any_number("initial RBF weight"),
+        "weight_bound": positive("projection bound of the weights"),
+        "leakage": non_negative("weight leakage (0: none)"),
+        "boundary_layer": non_negative("width of the sgn boundary layer (0: the discontinuous law)"),
+        "tau_f": positive("filter time constant [s]"),
+        "v_max": positive("speed bound"),
+        "u_hold": positive("held forward speed (none: not held)"),
+        "radii": choice("margin", "absolute", why="how r_c and r_b are measured"),
+        "r_c": non_negative("collision radius margin (a distance)"),
+        "r_b": positive("band radius around an obstacle (a distance)"),
+        "phi_x": positive("shaping gain of the avoidance direction"),
+        "phi_y": positive("shaping gain of the avoidance direction"),
     }
     signals = ("U1", "U2", "sigma1", "sigma2", "weight_norm", "e1", "e2", "in_band")
 

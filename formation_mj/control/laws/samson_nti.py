@@ -11,6 +11,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from formation_mj.control.base import Command, Controller, Observation
+from formation_mj.control.gains import GainRange, positive
 from formation_mj.control.laws.kanayama import tracking_error
 from formation_mj.control.registry import register_controller
 
@@ -32,6 +33,10 @@ class SamsonNTI(Controller):
     description = "nonlinear time-invariant tracking v = v_d cos e3 + k1 e1, w = w_d + b v_d sinc(e3) e2 + k3 e3"
     robot_types = ("diffdrive", "omni", "carlike")
     defaults: ClassVar[dict[str, Any]] = {"zeta": 0.7, "b": 100.0}
+    gain_ranges: ClassVar[dict[str, GainRange]] = {
+        "zeta": positive("damping of the linearized error dynamics, positive for convergence"),
+        "b": positive("Samson's time-varying gain k = 2 zeta sqrt(omega^2 + b v^2) needs b > 0"),
+    }
     signals = ("e1", "e2", "e3")
 
     def step(self, obs: Observation) -> Command:

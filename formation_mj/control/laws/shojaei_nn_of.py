@@ -18,6 +18,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from formation_mj.control.base import Command, Controller, FormationSlot, Observation, RobotState
+from formation_mj.control.gains import between, flag, positive
 from formation_mj.control.geometry import rot
 from formation_mj.control.laws.rbf_dsmc_omni import offset_derivatives
 from formation_mj.control.nn import update_box, velocity_network
@@ -236,6 +237,27 @@ class ShojaeiNNOF(OutputFeedbackBase):
         "freeze_on_saturation": True,
         "steer_arm": 0.3,
         "steer_accel_max": 20.0,
+    }
+    gain_ranges = {
+        "Lambda": positive("filtered error e_dot + Lambda e is Hurwitz for Lambda > 0"),
+        "K": positive("Lyapunov function decreases for K > 0"),
+        "eps": positive("smoothing of the robustifying term"),
+        "gamma_W": positive("NN weight adaptation rate"),
+        "W_max": positive("projection bound of the NN weights"),
+        "gamma_a": positive("adaptation rate of the actuator parameter"),
+        "a_max": positive("projection bound of the actuator parameter"),
+        "k_o1": positive("observer gain, positive for a stable observer"),
+        "k_o2": positive("observer gain, positive for a stable observer"),
+        "eps_o": positive("observer smoothing"),
+        "tau_max": positive("torque bound [N m]"),
+        "nn_v_range": positive("half-width of the NN's speed grid"),
+        "nn_w_range": positive("half-width of the NN's yaw-rate grid"),
+        "nn_grid": between(1, 100, "nodes per axis of the NN grid", integer=True),
+        "nn_sigma": positive("width of the NN's Gaussian nodes"),
+        "observer_nn": flag("NN term in the observer"),
+        "freeze_on_saturation": flag("stop adapting while saturated"),
+        "steer_arm": positive("steering arm length [m]"),
+        "steer_accel_max": positive("steering acceleration bound"),
     }
     signals = ("e1", "e2", "zhat1", "zhat2", "W_norm", "a1", "a2")
 
