@@ -20,8 +20,8 @@ from typing import Any
 import numpy as np
 
 from formation_mj.metrics import decay_rate, lumped_disturbance, rms, total_variation_per_s
-from formation_mj.record.files import atomic_write_text
 from formation_mj.progress import progress as make_progress
+from formation_mj.record.files import atomic_write_text
 from formation_mj.scenario.errors import ScenarioError
 from formation_mj.scenario.fields import check_keys, get_float, get_str, require_table
 
