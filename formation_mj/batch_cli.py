@@ -72,6 +72,14 @@ def _run(kind: str, args: argparse.Namespace) -> int:
     from formation_mj.batch.engine import EngineUnavailable
     from formation_mj.batch.plan import parse_controllers
 
+    if args.scheduler:  # before importing dask or planning: an unreachable address fails at once
+        from formation_mj.batch.engine import check_scheduler
+
+        try:
+            check_scheduler(args.scheduler)
+        except EngineUnavailable as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return EXIT_BAD_INPUT
     if _dask_missing(args.engine):
         return EXIT_BAD_INPUT
     controllers = parse_controllers(args.controller)

@@ -220,6 +220,31 @@ class DaskEngine(Engine):
             self._cluster = None
 
 
+def check_scheduler(address: str) -> None:
+    """Refuse a `--scheduler` address where nothing accepts a connection, before any planning:
+    a plain TCP connect with a short timeout (Dask's own client waits 30 s, then raises OSError).
+
+    Raises:
+        EngineUnavailable: the address is malformed or nothing answers there.
+    """
+    import socket
+    from urllib.parse import urlsplit
+
+    parts = urlsplit(address if "://" in address else f"tcp://{address}")
+    try:
+        host, port = parts.hostname, parts.port
+    except ValueError:
+        host = port = None
+    if parts.scheme not in ("tcp", "tls") or not host or port is None:
+        raise EngineUnavailable(f"--scheduler: {address!r} is not a scheduler address: expected tcp://HOST:PORT")
+    try:
+        with socket.create_connection((host, port), timeout=SCHEDULER_TIMEOUT_S):
+            pass
+    except OSError as exc:
+        raise EngineUnavailable(f"--scheduler: no Dask scheduler answered at {address} within {SCHEDULER_TIMEOUT_S:g} s "
+                                f"({exc.strerror or type(exc).__name__}): expected a running scheduler's address") from None
+
+
 def make_engine(name: str, jobs: int, scheduler: str | None = None) -> Engine:
     """`local` or `dask` (`scheduler`: a Dask scheduler address; None starts a LocalCluster)."""
     if name == "local":

@@ -66,3 +66,187 @@ def test_run_with_bad_input_writes_nothing(tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["run", str(path), "--out", str(out), "--quiet"]) == 2
     assert not out.exists()
+
+
+# -- every user-causable failure: exit 2, one stderr line, no traceback, quickly ------------------
+
+FAULT = '\n[faults]\n[[faults.motor]]\nrobot = "f1"\nwheel = 7\nt_s = 1.0\nkind = "stuck"\n'
+MASS = "\n[uncertainty]\nfixed = { mass = 1e6 }\n"
+ROBOT = '[[robots]]\nname = "r{i}"\ntype = "diffdrive"\npreset = "seed004"\npose = [{x}, {y}, 0.0]\nfollows = "leader"\n' \
+        'l_d = 0.12\npsi_d = 3.1\ncontroller = "l_psi_fl"\n'
+MANY = GOOD.replace("half_size_m = [5.0, 5.0]", "half_size_m = [50.0, 50.0]") + "".join(
+    ROBOT.format(i=i, x=-40 + 0.3 * (i % 250), y=-40 + 0.3 * (i // 250)) for i in range(2000))
+
+# class -> (file content, pattern the one line must match)
+INPUT_CASES = {
+    "parser recursion: nested arrays": (GOOD + "deep = " + "[" * 3000 + "]" * 3000 + "\n", "nested"),
+    "parser recursion: nested inline tables": ("deep = " + "{a = " * 2000 + "1" + "}" * 2000 + "\n" + GOOD, "nested"),
+    "nested deeper than the limit": (GOOD + "deep = " + "[" * 40 + "]" * 40 + "\n", "nested more than"),
+    "400-digit integer in a number field": (GOOD.replace("duration_s = 20.0", "duration_s = " + "9" * 400),
+                                            "duration_s: .*400 digits"),
+    "400-digit integer in an integer field": (GOOD.replace("seed = 0", "seed = " + "9" * 400), "seed: .*400 digits"),
+    "5000-digit integer": (GOOD.replace("seed = 0", "seed = " + "9" * 5000), "thousands of digits"),
+    "duration_s = 1e12": (GOOD.replace("duration_s = 20.0", "duration_s = 1e12"), "duration_s: .*robot-steps; the limit"),
+    "duration_s = 1e308": (GOOD.replace("duration_s = 20.0", "duration_s = 1e308"), "duration_s: .*the limit"),
+    "recorded arrays over the limit": (GOOD.replace("duration_s = 20.0", "duration_s = 1e6").replace(
+        "timestep_s = 0.001", "timestep_s = 0.01"), "GiB of recorded arrays; the limit is 8 GiB"),
+    "fault on a wheel the robot lacks": (GOOD + FAULT, r"faults\.motor\[0\]\.wheel: .*wheels 0\.\.1"),
+    "gain given as a string": (GOOD.replace("alpha1 = 2.0", 'alpha1 = "fast"'), r"controllers\.l_psi_fl\.alpha1: l_psi_fl"),
+    "negative gain": (GOOD.replace("alpha1 = 2.0", "alpha1 = -2.0"), r"l_psi_fl: -2 is outside .*proof"),
+    "radian key in degrees": (GOOD.replace("psi_d_deg = 120.0", "psi_d = 120.0", 1), r"psi_d: .*psi_d_deg"),
+    "degree key of a million": (GOOD.replace("pose = [-0.22, 0.16, 0.35]", "pose_deg = [-0.22, 0.16, 1e6]"),
+                                r"pose_deg\[2\]: .*turns"),
+    "l_d = 1e308": (GOOD.replace("l_d = 0.12", "l_d = 1e308", 1), r"robots\[1\]\.l_d: .*diagonal"),
+    "pose beyond the arena": (GOOD.replace("pose = [-0.22, 0.16, 0.35]", "pose = [1e300, 0.16, 0.35]"),
+                              r"robots\[1\]\.pose: .*outside the arena"),
+    "start speed of 1e6 m/s": (GOOD.replace('controller = "kanayama"', 'controller = "kanayama"\nvelocity = [1e6, 0.0]'),
+                               r"robots\[0\]\.velocity: .*no-load speed"),
+    "mass factor of 1e6": (GOOD + MASS, r"uncertainty\.fixed\.mass: .*expected 0.25 to 4"),
+    "hostile scenario name": (GOOD.replace("seed = 0", 'seed = 0\nname = "../../escaped"'), "name: expected a name"),
+    "empty opt-out reason": (GOOD.replace("seed = 0", 'seed = 0\nallow_unstable_gains = ""'), "allow_unstable_gains"),
+    "more robots than the limit": (MANY, "2003 robots requested; the limit is 2000"),
+}
+
+
+def _one_clean_line(err: str) -> str:
+    assert "Traceback" not in err, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith("error: "), err
+    return lines[0]
+
+
+@pytest.mark.parametrize("case", sorted(INPUT_CASES))
+def test_every_bad_input_class_exits_2_with_one_line(case, tmp_path, capsys):
+    import re
+    import time
+
+    content, pattern = INPUT_CASES[case]
+    path = _case(tmp_path, content)
+    start = time.perf_counter()
+    rc = main(["validate", str(path)])
+    elapsed = time.perf_counter() - start
+    line = _one_clean_line(capsys.readouterr().err)
+    assert rc == 2
+    assert str(path) in line
+    assert re.search(pattern, line), line
+    assert elapsed < 5.0
+
+
+def _option_cases(tmp: Path) -> dict[str, list[str]]:
+    good, a_file = tmp / "good.toml", tmp / "a_file.txt"
+    s = str(good)
+    return {
+        "--duration inf": ["run", s, "--duration", "inf"],
+        "--duration 1e12": ["run", s, "--duration", "1e12", "--out", str(tmp / "o")],
+        "--seed -1": ["run", s, "--seed", "-1"],
+        "--out an existing file": ["run", s, "--out", str(a_file)],
+        "--out under a file": ["run", s, "--out", str(a_file / "sub")],
+        "--out unwritable": ["run", s, "--out", "/proc/formation-mj-out"],
+        "--rerun unwritable": ["run", s, "--rerun", "/proc/formation-mj.rrd", "--out", str(tmp / "o")],
+        "export unwritable": ["export", s, "/proc/formation-mj.xml"],
+        "run with a list of laws": ["run", s, "--controller", "follower=l_psi_fl,apf"],
+        "compare --jobs 0": ["compare", s, "--jobs", "0"],
+        "compare --jobs -1": ["compare", s, "--jobs", "-1"],
+        "compare --out an existing file": ["compare", s, "--out", str(a_file)],
+        "sweep --duration 1e12": ["sweep", s, "--duration", "1e12", "--out", str(tmp / "sw")],
+        "audit --out under a file": ["audit", "--quick", "--out", str(a_file / "sub")],
+        "view of a missing file": ["view", str(tmp / "missing.rrd")],
+    }
+
+
+OPTION_CASES = sorted(_option_cases(Path("/nonexistent")))
+
+
+@pytest.mark.parametrize("case", OPTION_CASES)
+def test_every_bad_option_exits_2_with_one_line(case, tmp_path, capsys, monkeypatch):
+    import time
+
+    monkeypatch.chdir(tmp_path)
+    _case(tmp_path, GOOD, "good.toml")
+    _case(tmp_path, "x", "a_file.txt")
+    argv = _option_cases(tmp_path)[case]
+    start = time.perf_counter()
+    rc = main(argv)
+    elapsed = time.perf_counter() - start
+    _one_clean_line(capsys.readouterr().err)
+    assert rc == 2
+    assert elapsed < 5.0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a_file.txt", "good.toml"]  # nothing written
+
+
+def test_unreachable_dask_scheduler_exits_2_within_10_s(tmp_path):
+    import socket
+    import subprocess
+    import sys
+    import time
+
+    pytest.importorskip("dask.distributed")
+    with socket.socket() as s:  # a port where nothing listens
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    start = time.perf_counter()
+    proc = subprocess.run([sys.executable, "-m", "formation_mj.cli", "sweep", str(ROOT / "scenarios" / "triangle_line.toml"),
+                           "--engine", "dask", "--scheduler", f"tcp://127.0.0.1:{port}", "--duration", "0.1",
+                           "--out", str(tmp_path / "out"), "--quiet"], capture_output=True, text=True, timeout=60)
+    assert time.perf_counter() - start < 10.0
+    assert proc.returncode == 2
+    assert "no Dask scheduler answered" in _one_clean_line(proc.stderr)
+
+
+def test_mujoco_warnings_are_silenced_and_fail_the_run(tmp_path, capfd):
+    """A plant driven unstable (1e6 m/s forced on after the start checks): MuJoCo's own warning
+    lines (dozens, one per step) are not printed; the run fails with the one formation-mj reason."""
+    import mujoco
+
+    from formation_mj.runner import run
+
+    before = mujoco.get_mju_user_warning()
+
+    def shove(plant):
+        plant.set_velocities([(1e6, 0.0, 0.0)] * 3)
+
+    res = run(_case(tmp_path, GOOD), duration=0.5, on_start=shove)
+    out, err = capfd.readouterr()
+    assert res.status == "failed"
+    assert res.reason.startswith("MuJoCo warning mjWARN_")
+    assert "Nan, Inf" not in out + err and "WARNING" not in out + err
+    assert mujoco.get_mju_user_warning() is before  # the previous handler is back after the run
+
+
+def test_unstable_gains_pass_with_the_opt_out_recorded(tmp_path):
+    from formation_mj.runner import run
+    from formation_mj.scenario.schema import load_scenario
+
+    text = GOOD.replace("alpha1 = 2.0", "alpha1 = -0.5").replace("seed = 0", 'seed = 0\nallow_unstable_gains = "divergence study"')
+    sc = load_scenario(_case(tmp_path, text))
+    assert sc.allow_unstable_gains == "divergence study"
+    res = run(sc, duration=0.05, plant="nominal")
+    assert res.metrics["allow_unstable_gains"] == "divergence study"
+    # the opt-out covers ranges only: a string is still refused
+    with pytest.raises(Exception, match="expected a number"):
+        load_scenario(_case(tmp_path, text.replace("alpha1 = -0.5", 'alpha1 = "x"'), "s.toml"))
+
+
+def test_plausible_values_at_their_bounds_pass(tmp_path):
+    """Each bound lets the largest sensible value through."""
+    from formation_mj.runner import build_robots, prepare
+    from formation_mj.scenario.schema import load_scenario
+
+    text = (GOOD.replace("psi_d_deg = 120.0", "psi_d = 6.28", 1)
+            .replace("pose = [-0.22, 0.16, 0.35]", "pose_deg = [-0.22, 0.16, 1440.0]")
+            .replace('controller = "kanayama"', 'controller = "kanayama"\nvelocity = [2.0, 0.0]')
+            + "\n[uncertainty]\nfixed = { mass = 4.0 }\n"
+            + '\n[faults]\n[[faults.motor]]\nrobot = "f1"\nwheel = 1\nt_s = 1.0\nkind = "stuck"\n')
+    sc = load_scenario(_case(tmp_path, text))
+    build_robots(sc, prepare(sc).params)
+
+
+def test_robot_count_limit_is_checked_before_parsing_robots(tmp_path, capsys):
+    import time
+
+    path = _case(tmp_path, MANY)
+    start = time.perf_counter()
+    assert main(["validate", str(path)]) == 2
+    assert time.perf_counter() - start < 5.0
+    assert "the limit is 2000" in _one_clean_line(capsys.readouterr().err)
