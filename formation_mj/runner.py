@@ -21,7 +21,7 @@ from formation_mj.metrics import compute_metrics, extra_metrics, formation_metri
 from formation_mj.params import RobotParams
 from formation_mj.record.files import write_json, write_npz
 from formation_mj.robots.drive import DriveGains
-from formation_mj.robots.params import read_params
+from formation_mj.robots.params import read_all_params
 from formation_mj.robots.types import drive_class, get_robot_type
 from formation_mj.scenario.errors import ScenarioError
 from formation_mj.scenario.profiles import build_reference
@@ -75,7 +75,7 @@ def prepare(scenario: Scenario) -> Prepared:
         model = compile_scene(root)
     except (ValueError, KeyError) as exc:
         raise ScenarioError(f"the scene does not compile: {exc}", "robots", scenario.source) from None
-    params = [read_params(model, f"{r.name}/", r.robot_type) for r in scenario.robots]
+    params = read_all_params(model, [(r.name, r.robot_type) for r in scenario.robots])
     _check_start(scenario, params)
     _check_against_robots(scenario, params)
     leader = scenario.leader

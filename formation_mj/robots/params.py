@@ -15,25 +15,30 @@ from formation_mj.params import MotorParams, RobotParams
 
 
 def subtree_bodies(model: mujoco.MjModel, root: int) -> list[int]:
-    """Ids of `root` and every body below it."""
-    out = []
-    for b in range(model.nbody):
-        a = b
-        while a > 0 and a != root:
-            a = model.body_parentid[a]
-        if a == root:
-            out.append(b)
+    """Ids of `root` and every body below it, ascending.
+
+    MuJoCo stores bodies in depth-first order, so a subtree is the run of ids after `root` whose
+    parents are in it: the cost is the subtree's size, not the model's (many-robot scenes).
+    """
+    out, members = [root], {root}
+    parent = model.body_parentid
+    for b in range(root + 1, model.nbody):
+        if int(parent[b]) not in members:
+            break
+        out.append(b)
+        members.add(b)
     return out
 
 
-def wheel_actuators(model: mujoco.MjModel, prefix: str) -> list[int]:
+def actuator_names(model: mujoco.MjModel) -> list[str]:
+    """Every actuator's name, by id (computed once per scene, not once per robot)."""
+    return [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, a) or "" for a in range(model.nu)]
+
+
+def wheel_actuators(model: mujoco.MjModel, prefix: str, names: list[str] | None = None) -> list[int]:
     """Ids of the robot's wheel-motor actuators (`<prefix>motor*`), in file order."""
-    ids = []
-    for a in range(model.nu):
-        name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, a) or ""
-        if name.startswith(f"{prefix}motor"):
-            ids.append(a)
-    return ids
+    names = actuator_names(model) if names is None else names
+    return [a for a, name in enumerate(names) if name.startswith(f"{prefix}motor")]
 
 
 def motor_params(model: mujoco.MjModel, actuator: int) -> MotorParams:
@@ -53,14 +58,29 @@ def motor_params(model: mujoco.MjModel, actuator: int) -> MotorParams:
     )
 
 
-def read_params(model: mujoco.MjModel, prefix: str, robot_type: str) -> RobotParams:
-    """Nominal parameters of the robot whose element names start with `prefix` (e.g. `f1/`).
-
-    Evaluates the model at qpos0 on a scratch `MjData`, so it never disturbs a running simulation.
-    """
+def scratch_data(model: mujoco.MjModel) -> mujoco.MjData:
+    """A fresh `MjData` with the kinematics at qpos0: what `read_params` evaluates."""
     data = mujoco.MjData(model)
     mujoco.mj_kinematics(model, data)
     mujoco.mj_comPos(model, data)
+    return data
+
+
+def read_all_params(model: mujoco.MjModel, robots: list[tuple[str, str]]) -> list[RobotParams]:
+    """`read_params` of every (name, robot type), sharing one scratch `MjData` and the actuator
+    names: linear in the robot count (one `MjData` per robot would make it quadratic)."""
+    data, names = scratch_data(model), actuator_names(model)
+    return [read_params(model, f"{name}/", rtype, data=data, names=names) for name, rtype in robots]
+
+
+def read_params(model: mujoco.MjModel, prefix: str, robot_type: str, *, data: mujoco.MjData | None = None,
+                names: list[str] | None = None) -> RobotParams:
+    """Nominal parameters of the robot whose element names start with `prefix` (e.g. `f1/`).
+
+    Evaluates the model at qpos0 on a scratch `MjData` (`data`, from `scratch_data`, or a new
+    one), so it never disturbs a running simulation.
+    """
+    data = scratch_data(model) if data is None else data
     name = prefix.rstrip("/")
     root = model.body(f"{prefix}chassis").id
     origin = model.site(f"{prefix}origin").id
@@ -79,7 +99,7 @@ def read_params(model: mujoco.MjModel, prefix: str, robot_type: str) -> RobotPar
         inertia_z += inertia_world[2, 2] + model.body_mass[b] * float(r @ r)
     com_offset = float(local(data.subtree_com[root])[0])
 
-    actuators = wheel_actuators(model, prefix)
+    actuators = wheel_actuators(model, prefix, names)
     if not actuators:
         raise ValueError(f"robot {name!r}: no actuators named '{prefix}motor*'")
     positions, axes, radii, spin = [], [], [], []
