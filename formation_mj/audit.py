@@ -214,9 +214,9 @@ class Runner:
         duration = claim.quick_duration if self.quick else None
         key = (claim.scenario, tuple(sorted(laws.items())), plant, duration)
         if key not in self.cache:
+            sc = load_scenario(SCENARIO_DIR / claim.scenario, controllers=dict(laws))  # bad input: before any output
             if self.progress:
                 self.progress(f"{claim.scenario} {dict(laws)} {plant}" + (f" {duration:g} s" if duration else ""))
-            sc = load_scenario(SCENARIO_DIR / claim.scenario, controllers=dict(laws))
             bar = make_progress(duration or sc.duration, "sim-s", f"{sc.name} {plant}") if self.progress else None
             try:
                 self.cache[key] = run(sc, plant=plant, duration=duration, progress=bar.update_to if bar else None)
