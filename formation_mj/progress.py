@@ -20,9 +20,10 @@ def _eta(done: float, total: float, elapsed: float) -> str:
 class ProgressLines:
     """`update_to(done)`; prints `label: done/total unit, ETA` at most every `interval` seconds."""
 
-    def __init__(self, total: float, unit: str, label: str, stream: TextIO, interval: float = LINE_INTERVAL_S,
+    def __init__(self, total: float, unit: str, label: str, stream: TextIO, interval: float | None = None,
                  initial: float = 0.0):
-        self.total, self.unit, self.label, self.stream, self.interval = total, unit, label, stream, interval
+        self.total, self.unit, self.label, self.stream = total, unit, label, stream
+        self.interval = LINE_INTERVAL_S if interval is None else interval
         self.n, self._start = initial, time.monotonic()
         self._last, self._initial = self._start, initial
 

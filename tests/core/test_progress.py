@@ -1,0 +1,55 @@
+"""Progress without a terminal: one line every few seconds with the simulated time or the runs
+done and an ETA; a bar on a terminal; nothing under --quiet."""
+
+from __future__ import annotations
+
+import io
+from pathlib import Path
+
+from formation_mj import progress as progress_mod
+from formation_mj.cli import main
+from formation_mj.progress import ProgressLines, progress
+
+SCENARIO = Path(__file__).resolve().parents[2] / "scenarios" / "triangle_line.toml"
+
+
+def test_lines_are_rate_limited_and_carry_an_eta():
+    stream = io.StringIO()
+    lines = ProgressLines(10.0, "sim-s", "demo", stream, interval=3600.0)
+    for t in range(1, 11):
+        lines.update_to(float(t))
+    assert stream.getvalue() == ""  # within one interval: silent
+    lines = ProgressLines(10.0, "sim-s", "demo", stream, interval=0.0)
+    lines.update_to(5.0)
+    assert stream.getvalue().startswith("demo: 5.0/10.0 sim-s done, ETA ")
+
+
+def test_choice_of_display():
+    class Tty(io.StringIO):
+        def isatty(self) -> bool:
+            return True
+
+    assert isinstance(progress(1.0, "runs", "x", stream=io.StringIO()), ProgressLines)
+    assert progress(1.0, "runs", "x", enabled=False, stream=io.StringIO()) is None
+    bar = progress(1.0, "runs", "x", stream=Tty())
+    assert not isinstance(bar, ProgressLines)
+    bar.close()
+
+
+def test_run_without_a_terminal_prints_progress_lines(tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr(progress_mod, "LINE_INTERVAL_S", 0.0)
+    assert main(["run", str(SCENARIO), "--duration", "0.2", "--plant", "nominal", "--out", str(tmp_path / "o")]) == 0
+    err = capsys.readouterr().err.splitlines()
+    assert err and all(" sim-s done, ETA " in line for line in err)
+    assert err[-1].startswith("triangle_line: 0.2/0.2 sim-s")
+    assert main(["run", str(SCENARIO), "--duration", "0.2", "--plant", "nominal", "--out", str(tmp_path / "q"),
+                 "--quiet"]) == 0
+    assert capsys.readouterr().err == ""
+
+
+def test_batch_without_a_terminal_prints_runs_done(tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr(progress_mod, "LINE_INTERVAL_S", 0.0)
+    assert main(["compare", str(SCENARIO), "--duration", "0.05", "--plant", "nominal", "--seeds", "2", "--jobs", "1",
+                 "--out", str(tmp_path / "c")]) == 0
+    err = capsys.readouterr().err
+    assert "batch: 1/2 runs done, ETA " in err and "batch: 2/2 runs done" in err
