@@ -49,6 +49,12 @@ def _paths(data: Any, prefix: tuple = ()) -> list[tuple]:
     return out
 
 
+def _get(data: Any, path: tuple) -> Any:
+    for key in path:
+        data = data[key]
+    return data
+
+
 def _set(data: Any, path: tuple, value: Any) -> None:
     for key in path[:-1]:
         data = data[key]
@@ -60,6 +66,16 @@ def _set(data: Any, path: tuple, value: Any) -> None:
 
 _DELETE = object()
 PATHS = _paths(BASE)
+# numbers at the edges: zero, negative, NaN, infinities, the largest floats, integers of 400 digits
+EXTREMES = [0, -0.0, -1e308, 1e308, -math.inf, 5e-324, 10**400, -(10**400), 2**63, -(2**63) - 1]
+
+
+def _nest(depth: int, kind: str, leaf: Any = 1.0) -> Any:
+    """`depth` arrays or tables around `leaf`, built without recursion."""
+    value = leaf
+    for _ in range(depth):
+        value = [value] if kind == "array" else {"a": value}
+    return value
 
 
 @st.composite
@@ -76,8 +92,8 @@ def mutated(draw: st.DrawFn) -> dict:
                 _set(data, path, _DELETE)
             elif choice == 1:
                 _set(data, path, draw(SCALARS))
-            elif choice == 2:  # a plausible number, often out of range
-                _set(data, path, draw(st.sampled_from([0, -1, 0.0, -0.001, 1e9, math.nan, math.inf, 0.0105, 7])))
+            elif choice == 2:  # a plausible number, often out of range, or an extreme one
+                _set(data, path, draw(st.sampled_from([0, -1, 0.0, -0.001, 1e9, math.nan, math.inf, 0.0105, 7, *EXTREMES])))
             else:
                 _set(data, (*path[:-1], draw(st.text(min_size=1, max_size=8))), draw(SCALARS))
         except (KeyError, IndexError, TypeError):
@@ -95,6 +111,37 @@ def _parse_only(data: Any) -> None:
 @given(mutated())
 @settings(max_examples=50_000 if LONG else 2000)
 def test_mutated_scenarios_load_or_raise_scenario_error(data):
+    _parse_only(data)
+
+
+@given(path=st.sampled_from(PATHS), depth=st.integers(1, 3000), kind=st.sampled_from(["array", "table"]))
+@settings(max_examples=5000 if LONG else 150)
+def test_deeply_nested_values_raise_scenario_error(path, depth, kind):
+    data = copy.deepcopy(BASE)
+    _set(data, path, _nest(depth, kind))
+    _parse_only(data)
+
+
+@given(key=st.sampled_from(["speed", "duration_s", "alpha1", "pose"]), depth=st.integers(1, 5000),
+       kind=st.sampled_from(["array", "table"]))
+@settings(max_examples=2000 if LONG else 40, suppress_health_check=[HealthCheck.function_scoped_fixture])
+def test_deeply_nested_files_exit_2_without_traceback(tmp_path_factory, capsys, key, depth, kind):
+    base = (ROOT / "scenarios" / "triangle_line.toml").read_text()
+    opened, closed = ("[" * depth, "]" * depth) if kind == "array" else ("{a = " * depth, "}" * depth)
+    lines = [f"{key} = {opened}1.0{closed}" if line.split(" = ")[0] == key else line for line in base.splitlines()]
+    path = tmp_path_factory.mktemp("deep") / "s.toml"
+    path.write_text("\n".join(lines) + "\n")
+    assert main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+@given(path=st.sampled_from([p for p in PATHS if isinstance(_get(BASE, p), int | float)]),
+       value=st.sampled_from(EXTREMES + [math.nan]))
+@settings(max_examples=3000 if LONG else 200)
+def test_every_number_at_an_extreme_loads_or_raises_scenario_error(path, value):
+    data = copy.deepcopy(BASE)
+    _set(data, path, value)
     _parse_only(data)
 
 

@@ -119,7 +119,8 @@ def check_gains(law: str, ranges: Mapping[str, GainRange], gains: Mapping[str, A
                 on_error(GainError(key, f"{law}: expected {rng.describe()} ({rng.why}), got {value!r}", False))
             continue
         numbers = _numbers(value)
-        if numbers is None:
+        scalar_only = defaults.get(key) is not None and not isinstance(defaults.get(key), list | tuple)
+        if numbers is None or (scalar_only and isinstance(value, list | tuple)):
             shown = value if not isinstance(value, str) else f"the string {value!r}"
             on_error(GainError(key, f"{law}: expected {rng.describe()} ({rng.why}), got {shown}", False))
             continue

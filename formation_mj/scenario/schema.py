@@ -226,7 +226,7 @@ def parse_scenario(data: Mapping[str, Any], *, name: str = "scenario", source: s
     timestep = get_float(data, "timestep_s", "", 1e-3, positive=True)
     period = get_float(data, "control_period_s", "", 1e-2, positive=True)
     ratio = period / timestep
-    if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
+    if not math.isfinite(ratio) or abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
         raise ScenarioError(f"must be a whole multiple of timestep_s = {timestep}, got {period}", "control_period_s")
     duration = get_float(data, "duration_s", "", 20.0, positive=True)
     metrics_from = get_float(data, "metrics_from_s", "", 0.0, non_negative=True)
