@@ -1,0 +1,36 @@
+"""The command line: help for every option, exit codes in --help, --version, one --controller option."""
+
+from __future__ import annotations
+
+
+def test_every_option_and_positional_has_help_and_the_epilog_lists_exit_codes(capsys):
+    import argparse
+
+    from formation_mj.cli import build_parser, main
+
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    for name, p in sub.choices.items():
+        for action in p._actions:
+            if not isinstance(action, argparse._HelpAction):
+                assert action.help, f"{name} {action.dest} has no help"
+        assert "exit status" in (p.epilog or "") and "--fail-on-collision" in p.epilog
+    assert main(["--help"]) == 0
+    text = capsys.readouterr().out
+    for code in ("0    ok", "1    audit", "2    bad input", "3    a run failed", "4    the run(s) completed"):
+        assert code in text
+    assert main(["--version"]) == 0
+    assert capsys.readouterr().out.startswith("formation-mj ")
+    plugin_help = next(a.help for a in sub.choices["run"]._actions if a.dest == "plugin")
+    assert "RUNS AS PYTHON" in plugin_help
+
+
+def test_controller_option_is_one_in_every_command():
+    from formation_mj.cli import build_parser
+
+    parser = build_parser()
+    for cmd in ("run", "validate", "compare", "sweep"):
+        args = parser.parse_args([cmd, "s.toml", "--controller", "follower=apf"])
+        assert args.controller == ["follower=apf"]
+    for cmd in ("compare", "sweep"):  # the old spelling stays an alias
+        assert parser.parse_args([cmd, "s.toml", "--controllers", "follower=a,b"]).controller == ["follower=a,b"]
