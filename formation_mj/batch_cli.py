@@ -139,7 +139,10 @@ def _common(p: argparse.ArgumentParser) -> None:
 
 def cmd_bench(args: argparse.Namespace) -> int:
     from formation_mj.batch.bench import main
+    from formation_mj.record.paths import check_output_file
 
+    if args.json:
+        check_output_file(args.json, "--json")
     return main(args)
 
 

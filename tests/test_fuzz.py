@@ -137,7 +137,7 @@ def test_deeply_nested_files_exit_2_without_traceback(tmp_path_factory, capsys, 
 
 
 @given(path=st.sampled_from([p for p in PATHS if isinstance(_get(BASE, p), int | float)]),
-       value=st.sampled_from(EXTREMES + [math.nan]))
+       value=st.sampled_from([*EXTREMES, math.nan]))
 @settings(max_examples=3000 if LONG else 200)
 def test_every_number_at_an_extreme_loads_or_raises_scenario_error(path, value):
     data = copy.deepcopy(BASE)

@@ -218,7 +218,8 @@ def test_unstable_gains_pass_with_the_opt_out_recorded(tmp_path):
     from formation_mj.runner import run
     from formation_mj.scenario.schema import load_scenario
 
-    text = GOOD.replace("alpha1 = 2.0", "alpha1 = -0.5").replace("seed = 0", 'seed = 0\nallow_unstable_gains = "divergence study"')
+    text = GOOD.replace("alpha1 = 2.0", "alpha1 = -0.5").replace(
+        "seed = 0", 'seed = 0\nallow_unstable_gains = "divergence study"')
     sc = load_scenario(_case(tmp_path, text))
     assert sc.allow_unstable_gains == "divergence study"
     res = run(sc, duration=0.05, plant="nominal")
