@@ -26,11 +26,13 @@ def chain(n: int) -> dict:
 
 
 def _best_of(fn, repeats: int = 3) -> float:
+    """Best CPU time of this process over `repeats` calls: other load on the machine stretches the
+    wall clock (the ratio would measure the neighbours), not the work done here."""
     best = float("inf")
     for _ in range(repeats):
-        start = time.perf_counter()
+        start = time.process_time()
         fn()
-        best = min(best, time.perf_counter() - start)
+        best = min(best, time.process_time() - start)
     return best
 
 
