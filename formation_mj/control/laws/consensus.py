@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from formation_mj.control.base import Command, Controller, Observation, Obstacle
-from formation_mj.control.gains import choice, flag, free, non_negative, positive
+from formation_mj.control.gains import any_number, choice, flag, free, non_negative, positive
 from formation_mj.control.geometry import rot
 from formation_mj.control.laws.apf import heading_hold, point_velocity_command, slot_state
 from formation_mj.control.obstacles import avoidance_discs, check_radii, in_band, total_gradient
@@ -40,8 +40,9 @@ class Consensus(Controller):
         "v_max": positive("speed bound of the avoidance planner"),
         "avoid": flag("planner mode near obstacles on or off"),
         "radii": choice("margin", "absolute", why="how r_c and r_b are measured"),
-        "r_c": non_negative("collision radius margin (a distance)"),
-        "r_b": positive("band radius around an obstacle (a distance)"),
+        "r_c": any_number("collision radius (radii = absolute) or margin over the footprints (margin, may be "
+                           "negative); the law's check keeps r_b > r_c > 0 and r_c outside the footprints"),
+        "r_b": positive("detection radius (absolute) or its margin beyond r_c (margin): r_b > r_c in both"),
         "phi_x": positive("planner shaping gain of the avoidance direction"),
         "phi_y": positive("planner shaping gain of the avoidance direction"),
     }

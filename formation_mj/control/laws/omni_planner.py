@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from formation_mj.control.base import Command, Controller, Observation, Obstacle
-from formation_mj.control.gains import choice, flag, non_negative, positive
+from formation_mj.control.gains import any_number, choice, flag, non_negative, positive
 from formation_mj.control.geometry import rot, wrap
 from formation_mj.control.obstacles import (
     HeadingRateEstimator,
@@ -52,8 +52,9 @@ class OmniPlanner(Controller):
         "k_gamma": positive("heading of a differential-drive robot converges to the command's direction"),
         "k_t": non_negative("tangential gain around obstacles (0: none)"),
         "radii": choice("margin", "absolute", why="how r_c and r_b are measured"),
-        "r_c": non_negative("collision radius margin (a distance)"),
-        "r_b": positive("band radius around an obstacle (a distance)"),
+        "r_c": any_number("collision radius (radii = absolute) or margin over the footprints (margin, may be "
+                           "negative); the law's check keeps r_b > r_c > 0 and r_c outside the footprints"),
+        "r_b": positive("detection radius (absolute) or its margin beyond r_c (margin): r_b > r_c in both"),
         "phi_x": positive("shaping gain of the avoidance direction"),
         "phi_y": positive("shaping gain of the avoidance direction"),
         "skip_occluded": flag("ignore obstacles hidden behind nearer ones"),

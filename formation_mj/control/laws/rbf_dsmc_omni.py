@@ -125,8 +125,9 @@ class RBFDSMCOmni(Controller):
         "v_max": positive("speed bound"),
         "u_hold": positive("held forward speed (none: not held)"),
         "radii": choice("margin", "absolute", why="how r_c and r_b are measured"),
-        "r_c": non_negative("collision radius margin (a distance)"),
-        "r_b": positive("band radius around an obstacle (a distance)"),
+        "r_c": any_number("collision radius (radii = absolute) or margin over the footprints (margin, may be "
+                           "negative); the law's check keeps r_b > r_c > 0 and r_c outside the footprints"),
+        "r_b": positive("detection radius (absolute) or its margin beyond r_c (margin): r_b > r_c in both"),
         "phi_x": positive("shaping gain of the avoidance direction"),
         "phi_y": positive("shaping gain of the avoidance direction"),
     }
