@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import subprocess
 import time
 from collections.abc import Callable
@@ -13,6 +14,7 @@ import mujoco
 import numpy as np
 
 import formation_mj
+from formation_mj.budget import check_run
 from formation_mj.control.base import FormationSlot, Obstacle
 from formation_mj.control.registry import get_controller
 from formation_mj.metrics import compute_metrics, extra_metrics, formation_metrics
@@ -20,7 +22,7 @@ from formation_mj.params import RobotParams
 from formation_mj.record.files import atomic_write_text, write_json, write_npz
 from formation_mj.record.video import VideoSpec
 from formation_mj.robots.drive import DriveGains
-from formation_mj.robots.params import read_params
+from formation_mj.robots.params import read_all_params
 from formation_mj.robots.types import drive_class, get_robot_type
 from formation_mj.safety import annotate, bodies_of, contact_metrics
 from formation_mj.scenario.effective import FILE_NAME as EFFECTIVE_FILE
@@ -30,7 +32,7 @@ from formation_mj.scenario.profiles import build_reference
 from formation_mj.scenario.schema import Scenario, load_scenario
 from formation_mj.scene.builder import ArenaSpec, compile_scene, compose
 from formation_mj.sim.loop import Loop, Robot
-from formation_mj.sim.mujoco_plant import MujocoPlant
+from formation_mj.sim.mujoco_plant import MujocoPlant, quiet_warnings
 from formation_mj.sim.nominal import NominalPlant
 from formation_mj.sim.start import jittered_poses, start_problem
 
@@ -86,8 +88,9 @@ def prepare(scenario: Scenario) -> Prepared:
     With `[start_jitter]` the returned `Prepared.scenario` carries the jittered start poses (the
     scene is composed again at them); the leader's reference still starts at the printed pose."""
     root, model = _compile(scenario)
-    params = [read_params(model, f"{r.name}/", r.robot_type) for r in scenario.robots]
+    params = read_all_params(model, [(r.name, r.robot_type) for r in scenario.robots])
     _check_start(scenario, params)
+    _check_against_robots(scenario, params)
     leader = scenario.leader
     reference = None
     if scenario.reference is not None:
@@ -107,6 +110,28 @@ def _check_start(scenario: Scenario, params: list[RobotParams]) -> None:
     problem = start_problem(scenario, [r.pose for r in scenario.robots], [p.body_radius for p in params])
     if problem is not None:
         raise ScenarioError(problem[1], f"robots[{problem[0]}].pose", scenario.source)
+
+
+def _check_against_robots(scenario: Scenario, params: list[RobotParams]) -> None:
+    """Values bounded by each robot's own limits: a start speed the motors cannot reach (their
+    no-load speed at the wheel rim, and the yaw rate that speed gives at the nearest driven wheel),
+    and motor faults on wheels the robot does not have."""
+    for i, (r, p) in enumerate(zip(scenario.robots, params, strict=True)):
+        v_max = p.motor.no_load_speed * p.wheel_radius
+        u, w, omega = r.velocity
+        if math.hypot(u, w) > v_max:
+            raise ScenarioError(f"start speed {math.hypot(u, w):g} m/s is above the no-load speed of robot {r.name!r}: "
+                                f"expected at most {v_max:.3g} m/s", f"robots[{i}].velocity", scenario.source)
+        lever = float(np.min(np.hypot(p.wheel_positions[:, 0], p.wheel_positions[:, 1])))
+        if lever > 0 and abs(omega) > v_max / lever:
+            raise ScenarioError(f"start yaw rate {omega:g} rad/s is above the no-load limit of robot {r.name!r}: expected at "
+                                f"most {v_max / lever:.3g} rad/s", f"robots[{i}].velocity", scenario.source)
+    index = {r.name: i for i, r in enumerate(scenario.robots)}
+    for k, f in enumerate(scenario.options.faults):
+        n = params[index[f.robot]].n_wheels
+        if f.wheel >= n:
+            raise ScenarioError(f"robot {f.robot!r} has driven wheels 0..{n - 1}, not {f.wheel}",
+                                f"faults.motor[{k}].wheel", scenario.source)
 
 
 def build_robots(scenario: Scenario, params: list[RobotParams]) -> list[Robot]:
@@ -181,6 +206,11 @@ def run(
         changes["duration"] = float(duration)
         changes["metrics_from"] = min(sc.metrics_from, 0.5 * float(duration))
     sc = replace(sc, **changes)
+    try:
+        check_run(sc.duration, sc.timestep, sc.control_period, len(sc.robots), rerun=rerun is not None,
+                  diag_signals=sum(len(get_controller(r.controller).signals) for r in sc.robots))
+    except ScenarioError as exc:
+        raise exc.with_file(sc.source) from None
     prep = prepare(sc)
     robots = build_robots(sc, prep.params)
     bodies = bodies_of(prep.model, prep.params, [o.name for o in sc.obstacles])
@@ -195,7 +225,8 @@ def run(
     if on_start is not None:
         on_start(plant_obj)
     start = time.perf_counter()
-    result = loop.run()
+    with quiet_warnings():
+        result = loop.run()
     wall = time.perf_counter() - start
     traj = dict(result.arrays)
     traj.update(robot_columns(sc, robots))
@@ -221,6 +252,7 @@ def run(
         "formation": formation_metrics(traj, sc.obstacles),
         **safety,
         "provenance": provenance(sc),
+        "allow_unstable_gains": sc.allow_unstable_gains,  # the study's reason for gains outside their ranges
     }
     res = RunResult(sc, result.status, result.reason, traj, metrics, prep.model, prep.params,
                     effective=effective_toml(sc))

@@ -20,7 +20,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import tomllib
 
 from formation_mj.audit.claims import PLANTS, Claim, Source, load_claims, merge_tables
 from formation_mj.audit.measures import MEASURES, NotApplicable
@@ -54,11 +53,11 @@ class Run:
 
 def scenario_for(claim: Claim, laws: Mapping[str, str], seed_offset: int):
     """The claim's scenario with its variation tables merged in, the laws set and the seed moved on."""
-    from formation_mj.scenario.schema import parse_scenario, set_controllers
+    from formation_mj.scenario.schema import parse_scenario, parse_toml, set_controllers
 
     path = SCENARIO_DIR / claim.scenario
     text = path.read_text()
-    data = merge_tables(tomllib.loads(text), claim.vary)
+    data = merge_tables(parse_toml(text, str(path)), claim.vary)
     set_controllers(data, dict(laws))
     data["seed"] = int(data.get("seed", 0)) + seed_offset
     try:
@@ -373,6 +372,10 @@ def run_audit(args: Any) -> int:
         raise ScenarioError(f"expected at least 1 worker, got {args.jobs}", "--jobs")
     claims = load_claims(args.claims)
     if args.only:
+        unknown = sorted(set(args.only) - {c.id for c in claims})
+        if unknown:
+            raise ScenarioError(f"no claim {', '.join(unknown)} in {args.claims}: expected one of "
+                                f"{', '.join(c.id for c in claims)}", "--only")
         claims = [c for c in claims if c.id in args.only]
     out = Path(args.out)
 
@@ -385,7 +388,7 @@ def run_audit(args: Any) -> int:
     plants = tuple(args.plant or PLANTS)
     try:
         verdicts = evaluate(claims, quick=args.quick, plants=plants, jobs=args.jobs, decided=decided,
-                            progress=lambda s: print(f"  running {s}", file=sys.stderr))
+                            progress=None if args.quiet else lambda s: print(f"  running {s}", file=sys.stderr, flush=True))
     except ScenarioError as exc:
         raise (exc if exc.file else exc.with_file(str(args.claims))) from None
     atomic_write_text(out / "audit.md", report(verdicts, quick=args.quick))

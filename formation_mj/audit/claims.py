@@ -13,8 +13,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import tomllib
-
 from formation_mj.audit.measures import MEASURES
 from formation_mj.audit.verdicts import TESTS, VERDICTS
 from formation_mj.scenario.errors import ScenarioError
@@ -85,11 +83,14 @@ def load_claims(path: str | Path) -> list[Claim]:
     Raises:
         ScenarioError: the file or a claim is malformed (names the key).
     """
+    from formation_mj.scenario.schema import parse_toml
+
     p = Path(path)
     try:
-        data = tomllib.loads(p.read_text())
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        text = p.read_text()
+    except (OSError, UnicodeDecodeError) as exc:
         raise ScenarioError(f"cannot read the claims: {exc}", file=str(p)) from None
+    data = parse_toml(text, str(p))
     try:
         return _parse(data)
     except ScenarioError as exc:

@@ -26,6 +26,7 @@ from formation_mj.batch.worker import Outcome, execute, lost
 
 OnStart = Callable[[RunSpec, int | None], None]
 DASK_HINT = "the dask engine needs dask.distributed: pip install formation-mj[dask]"
+SCHEDULER_TIMEOUT_S = 3.0  # connecting to --scheduler; bad input is reported well within 10 s
 
 
 class EngineUnavailable(RuntimeError):
@@ -178,7 +179,12 @@ class DaskEngine(Engine):
             raise EngineUnavailable(DASK_HINT) from None
         self._cluster = None
         if address:
-            self._client = Client(address)
+            try:
+                self._client = Client(address, timeout=SCHEDULER_TIMEOUT_S)
+            except (OSError, TimeoutError, ValueError) as exc:  # refused, unresolvable, silent, malformed
+                raise EngineUnavailable(f"--scheduler: no Dask scheduler answered at {address} within "
+                                        f"{SCHEDULER_TIMEOUT_S:g} s ({type(exc).__name__}): expected a running "
+                                        f"scheduler's address, e.g. tcp://host:8786") from None
         else:
             self._cluster = LocalCluster(n_workers=max(1, int(jobs)), threads_per_worker=1, processes=True,
                                          dashboard_address=None)
@@ -212,6 +218,31 @@ class DaskEngine(Engine):
         if self._cluster is not None:
             self._cluster.close()
             self._cluster = None
+
+
+def check_scheduler(address: str) -> None:
+    """Refuse a `--scheduler` address where nothing accepts a connection, before any planning:
+    a plain TCP connect with a short timeout (Dask's own client waits 30 s, then raises OSError).
+
+    Raises:
+        EngineUnavailable: the address is malformed or nothing answers there.
+    """
+    import socket
+    from urllib.parse import urlsplit
+
+    parts = urlsplit(address if "://" in address else f"tcp://{address}")
+    try:
+        host, port = parts.hostname, parts.port
+    except ValueError:
+        host = port = None
+    if parts.scheme not in ("tcp", "tls") or not host or port is None:
+        raise EngineUnavailable(f"--scheduler: {address!r} is not a scheduler address: expected tcp://HOST:PORT")
+    try:
+        with socket.create_connection((host, port), timeout=SCHEDULER_TIMEOUT_S):
+            pass
+    except OSError as exc:
+        raise EngineUnavailable(f"--scheduler: no Dask scheduler answered at {address} within {SCHEDULER_TIMEOUT_S:g} s "
+                                f"({exc.strerror or type(exc).__name__}): expected a running scheduler's address") from None
 
 
 def make_engine(name: str, jobs: int, scheduler: str | None = None) -> Engine:

@@ -20,6 +20,7 @@ from formation_mj.batch.plan import Plan
 from formation_mj.batch.results import HEAD, PARAM_PREFIX, TAIL, ResultStore, cell
 from formation_mj.batch.specs import RunSpec
 from formation_mj.record.files import atomic_write_text, read_npz
+from formation_mj.record.paths import safe_join
 from formation_mj.stats import t_interval
 
 NOT_STATS = {"status", "reason", "collision", "expected_contact"}
@@ -225,7 +226,7 @@ def write_figures(plan: Plan, groups: Sequence[Group], out: Path,
         sc = plan.scenarios[gs[0].specs[0].index]
         figs = {**figures.scenario_figures(shown, name, sc.obstacles), **spread_figures(gs, name)}
         written[file] = [p for kind, fig in figs.items()
-                         for p in figures.save(fig, out / "figures" / f"{stem}_{kind}", formats)]
+                         for p in figures.save(fig, safe_join(out, "figures", f"{stem}_{kind}"), formats)]
     return written
 
 

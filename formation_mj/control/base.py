@@ -15,6 +15,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from formation_mj.control.channels import Channel, default_channels
+from formation_mj.control.gains import GainRange
 from formation_mj.params import RobotParams
 
 # kind -> meaning of `Command.values`
@@ -219,6 +220,8 @@ class Controller:
         description: one line for `formation-mj list`.
         robot_types: robot types the law can drive.
         defaults: default gains (the paper's where it prints them).
+        gain_ranges: gain -> `GainRange` (formation_mj/control/gains.py): the sign and range the
+            law's stability argument needs, enforced by `validate` (a law without one is unchecked).
         signals: names of the diagnostic signals `diagnostics()` returns (sliding surfaces,
             observer estimates), recorded each control step.
         signal_units: unit of each signal where it has one (figures label their axes with it).
@@ -233,6 +236,7 @@ class Controller:
     description: ClassVar[str] = ""
     robot_types: ClassVar[tuple[str, ...]] = ("diffdrive", "omni")
     defaults: ClassVar[dict[str, Any]] = {}
+    gain_ranges: ClassVar[dict[str, GainRange]] = {}
     signals: ClassVar[tuple[str, ...]] = ()
     signal_units: ClassVar[dict[str, str]] = {}
     channels: ClassVar[tuple[Channel, ...] | None] = None

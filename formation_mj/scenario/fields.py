@@ -13,12 +13,29 @@ from typing import Any
 from formation_mj.scenario.errors import ScenarioError
 
 _MISSING = object()
+MAX_DEPTH = 32  # arrays / tables nested deeper than this are refused (no scenario needs more than 4)
+DEG_TURNS = 4  # degree keys: at most this many turns (a larger value is a typo, not a heading)
+INT_MAX = 2**63 - 1  # integer keys (seeds, indices) beyond this are refused, not carried into numpy
 
 
 def join(path: str, key: str | int) -> str:
     if isinstance(key, int):
         return f"{path}[{key}]"
     return f"{path}.{key}" if path else key
+
+
+def check_depth(data: Any, path: str = "") -> None:
+    """Refuse structures nested deeper than MAX_DEPTH (walked without recursion)."""
+    stack = [(data, path, 0)]
+    while stack:
+        value, where, depth = stack.pop()
+        if depth > MAX_DEPTH:
+            raise ScenarioError(f"arrays or tables nested more than {MAX_DEPTH} levels deep: expected a flat "
+                                f"scenario", where or "")
+        if isinstance(value, Mapping):
+            stack.extend((v, join(where, str(k)), depth + 1) for k, v in value.items())
+        elif isinstance(value, list | tuple):
+            stack.extend((v, join(where, i), depth + 1) for i, v in enumerate(value))
 
 
 def check_keys(table: Mapping[str, Any], allowed: Sequence[str], path: str) -> None:
@@ -61,7 +78,10 @@ def get_float(
 def to_float(value: Any, path: str, *, positive: bool = False, non_negative: bool = False) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise ScenarioError(f"expected a number, got {_kind(value)}", path)
-    x = float(value)
+    try:
+        x = float(value)
+    except OverflowError:  # an integer of hundreds of digits
+        raise ScenarioError(f"expected a finite number, got an integer of {len(str(abs(value)))} digits", path) from None
     if not math.isfinite(x):
         raise ScenarioError("expected a finite number", path)
     if positive and x <= 0.0:
@@ -80,7 +100,9 @@ def get_int(table: Mapping[str, Any], key: str, path: str, default: Any = _MISSI
     if isinstance(value, bool) or not isinstance(value, int):
         raise ScenarioError(f"expected an integer, got {_kind(value)}", join(path, key))
     if minimum is not None and value < minimum:
-        raise ScenarioError(f"expected an integer >= {minimum}, got {value}", join(path, key))
+        raise ScenarioError(f"expected an integer >= {minimum}, got {_kind(value)}", join(path, key))
+    if abs(value) > INT_MAX:
+        raise ScenarioError(f"expected an integer of magnitude at most {INT_MAX}, got {_kind(value)}", join(path, key))
     return value
 
 
@@ -128,14 +150,35 @@ def to_vector(value: Any, path: str, length: int | None = None) -> tuple[float, 
     return tuple(to_float(v, join(path, i)) for i, v in enumerate(value))
 
 
-def get_angle(table: Mapping[str, Any], key: str, path: str, default: Any = _MISSING) -> float:
-    """Read `key` in radians or `key_deg` in degrees (not both)."""
+def check_angle(value: float, key: str, path: str, *, degrees: bool, turns: float | None = None) -> float:
+    """Refuse an angle that is surely a unit mistake: beyond +-2 pi in a radian key (a value in
+    degrees, most likely), or beyond +-`DEG_TURNS` turns in a degree key (x `turns` where given)."""
+    if degrees:
+        limit = 360.0 * (turns or DEG_TURNS)
+        if abs(value) > limit:
+            raise ScenarioError(f"{value:g} deg is more than {limit / 360:g} turns: expected an angle within "
+                                f"+-{limit:g} deg", join(path, key))
+    else:
+        limit = 2 * math.pi * (turns or 1.0)
+        if abs(value) > limit:
+            hint = f"; an angle in degrees goes in `{key}_deg`" if abs(value) <= 360.0 * (turns or DEG_TURNS) else ""
+            raise ScenarioError(f"{value:g} rad is beyond +-{limit:.4g} rad{hint}", join(path, key))
+    return value
+
+
+def get_angle(table: Mapping[str, Any], key: str, path: str, default: Any = _MISSING, *,
+              turns: float | None = None) -> float:
+    """Read `key` in radians or `key_deg` in degrees (not both), within +-2 pi rad / +-DEG_TURNS
+    turns (`turns` for keys that may wind several times, such as an arc's sweep)."""
     deg = f"{key}_deg"
     if key in table and deg in table:
         raise ScenarioError(f"give either {key} or {deg}, not both", join(path, deg))
     if deg in table:
-        return math.radians(get_float(table, deg, path))
-    return get_float(table, key, path, default)
+        return math.radians(check_angle(get_float(table, deg, path), deg, path, degrees=True, turns=turns))
+    value = get_float(table, key, path, default)
+    if value is default:
+        return value
+    return check_angle(value, key, path, degrees=False, turns=turns)
 
 
 def get_pose(table: Mapping[str, Any], key: str, path: str, default: Any = _MISSING) -> tuple[float, float, float]:
@@ -145,9 +188,12 @@ def get_pose(table: Mapping[str, Any], key: str, path: str, default: Any = _MISS
         raise ScenarioError(f"give either {key} or {deg}, not both", join(path, deg))
     if deg in table:
         x, y, th = get_vector(table, deg, path, 3)
-        return x, y, math.radians(th)
+        return x, y, math.radians(check_angle(th, f"{deg}[2]", path, degrees=True))
     value = get_vector(table, key, path, 3, default)
-    return value if value is default else (value[0], value[1], value[2])
+    if value is default:
+        return value
+    check_angle(value[2], f"{key}[2]", path, degrees=False)
+    return value[0], value[1], value[2]
 
 
 def angle_keys(*names: str) -> list[str]:
@@ -158,6 +204,8 @@ def angle_keys(*names: str) -> list[str]:
 def _kind(value: Any) -> str:
     if isinstance(value, bool):
         return "a boolean"
+    if isinstance(value, int) and abs(value) > INT_MAX:
+        return f"an integer of {len(str(abs(value)))} digits"
     if isinstance(value, int | float):
         return f"the number {value}"
     if isinstance(value, str):

@@ -9,7 +9,6 @@ from __future__ import annotations
 import copy
 import hashlib
 import math
-import re
 import sys
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
@@ -21,10 +20,13 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
+from formation_mj.budget import check_robot_count, check_run
+from formation_mj.record.paths import check_name, sanitise_name
 from formation_mj.resources import scenario_path
 from formation_mj.scenario.errors import ScenarioError
 from formation_mj.scenario.fields import (
     angle_keys,
+    check_depth,
     check_keys,
     get_angle,
     get_bool,
@@ -41,7 +43,6 @@ from formation_mj.scenario.options import Options, parse_options
 
 PLANTS = ("mujoco", "nominal")
 VIRTUAL_LEADER = "virtual"
-_NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_-]{0,31}$")
 
 
 @dataclass(frozen=True)
@@ -120,6 +121,7 @@ class Scenario:
     options: Options = field(default_factory=Options)  # uncertainty, disturbances, sensors, communication, faults
     fail_on_collision: bool = False  # [safety]: a run whose robots touch exits 4 (unless expected)
     expected_contact: str | None = None  # [safety]: why contact is the point of this scenario
+    allow_unstable_gains: str | None = None  # why this study runs gains outside the ranges their laws' proofs need
     source: str = "<scenario>"
     text: str = ""
     # the validated TOML data (after `--controller` and sweep overrides): what `effective_data`
@@ -149,7 +151,8 @@ class Scenario:
 OPTION_KEYS = ["uncertainty", "disturbances", "sensors", "communication", "faults", "leader_failure", "start_jitter"]
 TOP_KEYS = [
     "name", "description", "seed", "duration_s", "timestep_s", "control_period_s", "metrics_from_s", "plant",
-    "arena", "reference", "robots", "controllers", "formation_changes", "obstacles", "safety", *OPTION_KEYS,
+    "arena", "reference", "robots", "controllers", "formation_changes", "obstacles", "safety", "allow_unstable_gains",
+    *OPTION_KEYS,
 ]
 ROBOT_KEYS = [
     "name", "type", "preset", "fidelity", "pose", "pose_deg", "controller", "follows", "l_d", *angle_keys("psi_d"),
@@ -181,16 +184,31 @@ def load_scenario(path: str | Path, *, controllers: Mapping[str, str] | None = N
         raise ScenarioError("not a text file (contains NUL bytes)", file=str(p))
     if not text.strip():
         raise ScenarioError("file is empty", file=str(p))
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"TOML syntax error: {exc}", file=str(p)) from None
+    data = parse_toml(text, str(p))
     if controllers:
         set_controllers(data, controllers)
     try:
         return parse_scenario(data, name=p.stem, source=str(p), text=text)
     except ScenarioError as exc:
         raise exc.with_file(str(p)) from None
+
+
+def parse_toml(text: str, file: str) -> dict[str, Any]:
+    """TOML text -> data, every parser failure a ScenarioError (syntax, nesting, huge integers)."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"TOML syntax error: {exc}", file=file) from None
+    except RecursionError:
+        raise ScenarioError("arrays or tables nested too deeply for the TOML parser: expected a flat scenario",
+                            file=file) from None
+    except ValueError:  # Python's limit on the digits of an integer (4300)
+        raise ScenarioError("an integer of thousands of digits: expected an ordinary number", file=file) from None
+    try:
+        check_depth(data)
+    except ScenarioError as exc:
+        raise exc.with_file(file) from None
+    return data
 
 
 def set_controllers(data: dict[str, Any], controllers: Mapping[str, str]) -> None:
@@ -211,11 +229,12 @@ def parse_scenario(data: Mapping[str, Any], *, name: str = "scenario", source: s
     from formation_mj.robots.types import ROBOT_TYPES
 
     data = require_table(data, "")
+    check_depth(data)
     check_keys(data, TOP_KEYS, "")
     timestep = get_float(data, "timestep_s", "", 1e-3, positive=True)
     period = get_float(data, "control_period_s", "", 1e-2, positive=True)
     ratio = period / timestep
-    if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
+    if not math.isfinite(ratio) or abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
         raise ScenarioError(f"must be a whole multiple of timestep_s = {timestep}, got {period}", "control_period_s")
     duration = get_float(data, "duration_s", "", 20.0, positive=True)
     metrics_from = get_float(data, "metrics_from_s", "", 0.0, non_negative=True)
@@ -232,14 +251,18 @@ def parse_scenario(data: Mapping[str, Any], *, name: str = "scenario", source: s
     for law, table in controllers.items():
         require_table(table, join("controllers", law))
 
+    allow_unstable = get_str(data, "allow_unstable_gains", "", None)
+    if allow_unstable is not None and not allow_unstable.strip():
+        raise ScenarioError("expected the reason this study runs gains outside their stable range", "allow_unstable_gains")
+
     robots_raw = data.get("robots")
     if not isinstance(robots_raw, list) or not robots_raw:
         raise ScenarioError("expected an array of robot tables ([[robots]]) with at least one robot", "robots")
+    check_robot_count(len(robots_raw))
+    check_run(duration, timestep, period, len(robots_raw))
     robots = [_parse_robot(r, f"robots[{i}]", ROBOT_TYPES) for i, r in enumerate(robots_raw)]
     names = [r.name for r in robots]
-    for i, r in enumerate(robots):
-        if names.index(r.name) != i:
-            raise ScenarioError(f"duplicate robot name {r.name!r}", f"robots[{i}].name")
+    index = _unique(names, "duplicate robot name", "robots[{}].name")
     leaders = [i for i, r in enumerate(robots) if r.follows is None]
     if len(leaders) > 1:
         raise ScenarioError("only one robot may lead (have no `follows`)", f"robots[{leaders[1]}].follows")
@@ -250,7 +273,7 @@ def parse_scenario(data: Mapping[str, Any], *, name: str = "scenario", source: s
     if needs_reference and reference is None:
         raise ScenarioError("missing required table: the leader needs a reference", "reference")
     for i, r in enumerate(robots):
-        if r.follows is not None and r.follows != VIRTUAL_LEADER and r.follows not in names:
+        if r.follows is not None and r.follows != VIRTUAL_LEADER and r.follows not in index:
             raise ScenarioError(f"no robot named {r.follows!r}", f"robots[{i}].follows")
         if r.follows == r.name:
             raise ScenarioError("a robot cannot follow itself", f"robots[{i}].follows")
@@ -273,10 +296,12 @@ def parse_scenario(data: Mapping[str, Any], *, name: str = "scenario", source: s
             raise ScenarioError(
                 f"{r.controller!r} drives {', '.join(law.robot_types)} robots, not {r.robot_type}", f"robots[{i}].controller"
             )
-        for key in {**controllers.get(r.controller, {}), **r.gains}:
+        merged = {**controllers.get(r.controller, {}), **r.gains}
+        for key in merged:
             if key not in law.defaults:
-                where = f"robots[{i}].gains.{key}" if key in r.gains else f"controllers.{r.controller}.{key}"
-                raise ScenarioError(f"unknown gain for {r.controller}; expected one of {', '.join(sorted(law.defaults))}", where)
+                raise ScenarioError(f"unknown gain for {r.controller}; expected one of {', '.join(sorted(law.defaults))}",
+                                    _gain_key(i, r, key))
+        _check_gains(law, merged, i, r, allow_unstable)
     for law in controllers:
         try:
             get_controller(law)
@@ -285,6 +310,7 @@ def parse_scenario(data: Mapping[str, Any], *, name: str = "scenario", source: s
 
     changes = _parse_changes(data.get("formation_changes", []), names, robots)
     obstacles = _parse_obstacles(data.get("obstacles", []))
+    _check_distances(robots, changes, obstacles, (half[0], half[1]))
     options = parse_options({k: data[k] for k in OPTION_KEYS if k in data}, names)
     safety = get_table(data, "safety", "", {})
     check_keys(safety, ["fail_on_collision", "expected_contact"], "safety")
@@ -293,7 +319,7 @@ def parse_scenario(data: Mapping[str, Any], *, name: str = "scenario", source: s
         raise ScenarioError("expected a non-empty reason (why contact is the point of this scenario)",
                             "safety.expected_contact")
     return Scenario(
-        name=get_str(data, "name", "", name),
+        name=check_name(get_str(data, "name", ""), "name") if "name" in data else sanitise_name(name),
         description=get_str(data, "description", "", ""),
         robots=tuple(robots),
         reference=reference,
@@ -311,6 +337,7 @@ def parse_scenario(data: Mapping[str, Any], *, name: str = "scenario", source: s
         options=options,
         fail_on_collision=get_bool(safety, "fail_on_collision", "safety", False),
         expected_contact=expected,
+        allow_unstable_gains=allow_unstable,
         source=source,
         text=text,
         data=copy.deepcopy(dict(data)),
@@ -320,9 +347,9 @@ def parse_scenario(data: Mapping[str, Any], *, name: str = "scenario", source: s
 def _parse_robot(raw: Any, path: str, robot_types: Mapping[str, Any]) -> RobotSpec:
     r = require_table(raw, path)
     check_keys(r, ROBOT_KEYS, path)
-    name = get_str(r, "name", path)
-    if not _NAME.match(name) or name == VIRTUAL_LEADER:
-        raise ScenarioError("expected a name of letters, digits, '_' or '-' starting with a letter (not 'virtual')",
+    name = check_name(get_str(r, "name", path), join(path, "name"))
+    if name == VIRTUAL_LEADER:
+        raise ScenarioError(f"{VIRTUAL_LEADER!r} is reserved for the virtual leader; expected another name",
                             join(path, "name"))
     rtype = get_str(r, "type", path, choices=tuple(robot_types))
     preset = get_str(r, "preset", path, "default", choices=tuple(robot_types[rtype].presets))
@@ -368,15 +395,73 @@ def _parse_robot(raw: Any, path: str, robot_types: Mapping[str, Any]) -> RobotSp
     )
 
 
-def _check_acyclic(robots: list[RobotSpec]) -> None:
-    by_name = {r.name: r for r in robots}
+def _check_distances(robots: list[RobotSpec], changes: tuple[FormationChange, ...], obstacles: tuple[ObstacleSpec, ...],
+                     half: tuple[float, float]) -> None:
+    """Distances larger than the arena are unit mistakes: a formation slot farther than the arena's
+    diagonal, a robot or obstacle centred outside it (checked before anything is composed)."""
+    hx, hy = half
+    diagonal = 2.0 * math.hypot(hx, hy)
     for i, r in enumerate(robots):
-        seen, cur = {r.name}, r
-        while cur.follows is not None and cur.follows in by_name:
-            cur = by_name[cur.follows]
-            if cur.name in seen:
+        if abs(r.pose[0]) > hx or abs(r.pose[1]) > hy:
+            raise ScenarioError(f"({r.pose[0]:g}, {r.pose[1]:g}) m is outside the arena: expected |x| <= {hx:g} and "
+                                f"|y| <= {hy:g} (arena.half_size_m)", f"robots[{i}].pose")
+        if r.l_d > diagonal:
+            raise ScenarioError(f"{r.l_d:g} m is longer than the arena's diagonal: expected at most {diagonal:g} m",
+                                f"robots[{i}].l_d")
+    for i, c in enumerate(changes):
+        if c.l_d > diagonal:
+            raise ScenarioError(f"{c.l_d:g} m is longer than the arena's diagonal: expected at most {diagonal:g} m",
+                                f"formation_changes[{i}].l_d")
+    for i, o in enumerate(obstacles):
+        if abs(o.pos[0]) > hx or abs(o.pos[1]) > hy or o.footprint_radius > diagonal:
+            raise ScenarioError(f"an obstacle at ({o.pos[0]:g}, {o.pos[1]:g}) m of size {o.footprint_radius:g} m does "
+                                f"not fit the arena: expected its centre within +-{hx:g} x +-{hy:g} m", f"obstacles[{i}]")
+
+
+def _gain_key(i: int, r: RobotSpec, key: str) -> str:
+    return f"robots[{i}].gains.{key}" if key in r.gains else f"controllers.{r.controller}.{key}"
+
+
+def _check_gains(law: Any, gains: Mapping[str, Any], i: int, r: RobotSpec, allow_unstable: str | None) -> None:
+    """The law's declared gain ranges (control/gains.py); out of range passes only with the opt-out."""
+    from formation_mj.control.gains import GainError, check_gains
+
+    def fail(err: GainError) -> None:
+        if err.unstable and allow_unstable is not None:
+            return
+        hint = '; a study of instability sets allow_unstable_gains = "why"' if err.unstable else ""
+        raise ScenarioError(err.message + hint, _gain_key(i, r, err.key))
+
+    check_gains(law.name, law.gain_ranges, gains, law.defaults, fail)
+
+
+def _unique(names: list[str], what: str, key: str) -> dict[str, int]:
+    """name -> index; the first repeat is an error at `key` (formatted with its index)."""
+    index: dict[str, int] = {}
+    for i, n in enumerate(names):
+        if n in index:
+            raise ScenarioError(f"{what} {n!r}", key.format(i))
+        index[n] = i
+    return index
+
+
+def _check_acyclic(robots: list[RobotSpec]) -> None:
+    """No follower chain closes on itself; each robot is walked once (linear in the robot count)."""
+    by_name = {r.name: i for i, r in enumerate(robots)}
+    done: set[int] = set()  # robots whose chain is known to end at a leader
+    for i in range(len(robots)):
+        chain, cur = [], i
+        on_chain: set[int] = set()
+        while cur not in done:
+            if cur in on_chain:
                 raise ScenarioError("robots follow each other in a cycle", f"robots[{i}].follows")
-            seen.add(cur.name)
+            on_chain.add(cur)
+            chain.append(cur)
+            follows = robots[cur].follows
+            if follows is None or follows not in by_name:
+                break
+            cur = by_name[follows]
+        done.update(chain)
 
 
 def _parse_changes(raw: Any, names: list[str], robots: list[RobotSpec]) -> tuple[FormationChange, ...]:
@@ -404,9 +489,7 @@ def _parse_obstacles(raw: Any) -> tuple[ObstacleSpec, ...]:
         o = require_table(o, path)
         check_keys(o, ["name", "shape", "pos", "radius", "half_size", *angle_keys("yaw"), "height"], path)
         shape = get_str(o, "shape", path, "cylinder", choices=("cylinder", "box"))
-        name = get_str(o, "name", path, f"obstacle_{i}")
-        if not _NAME.match(name):
-            raise ScenarioError("expected a name of letters, digits, '_' or '-'", join(path, "name"))
+        name = check_name(get_str(o, "name", path, f"obstacle_{i}"), join(path, "name"))
         pos = get_vector(o, "pos", path, 2)
         height = get_float(o, "height", path, 0.3, positive=True)
         if shape == "cylinder":
@@ -418,8 +501,5 @@ def _parse_obstacles(raw: Any) -> tuple[ObstacleSpec, ...]:
                 raise ScenarioError("expected two positive numbers", join(path, "half_size"))
             out.append(ObstacleSpec(name, shape, (pos[0], pos[1]), half_size=(hs[0], hs[1], height / 2),
                                     yaw=get_angle(o, "yaw", path, 0.0), height=height))
-    names = [o.name for o in out]
-    for i, n in enumerate(names):
-        if names.index(n) != i:
-            raise ScenarioError(f"duplicate obstacle name {n!r}", f"obstacles[{i}].name")
+    _unique([o.name for o in out], "duplicate obstacle name", "obstacles[{}].name")
     return tuple(out)

@@ -23,17 +23,25 @@ Pose = tuple[float, float, float]
 
 def start_problem(scenario: Scenario, poses: Sequence[Pose], radii: Sequence[float]) -> tuple[int, str] | None:
     """(robot index, what is wrong) for the first robot that starts outside the arena, inside
-    another robot or inside an obstacle (footprints as discs of `radii`); None when all is clear."""
+    another robot or inside an obstacle (footprints as discs of `radii`); None when all is clear.
+
+    Robot pairs are looked up in a grid of cells as wide as the largest robot's diameter, so only
+    neighbouring cells are compared: linear in the robot count, not quadratic."""
     hx, hy = scenario.arena_half_size
+    cell = 2.0 * max(radii, default=1.0)
+    grid: dict[tuple[int, int], list[int]] = {}
     for i, ((x, y, _), ri) in enumerate(zip(poses, radii, strict=True)):
         name = scenario.robots[i].name
         if abs(x) + ri > hx or abs(y) + ri > hy:
             return i, f"robot {name!r} starts outside the arena (half size {hx} x {hy} m)"
-        for j in range(i):
+        cx, cy = math.floor(x / cell), math.floor(y / cell)
+        near = [j for dx in (-1, 0, 1) for dy in (-1, 0, 1) for j in grid.get((cx + dx, cy + dy), ())]
+        for j in sorted(near):  # the first robot in file order
             gap = math.hypot(x - poses[j][0], y - poses[j][1]) - ri - radii[j]
             if gap < 0:
                 return i, (f"robot {name!r} starts inside robot {scenario.robots[j].name!r} "
                            f"(overlap {-gap * 1000:.1f} mm)")
+        grid.setdefault((cx, cy), []).append(i)
         for o in scenario.obstacles:
             if math.hypot(x - o.pos[0], y - o.pos[1]) - ri - o.footprint_radius < 0:
                 return i, f"robot {name!r} starts inside obstacle {o.name!r}"
