@@ -232,7 +232,8 @@ def build_parser() -> argparse.ArgumentParser:
     au.add_argument("--plant", choices=("nominal", "mujoco"), action="append", help="only this plant (repeatable)")
     au.add_argument("--only", action="append", metavar="ID", help="only these claim ids (repeatable)")
     cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1
-    au.add_argument("--jobs", type=cli_args.positive_int, default=min(4, cpus), metavar="N", help="worker processes for the runs (default: the usable CPUs, at most 4)")
+    au.add_argument("--jobs", type=cli_args.positive_int, default=min(4, cpus), metavar="N",
+                    help="worker processes for the runs (default: the usable CPUs, at most 4)")
     au.add_argument("--quiet", action="store_true", help="no progress lines")
     au.set_defaults(func=cmd_audit)
 
