@@ -105,7 +105,5 @@ def test_audit_reads_the_shipped_claims_by_default():
 
 
 def test_version(capsys):
-    with pytest.raises(SystemExit) as exc:
-        main(["--version"])
-    assert exc.value.code == 0
+    assert main(["--version"]) == 0
     assert capsys.readouterr().out.strip() == f"formation-mj {formation_mj.__version__}"
