@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from formation_mj.control.base import Obstacle, ReferenceSample
+from formation_mj.control.gains import any_number, choice, positive
 from formation_mj.params import RobotParams
 
 # D is clamped here (in units of r_c) so the gradient stays finite inside a collision.
@@ -77,6 +78,17 @@ def detection_radius(obstacle: Obstacle, params: RobotParams, gains: Mapping[str
     if _radii_mode(gains) == "absolute":
         return float(gains["r_b"])
     return collision_radius(obstacle, params, gains) + float(gains["r_b"])
+
+
+# Gain ranges of the obstacle function (shared by every law that uses it).
+OBSTACLE_GAIN_RANGES = {
+    "radii": choice("margin", "absolute", why="how r_c and r_b are measured"),
+    "r_c": any_number("collision radius (radii = absolute) or margin over the footprints (margin, may be "
+                      "negative); the law's check keeps r_b > r_c > 0 and r_c outside the footprints"),
+    "r_b": positive("detection radius (absolute) or its margin beyond r_c (margin): r_b > r_c in both"),
+    "phi_x": positive("shaping gain of the avoidance direction"),
+    "phi_y": positive("shaping gain of the avoidance direction"),
+}
 
 
 def check_radii(obstacles: Sequence[Obstacle], params: RobotParams, gains: Mapping[str, Any]) -> None:

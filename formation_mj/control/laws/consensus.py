@@ -14,10 +14,10 @@ from __future__ import annotations
 import numpy as np
 
 from formation_mj.control.base import Command, Controller, Observation, Obstacle
-from formation_mj.control.gains import any_number, choice, flag, free, non_negative, positive
+from formation_mj.control.gains import flag, free, non_negative, positive
 from formation_mj.control.geometry import rot
 from formation_mj.control.laws.apf import heading_hold, point_velocity_command, slot_state
-from formation_mj.control.obstacles import avoidance_discs, check_radii, in_band, total_gradient
+from formation_mj.control.obstacles import OBSTACLE_GAIN_RANGES, avoidance_discs, check_radii, in_band, total_gradient
 from formation_mj.control.registry import register_controller
 
 
@@ -39,12 +39,7 @@ class Consensus(Controller):
         "k_gamma": positive("heading of a differential-drive robot converges to the command's direction"),
         "v_max": positive("speed bound of the avoidance planner"),
         "avoid": flag("planner mode near obstacles on or off"),
-        "radii": choice("margin", "absolute", why="how r_c and r_b are measured"),
-        "r_c": any_number("collision radius (radii = absolute) or margin over the footprints (margin, may be "
-                           "negative); the law's check keeps r_b > r_c > 0 and r_c outside the footprints"),
-        "r_b": positive("detection radius (absolute) or its margin beyond r_c (margin): r_b > r_c in both"),
-        "phi_x": positive("planner shaping gain of the avoidance direction"),
-        "phi_y": positive("planner shaping gain of the avoidance direction"),
+        **OBSTACLE_GAIN_RANGES,
     }
     signals = ("error", "disagreement", "in_band")
 

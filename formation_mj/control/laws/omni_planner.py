@@ -10,9 +10,10 @@ from __future__ import annotations
 import numpy as np
 
 from formation_mj.control.base import Command, Controller, Observation, Obstacle
-from formation_mj.control.gains import any_number, choice, flag, non_negative, positive
+from formation_mj.control.gains import flag, non_negative, positive
 from formation_mj.control.geometry import rot, wrap
 from formation_mj.control.obstacles import (
+    OBSTACLE_GAIN_RANGES,
     HeadingRateEstimator,
     ReferenceFreeze,
     avoidance_discs,
@@ -51,12 +52,7 @@ class OmniPlanner(Controller):
         "v_max": positive("speed bound"),
         "k_gamma": positive("heading of a differential-drive robot converges to the command's direction"),
         "k_t": non_negative("tangential gain around obstacles (0: none)"),
-        "radii": choice("margin", "absolute", why="how r_c and r_b are measured"),
-        "r_c": any_number("collision radius (radii = absolute) or margin over the footprints (margin, may be "
-                           "negative); the law's check keeps r_b > r_c > 0 and r_c outside the footprints"),
-        "r_b": positive("detection radius (absolute) or its margin beyond r_c (margin): r_b > r_c in both"),
-        "phi_x": positive("shaping gain of the avoidance direction"),
-        "phi_y": positive("shaping gain of the avoidance direction"),
+        **OBSTACLE_GAIN_RANGES,
         "skip_occluded": flag("ignore obstacles hidden behind nearer ones"),
         "exit_margin": non_negative("distance beyond the band before leaving avoidance"),
         "horizon": positive("planning horizon [s]"),

@@ -17,7 +17,14 @@ import numpy as np
 from formation_mj.control.base import Command, Controller, FormationSlot, Observation, Obstacle, RobotState
 from formation_mj.control.gains import any_number, choice, non_negative, positive
 from formation_mj.control.geometry import leader_frame_offset, rot, wrap
-from formation_mj.control.obstacles import avoidance_discs, check_radii, in_band, total_gradient, total_hessian
+from formation_mj.control.obstacles import (
+    OBSTACLE_GAIN_RANGES,
+    avoidance_discs,
+    check_radii,
+    in_band,
+    total_gradient,
+    total_hessian,
+)
 from formation_mj.control.rbf import RBFSwitchingGain
 from formation_mj.control.registry import register_controller
 from formation_mj.control.switching import switch
@@ -124,12 +131,7 @@ class RBFDSMCOmni(Controller):
         "tau_f": positive("filter time constant [s]"),
         "v_max": positive("speed bound"),
         "u_hold": positive("held forward speed (none: not held)"),
-        "radii": choice("margin", "absolute", why="how r_c and r_b are measured"),
-        "r_c": any_number("collision radius (radii = absolute) or margin over the footprints (margin, may be "
-                           "negative); the law's check keeps r_b > r_c > 0 and r_c outside the footprints"),
-        "r_b": positive("detection radius (absolute) or its margin beyond r_c (margin): r_b > r_c in both"),
-        "phi_x": positive("shaping gain of the avoidance direction"),
-        "phi_y": positive("shaping gain of the avoidance direction"),
+        **OBSTACLE_GAIN_RANGES,
     }
     signals = ("U1", "U2", "sigma1", "sigma2", "weight_norm", "e1", "e2", "in_band")
 
