@@ -17,7 +17,7 @@ from formation_mj.stats import t_interval
 
 # Metrics shown per robot (the results.csv column is `<robot>.<metric>`), then scene-wide ones.
 HEADLINE_METRICS = ("position_error_rms_m", "settling_time_s", "tracking_error_rms_m", "control_effort_n2m2s")
-HEADLINE_SCENE = ("formation.min_interrobot_distance_m",)
+HEADLINE_SCENE = ("min_clearance_m",)  # the footprint clearance (docs/safety.md)
 LEVEL = 0.95
 
 
