@@ -18,10 +18,8 @@ from formation_mj import cli_args
 from formation_mj.exit_codes import EPILOG, EXIT_BAD_INPUT, EXIT_COLLISION, EXIT_INTERRUPTED, EXIT_RUN_FAILED, PLUGIN_HELP
 from formation_mj.progress import progress
 from formation_mj.record.paths import DEFAULT_ROOT, check_output_dir, check_output_file, safe_join
-from formation_mj.resources import claims_file, scenario_dir, shipped_scenarios
+from formation_mj.resources import claims_file, shipped_scenarios
 from formation_mj.scenario.errors import ScenarioError
-
-SCENARIO_DIR = scenario_dir()  # kept for code that imports it; formation_mj.resources is the source
 
 
 class _Parser(argparse.ArgumentParser):

@@ -38,7 +38,6 @@ from formation_mj.scenario.options import select
 
 __all__ = ["MEASURES", "PLANTS", "Claim", "Source", "Verdict", "evaluate", "load_claims", "report", "run_audit"]
 
-SCENARIO_DIR = scenario_dir()
 
 
 @dataclass
@@ -55,7 +54,7 @@ def scenario_for(claim: Claim, laws: Mapping[str, str], seed_offset: int):
     """The claim's scenario with its variation tables merged in, the laws set and the seed moved on."""
     from formation_mj.scenario.schema import parse_scenario, parse_toml, set_controllers
 
-    path = SCENARIO_DIR / claim.scenario
+    path = scenario_dir() / claim.scenario
     text = path.read_text()
     data = merge_tables(parse_toml(text, str(path)), claim.vary)
     set_controllers(data, dict(laws))
