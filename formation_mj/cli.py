@@ -105,7 +105,7 @@ def cmd_export(args: argparse.Namespace) -> int:
     target = check_output_file(args.file, "FILE")
     prep = prepare(load_scenario(args.scenario))
     try:
-        atomic_write_text(target, prep.mjcf_root.to_xml_string())
+        atomic_write_text(target, prep.spec.to_xml())
     except OSError as exc:
         raise ScenarioError(f"cannot write {target}: {exc.strerror or exc}", "FILE") from None
     print(f"wrote {target}: {prep.model.nbody} bodies, {prep.model.nu} actuators; "
@@ -204,7 +204,9 @@ def build_parser() -> argparse.ArgumentParser:
     v.set_defaults(func=cmd_validate)
 
     e = sub.add_parser("export", help="write the composed scene as one MJCF file",
-                       description="Write the composed scene of a scenario as one MJCF file.")
+                       description="Write the composed scene of a scenario as one MJCF file (MuJoCo's own "
+                                   "writer: numbers with 6 significant digits, so stepping the file reproduces a "
+                                   "run to about 1e-6, not bit for bit; runs never go through the file).")
     e.add_argument("scenario", metavar="SCENARIO", help="scenario file (TOML)")
     e.add_argument("file", metavar="FILE", help="the MJCF (.xml) file to write")
     e.set_defaults(func=cmd_export)

@@ -182,8 +182,9 @@ def chassis_geoms(model: mujoco.MjModel, chassis_body: int) -> list[int]:
     """The chassis's collision geoms: those fixed to the chassis body that can touch one another
     (contype & conaffinity != 0), as two robots' shells do. Wheels sit on bodies of their own, and
     a caster touches only the floor and obstacles: neither is part of the footprint."""
-    return [g for g in range(model.ngeom) if model.geom_bodyid[g] == chassis_body
-            and model.geom_contype[g] & model.geom_conaffinity[g]]
+    start = int(model.body_geomadr[chassis_body])  # a body's geoms are contiguous (-1: none)
+    return [g for g in range(start, start + int(model.body_geomnum[chassis_body]))
+            if model.geom_contype[g] & model.geom_conaffinity[g]] if start >= 0 else []
 
 
 def static_geoms(model: mujoco.MjModel, chassis: Sequence[int]) -> list[int]:

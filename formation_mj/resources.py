@@ -20,7 +20,7 @@ CLAIMS_NAME = "claims.toml"
 def _shipped(kind: str) -> Path:
     """The real folder of one kind of shipped file.
 
-    dm_control.mjcf compiles robot files that include other files by relative path, so this must be a
+    MuJoCo parses robot files from paths (and a file may include others by relative path), so this must be a
     folder on disk: a package installed from a wheel is one (`files()` returns a `pathlib.Path`).
     """
     installed = files("formation_mj") / "_data" / kind

@@ -42,7 +42,7 @@ class Prepared:
     """A scenario turned into a compiled scene, nominal parameters and a reference."""
 
     scenario: Scenario
-    mjcf_root: Any
+    spec: mujoco.MjSpec  # the composed scene (formation-mj export writes it)
     model: mujoco.MjModel
     params: list[RobotParams]
     reference: Any
@@ -69,7 +69,7 @@ def as_scenario(scenario: Scenario | str | Path) -> Scenario:
     return scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
 
 
-def _compile(scenario: Scenario) -> tuple[Any, mujoco.MjModel]:
+def _compile(scenario: Scenario) -> tuple[mujoco.MjSpec, mujoco.MjModel]:
     try:
         root = compose(
             scenario.robots,

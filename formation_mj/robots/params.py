@@ -31,15 +31,20 @@ def subtree_bodies(model: mujoco.MjModel, root: int) -> list[int]:
     return out
 
 
-def actuator_names(model: mujoco.MjModel) -> list[str]:
-    """Every actuator's name, by id (computed once per scene, not once per robot)."""
-    return [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, a) or "" for a in range(model.nu)]
+def motor_actuators(model: mujoco.MjModel) -> dict[str, list[int]]:
+    """Ids of every robot's wheel-motor actuators (`<robot>/motor*`, in file order), keyed by the
+    prefix `<robot>/`: one pass over the actuators per scene, not one per robot."""
+    out: dict[str, list[int]] = {}
+    for a in range(model.nu):
+        robot, slash, local = (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, a) or "").rpartition("/")
+        if slash and local.startswith("motor"):
+            out.setdefault(f"{robot}/", []).append(a)
+    return out
 
 
-def wheel_actuators(model: mujoco.MjModel, prefix: str, names: list[str] | None = None) -> list[int]:
+def wheel_actuators(model: mujoco.MjModel, prefix: str, motors: dict[str, list[int]] | None = None) -> list[int]:
     """Ids of the robot's wheel-motor actuators (`<prefix>motor*`), in file order."""
-    names = actuator_names(model) if names is None else names
-    return [a for a, name in enumerate(names) if name.startswith(f"{prefix}motor")]
+    return list((motor_actuators(model) if motors is None else motors).get(prefix, []))
 
 
 def motor_params(model: mujoco.MjModel, actuator: int) -> MotorParams:
@@ -70,12 +75,12 @@ def scratch_data(model: mujoco.MjModel) -> mujoco.MjData:
 def read_all_params(model: mujoco.MjModel, robots: list[tuple[str, str]]) -> list[RobotParams]:
     """`read_params` of every (name, robot type), sharing one scratch `MjData` and the actuator
     names: linear in the robot count (one `MjData` per robot would make it quadratic)."""
-    data, names = scratch_data(model), actuator_names(model)
-    return [read_params(model, f"{name}/", rtype, data=data, names=names) for name, rtype in robots]
+    data, motors = scratch_data(model), motor_actuators(model)
+    return [read_params(model, f"{name}/", rtype, data=data, motors=motors) for name, rtype in robots]
 
 
 def read_params(model: mujoco.MjModel, prefix: str, robot_type: str, *, data: mujoco.MjData | None = None,
-                names: list[str] | None = None) -> RobotParams:
+                motors: dict[str, list[int]] | None = None) -> RobotParams:
     """Nominal parameters of the robot whose element names start with `prefix` (e.g. `f1/`).
 
     Evaluates the model at qpos0 on a scratch `MjData` (`data`, from `scratch_data`, or a new
@@ -100,7 +105,7 @@ def read_params(model: mujoco.MjModel, prefix: str, robot_type: str, *, data: mu
         inertia_z += inertia_world[2, 2] + model.body_mass[b] * float(r @ r)
     com_offset = float(local(data.subtree_com[root])[0])
 
-    actuators = wheel_actuators(model, prefix, names)
+    actuators = wheel_actuators(model, prefix, motors)
     if not actuators:
         raise ValueError(f"robot {name!r}: no actuators named '{prefix}motor*'")
     positions, axes, radii, spin = [], [], [], []

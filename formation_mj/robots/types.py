@@ -14,8 +14,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import mujoco
+
 from formation_mj.resources import mjcf_dir
-from formation_mj.scene.pymjcf import mjcf
 
 ASSETS = mjcf_dir()
 
@@ -33,8 +34,8 @@ class RobotType:
     description: str
     files: Mapping[str, Path]  # fidelity level -> robot file
     presets: Mapping[str, Preset]
-    apply: Callable[[mjcf.RootElement, Mapping[str, Any]], None]
-    floor_pairs: Callable[[mjcf.RootElement], list[mjcf.Element]] | None = None
+    apply: Callable[[mujoco.MjSpec, Mapping[str, Any]], None]  # a preset's overrides, on the parsed file
+    floor_pairs: Callable[[mujoco.MjSpec], list[mujoco.MjsGeom]] | None = None
     drive: str = "formation_mj.robots.drive:Drive"  # "module:Class" of its drive layer
 
     @property
@@ -42,60 +43,55 @@ class RobotType:
         return tuple(self.files)
 
 
-def attr(element: mjcf.Element, name: str) -> Any:
-    """An attribute as the compiler will see it: the element's own value, else its default class's."""
-    value = getattr(element, name)
-    cls = getattr(element, "dclass", None) if element.tag != "body" else None
-    while value is None and cls is not None:
-        value = getattr(getattr(cls, element.tag), name, None)
-        cls = cls.parent if isinstance(cls.parent, type(cls)) else None
-    return value
-
-
-def set_motor(model: mjcf.RootElement, motor: Mapping[str, float]) -> None:
+def set_motor(model: mujoco.MjSpec, motor: Mapping[str, float]) -> None:
     """Write DC-motor constants (motor side: k, resistance, gear, v_max, i_max, rotor_inertia)
     into every `motor*` actuator in the `<general>` voltage form; the reflected rotor inertia
     N^2 J_rotor goes on the driven joint as armature (as in the robot files)."""
     k, r, n = motor["k"], motor["resistance"], motor["gear"]
-    for act in model.find_all("actuator"):
-        if not (act.name or "").startswith("motor"):
+    for act in model.actuators:
+        if not act.name.startswith("motor"):
             continue
-        act.gear = [n]
-        act.gainprm = [k / r]
-        act.biasprm = [0.0, 0.0, -k * k / r]
+        act.gear = [n, 0.0, 0.0, 0.0, 0.0, 0.0]
+        act.gainprm = [k / r] + [0.0] * (len(act.gainprm) - 1)
+        act.biasprm = [0.0, 0.0, -k * k / r] + [0.0] * (len(act.biasprm) - 3)
         act.ctrlrange = [-motor["v_max"], motor["v_max"]]
         act.forcerange = [-k * motor["i_max"], k * motor["i_max"]]
-        act.joint.armature = n * n * motor["rotor_inertia"]
+        model.joint(act.target).armature = n * n * motor["rotor_inertia"]
 
 
-def set_mass(model: mjcf.RootElement, mass: float) -> None:
+def set_mass(model: mujoco.MjSpec, mass: float) -> None:
     """Scale the chassis inertial so the robot's total mass, wheels included, becomes `mass`."""
-    chassis = model.find("body", "chassis")
+    chassis = model.body("chassis")
     others = 0.0
-    for body in chassis.find_all("body"):  # wheels, rollers: an <inertial>, or mass on their geoms
-        if body.inertial is not None:
-            others += float(body.inertial.mass)
+    for body in chassis.find_all(mujoco.mjtObj.mjOBJ_BODY):  # wheels, rollers: an <inertial>, or mass on their geoms
+        if body.explicitinertial:
+            others += float(body.mass)
         else:
-            others += sum(float(attr(g, "mass") or 0.0) for g in body.geom)
+            others += sum(_geom_mass(g) for g in body.geoms)
     new = mass - others
     if new <= 0:
         raise ValueError(f"mass {mass} is less than the wheels' mass {others}")
-    ratio = new / float(chassis.inertial.mass)
-    chassis.inertial.mass = new
-    chassis.inertial.diaginertia = [x * ratio for x in chassis.inertial.diaginertia]
+    ratio = new / float(chassis.mass)
+    chassis.mass = new
+    chassis.inertia = [x * ratio for x in chassis.inertia]
 
 
-def set_inertia(model: mjcf.RootElement, diaginertia: Sequence[float]) -> None:
+def _geom_mass(geom: mujoco.MjsGeom) -> float:
+    """A geom's stated mass (NaN when the file states none and its density decides: counted as 0)."""
+    return float(geom.mass) if math.isfinite(geom.mass) else 0.0
+
+
+def set_inertia(model: mujoco.MjSpec, diaginertia: Sequence[float]) -> None:
     """The chassis body's principal inertia [kg m^2]."""
-    model.find("body", "chassis").inertial.diaginertia = list(diaginertia)
+    model.body("chassis").inertia = list(diaginertia)
 
 
-def _apply_common(model: mjcf.RootElement, o: Mapping[str, Any]) -> None:
+def _apply_common(model: mujoco.MjSpec, o: Mapping[str, Any]) -> None:
     if "lookahead" in o:
-        model.find("site", "lookahead").pos = [o["lookahead"], 0.0, 0.0]
+        model.site("lookahead").pos = [o["lookahead"], 0.0, 0.0]
     if "chassis_radius" in o:
-        geom = model.find("geom", "chassis")
-        geom.size = [o["chassis_radius"], *list(attr(geom, "size"))[1:]]
+        geom = model.geom("chassis")
+        geom.size = [o["chassis_radius"], *list(geom.size)[1:]]
     if "mass" in o:
         set_mass(model, o["mass"])
     if "chassis_inertia" in o:
@@ -104,37 +100,36 @@ def _apply_common(model: mjcf.RootElement, o: Mapping[str, Any]) -> None:
         set_motor(model, o["motor"])
 
 
-def apply_diffdrive(model: mjcf.RootElement, o: Mapping[str, Any]) -> None:
+def apply_diffdrive(model: mujoco.MjSpec, o: Mapping[str, Any]) -> None:
     _apply_common(model, o)
     if "half_track" in o:
         for side, sign in (("wheel_left", 1.0), ("wheel_right", -1.0)):
-            body = model.find("body", side)
-            pos = attr(body, "pos")
+            body = model.body(side)
+            pos = body.pos
             body.pos = [pos[0], sign * o["half_track"], pos[2]]
     if "wheel_radius" in o:
         r = o["wheel_radius"]
         for side in ("wheel_left", "wheel_right"):
-            geom = model.find("geom", side)
-            geom.size = [r, *list(attr(geom, "size"))[1:]]
-        caster = model.find("geom", "caster")
-        pos = attr(caster, "pos")
-        caster.pos = [o.get("caster_x", pos[0]), pos[1], float(attr(caster, "size")[0]) - r]
-        chassis = model.find("body", "chassis")
-        chassis.pos = [0.0, 0.0, r]
+            geom = model.geom(side)
+            geom.size = [r, *list(geom.size)[1:]]
+        caster = model.geom("caster")
+        pos = caster.pos
+        caster.pos = [o.get("caster_x", pos[0]), pos[1], float(caster.size[0]) - r]
+        model.body("chassis").pos = [0.0, 0.0, r]
 
 
-def apply_omni(model: mjcf.RootElement, o: Mapping[str, Any]) -> None:
+def apply_omni(model: mujoco.MjSpec, o: Mapping[str, Any]) -> None:
     _apply_common(model, o)
 
 
-def apply_carlike(model: mjcf.RootElement, o: Mapping[str, Any]) -> None:
+def apply_carlike(model: mujoco.MjSpec, o: Mapping[str, Any]) -> None:
     _apply_common(model, o)
 
 
-def omni_floor_pairs(model: mjcf.RootElement) -> list[mjcf.Element]:
+def omni_floor_pairs(model: mujoco.MjSpec) -> list[mujoco.MjsGeom]:
     """The capsule wheels whose floor contact is an anisotropic `<pair>` (none for rollers)."""
-    wheels = (model.find("geom", f"wheel_{n}") for n in range(4))
-    return [g for g in wheels if g is not None and attr(g, "type") == "capsule"]
+    wheels = (model.geom(f"wheel_{n}") for n in range(4))
+    return [g for g in wheels if g is not None and g.type == mujoco.mjtGeom.mjGEOM_CAPSULE]
 
 
 _SEED002_MOTOR = {"k": 0.005, "resistance": 5.0, "gear": 20.0, "v_max": 12.0, "i_max": 0.5, "rotor_inertia": 1e-7}
@@ -295,7 +290,7 @@ def register_preset(robot_type: str, name: str, description: str, overrides: Map
             return existing
         raise ValueError(f"{robot_type} preset {name!r} is already registered ({existing.description})")
     for file in rtype.files.values():  # what the robot file rejects fails here, not at the first run
-        rtype.apply(mjcf.from_path(str(file)), o)
+        rtype.apply(mujoco.MjSpec.from_file(str(file)), o)
     presets = rtype.presets
     if not isinstance(presets, dict):
         raise TypeError(f"{robot_type}: presets are not a dict")

@@ -1,28 +1,34 @@
-"""Compose the world with dm_control.mjcf: arena, robots attached under their names, obstacles.
+"""Compose the world with MuJoCo's `MjSpec`: arena, robots attached under their names, obstacles.
 
+Each robot file is parsed by MuJoCo itself (under a millisecond; PyMJCF took tens of
+milliseconds per robot, most of the time of validating a large scene), its preset is applied to
+the parsed spec and the spec is attached under the prefix `<name>/`.
 Global options (timestep, integrator, cone, impratio) live in the arena, never in robot files. A
 robot file may state the impratio its contacts need (`<custom><numeric name="arena_impratio">`,
 the fast omni robot: 1); the arena uses the largest need over its robots, ArenaSpec.impratio for
 robots that state none (docs/performance.md, omni README "Wheel contact").
 Each robot file keeps its `<freejoint>` so it opens alone in the viewer; the builder removes it
-before attaching and adds a free joint on the attachment frame. Floor contact pairs (the omni
-wheels' anisotropic friction) are added here, referencing the attached wheel geoms.
+before attaching and puts the free joint `<name>/root` on a body `<name>/` at the start pose, the
+chassis welded inside it. Floor contact pairs (the omni wheels' anisotropic friction) are added
+here, referencing the attached wheel geoms.
 """
 
 from __future__ import annotations
 
+import contextlib
 import math
-from collections.abc import Sequence
+import warnings
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 
 import mujoco
-import numpy as np
 
-from formation_mj.robots.types import attr, get_robot_type
+from formation_mj.robots.types import get_robot_type
 from formation_mj.scenario.options import FloorPatch
 from formation_mj.scenario.schema import ObstacleSpec, RobotSpec
 from formation_mj.scene import look
-from formation_mj.scene.pymjcf import mjcf
+
+OBSTACLE_RGBA = (0.8, 0.3, 0.2, 1.0)
 
 
 @dataclass(frozen=True)
@@ -34,52 +40,50 @@ class ArenaSpec:
     floor_friction: tuple[float, float, float] = (1.0, 0.005, 0.0001)
 
 
-def build_arena(spec: ArenaSpec, *, sparse: bool = False) -> mjcf.RootElement:
-    arena = mjcf.RootElement(model="formation")
-    arena.compiler.angle = "radian"
+def build_arena(spec: ArenaSpec, *, sparse: bool = False) -> mujoco.MjSpec:
+    arena = mujoco.MjSpec()
+    arena.modelname = "formation"
+    arena.compiler.degree = False
     arena.compiler.autolimits = True
     arena.option.timestep = spec.timestep
-    arena.option.integrator = "implicitfast"
-    arena.option.cone = "elliptic"
+    arena.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    arena.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
     arena.option.impratio = spec.impratio
     if sparse:  # roller wheels: 'auto' would pick a dense Jacobian (docs/mjcf-modeling.md §3)
-        arena.option.jacobian = "sparse"
-    arena.visual.__getattr__("global").offwidth = 1280
-    arena.visual.__getattr__("global").offheight = 720
-    arena.asset.add("texture", name="grid", type="2d", builtin="checker", rgb1=[0.2, 0.3, 0.4],
-                    rgb2=[0.1, 0.2, 0.3], width=256, height=256)
-    arena.asset.add("material", name="grid", texture="grid", texrepeat=[1, 1], texuniform=True)
+        arena.option.jacobian = mujoco.mjtJacobian.mjJAC_SPARSE
+    arena.visual.global_.offwidth = 1280
+    arena.visual.global_.offheight = 720
+    arena.add_texture(name="grid", type=mujoco.mjtTexture.mjTEXTURE_2D, builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
+                      rgb1=[0.2, 0.3, 0.4], rgb2=[0.1, 0.2, 0.3], width=256, height=256)
+    grid = arena.add_material(name="grid", texrepeat=[1, 1], texuniform=True)
+    grid.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "grid"
     hx, hy = spec.half_size
-    arena.worldbody.add("light", name="sun", pos=[0, 0, 10], dir=[0, 0, -1], directional=True)
-    arena.worldbody.add("geom", name="floor", type="plane", size=[hx, hy, 0.05], material="grid",
-                        contype=1, conaffinity=1, friction=list(spec.floor_friction))
+    arena.worldbody.add_light(name="sun", pos=[0, 0, 10], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
+    arena.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[hx, hy, 0.05], material="grid",
+                             contype=1, conaffinity=1, friction=list(spec.floor_friction))
     if spec.walls:
         for i, (pos, size) in enumerate(
             [((0, hy, 0.1), (hx, 0.02, 0.1)), ((0, -hy, 0.1), (hx, 0.02, 0.1)),
              ((hx, 0, 0.1), (0.02, hy, 0.1)), ((-hx, 0, 0.1), (0.02, hy, 0.1))]
         ):
-            arena.worldbody.add("geom", name=f"wall_{i}", type="box", pos=list(pos), size=list(size),
-                                contype=1, conaffinity=2, rgba=[0.5, 0.5, 0.5, 1])
+            arena.worldbody.add_geom(name=f"wall_{i}", type=mujoco.mjtGeom.mjGEOM_BOX, pos=list(pos), size=list(size),
+                                     contype=1, conaffinity=2, rgba=[0.5, 0.5, 0.5, 1])
     return arena
 
 
-def load_robot(placement: RobotSpec) -> mjcf.RootElement:
-    """The robot file with its preset applied, renamed to the robot's name."""
+def load_robot(placement: RobotSpec) -> mujoco.MjSpec:
+    """The robot file with its preset applied and its free joint removed (names not yet prefixed)."""
     rtype = get_robot_type(placement.robot_type)
     if placement.fidelity not in rtype.files:
         raise KeyError(f"unknown fidelity {placement.fidelity!r} for {rtype.name}; known: {', '.join(rtype.files)}")
     if placement.preset not in rtype.presets:
         raise KeyError(f"unknown preset {placement.preset!r} for {rtype.name}; known: {', '.join(rtype.presets)}")
-    model = mjcf.from_path(str(rtype.files[placement.fidelity]))
-    model.model = placement.name
-    rtype.apply(model, rtype.presets[placement.preset].overrides)
-    chassis = model.find("body", "chassis")
-    free = [j for j in chassis.joint if j.type == "free"]
-    if chassis.freejoint is not None:
-        free.append(chassis.freejoint)
-    for joint in free:
-        joint.remove()
-    return model
+    robot = mujoco.MjSpec.from_file(str(rtype.files[placement.fidelity]))
+    rtype.apply(robot, rtype.presets[placement.preset].overrides)
+    for joint in robot.body("chassis").joints:
+        if joint.type == mujoco.mjtJoint.mjJNT_FREE:
+            robot.delete(joint)
+    return robot
 
 
 PATCH_BIT = 4  # collision bit shared only by floor patches and driven wheels (not casters)
@@ -89,8 +93,8 @@ PATCH_RISE = 0.0005  # a patch's top sits this far above the floor [m]
 def compose(
     robots: Sequence[RobotSpec], obstacles: Sequence[ObstacleSpec] = (), arena: ArenaSpec | None = None,
     floor_patches: Sequence[FloorPatch] = (),
-) -> mjcf.RootElement:
-    """The whole scene as one PyMJCF model (not compiled).
+) -> mujoco.MjSpec:
+    """The whole scene as one `MjSpec` (not compiled).
 
     Floor patches (regions of other wheel friction) are thin boxes 0.5 mm proud of the floor that
     only the wheels touch, with priority over the wheels so the patch's coefficient is used; the
@@ -98,44 +102,92 @@ def compose(
     """
     arena_spec = arena or ArenaSpec()
     root = build_arena(arena_spec, sparse=any(r.fidelity == "rollers" for r in robots))
-    floor = root.find("geom", "floor")
     impratio_needs = []
-    for index, placement in enumerate(robots):
-        robot = load_robot(placement)
-        look.paint(robot, index)
-        look.add_chase_camera(robot)
-        impratio_needs.append(robot_impratio(robot, arena_spec.impratio))
-        x, y, yaw = placement.pose
-        frame = root.worldbody.attach(robot)
-        frame.pos = [x, y, 0.0]
-        frame.quat = [math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]
-        frame.add("freejoint", name="root")
-        if floor_patches:
-            _let_wheels_touch_patches(robot)
-        rtype = get_robot_type(placement.robot_type)
-        wheels = rtype.floor_pairs(robot) if rtype.floor_pairs is not None else []
-        if wheels:  # the roller model has none: its rollers touch the floor themselves
-            friction = _numeric(robot, "omni_pair_friction")
-            for geom in wheels:
-                root.contact.add("pair", geom1=floor, geom2=geom, condim=3, friction=friction)
+    size = group_size(len(robots))
+    for start in range(0, len(robots), size):
+        group, pairs = _empty_spec(), []
+        for index in range(start, min(start + size, len(robots))):
+            impratio_needs.append(_add_robot(group, robots[index], index, arena_spec.impratio, bool(floor_patches), pairs))
+        with _quiet_empty_prefix():  # names are already final: the group adds no prefix of its own
+            root.attach(group, prefix="", frame=root.worldbody.add_frame())
+        for geom, friction in pairs:
+            root.add_pair(geomname1="floor", geomname2=geom, condim=3, friction=friction)
     if impratio_needs:
         root.option.impratio = max(impratio_needs)
     look.add_top_camera(root, _overview_height(robots))
     for i, p in enumerate(floor_patches):
-        root.worldbody.add("geom", name=f"floor_patch_{i}", type="box",
-                           pos=[p.pos[0], p.pos[1], PATCH_RISE - 0.005], size=[p.half_size[0], p.half_size[1], 0.005],
-                           friction=[p.friction, 0.005, 0.0001], priority=3, contype=PATCH_BIT, conaffinity=0,
-                           rgba=[0.6, 0.5, 0.2, 1])
+        root.worldbody.add_geom(name=f"floor_patch_{i}", type=mujoco.mjtGeom.mjGEOM_BOX,
+                                pos=[p.pos[0], p.pos[1], PATCH_RISE - 0.005], size=[p.half_size[0], p.half_size[1], 0.005],
+                                friction=[p.friction, 0.005, 0.0001], priority=3, contype=PATCH_BIT, conaffinity=0,
+                                rgba=[0.6, 0.5, 0.2, 1])
     for ob in obstacles:
         if ob.shape == "cylinder":
-            root.worldbody.add("geom", name=ob.name, type="cylinder", pos=[ob.pos[0], ob.pos[1], ob.height / 2],
-                               size=[ob.radius, ob.height / 2], contype=1, conaffinity=2, rgba=[0.8, 0.3, 0.2, 1])
+            root.worldbody.add_geom(name=ob.name, type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+                                    pos=[ob.pos[0], ob.pos[1], ob.height / 2], size=[ob.radius, ob.height / 2, 0.0],
+                                    contype=1, conaffinity=2, rgba=list(OBSTACLE_RGBA))
         else:
             hx, hy, hz = ob.half_size
-            root.worldbody.add("geom", name=ob.name, type="box", pos=[ob.pos[0], ob.pos[1], hz],
-                               size=[hx, hy, hz], euler=[0, 0, ob.yaw], contype=1, conaffinity=2,
-                               rgba=[0.8, 0.3, 0.2, 1])
+            geom = root.worldbody.add_geom(name=ob.name, type=mujoco.mjtGeom.mjGEOM_BOX, pos=[ob.pos[0], ob.pos[1], hz],
+                                           size=[hx, hy, hz], contype=1, conaffinity=2, rgba=list(OBSTACLE_RGBA))
+            geom.alt.type = mujoco.mjtOrientation.mjORIENTATION_EULER
+            geom.alt.euler = [0.0, 0.0, ob.yaw]
     return root
+
+
+def group_size(robots: int) -> int:
+    """Robots per group: each MjSpec attach costs time in proportion to the spec attached into
+    (MuJoCo 4.0.1), so attaching every robot to the scene itself grows as the square of the robot
+    count (24 s at 1,000 robots); sqrt(N) groups of sqrt(N) robots grow as N^1.5."""
+    return max(1, math.isqrt(robots))
+
+
+def _empty_spec() -> mujoco.MjSpec:
+    spec = mujoco.MjSpec()
+    spec.compiler.degree = False
+    spec.compiler.autolimits = True
+    return spec
+
+
+def _add_robot(group: mujoco.MjSpec, placement: RobotSpec, index: int, impratio: float, patches: bool,
+               pairs: list[tuple[str, list[float]]]) -> float:
+    """Attach robot `index` under `<name>/` at its start pose; collect its floor pairs; return the
+    impratio it needs."""
+    robot = load_robot(placement)
+    look.paint(robot, index)
+    look.add_chase_camera(robot)
+    if patches:
+        _let_wheels_touch_patches(robot)
+    prefix = f"{placement.name}/"
+    rtype = get_robot_type(placement.robot_type)
+    wheels = rtype.floor_pairs(robot) if rtype.floor_pairs is not None else []
+    # the roller model has none: its rollers touch the floor themselves
+    pairs += [(prefix + g.name, _numeric(robot, "omni_pair_friction")) for g in wheels]
+    need = robot_impratio(robot, impratio)  # read before attaching: attach moves the robot's elements
+    x, y, yaw = placement.pose
+    base = group.worldbody.add_body(name=prefix, pos=[x, y, 0.0], quat=[math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)])
+    base.add_freejoint(name=f"{prefix}root")
+    group.attach(robot, prefix=prefix, frame=base.add_frame())
+    return need
+
+
+EMPTY_PREFIX = "Attaching a spec with an empty prefix"
+
+
+@contextlib.contextmanager
+def _quiet_empty_prefix() -> Iterator[None]:
+    """Silence MuJoCo's one warning about an attach without a prefix (MuJoCo would print it and
+    append it to MUJOCO_LOG.TXT in the working directory); every other warning is passed on."""
+    before = mujoco.get_mju_user_warning()
+
+    def handler(message: str) -> None:
+        if not message.startswith(EMPTY_PREFIX):
+            warnings.warn(f"MuJoCo: {message}", RuntimeWarning, stacklevel=2)
+
+    mujoco.set_mju_user_warning(handler)
+    try:
+        yield
+    finally:
+        mujoco.set_mju_user_warning(before)
 
 
 def _overview_height(robots: Sequence[RobotSpec]) -> float:
@@ -145,7 +197,7 @@ def _overview_height(robots: Sequence[RobotSpec]) -> float:
     return 2.0 * spread / (2 * math.tan(math.radians(22.5)))
 
 
-def robot_impratio(robot: mjcf.RootElement, default: float) -> float:
+def robot_impratio(robot: mujoco.MjSpec, default: float) -> float:
     """The impratio a robot file states its contacts need, else `default`.
 
     impratio hardens friction against the normal direction to suppress creep of isotropic tyres
@@ -155,26 +207,27 @@ def robot_impratio(robot: mjcf.RootElement, default: float) -> float:
     direction is meant to slide. impratio 10 there only makes the Newton solver take 3-6
     iterations per step instead of 1 (docs/performance.md).
     """
-    element = robot.find("numeric", "arena_impratio")
-    return default if element is None else float(np.atleast_1d(element.data)[0])
+    element = robot.numeric("arena_impratio")
+    return default if element is None else float(element.data[0])
 
 
-def _let_wheels_touch_patches(robot: mjcf.RootElement) -> None:
+def _let_wheels_touch_patches(robot: mujoco.MjSpec) -> None:
     """Driven and passive wheels (and rollers) get the patch bit; casters and chassis do not."""
-    for geom in robot.find_all("geom"):
-        if geom.name == "caster" or attr(geom, "contype") not in (0, None):
+    for geom in robot.geoms:
+        if geom.name == "caster" or geom.contype != 0:
             continue
-        affinity = attr(geom, "conaffinity")
-        if affinity not in (0, None):
-            geom.conaffinity = int(affinity) | PATCH_BIT
+        if geom.conaffinity != 0:
+            geom.conaffinity = geom.conaffinity | PATCH_BIT
 
 
-def compile_scene(root: mjcf.RootElement) -> mujoco.MjModel:
-    return mujoco.MjModel.from_xml_string(root.to_xml_string(), root.get_assets())
+def compile_scene(root: mujoco.MjSpec) -> mujoco.MjModel:
+    with warnings.catch_warnings():  # the bindings repeat the empty-prefix warning at compile
+        warnings.filterwarnings("ignore", message=EMPTY_PREFIX)
+        return root.compile()
 
 
-def _numeric(robot: mjcf.RootElement, name: str) -> list[float]:
-    element = robot.find("numeric", name)
+def _numeric(robot: mujoco.MjSpec, name: str) -> list[float]:
+    element = robot.numeric(name)
     if element is None:
-        raise ValueError(f"robot file {robot.model!r} lacks <custom><numeric name={name!r}>")
-    return [float(x) for x in np.atleast_1d(element.data)]
+        raise ValueError(f"robot file {robot.modelname!r} lacks <custom><numeric name={name!r}>")
+    return [float(x) for x in element.data]

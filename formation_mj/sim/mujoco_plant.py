@@ -25,7 +25,7 @@ from formation_mj.safety import Bodies, bodies_of, geom_owners
 def quiet_warnings() -> Iterator[None]:
     """MuJoCo's warnings silenced while a run steps: `problem()` reads the same warning from the
     model's counters and fails the run with one formation-mj line, instead of the dozens of log
-    lines MuJoCo's (or dm_control's) handler would print, one per step, before the loop stops."""
+    lines MuJoCo's handler would print, one per step, before the loop stops."""
     previous = mujoco.get_mju_user_warning()
     mujoco.set_mju_user_warning(lambda message: None)
     try:

@@ -37,7 +37,7 @@ def _python(code: str, gl: str | None, *extra: str) -> subprocess.CompletedProce
 def _environment_change(imports: str, gl: str | None) -> str:
     code = "import os, json\nbefore = dict(os.environ)\n" + imports + \
         "print(json.dumps(sorted(set(os.environ.items()) ^ set(before.items()))))\n"
-    res = _python(code, gl, "-W", "error")  # a warning (dm_control probing GLFW without a display) fails
+    res = _python(code, gl, "-W", "error")  # a warning (a renderer probing GLFW without a display) fails
     assert res.returncode == 0, res.stderr
     return res.stdout.strip()
 
