@@ -118,6 +118,16 @@ class RobotParams:
         return len(self.wheel_positions)
 
     @property
+    def holonomic(self) -> bool:
+        """The robot can move sideways (its type's capability, declared in robots/)."""
+        return _robot_type(self.robot_type).holonomic
+
+    @property
+    def steered(self) -> bool:
+        """The robot turns by a steered wheel (its type's capability, declared in robots/)."""
+        return _robot_type(self.robot_type).steered
+
+    @property
     def half_track(self) -> float:
         """Half the distance between the two driven wheels, b [m] (diffdrive, carlike)."""
         return float(abs(self.wheel_positions[0, 1]))
@@ -147,3 +157,9 @@ class RobotParams:
     def max_wheel_speed(self) -> float:
         """No-load wheel speed [rad/s]."""
         return self.motor.no_load_speed
+
+
+def _robot_type(name: str):  # noqa: ANN202 - robots/ imports this module, so the import is late
+    from formation_mj.robots.types import get_robot_type
+
+    return get_robot_type(name)

@@ -37,6 +37,8 @@ class RobotType:
     apply: Callable[[mujoco.MjSpec, Mapping[str, Any]], None]  # a preset's overrides, on the parsed file
     floor_pairs: Callable[[mujoco.MjSpec], list[mujoco.MjsGeom]] | None = None
     drive: str = "formation_mj.robots.drive:Drive"  # "module:Class" of its drive layer
+    holonomic: bool = False  # capabilities other rooms ask about instead of comparing type names
+    steered: bool = False
 
     @property
     def fidelities(self) -> tuple[str, ...]:
@@ -198,6 +200,7 @@ ROBOT_TYPES: dict[str, RobotType] = {
         presets={"default": Preset("seed 000 as chosen in docs/models.md §2.5: D = 0.2 m, r_w = 0.05 m, 20 kg, d = l_c = 0.2 m")},
         apply=apply_omni,
         floor_pairs=omni_floor_pairs,
+        holonomic=True,
     ),
     "carlike": RobotType(
         name="carlike",
@@ -207,6 +210,7 @@ ROBOT_TYPES: dict[str, RobotType] = {
         presets={"default": Preset("seed 003 example 1 as chosen in docs/models.md §5.5 (wheelbase 0.25 m)")},
         apply=apply_carlike,
         drive="formation_mj.robots.carlike:CarlikeDrive",
+        steered=True,
     ),
 }
 
