@@ -159,7 +159,7 @@ class RobotParams:
         return self.motor.no_load_speed
 
 
-def _robot_type(name: str):  # noqa: ANN202 - robots/ imports this module, so the import is late
+def _robot_type(name: str):  # robots/ imports this module, so the import is late
     from formation_mj.robots.types import get_robot_type
 
     return get_robot_type(name)

@@ -11,8 +11,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from formation_mj.scene import builder
 from formation_mj.scenario.schema import RobotSpec
+from formation_mj.scene import builder
 
 ROOT = Path(__file__).resolve().parents[2]
 
