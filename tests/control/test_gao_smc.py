@@ -6,8 +6,7 @@ from collections.abc import Callable
 
 import numpy as np
 import pytest
-from closed_loop import run_nominal
-from conftest import make_diffdrive
+from helpers import make_diffdrive, run_nominal
 
 from formation_mj.control.base import Command, Controller, FormationSlot, Observation, RobotState
 from formation_mj.control.geometry import leader_frame_offset

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import make_omni
+from helpers import make_omni
 from hypothesis import given, settings
 from hypothesis import strategies as st
 

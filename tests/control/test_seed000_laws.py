@@ -15,7 +15,7 @@ from functools import cached_property
 
 import numpy as np
 import pytest
-from conftest import make_diffdrive, make_omni
+from helpers import make_diffdrive, make_omni
 from test_obstacles import line_reference, sine_reference
 
 from formation_mj.control import Command, FormationSlot, Observation, Obstacle, ReferenceSample, RobotState

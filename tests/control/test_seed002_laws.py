@@ -11,8 +11,7 @@ from collections.abc import Sequence
 
 import numpy as np
 import pytest
-from closed_loop import run_nominal
-from conftest import make_diffdrive, make_omni
+from helpers import make_diffdrive, make_omni, run_nominal
 
 from formation_mj.control.base import Command, Controller, FormationSlot, Observation, RobotState
 from formation_mj.control.geometry import l_psi, wrap

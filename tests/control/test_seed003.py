@@ -12,7 +12,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from conftest import make_diffdrive
+from helpers import make_diffdrive
 
 from formation_mj.control.base import Command, FormationSlot, Observation, RobotState
 from formation_mj.control.chain import chain_reference_point

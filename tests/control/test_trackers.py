@@ -7,8 +7,7 @@ from functools import cache
 
 import numpy as np
 import pytest
-from closed_loop import run_nominal
-from conftest import make_diffdrive
+from helpers import make_diffdrive, run_nominal
 
 from formation_mj.control.base import Command, Observation, ReferenceSample, RobotState
 from formation_mj.control.geometry import wrap

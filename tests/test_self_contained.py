@@ -15,7 +15,7 @@ from formation_mj.audit import PLANTS, Verdict, load_claims, report
 from formation_mj.cli import main
 from formation_mj.resources import claims_file
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[1]
 OUTSIDE = re.compile(r"\.\./shared|shared/(?:notes|seeds)|note §|control-laws\.md|mujoco-modeling\.md|mjcf-prototypes/")
 
 

@@ -2,7 +2,7 @@
 a ScenarioError (exit status 2 and one message) — never a traceback, a hang or a partial output.
 
 Default profile: a few thousand cases in well under a minute. Long run:
-    HYPOTHESIS_PROFILE=fuzz-long python -m pytest tests/test_fuzz.py
+    HYPOTHESIS_PROFILE=fuzz-long python -m pytest tests/scenario/test_fuzz.py
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from formation_mj.cli import main
 from formation_mj.scenario.errors import ScenarioError
 from formation_mj.scenario.schema import parse_scenario
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 BASE = tomllib.loads((ROOT / "scenarios" / "triangle_line.toml").read_text())
 
 settings.register_profile("default", deadline=None, suppress_health_check=[HealthCheck.too_slow])

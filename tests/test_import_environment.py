@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[1]
 
 IMPORT_ALL = "import formation_mj, formation_mj.api, formation_mj.runner, formation_mj.cli, formation_mj.batch.worker\n"
 

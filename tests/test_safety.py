@@ -14,7 +14,7 @@ from formation_mj.footprint import Footprint, box, convex_hull, disc, signed_dis
 from formation_mj.runner import as_scenario, prepare
 from formation_mj.safety import Bodies, annotate, contact_metrics
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[1]
 
 # A follower whose slot (l_d = 2 cm straight behind the leader, look-ahead d = 6 cm) puts its
 # centre 8 cm behind the leader's: the 4.5 cm chassis overlap by 1 cm there, so the two must meet.

@@ -19,7 +19,7 @@ from formation_mj.cli import build_parser, main
 from formation_mj.resources import claims_file, mjcf_dir, scenario_dir, scenario_path, shipped_scenarios
 from formation_mj.robots.types import ROBOT_TYPES
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_robot_files_resolve_and_exist():

@@ -22,7 +22,7 @@ from formation_mj.runner import run
 from formation_mj.scenario.options import Options
 from formation_mj.scenario.schema import load_scenario
 
-SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
+SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
 FINAL_MAX_M = 0.05
 MOTOR_SATURATION_MAX = 0.10
 SHORT = {"seed003_type11_pair": 8.0, "seed003_type20_five": 12.0, "seed003_comparison": 16.0}

@@ -10,7 +10,7 @@ from formation_mj import progress as progress_mod
 from formation_mj.cli import main
 from formation_mj.progress import ProgressLines, progress
 
-SCENARIO = Path(__file__).resolve().parents[2] / "scenarios" / "triangle_line.toml"
+SCENARIO = Path(__file__).resolve().parents[1] / "scenarios" / "triangle_line.toml"
 
 
 def test_lines_are_rate_limited_and_carry_an_eta():

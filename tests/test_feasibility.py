@@ -7,7 +7,7 @@ import pytest
 from formation_mj.feasibility import HEADROOM, peak_wheel_speeds
 from formation_mj.scenario.schema import load_scenario
 
-SCENARIOS = sorted(p for p in (Path(__file__).resolve().parents[2] / "scenarios").glob("*.toml") if p.name != "claims.toml")
+SCENARIOS = sorted(p for p in (Path(__file__).resolve().parents[1] / "scenarios").glob("*.toml") if p.name != "claims.toml")
 
 
 @pytest.mark.parametrize("path", SCENARIOS, ids=[p.stem for p in SCENARIOS])

@@ -67,7 +67,7 @@ def test_malformed_claims_name_their_key(tmp_path, text, key):
 
 
 def test_robots_of_resolves_the_selector():
-    from tests.core.test_audit_verdicts import base_run, claim
+    from tests.audit.test_audit_verdicts import base_run, claim
 
     assert robots_of(claim("metric", "below", 1.0, {}), base_run()) == ["f1"]
 

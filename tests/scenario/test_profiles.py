@@ -19,7 +19,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-DOCS = Path(__file__).resolve().parents[1] / "docs" / "references.md"
+DOCS = Path(__file__).resolve().parents[2] / "docs" / "references.md"
 SEMI_R = math.sqrt(0.3649)
 
 # (spec, start_pose, times at which every field is smooth: away from knots, stops and jumps)

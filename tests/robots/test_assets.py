@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 from dm_control import mjcf
 
-ASSETS = Path(__file__).resolve().parents[1] / "assets" / "mjcf"
+ASSETS = Path(__file__).resolve().parents[2] / "assets" / "mjcf"
 
 
 @dataclass(frozen=True)

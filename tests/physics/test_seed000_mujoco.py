@@ -10,7 +10,7 @@ with two omni followers in a 1 m wedge at +-135 deg (docs/models.md §2.5). Acce
 The obstacle acceptance runs drop the file's 0.1 s leader-state delay: a delay lags every law's
 slot by |s(t) - s(t - 0.1 s)|, up to 62 mm on this sine, which the delay test checks on its own.
 
-`python tests/test_seed000_mujoco.py` prints the C000-1/2 comparison of docs/seed000.md §6.
+`python tests/physics/test_seed000_mujoco.py` prints the C000-1/2 comparison of docs/seed000.md §6.
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ from formation_mj.runner import RunResult, obstacles_for_laws, run
 from formation_mj.scenario.options import Communication, Disturbance, WheelLoss
 from formation_mj.scenario.schema import Scenario, load_scenario
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 SINE = ROOT / "scenarios" / "seed000_sine.toml"
 OBSTACLES = ROOT / "scenarios" / "seed000_sine_obstacles.toml"
 FOLLOWERS = ("rbf_dsmc_omni", "apf", "consensus")

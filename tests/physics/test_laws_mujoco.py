@@ -7,7 +7,7 @@ are recorded as they are. Fast representatives check what the laws' theorems pre
 physical robots: the sliding-surface decay rate J/K, the l-psi decay rate alpha, seed 001's
 reaching law with the measured tyre creep, and every seed 004 tracker on every path. The drive
 tests check that accelerations arrive with their sign and size, and that a wheel that loses grip
-comes back. `python tests/test_laws_mujoco.py` prints the tables of docs/physics-results.md (`... issue6`:
+comes back. `python tests/physics/test_laws_mujoco.py` prints the tables of docs/physics-results.md (`... issue6`:
 those of §4.6, task 1 as shipped with ndob_smc).
 """
 
@@ -32,7 +32,7 @@ from formation_mj.scenario.schema import Scenario, load_scenario, parse_scenario
 from formation_mj.sim.mujoco_plant import MujocoPlant
 from formation_mj.sim.nominal import wheel_rates
 
-SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
+SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
 TASK1 = SCENARIOS / "seed002_task1_string_circle.toml"
 FLOOR = 0.03  # [m] the acceptance floor of issue 3
 J_OVER_K = 2.0 / 3.0  # seed 002's surfaces: J = diag(2, 2), K = diag(3, 3), so on s = 0 e decays at J/K
