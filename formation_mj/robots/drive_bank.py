@@ -3,7 +3,7 @@
 The loop uses a bank for the robots whose laws run as one `BatchLaw` with unicycle velocity
 commands (v, omega): the same velocity loop (P + I with anti-windup), nominal wrench, lateral hold
 (omni), allocation, traction control, voltage driver and saturation test as `Drive`, with one numpy
-call per quantity instead of a dozen per robot. `tests/core/test_drive.py` holds the two equal.
+call per quantity instead of a dozen per robot. `tests/robots/test_drive.py` holds the two equal.
 """
 
 from __future__ import annotations
