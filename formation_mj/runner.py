@@ -14,6 +14,7 @@ import mujoco
 import numpy as np
 
 import formation_mj
+from formation_mj import trajectory as layout
 from formation_mj.budget import check_run
 from formation_mj.control.base import FormationSlot, Obstacle
 from formation_mj.control.registry import get_controller
@@ -268,8 +269,8 @@ def run(
 
 
 def robot_columns(sc: Scenario, robots: list[Robot]) -> dict[str, np.ndarray]:
-    """Per-robot descriptive columns stored with the trajectory."""
-    return {
+    """Per-robot descriptive columns stored with the trajectory (declared in formation_mj.trajectory)."""
+    return layout.robot_columns({
         "robot_names": np.array([r.name for r in sc.robots]),
         "robot_types": np.array([r.robot_type for r in sc.robots]),
         "roles": np.array([r.role for r in sc.robots]),
@@ -280,7 +281,7 @@ def robot_columns(sc: Scenario, robots: list[Robot]) -> dict[str, np.ndarray]:
         "torque_limit": np.array([rb.params.motor.torque_limit for rb in robots]),
         "lookahead": np.array([rb.params.lookahead for rb in robots]),
         "body_radius": np.array([rb.params.body_radius for rb in robots]),
-    }
+    })
 
 
 def write_outputs(res: RunResult, out: str | Path) -> Path:

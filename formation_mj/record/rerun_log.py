@@ -26,6 +26,9 @@ from typing import TYPE_CHECKING, Any, TextIO
 
 import numpy as np
 
+# The trajectory keys plotted under plots/<name>/<signal>: per follower (n, R), per wheel (n, R, W), flags (n, R).
+from formation_mj.trajectory import FOLLOWER_SIGNALS, SATURATION_SIGNALS, WHEEL_SIGNALS
+
 if TYPE_CHECKING:
     import mujoco
     import rerun as rr
@@ -52,10 +55,6 @@ COMMAND_COMPONENTS: dict[tuple[str, int], tuple[str, ...]] = {
     ("wrench", 3): ("F_u", "F_w", "M"),
     ("drive_steer", 2): ("tau", "steer_rate"),
 }
-# Per-follower (n, R) signals plotted under plots/<name>/<signal>.
-FOLLOWER_SIGNALS = ("distance_error", "bearing_error", "l", "l_d", "psi", "psi_d", "position_error")
-WHEEL_SIGNALS = ("torque_request", "torque_delivered", "voltage", "wheel_rate")
-SATURATION_SIGNALS = ("motor_saturated", "input_saturated")
 
 REFERENCE_COLOR = (90, 90, 90, 160)
 LIMIT_COLOR = (220, 40, 40, 255)

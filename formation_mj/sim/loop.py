@@ -37,6 +37,7 @@ from formation_mj.sim.mujoco_plant import MujocoPlant
 from formation_mj.sim.nominal import NominalPlant
 from formation_mj.sim.perturb import PhysicsEffects, cut_motors
 from formation_mj.sim.states import Others, StateList, StateMap, leader_state_from_reference, state_row
+from formation_mj.trajectory import DIAG_PREFIX, allocate
 
 # independent random streams, one per option, so enabling one never changes another's draws
 STREAM_UNCERTAINTY, STREAM_SENSORS, STREAM_RADIO = 1, 2, 3
@@ -233,24 +234,11 @@ class Loop:
 
     # -- recording -----------------------------------------------------------------------------
     def _allocate(self) -> dict[str, np.ndarray]:
-        n, r = self.n_steps + 1, len(self.robots)
-        w = max(self._wheels)
-        nan = lambda *shape: np.full(shape, np.nan)  # noqa: E731
-        arrays = {
-            "t": np.arange(n) * self.period,
-            "pose": nan(n, r, 3), "pos3": nan(n, r, 3), "quat": nan(n, r, 4), "vel": nan(n, r, 3),
-            "command": nan(n, r, 3), "torque_request": nan(n, r, w), "torque_delivered": nan(n, r, w),
-            "voltage": nan(n, r, w), "wheel_rate": nan(n, r, w), "wheel_angle": nan(n, r, w), "reference": nan(n, 3),
-            "l": nan(n, r), "psi": nan(n, r), "l_d": nan(n, r), "psi_d": nan(n, r),
-            "distance_error": nan(n, r), "bearing_error": nan(n, r), "position_error": nan(n, r),
-            "slot": nan(n, r, 2), "tracking_error": nan(n),
-            "motor_saturated": np.zeros((n, r), bool), "input_saturated": np.zeros((n, r), bool),
-            "robot_contacts": np.zeros(n, int), "obstacle_contacts": np.zeros(n, int),
-            "fallback_active": np.zeros((n, r), bool), "steer": np.zeros((n, r)),
-        }
+        n = self.n_steps + 1
+        arrays = allocate(n, len(self.robots), max(self._wheels), self.period)
         for rb in self.robots:
             for s in rb.law.signals:
-                arrays[f"diag/{rb.name}/{s}"] = nan(n)
+                arrays[f"{DIAG_PREFIX}{rb.name}/{s}"] = np.full(n, np.nan)
         return arrays
 
     # -- the loop ------------------------------------------------------------------------------
