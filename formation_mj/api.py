@@ -13,8 +13,8 @@ Each control step the loop calls `step(obs)` with an `Observation`:
 - `obs.goal` a `FormationSlot` (leader name, l_d, psi_d and their rates) for a follower, a
   `ReferenceSample` (p, dp, ddp, theta, v, omega, dv, domega) for a leader;
 - `obs.neighbours` / `obs.neighbour_slots` the other robots' states and slots by name;
-- `obs.obstacles` the scene's obstacles; `obs.reference` the reference as a function of time
-  (leaders only).
+- `obs.obstacles` the scene's obstacles; `obs.reference` the leader's `Reference` (leaders
+  only): `obs.reference(t)` samples it at any time, `sample_many(ts)` at many.
 
 and the law returns a `Command(kind, values)` with `kind` one of `COMMAND_KINDS`: `velocity`
 (v, omega) or (u, w, omega), `acceleration` (a, beta) or (a_u, a_w, beta), `wrench` (F_u, M) or
@@ -30,15 +30,21 @@ the robot and the step.
 **Presets** (`register_preset`) are named overrides on a robot file; **reference types**
 (`register_reference`, usually returning a `PathReference`) are Python builders that scenario
 files name with `[reference] type = "..."`. Scenario files stay data: user code arrives only
-through `--plugin FILE.py` (or `load_plugins`) and the `formation_mj.controllers` entry points.
+through `--plugin FILE.py` (or `load_plugins`) and the `formation_mj.controllers` entry points,
+which `run`, `load_scenario`, `parse_scenario`, `get_controller` and `all_controllers` of this
+module load (once per process) before they look anything up.
 
 docs/api.md has the whole story and examples/ has runnable examples.
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+import functools
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any, TypeVar
 
+from formation_mj import runner as _runner
+from formation_mj.control import registry as _registry
 from formation_mj.control.base import (
     COMMAND_KINDS,
     BatchLaw,
@@ -52,21 +58,17 @@ from formation_mj.control.base import (
     RobotState,
 )
 from formation_mj.control.geometry import l_psi, l_psi_rates, leader_frame_offset, rot, slot_position, wrap
-from formation_mj.control.registry import all_controllers, get_controller, register_controller
+from formation_mj.control.reference import Reference
+from formation_mj.control.registry import register_controller
 from formation_mj.params import MotorParams, RobotParams
 from formation_mj.plugins import ENTRY_POINT_GROUP, load_entry_points, load_plugins
 from formation_mj.robots.types import PRESET_KEYS, ROBOT_TYPES, Preset, register_preset
-from formation_mj.runner import RunResult, run
+from formation_mj.runner import RunResult
+from formation_mj.scenario import schema as _schema
 from formation_mj.scenario.errors import ScenarioError
 from formation_mj.scenario.fields import check_keys, get_angle, get_float, get_int, get_str, get_vector
-from formation_mj.scenario.profiles import (
-    REFERENCE_TYPES,
-    PathReference,
-    Reference,
-    build_reference,
-    register_reference,
-)
-from formation_mj.scenario.schema import Scenario, load_scenario, parse_scenario
+from formation_mj.scenario.profiles import REFERENCE_TYPES, PathReference, build_reference, register_reference
+from formation_mj.scenario.schema import Scenario
 
 if TYPE_CHECKING:
     from formation_mj.batch.compare import compare
@@ -124,6 +126,27 @@ __all__ = [
     "sweep",
     "wrap",
 ]
+
+
+_F = TypeVar("_F", bound=Callable[..., Any])
+
+
+def _with_entry_points(fn: _F) -> _F:
+    """The API's entry: the installed packages' entry points are loaded (once) before `fn` runs."""
+
+    @functools.wraps(fn)
+    def call(*args: Any, **kwargs: Any) -> Any:
+        load_entry_points()
+        return fn(*args, **kwargs)
+
+    return call  # type: ignore[return-value]
+
+
+get_controller = _with_entry_points(_registry.get_controller)
+all_controllers = _with_entry_points(_registry.all_controllers)
+load_scenario = _with_entry_points(_schema.load_scenario)
+parse_scenario = _with_entry_points(_schema.parse_scenario)
+run = _with_entry_points(_runner.run)
 
 
 def __getattr__(name: str) -> Any:

@@ -146,8 +146,8 @@ def cmd_list(args: argparse.Namespace) -> int:
             if law.role == role:
                 print(f"    {name:20s} {law.description}\n    {'':20s} source: {law.source}")
     print("\nReference profiles:")
-    for name, desc in REFERENCE_TYPES.items():
-        print(f"  {name:12s} {desc}")
+    for name, rt in REFERENCE_TYPES.items():
+        print(f"  {name:12s} {rt.description}")
     return 0
 
 
@@ -250,6 +250,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as exc:  # --help, --version, or a bad option (already printed): its status, returned
         return exc.code if isinstance(exc.code, int) else 0
     try:
+        from formation_mj.plugins import load_entry_points
+
+        load_entry_points()  # installed packages' laws, before any command looks one up
         return int(args.func(args) or 0)
     except ScenarioError as exc:
         print(f"error: {exc}", file=sys.stderr)

@@ -13,7 +13,6 @@ from dataclasses import replace
 
 import numpy as np
 
-from formation_mj.scenario.profiles import build_reference
 from formation_mj.scenario.schema import VIRTUAL_LEADER, Scenario
 
 HEADROOM = 0.7
@@ -21,8 +20,7 @@ HEADROOM = 0.7
 
 def on_slot_poses(sc: Scenario, lookahead: dict[str, float]) -> dict[str, tuple[float, float, float]]:
     """Start poses with zero error: the leader on its reference, followers on their slots."""
-    ref = build_reference(sc.reference, path="reference", start_pose=sc.leader.pose if sc.leader else None,
-                          duration=sc.duration).sample(0.0) if sc.reference is not None else None
+    ref = sc.leader_reference.sample(0.0) if sc.leader_reference is not None else None
     poses: dict[str, tuple[float, float, float]] = {}
     if ref is not None:
         poses[VIRTUAL_LEADER] = (float(ref.p[0]), float(ref.p[1]), float(ref.theta))

@@ -8,7 +8,8 @@ Scenario files stay data: they can only *name* laws, presets and references that
   `register_reference`.
 - an installed package declaring entry points in the group `formation_mj.controllers`, each a
   module (imported for its registrations) or a `Controller` subclass (registered under the entry
-  point's name). The registry imports them lazily, the first time it is asked for a law:
+  point's name). The API (`formation_mj.api`), the CLI and each batch worker import them once per
+  process, before they look anything up; the registries themselves load nothing:
 
       [project.entry-points."formation_mj.controllers"]
       my_law = "my_package.laws"                  # a module that registers its laws
@@ -20,6 +21,7 @@ or the entry point, the exception and the plugin's line.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import importlib.metadata
 import importlib.util
@@ -29,15 +31,14 @@ import types
 from collections.abc import Sequence
 from pathlib import Path
 
+from formation_mj.control import registry
+from formation_mj.control.base import Controller
 from formation_mj.scenario.errors import ScenarioError
 
 ENTRY_POINT_GROUP = "formation_mj.controllers"
 
 # plugin files imported by this process -> SHA-256 of the bytes imported (the effective scenario names them)
 LOADED: dict[Path, str] = {}
-
-# None: not loaded yet; "loading": in progress (a plugin asking the registry re-enters); "done"
-_entry_points_state: str | None = None
 
 
 def module_name(path: Path) -> str:
@@ -79,39 +80,29 @@ def load_plugins(paths: Sequence[str | Path]) -> list[types.ModuleType]:
     return modules
 
 
+@functools.cache
 def load_entry_points() -> None:
-    """Import the `formation_mj.controllers` entry points of installed packages (once per process).
+    """Import the `formation_mj.controllers` entry points of installed packages (once per process:
+    the result is cached; a call that raised caches nothing, so the next one tries again).
 
     Raises:
         ScenarioError: an entry point failed to import, or is neither a module nor a `Controller`
-            subclass. The next call tries again (and raises again).
+            subclass.
     """
-    global _entry_points_state
-    if _entry_points_state is not None:
-        return
-    _entry_points_state = "loading"
-    try:
-        for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP):
-            _load_entry_point(ep)
-    except BaseException:
-        _entry_points_state = None
-        raise
-    _entry_points_state = "done"
+    for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP):
+        _load_entry_point(ep)
 
 
 def _load_entry_point(ep: importlib.metadata.EntryPoint) -> None:
-    from formation_mj.control.base import Controller
-    from formation_mj.control.registry import CONTROLLERS, register_controller
-
     where = f"entry point {ep.name} = {ep.value!r}" + (f" of {ep.dist.name}" if ep.dist is not None else "")
     try:
         obj = ep.load()
     except (Exception, SystemExit) as exc:
         raise ScenarioError(f"{where} failed to import: {_describe(exc)}", ENTRY_POINT_GROUP) from None
     if isinstance(obj, type) and issubclass(obj, Controller):
-        if obj not in CONTROLLERS.values():
+        if all(law is not obj for _, law in registry.CONTROLLERS.items()):
             try:
-                register_controller(ep.name)(obj)
+                registry.register_controller(ep.name)(obj)
             except ValueError as exc:
                 raise ScenarioError(f"{where}: {exc}", ENTRY_POINT_GROUP) from None
     elif not isinstance(obj, types.ModuleType):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 import subprocess
 import time
@@ -16,6 +17,7 @@ import numpy as np
 import formation_mj
 from formation_mj.budget import check_run
 from formation_mj.control.base import FormationSlot, Obstacle
+from formation_mj.control.reference import Reference
 from formation_mj.control.registry import get_controller
 from formation_mj.metrics import compute_metrics, extra_metrics, formation_metrics
 from formation_mj.params import RobotParams
@@ -28,7 +30,6 @@ from formation_mj.safety import annotate, bodies_of, contact_metrics
 from formation_mj.scenario.effective import FILE_NAME as EFFECTIVE_FILE
 from formation_mj.scenario.effective import effective_toml
 from formation_mj.scenario.errors import ScenarioError
-from formation_mj.scenario.profiles import build_reference
 from formation_mj.scenario.schema import Scenario, load_scenario
 from formation_mj.scene.builder import ArenaSpec, compile_scene, compose
 from formation_mj.sim.loop import Loop, Robot
@@ -45,7 +46,7 @@ class Prepared:
     spec: mujoco.MjSpec  # the composed scene (formation-mj export writes it)
     model: mujoco.MjModel
     params: list[RobotParams]
-    reference: Any
+    reference: Reference | None  # the scenario's, built by validation
 
 
 @dataclass
@@ -86,24 +87,17 @@ def prepare(scenario: Scenario) -> Prepared:
     """Compose and compile the scene, read nominal parameters, check the start is feasible.
 
     With `[start_jitter]` the returned `Prepared.scenario` carries the jittered start poses (the
-    scene is composed again at them); the leader's reference still starts at the printed pose."""
+    scene is composed again at them); the leader's reference (built by `validate` from the printed
+    pose) is the same object."""
     root, model = _compile(scenario)
     params = read_all_params(model, [(r.name, r.robot_type) for r in scenario.robots])
     _check_start(scenario, params)
     _check_against_robots(scenario, params)
-    leader = scenario.leader
-    reference = None
-    if scenario.reference is not None:
-        start = leader.pose if leader else (0.0, 0.0, 0.0)
-        try:
-            reference = build_reference(scenario.reference, path="reference", start_pose=start, duration=scenario.duration)
-        except ScenarioError as exc:
-            raise exc.with_file(scenario.source) from None
     if scenario.options.start_jitter is not None:
         poses = jittered_poses(scenario, [p.body_radius for p in params])
         scenario = replace(scenario, robots=tuple(replace(r, pose=p) for r, p in zip(scenario.robots, poses, strict=True)))
         root, model = _compile(scenario)
-    return Prepared(scenario, root, model, params, reference)
+    return Prepared(scenario, root, model, params, scenario.leader_reference)
 
 
 def _check_start(scenario: Scenario, params: list[RobotParams]) -> None:
@@ -220,8 +214,7 @@ def run(
     else:
         plant_obj = NominalPlant(prep.params, np.array([r.pose for r in prep.scenario.robots]), timestep=sc.timestep,
                                  velocities=np.array([r.velocity for r in sc.robots]))
-    loop = Loop(sc, robots, plant_obj, prep.reference.sample if prep.reference else None,
-                obstacles_for_laws(sc), progress=progress, batch=batch)
+    loop = Loop(sc, robots, plant_obj, prep.reference, obstacles_for_laws(sc), progress=progress, batch=batch)
     if on_start is not None:
         on_start(plant_obj)
     start = time.perf_counter()
@@ -296,28 +289,24 @@ def write_rerun(res: RunResult, path: str | Path) -> Path:
 
     model = res.model
     bodies = {p.name: model.body(f"{p.name}/chassis").id for p in res.params}
-    obstacles = [
-        {"name": o.name, "shape": o.shape, "pos": o.pos, "radius": o.radius, "half_size": o.half_size, "yaw": o.yaw,
-         "height": o.height}
-        for o in res.scenario.obstacles
-    ]
     laws = sorted({r.controller for r in res.scenario.robots})
-    return write_recording(path, res.trajectory, model=model, robot_bodies=bodies, obstacles=obstacles,
+    return write_recording(path, res.trajectory, model=model, robot_bodies=bodies, obstacles=res.scenario.obstacles,
                            scenario_text=res.effective, metrics=res.metrics,
                            recording_name=f"{res.scenario.name}:{'+'.join(laws)}:seed{res.scenario.seed}")
 
 
-_GIT: str | None = None
+@functools.cache
+def git_revision() -> str:
+    """The short commit of the checkout formation_mj runs from ("unknown" outside git); asked once per process."""
+    try:
+        out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, timeout=5,
+                             cwd=Path(__file__).resolve().parent).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    return out or "unknown"
 
 
 def provenance(sc: Scenario) -> dict[str, str]:
     """Versions and the scenario hash, so a result says what produced it."""
-    global _GIT
-    if _GIT is None:
-        try:
-            _GIT = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, timeout=5,
-                                  cwd=Path(__file__).resolve().parent).stdout.strip() or "unknown"
-        except (OSError, subprocess.SubprocessError):
-            _GIT = "unknown"
-    return {"formation_mj": formation_mj.__version__, "git": _GIT, "mujoco": mujoco.__version__,
+    return {"formation_mj": formation_mj.__version__, "git": git_revision(), "mujoco": mujoco.__version__,
             "scenario_sha256": sc.digest}

@@ -25,6 +25,7 @@ import pytest
 from formation_mj import api, plugins
 from formation_mj.cli import main
 from formation_mj.control import registry
+from formation_mj.registry import Registry
 from formation_mj.scenario import profiles
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -297,10 +298,20 @@ def test_plugin_files_with_the_same_name_are_different_plugins(tmp_path):
 # -- entry points --------------------------------------------------------------------------------
 
 
+def copy_of(reg: Registry) -> Registry:
+    """A registry with the same entries, for a test to add to and then drop."""
+    out = Registry(reg.kind)
+    for name, entry in reg.items():
+        out.add(name, entry)
+    return out
+
+
 @pytest.fixture
 def clean_registry(monkeypatch):
-    monkeypatch.setattr(registry, "CONTROLLERS", dict(registry.CONTROLLERS))
-    monkeypatch.setattr(plugins, "_entry_points_state", None)
+    monkeypatch.setattr(registry, "CONTROLLERS", copy_of(registry.CONTROLLERS))
+    plugins.load_entry_points.cache_clear()  # the entry points of this test's fake distributions
+    yield
+    plugins.load_entry_points.cache_clear()
 
 
 def fake_distribution(root: Path, package: str, entry_points: str, files: dict[str, str]) -> None:
@@ -368,18 +379,15 @@ def preset_plugin():
 
 
 @pytest.fixture
-def registrations(preset_plugin):
+def registrations(preset_plugin, monkeypatch):
     """Forget the presets and reference types a test registers (the example plugin's stay)."""
     presets = {name: set(rt.presets) for name, rt in api.ROBOT_TYPES.items()}
-    references = set(profiles.REFERENCE_TYPES)
+    monkeypatch.setattr(profiles, "REFERENCE_TYPES", copy_of(profiles.REFERENCE_TYPES))
     yield
     for name, before in presets.items():
         current = api.ROBOT_TYPES[name].presets
         for key in set(current) - before:
             del current[key]
-    for key in set(profiles.REFERENCE_TYPES) - references:
-        del profiles.REFERENCE_TYPES[key]
-        profiles._PLUGIN_BUILDERS.pop(key, None)
 
 
 def one_robot(preset: str = "default", reference: dict | None = None) -> dict:

@@ -97,7 +97,7 @@ def run_loop(prepared, law: Controller, duration: float) -> tuple[dict, np.ndarr
         measured.append(plant.states()[0].steer)
         commanded.append(np.nan if drive.steer_angle is None else drive.steer_angle)
 
-    loop = Loop(scenario(duration), [Robot("c", p, law, drive, Limits(), None)], plant, prepared.reference.sample,
+    loop = Loop(scenario(duration), [Robot("c", p, law, drive, Limits(), None)], plant, prepared.reference,
                 progress=sample)
     res = loop.run()
     assert res.status == "ok", res.reason

@@ -404,10 +404,8 @@ def _doc_examples() -> list[dict[str, Any]]:
 
 def test_every_documented_example_builds_and_every_type_is_documented() -> None:
     examples = _doc_examples()
-    from formation_mj.scenario.profiles import _PLUGIN_BUILDERS
-
     # the built-in vocabulary; plugins registered by other tests in this process are documented elsewhere
-    assert {e["type"] for e in examples} == set(REFERENCE_TYPES) - set(_PLUGIN_BUILDERS)
+    assert {e["type"] for e in examples} == {name for name, rt in REFERENCE_TYPES.items() if not rt.plugin}
     for spec in examples:
         ref = build_reference(spec, start_pose=(0.0, 0.0, 0.0), duration=5.0)
         s = ref.sample_many(np.linspace(0, 5, 11))

@@ -16,6 +16,7 @@ from rerun.chunk import RrdReader
 from formation_mj.record import rerun_log
 from formation_mj.record.meshes import geom_arrays, primitive, robot_mesh
 from formation_mj.record.rerun_log import view, write_recording
+from formation_mj.scenario.schema import ObstacleSpec
 
 # Two diff-drive robots and a three-wheel omni, as free bodies on a floor. r0 is built like the
 # robot assets: collision geoms in group 3 (sphere wheels, a collision-only caster) and visual
@@ -72,8 +73,8 @@ WHEELS = (2, 2, 3)
 N = 300
 DT = 0.01
 OBSTACLES = (
-    {"name": "pillar", "shape": "cylinder", "pos": (0.4, 1.6), "radius": 0.15, "height": 0.3},
-    {"name": "crate", "shape": "box", "pos": (-1.2, 0.3), "half_size": (0.2, 0.1, 0.15), "yaw": 0.4, "height": 0.3},
+    ObstacleSpec("pillar", "cylinder", (0.4, 1.6), radius=0.15, height=0.3),
+    ObstacleSpec("crate", "box", (-1.2, 0.3), half_size=(0.2, 0.1, 0.15), yaw=0.4, height=0.3),
 )
 PER_ROBOT = frozenset({"robot_names", "robot_types", "roles", "leaders", "command_kind", "voltage_limit",
                        "torque_limit"})

@@ -1,5 +1,5 @@
-"""What a worker does with one run spec: rebuild the scenario from its text, call `runner.run`,
-complete the metrics. Runs in a worker process (local engine) or on a Dask worker."""
+"""What a worker does with one run spec: load the plugins, rebuild the scenario from its text,
+call `runner.run`. Runs in a worker process (local engine) or on a Dask worker."""
 
 from __future__ import annotations
 
@@ -11,7 +11,6 @@ import numpy as np
 
 from formation_mj.batch.specs import RunSpec, scenario_of
 from formation_mj.scenario.errors import ScenarioError
-from formation_mj.scenario.schema import Scenario
 
 
 @dataclass
@@ -42,38 +41,21 @@ def lost(spec: RunSpec, reason: str) -> Outcome:
     return Outcome(spec.index, "failed", reason, lost=True)
 
 
-def complete_metrics(metrics: dict[str, Any], traj: dict[str, np.ndarray], sc: Scenario) -> None:
-    """Add the effort / chattering / saturation and the scene-wide metrics where runner.run did not."""
-    from formation_mj.metrics import extra_metrics, formation_metrics
-
-    names = [r.name for r in sc.robots]
-    robots = metrics.setdefault("robots", {})
-    if any("control_effort_n2m2s" not in robots.get(n, {}) for n in names):
-        extra = extra_metrics(traj, names, [r.role for r in sc.robots], sc.metrics_from,
-                              limits=[r.limits for r in sc.robots])
-        for n in names:
-            for key, value in extra[n].items():
-                robots.setdefault(n, {}).setdefault(key, value)
-    if "formation" not in metrics:
-        metrics["formation"] = formation_metrics(traj, sc.obstacles)
-
-
 def execute(spec: RunSpec) -> Outcome:
     """Run one spec. Never raises for a problem of the run itself: that is a failed outcome."""
+    from formation_mj.plugins import load_entry_points, load_plugins
     from formation_mj.runner import run
 
     start = time.perf_counter()
     try:
+        load_entry_points()  # once per worker process, as the CLI does
         if spec.plugins:
-            from formation_mj.plugins import load_plugins
-
             load_plugins(spec.plugins)
         sc = scenario_of(spec)
         from formation_mj.record.video import VideoSpec
 
         res = run(sc, plant=spec.plant, seed=spec.seed, duration=spec.duration, rerun=spec.rerun, video=spec.video,
                   video_spec=VideoSpec(*spec.video_spec))
-        complete_metrics(res.metrics, res.trajectory, res.scenario)
     except ScenarioError as exc:
         return Outcome(spec.index, "failed", f"bad input: {exc}", total_wall_s=time.perf_counter() - start)
     except Exception as exc:  # a bug anywhere in one run must not stop the batch

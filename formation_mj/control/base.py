@@ -8,15 +8,18 @@ torques with the nominal `RobotParams`.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
 from formation_mj.control.channels import Channel, default_channels
 from formation_mj.control.gains import GainRange
 from formation_mj.params import RobotParams
+
+if TYPE_CHECKING:  # control.reference builds on ReferenceSample below
+    from formation_mj.control.reference import Reference
 
 # kind -> meaning of `Command.values`
 COMMAND_KINDS: dict[str, str] = {
@@ -136,8 +139,8 @@ class Observation:
         neighbours: the other robots' states by name (as measured), for consensus-type laws.
         neighbour_slots: the other followers' formation slots by name.
         obstacles: obstacles of the scene.
-        reference: the leader reference as a function of time, for laws that run their own
-            reference clock (seed 000's reference freeze); None for followers.
+        reference: the leader's `Reference` (`reference(t)` samples it at any time), for laws that
+            run their own reference clock (seed 000's reference freeze); None for followers.
     """
 
     t: float
@@ -147,7 +150,7 @@ class Observation:
     neighbours: Mapping[str, RobotState] = field(default_factory=dict)
     neighbour_slots: Mapping[str, FormationSlot] = field(default_factory=dict)
     obstacles: tuple[Obstacle, ...] = ()
-    reference: Callable[[float], ReferenceSample] | None = None
+    reference: Reference | None = None
 
 
 @dataclass(frozen=True)

@@ -1,12 +1,18 @@
-"""Registry of control laws by name: scenario validation and `formation-mj list` read it."""
+"""The registry of control laws by name: scenario validation and `formation-mj list` read it.
+
+The built-in laws register when `formation_mj.control.laws` is imported (each module decorates
+its classes), which the lookups here do first. Plugins are not loaded here: `formation_mj.plugins`
+does that, called by the API, the CLI and the batch workers.
+"""
 
 from __future__ import annotations
 
 from collections.abc import Callable
 
 from formation_mj.control.base import Controller
+from formation_mj.registry import Registry
 
-CONTROLLERS: dict[str, type[Controller]] = {}
+CONTROLLERS: Registry[type[Controller]] = Registry("controller")
 
 
 def register_controller(name: str | None = None) -> Callable[[type[Controller]], type[Controller]]:
@@ -22,12 +28,13 @@ def register_controller(name: str | None = None) -> Callable[[type[Controller]],
             raise ValueError(f"{key!r}: a controller must subclass formation_mj.control.Controller")
         if not key:
             raise ValueError(f"{cls.__name__} has no name")
-        if key in CONTROLLERS and CONTROLLERS[key] is not cls:
-            raise ValueError(f"controller {key!r} is already registered ({CONTROLLERS[key].__module__})")
+        existing = CONTROLLERS.get(key)
+        if existing is not None and existing is not cls:
+            raise ValueError(f"controller {key!r} is already registered ({existing.__module__})")
         if cls.role not in ("leader", "follower"):
             raise ValueError(f"{key!r}: role must be 'leader' or 'follower', not {cls.role!r}")
+        CONTROLLERS.add(key, cls)
         cls.name = key
-        CONTROLLERS[key] = cls
         return cls
 
     return add
@@ -35,21 +42,16 @@ def register_controller(name: str | None = None) -> Callable[[type[Controller]],
 
 def get_controller(name: str) -> type[Controller]:
     """The law registered as `name`; KeyError lists the known names."""
-    _load_builtin()
-    try:
-        return CONTROLLERS[name]
-    except KeyError:
-        raise KeyError(f"unknown controller {name!r}; known: {', '.join(sorted(CONTROLLERS))}") from None
+    _builtin()
+    return CONTROLLERS[name]
 
 
 def all_controllers() -> dict[str, type[Controller]]:
-    _load_builtin()
+    """Every registered law by name, sorted."""
+    _builtin()
     return dict(sorted(CONTROLLERS.items()))
 
 
-def _load_builtin() -> None:
-    # Importing the package registers the built-in laws (each module decorates its classes).
+def _builtin() -> None:
+    # imported here, not at the top: the law modules import this one to register
     import formation_mj.control.laws  # noqa: F401
-    from formation_mj.plugins import load_entry_points
-
-    load_entry_points()  # laws of installed packages (entry-point group formation_mj.controllers)

@@ -30,6 +30,8 @@ if TYPE_CHECKING:
     import mujoco
     import rerun as rr
 
+    from formation_mj.scenario.schema import ObstacleSpec
+
 TIMELINE = "sim_time"
 # Rows per send_columns call: rerun's own chunk size, so the viewer need not re-split blocks.
 BLOCK_ROWS = 4096
@@ -449,14 +451,14 @@ def _floor_z(model: mujoco.MjModel) -> float:
     return float(model.geom_pos[planes[0], 2]) if len(planes) else 0.0
 
 
-def _scene_bounds(run: _Run, obstacles: Sequence[Mapping]) -> tuple[np.ndarray, np.ndarray]:
+def _scene_bounds(run: _Run, obstacles: Sequence[ObstacleSpec]) -> tuple[np.ndarray, np.ndarray]:
     xy = [run.pos3[..., :2].reshape(-1, 2)]
     reference = run.get("reference")
     if reference is not None:
         xy.append(np.asarray(reference, dtype=float)[:, :2])
     for ob in obstacles:
-        reach = max(float(ob.get("radius", 0.0)), float(np.hypot(*np.asarray(ob.get("half_size", (0, 0)))[:2])))
-        xy.append(np.asarray(ob["pos"], dtype=float)[:2] + np.array([[-reach, -reach], [reach, reach]]))
+        reach = ob.footprint_radius
+        xy.append(np.asarray(ob.pos, dtype=float)[:2] + np.array([[-reach, -reach], [reach, reach]]))
     pts = np.vstack(xy)
     pts = pts[np.isfinite(pts).all(axis=1)]
     if len(pts) == 0:
@@ -464,7 +466,7 @@ def _scene_bounds(run: _Run, obstacles: Sequence[Mapping]) -> tuple[np.ndarray, 
     return pts.min(axis=0) - FLOOR_MARGIN, pts.max(axis=0) + FLOOR_MARGIN
 
 
-def _log_static_scene(rec: rr.RecordingStream, obstacles: Sequence[Mapping], bounds: tuple[np.ndarray, np.ndarray],
+def _log_static_scene(rec: rr.RecordingStream, obstacles: Sequence[ObstacleSpec], bounds: tuple[np.ndarray, np.ndarray],
                       z: float) -> None:
     """World axes (z up), floor and obstacles."""
     import rerun as rr
@@ -476,18 +478,15 @@ def _log_static_scene(rec: rr.RecordingStream, obstacles: Sequence[Mapping], bou
                       vertex_normals=np.tile([0.0, 0.0, 1.0], (4, 1)), albedo_factor=FLOOR_COLOR)
     _static(rec, "world/floor", floor)
     for k, ob in enumerate(obstacles):
-        x, y = (float(v) for v in np.asarray(ob["pos"], dtype=float)[:2])
-        half = np.asarray(ob.get("half_size", (0.0, 0.0, 0.0)), dtype=float)
-        height = float(ob.get("height", 2.0 * half[2] if len(half) > 2 else 0.3))
-        label = [str(ob.get("name", k))]
-        if ob.get("shape", "cylinder") == "box":
-            hz = half[2] if len(half) > 2 else 0.5 * height
-            yaw = float(ob.get("yaw", 0.0))
-            archetype = rr.Boxes3D(half_sizes=[[half[0], half[1], hz]], centers=[[x, y, z + hz]],
-                                   quaternions=[_yaw_quat_xyzw(np.array(yaw))], colors=[OBSTACLE_COLOR],
+        x, y = float(ob.pos[0]), float(ob.pos[1])
+        height, label = float(ob.height), [ob.name]
+        if ob.shape == "box":
+            hx, hy, hz = (float(h) for h in ob.half_size)
+            archetype = rr.Boxes3D(half_sizes=[[hx, hy, hz]], centers=[[x, y, z + hz]],
+                                   quaternions=[_yaw_quat_xyzw(np.array(float(ob.yaw)))], colors=[OBSTACLE_COLOR],
                                    fill_mode="solid", labels=label)
         else:
-            archetype = rr.Cylinders3D(lengths=[height], radii=[float(ob["radius"])],
+            archetype = rr.Cylinders3D(lengths=[height], radii=[float(ob.radius)],
                                        centers=[[x, y, z + 0.5 * height]], colors=[OBSTACLE_COLOR],
                                        fill_mode="solid", labels=label)
         _static(rec, f"world/obstacles/{k}", archetype)
@@ -550,7 +549,7 @@ def blueprint(robot_names: Sequence[str], roles: Sequence[str], bounds: tuple[np
 
 
 def write_recording(path: str | Path, traj: Mapping[str, np.ndarray], *, model: mujoco.MjModel,
-                    robot_bodies: Mapping[str, int], obstacles: Sequence[Mapping] = (), scenario_text: str = "",
+                    robot_bodies: Mapping[str, int], obstacles: Sequence[ObstacleSpec] = (), scenario_text: str = "",
                     metrics: Mapping | None = None, application_id: str = "formation_mj",
                     recording_name: str = "", mesh_groups: Sequence[int] = (0, 1, 2)) -> Path:
     """Write a run's trajectory as a rerun recording, atomically.
@@ -561,8 +560,7 @@ def write_recording(path: str | Path, traj: Mapping[str, np.ndarray], *, model: 
             a failed run's truncated arrays are fine.
         model: the compiled model the run simulated (robot meshes and floor height come from it).
         robot_bodies: robot name -> root body id in `model`; a robot missing here has no mesh.
-        obstacles: dicts {name, shape 'cylinder'|'box', pos (x, y), radius, half_size (x, y, z),
-            yaw, height}.
+        obstacles: the scenario's obstacles (`Scenario.obstacles`).
         scenario_text: the effective scenario (what ran, as TOML), shown under `meta/scenario`.
         metrics: the run's metrics, shown as JSON under `meta/metrics`.
         application_id: rerun application id (recordings of one comparison share it).

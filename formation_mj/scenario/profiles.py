@@ -1,6 +1,6 @@
 """The closed vocabulary of leader references: a scenario's `[reference]` table -> exact samples.
 
-Scenario files are data: a reference is one of the types in `REFERENCE_TYPES`, built from
+Scenario files are data: a reference is one of the types in the `REFERENCE_TYPES` registry, built from
 numbers by `build_reference`, never evaluated as code; a plugin may add a type in Python with
 `register_reference`, which scenarios then name like any other. Every type gives analytic p, dp,
 ddp (and the third derivative, so dv and domega are analytic too); the `velocity` type integrates
@@ -15,15 +15,15 @@ driven by eq. 9 x_d = a sin(2 pi t / P) with reversal (§6.2).
 from __future__ import annotations
 
 import math
-from abc import ABC, abstractmethod
+from abc import abstractmethod
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from formation_mj.control.base import ReferenceSample
-from formation_mj.control.geometry import wrap
+from formation_mj.control.reference import Reference
+from formation_mj.registry import Registry
 from formation_mj.scenario.errors import ScenarioError
 from formation_mj.scenario.fields import (
     angle_keys,
@@ -39,7 +39,7 @@ from formation_mj.scenario.fields import (
     to_vector,
 )
 
-REFERENCE_TYPES: dict[str, str] = {
+_BUILTIN_DESCRIPTIONS: dict[str, str] = {
     "velocity": "unicycle driven by speed profiles v(t), omega(t) from a start pose (seeds 001, 002)",
     "line": "straight line at constant speed from a start point along a heading",
     "circle": "circle at constant signed speed (negative = clockwise) (seed 002 tasks 1-2)",
@@ -60,9 +60,6 @@ PROFILE_TERMS: dict[str, str] = {
 ARC_TURNS = 100  # an arc's sweep may wind this many turns (a circle run many times over)
 # Below this speed [m/s] a path point counts as "at rest": the heading holds, omega = dv = 0.
 _REST_SPEED = 1e-12
-# peak_speed samples this densely [s].
-_PEAK_STEP = 1e-3
-_CHUNK = 200_000
 
 _GL_NODES, _GL_WEIGHTS = np.polynomial.legendre.leggauss(5)
 _GL_U, _GL_W = (_GL_NODES + 1.0) / 2.0, _GL_WEIGHTS / 2.0  # 5-point Gauss-Legendre on [0, 1]
@@ -86,64 +83,6 @@ def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def _heading(d: np.ndarray) -> np.ndarray:
     return np.arctan2(d[..., 1], d[..., 0])
-
-
-class Reference(ABC):
-    """A leader reference as a function of time t >= 0.
-
-    theta is wrapped to (-pi, pi]; v is the signed forward speed, so v e(theta) = dp always.
-    Calling the object is `sample`, so it can stand as `Observation.reference`.
-    """
-
-    def sample(self, t: float) -> ReferenceSample:
-        """The reference at one instant."""
-        s = self.sample_many(np.array([t], dtype=float))
-        return ReferenceSample(
-            p=s["p"][0].copy(), dp=s["dp"][0].copy(), ddp=s["ddp"][0].copy(), theta=float(s["theta"][0]),
-            v=float(s["v"][0]), omega=float(s["omega"][0]), dv=float(s["dv"][0]), domega=float(s["domega"][0]),
-        )
-
-    __call__ = sample
-
-    def sample_many(self, t: np.ndarray) -> dict[str, np.ndarray]:
-        """Vectorised samples at times t (n,).
-
-        Returns:
-            p, dp, ddp (n, 2); theta, v, omega, dv, domega (n,).
-        """
-        t = _check_times(t)
-        out = self._eval(t)
-        out["theta"] = np.asarray(wrap(out["theta"]), dtype=float)
-        return out
-
-    def peak_speed(self, duration: float) -> tuple[float, float]:
-        """(max |v|, max |omega|) over [0, duration], sampled every millisecond."""
-        if not (math.isfinite(duration) and duration >= 0.0):
-            raise ValueError(f"duration must be finite and >= 0, got {duration}")
-        n = max(2, math.ceil(duration / _PEAK_STEP) + 1)
-        v_max = w_max = 0.0
-        for start in range(0, n, _CHUNK):
-            t = np.arange(start, min(start + _CHUNK, n)) * (duration / (n - 1))
-            v, w = self._rates(t)
-            v_max, w_max = max(v_max, float(np.max(np.abs(v)))), max(w_max, float(np.max(np.abs(w))))
-        return v_max, w_max
-
-    @abstractmethod
-    def _eval(self, t: np.ndarray) -> dict[str, np.ndarray]:
-        """All sample fields at valid times t (n,); theta need not be wrapped."""
-
-    def _rates(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        s = self._eval(t)
-        return s["v"], s["omega"]
-
-
-def _check_times(t: Any) -> np.ndarray:
-    t = np.atleast_1d(np.asarray(t, dtype=float))
-    if t.ndim != 1:
-        raise ValueError(f"sample times must be a 1-D array, got shape {t.shape}")
-    if not np.all(np.isfinite(t)) or np.any(t < 0.0):
-        raise ValueError("sample times must be finite and >= 0")
-    return t
 
 
 # ---------------------------------------------------------------------------------------------
@@ -577,10 +516,10 @@ def build_reference(
         ScenarioError: for any malformed spec, naming the key path.
     """
     spec = require_table(spec, path)
-    kind = get_str(spec, "type", path, choices=list(REFERENCE_TYPES))
-    if kind in _PLUGIN_BUILDERS:
+    kind = REFERENCE_TYPES[get_str(spec, "type", path, choices=REFERENCE_TYPES.names())]
+    if kind.plugin:
         return _build_registered(kind, spec, path, start_pose, duration)
-    return _BUILDERS[kind](spec, path, start_pose, duration)
+    return kind.builder(spec, path, start_pose, duration)
 
 
 def _build_velocity(spec: Mapping[str, Any], path: str, start_pose: Any, duration: float | None) -> Reference:
@@ -691,19 +630,32 @@ def _build_waypoints(spec: Mapping[str, Any], path: str, start_pose: Any, durati
     return WaypointsReference(points, times)
 
 
-_BUILDERS: dict[str, Callable[[Mapping[str, Any], str, Any, float | None], Reference]] = {
-    "velocity": _build_velocity, "line": _build_line, "circle": _build_circle, "sinusoid": _build_sinusoid,
-    "graph": _build_graph, "arc": _build_arc, "waypoints": _build_waypoints,
-}
-
-
 # ---------------------------------------------------------------------------------------------
-# Reference types registered by plugins: Python code in a plugin file, named by scenario files.
+# The registry of reference types: the built-in ones, then those plugins register.
 
 ReferenceBuilder = Callable[..., Reference]
 """`builder(spec, *, path, start_pose, duration) -> Reference`: the arguments of `build_reference`."""
 
-_PLUGIN_BUILDERS: dict[str, ReferenceBuilder] = {}
+
+@dataclass(frozen=True)
+class ReferenceType:
+    """A type scenario files may name as `[reference] type = "<name>"`.
+
+    A built-in builder is called positionally `(spec, path, start_pose, duration)`; a plugin's
+    (`plugin=True`) with keywords, and its result is checked (`_build_registered`).
+    """
+
+    name: str
+    builder: ReferenceBuilder
+    description: str
+    plugin: bool = False
+
+
+REFERENCE_TYPES: Registry[ReferenceType] = Registry("reference type")
+for _name, _builder in (("velocity", _build_velocity), ("line", _build_line), ("circle", _build_circle),
+                        ("sinusoid", _build_sinusoid), ("graph", _build_graph), ("arc", _build_arc),
+                        ("waypoints", _build_waypoints)):
+    REFERENCE_TYPES.add(_name, ReferenceType(_name, _builder, _BUILTIN_DESCRIPTIONS[_name]))
 
 
 class PathReference(_ForwardPath):
@@ -746,22 +698,22 @@ def register_reference(name: str, builder: ReferenceBuilder, description: str) -
         raise ValueError(f"reference type name must be an identifier, got {name!r}")
     if not callable(builder):
         raise ValueError(f"reference type {name!r}: the builder must be callable, got {type(builder).__name__}")
-    if name in REFERENCE_TYPES:
-        if _PLUGIN_BUILDERS.get(name) is builder and REFERENCE_TYPES[name] == description:
+    existing = REFERENCE_TYPES.get(name)
+    if existing is not None:
+        if existing.plugin and existing.builder is builder and existing.description == description:
             return
-        module = getattr(_PLUGIN_BUILDERS.get(name), "__module__", "?")
-        owner = "built in" if name in _BUILDERS else f"registered by {module}"
+        owner = f"registered by {getattr(existing.builder, '__module__', '?')}" if existing.plugin else "built in"
         raise ValueError(f"reference type {name!r} is already {owner}")
-    REFERENCE_TYPES[name] = str(description)
-    _PLUGIN_BUILDERS[name] = builder
+    REFERENCE_TYPES.add(name, ReferenceType(name, builder, str(description), plugin=True))
 
 
 def _build_registered(
-    kind: str, spec: Mapping[str, Any], path: str, start_pose: Any, duration: float | None
+    rt: ReferenceType, spec: Mapping[str, Any], path: str, start_pose: Any, duration: float | None
 ) -> Reference:
     """Call a plugin's builder; anything it gets wrong is bad input naming the type and the key path."""
+    kind = rt.name
     try:
-        ref = _PLUGIN_BUILDERS[kind](spec, path=path, start_pose=start_pose, duration=duration)
+        ref = rt.builder(spec, path=path, start_pose=start_pose, duration=duration)
     except ScenarioError:
         raise
     except Exception as exc:  # a plugin's bug is still bad input, reported without a traceback

@@ -1,5 +1,8 @@
 """Scenario files: TOML -> validated, frozen dataclasses. Scenario files are data, never code.
 
+Two steps: `parse_structure` (TOML data -> a typed `Scenario`, structural errors) and `validate`
+(against the registries: laws, gains, the reference type; it builds the reference once).
+
 Every problem raises `ScenarioError` with the file, the key path and what was expected; the CLI
 turns it into exit status 2. See README "Writing a scenario" for the format.
 """
@@ -21,6 +24,7 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 from formation_mj.budget import check_robot_count, check_run
+from formation_mj.control.reference import Reference
 from formation_mj.record.paths import check_name, sanitise_name
 from formation_mj.resources import scenario_path
 from formation_mj.scenario.errors import ScenarioError
@@ -124,6 +128,8 @@ class Scenario:
     allow_unstable_gains: str | None = None  # why this study runs gains outside the ranges their laws' proofs need
     source: str = "<scenario>"
     text: str = ""
+    # the `[reference]` table built, once, by `validate` (what the loop and the laws get)
+    leader_reference: Reference | None = field(default=None, compare=False, repr=False)
     # the validated TOML data (after `--controller` and sweep overrides): what `effective_data`
     # starts from, so the effective scenario.toml keeps the author's own keys (degrees, offsets)
     data: Mapping[str, Any] = field(default_factory=dict, compare=False, repr=False)
@@ -224,90 +230,40 @@ def set_controllers(data: dict[str, Any], controllers: Mapping[str, str]) -> Non
 
 
 def parse_scenario(data: Mapping[str, Any], *, name: str = "scenario", source: str = "<scenario>", text: str = "") -> Scenario:
-    """Validate a scenario given as a mapping (the TOML document, or built in Python)."""
-    from formation_mj.control.registry import get_controller
+    """Parse a scenario given as a mapping (the TOML document, or built in Python), then validate it
+    against the registries (`validate`)."""
+    return validate(parse_structure(data, name=name, source=source, text=text))
+
+
+def parse_structure(data: Mapping[str, Any], *, name: str = "scenario", source: str = "<scenario>",
+                    text: str = "") -> Scenario:
+    """TOML data -> a typed `Scenario`: keys, types, ranges and the robots' relations, every error
+    with its key path. Laws, gains and the reference type are `validate`'s (its reference is None)."""
     from formation_mj.robots.types import ROBOT_TYPES
 
     data = require_table(data, "")
     check_depth(data)
     check_keys(data, TOP_KEYS, "")
-    timestep = get_float(data, "timestep_s", "", 1e-3, positive=True)
-    period = get_float(data, "control_period_s", "", 1e-2, positive=True)
-    ratio = period / timestep
-    if not math.isfinite(ratio) or abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
-        raise ScenarioError(f"must be a whole multiple of timestep_s = {timestep}, got {period}", "control_period_s")
-    duration = get_float(data, "duration_s", "", 20.0, positive=True)
-    metrics_from = get_float(data, "metrics_from_s", "", 0.0, non_negative=True)
-    if metrics_from >= duration:
-        raise ScenarioError(f"must be less than duration_s = {duration}", "metrics_from_s")
-
+    timestep, period, duration, metrics_from = _parse_times(data)
     arena = get_table(data, "arena", "", {})
     check_keys(arena, ["half_size_m", "walls"], "arena")
     half = get_vector(arena, "half_size_m", "arena", 2, (10.0, 10.0))
     if min(half) <= 0:
         raise ScenarioError("expected two positive numbers", "arena.half_size_m")
-
     controllers = get_table(data, "controllers", "", {})
     for law, table in controllers.items():
         require_table(table, join("controllers", law))
-
     allow_unstable = get_str(data, "allow_unstable_gains", "", None)
     if allow_unstable is not None and not allow_unstable.strip():
         raise ScenarioError("expected the reason this study runs gains outside their stable range", "allow_unstable_gains")
-
     robots_raw = data.get("robots")
     if not isinstance(robots_raw, list) or not robots_raw:
         raise ScenarioError("expected an array of robot tables ([[robots]]) with at least one robot", "robots")
     check_robot_count(len(robots_raw))
     check_run(duration, timestep, period, len(robots_raw))
     robots = [_parse_robot(r, f"robots[{i}]", ROBOT_TYPES) for i, r in enumerate(robots_raw)]
+    reference = _check_relations(robots, data.get("reference"))
     names = [r.name for r in robots]
-    index = _unique(names, "duplicate robot name", "robots[{}].name")
-    leaders = [i for i, r in enumerate(robots) if r.follows is None]
-    if len(leaders) > 1:
-        raise ScenarioError("only one robot may lead (have no `follows`)", f"robots[{leaders[1]}].follows")
-    reference = data.get("reference")
-    if reference is not None:
-        require_table(reference, "reference")
-    needs_reference = bool(leaders) or any(r.follows == VIRTUAL_LEADER for r in robots)
-    if needs_reference and reference is None:
-        raise ScenarioError("missing required table: the leader needs a reference", "reference")
-    for i, r in enumerate(robots):
-        if r.follows is not None and r.follows != VIRTUAL_LEADER and r.follows not in index:
-            raise ScenarioError(f"no robot named {r.follows!r}", f"robots[{i}].follows")
-        if r.follows == r.name:
-            raise ScenarioError("a robot cannot follow itself", f"robots[{i}].follows")
-    _check_acyclic(robots)
-
-    start = robots[leaders[0]].pose if leaders else (0.0, 0.0, 0.0)
-    if reference is not None:
-        from formation_mj.scenario.profiles import build_reference
-
-        build_reference(reference, path="reference", start_pose=start, duration=duration)
-
-    for i, r in enumerate(robots):
-        try:
-            law = get_controller(r.controller)
-        except KeyError as exc:
-            raise ScenarioError(str(exc.args[0]), f"robots[{i}].controller") from None
-        if law.role != r.role:
-            raise ScenarioError(f"{r.controller!r} is a {law.role} law but this robot is a {r.role}", f"robots[{i}].controller")
-        if r.robot_type not in law.robot_types:
-            raise ScenarioError(
-                f"{r.controller!r} drives {', '.join(law.robot_types)} robots, not {r.robot_type}", f"robots[{i}].controller"
-            )
-        merged = {**controllers.get(r.controller, {}), **r.gains}
-        for key in merged:
-            if key not in law.defaults:
-                raise ScenarioError(f"unknown gain for {r.controller}; expected one of {', '.join(sorted(law.defaults))}",
-                                    _gain_key(i, r, key))
-        _check_gains(law, merged, i, r, allow_unstable)
-    for law in controllers:
-        try:
-            get_controller(law)
-        except KeyError as exc:
-            raise ScenarioError(str(exc.args[0]), join("controllers", law)) from None
-
     changes = _parse_changes(data.get("formation_changes", []), names, robots)
     obstacles = _parse_obstacles(data.get("obstacles", []))
     _check_distances(robots, changes, obstacles, (half[0], half[1]))
@@ -320,28 +276,97 @@ def parse_scenario(data: Mapping[str, Any], *, name: str = "scenario", source: s
                             "safety.expected_contact")
     return Scenario(
         name=check_name(get_str(data, "name", ""), "name") if "name" in data else sanitise_name(name),
-        description=get_str(data, "description", "", ""),
-        robots=tuple(robots),
-        reference=reference,
-        duration=duration,
-        timestep=timestep,
-        control_period=period,
-        metrics_from=metrics_from,
-        seed=get_int(data, "seed", "", 0, minimum=0),
-        plant=get_str(data, "plant", "", "mujoco", choices=PLANTS),
-        arena_half_size=(half[0], half[1]),
-        walls=get_bool(arena, "walls", "arena", False),
-        controllers={k: dict(v) for k, v in controllers.items()},
-        formation_changes=changes,
-        obstacles=obstacles,
-        options=options,
-        fail_on_collision=get_bool(safety, "fail_on_collision", "safety", False),
-        expected_contact=expected,
-        allow_unstable_gains=allow_unstable,
-        source=source,
-        text=text,
+        description=get_str(data, "description", "", ""), robots=tuple(robots), reference=reference,
+        duration=duration, timestep=timestep, control_period=period, metrics_from=metrics_from,
+        seed=get_int(data, "seed", "", 0, minimum=0), plant=get_str(data, "plant", "", "mujoco", choices=PLANTS),
+        arena_half_size=(half[0], half[1]), walls=get_bool(arena, "walls", "arena", False),
+        controllers={k: dict(v) for k, v in controllers.items()}, formation_changes=changes, obstacles=obstacles,
+        options=options, fail_on_collision=get_bool(safety, "fail_on_collision", "safety", False),
+        expected_contact=expected, allow_unstable_gains=allow_unstable, source=source, text=text,
         data=copy.deepcopy(dict(data)),
     )
+
+
+def validate(sc: Scenario) -> Scenario:
+    """Check a parsed scenario against the registries and build its reference (once: the runner
+    uses `Scenario.leader_reference`).
+
+    The reference type and its keys, then each robot's law (known, its role, its robot types),
+    the gains (known names, the law's declared ranges), and the laws of `[controllers]` tables.
+    """
+    from formation_mj.scenario.profiles import build_reference
+
+    built = None
+    if sc.reference is not None:
+        start = sc.leader.pose if sc.leader is not None else (0.0, 0.0, 0.0)
+        built = build_reference(sc.reference, path="reference", start_pose=start, duration=sc.duration)
+    for i, r in enumerate(sc.robots):
+        _check_law(sc, i, r)
+    for law in sc.controllers:
+        _law(law, join("controllers", law))
+    return replace(sc, leader_reference=built)
+
+
+def _law(name: str, key: str) -> Any:
+    """The registered law `name`; unknown is an error at `key`."""
+    from formation_mj.control.registry import get_controller
+
+    try:
+        return get_controller(name)
+    except KeyError as exc:
+        raise ScenarioError(str(exc.args[0]), key) from None
+
+
+def _check_law(sc: Scenario, i: int, r: RobotSpec) -> None:
+    """Robot i's law fits the robot (role, robot type) and every gain it is given is known and in range."""
+    law = _law(r.controller, f"robots[{i}].controller")
+    if law.role != r.role:
+        raise ScenarioError(f"{r.controller!r} is a {law.role} law but this robot is a {r.role}", f"robots[{i}].controller")
+    if r.robot_type not in law.robot_types:
+        raise ScenarioError(
+            f"{r.controller!r} drives {', '.join(law.robot_types)} robots, not {r.robot_type}", f"robots[{i}].controller"
+        )
+    merged = sc.gains_for(r)
+    for key in merged:
+        if key not in law.defaults:
+            raise ScenarioError(f"unknown gain for {r.controller}; expected one of {', '.join(sorted(law.defaults))}",
+                                _gain_key(i, r, key))
+    _check_gains(law, merged, i, r, sc.allow_unstable_gains)
+
+
+def _parse_times(data: Mapping[str, Any]) -> tuple[float, float, float, float]:
+    """(timestep_s, control_period_s, duration_s, metrics_from_s), the period a whole number of steps."""
+    timestep = get_float(data, "timestep_s", "", 1e-3, positive=True)
+    period = get_float(data, "control_period_s", "", 1e-2, positive=True)
+    ratio = period / timestep
+    if not math.isfinite(ratio) or abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
+        raise ScenarioError(f"must be a whole multiple of timestep_s = {timestep}, got {period}", "control_period_s")
+    duration = get_float(data, "duration_s", "", 20.0, positive=True)
+    metrics_from = get_float(data, "metrics_from_s", "", 0.0, non_negative=True)
+    if metrics_from >= duration:
+        raise ScenarioError(f"must be less than duration_s = {duration}", "metrics_from_s")
+    return timestep, period, duration, metrics_from
+
+
+def _check_relations(robots: list[RobotSpec], reference: Any) -> Mapping[str, Any] | None:
+    """Unique names, at most one leader, `follows` naming robots without cycles, and a `[reference]`
+    table where a leader (or the virtual leader) needs one. Returns that table."""
+    index = _unique([r.name for r in robots], "duplicate robot name", "robots[{}].name")
+    leaders = [i for i, r in enumerate(robots) if r.follows is None]
+    if len(leaders) > 1:
+        raise ScenarioError("only one robot may lead (have no `follows`)", f"robots[{leaders[1]}].follows")
+    if reference is not None:
+        require_table(reference, "reference")
+    needs_reference = bool(leaders) or any(r.follows == VIRTUAL_LEADER for r in robots)
+    if needs_reference and reference is None:
+        raise ScenarioError("missing required table: the leader needs a reference", "reference")
+    for i, r in enumerate(robots):
+        if r.follows is not None and r.follows != VIRTUAL_LEADER and r.follows not in index:
+            raise ScenarioError(f"no robot named {r.follows!r}", f"robots[{i}].follows")
+        if r.follows == r.name:
+            raise ScenarioError("a robot cannot follow itself", f"robots[{i}].follows")
+    _check_acyclic(robots)
+    return reference
 
 
 def _parse_robot(raw: Any, path: str, robot_types: Mapping[str, Any]) -> RobotSpec:

@@ -27,6 +27,7 @@ from formation_mj.control.base import (
     RobotState,
 )
 from formation_mj.control.geometry import wrap
+from formation_mj.control.reference import Reference
 from formation_mj.metrics import channel_bounds
 from formation_mj.params import RobotParams
 from formation_mj.robots.drive import Drive
@@ -128,7 +129,7 @@ class Loop:
         scenario: Scenario,
         robots: Sequence[Robot],
         plant: MujocoPlant | NominalPlant,
-        reference: Callable[[float], ReferenceSample] | None,
+        reference: Reference | None,
         obstacles: Sequence[Obstacle] = (),
         *,
         duration: float | None = None,
@@ -154,10 +155,10 @@ class Loop:
             if rb.slot is not None:
                 self._slots[i] = (rb.slot.l_d, rb.slot.psi_d, rb.slot.dl_d, rb.slot.dpsi_d)
         self._ref_table = None
-        if reference is not None and hasattr(getattr(reference, "__self__", None), "sample_many"):
+        if reference is not None:
             # the reference at every control instant, in one vectorised evaluation
             try:
-                self._ref_table = reference.__self__.sample_many(np.arange(self.n_steps + 1) * self.period)
+                self._ref_table = reference.sample_many(np.arange(self.n_steps + 1) * self.period)
             except Exception:  # a plugin's reference: sampled step by step, its error fails the run there
                 self._ref_table = None
         opts = scenario.options
