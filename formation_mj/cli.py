@@ -100,12 +100,13 @@ def cmd_validate(args: argparse.Namespace) -> int:
 def cmd_export(args: argparse.Namespace) -> int:
     from formation_mj.record.files import atomic_write_text
     from formation_mj.runner import prepare
+    from formation_mj.scene.builder import scene_xml
     from formation_mj.scenario.schema import load_scenario
 
     target = check_output_file(args.file, "FILE")
     prep = prepare(load_scenario(args.scenario))
     try:
-        atomic_write_text(target, prep.spec.to_xml())
+        atomic_write_text(target, scene_xml(prep.spec))
     except OSError as exc:
         raise ScenarioError(f"cannot write {target}: {exc.strerror or exc}", "FILE") from None
     print(f"wrote {target}: {prep.model.nbody} bodies, {prep.model.nu} actuators; "

@@ -19,8 +19,6 @@ EXCEPTIONS = {
     ("formation_mj/robots/carlike.py", "formation_mj.sim.nominal"),
     # a function-level import: robots/ imports params, so params looks the robot type up late
     ("formation_mj/params.py", "formation_mj.robots.types"),
-    # the law registry loads installed plugin entry points late; plugins/ imports control/
-    ("formation_mj/control/registry.py", "formation_mj.plugins"),
     # the name checks of output files belong in a lower room than record/
     ("formation_mj/scenario/schema.py", "formation_mj.record.paths"),
     # rebuilding a run's recording compiles its scene again: a run-level job, above the runner

@@ -226,6 +226,13 @@ def compile_scene(root: mujoco.MjSpec) -> mujoco.MjModel:
         return root.compile()
 
 
+def scene_xml(root: mujoco.MjSpec) -> str:
+    """The composed scene as MJCF text (MuJoCo's writer; `formation-mj export`)."""
+    with _quiet_empty_prefix(), warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=EMPTY_PREFIX)
+        return root.to_xml()
+
+
 def _numeric(robot: mujoco.MjSpec, name: str) -> list[float]:
     element = robot.numeric(name)
     if element is None:
