@@ -59,15 +59,34 @@ class MotorParams:
 
     def available_torque(self, wheel_rate: np.ndarray, voltage: np.ndarray) -> np.ndarray:
         """Wheel torque the motor delivers at `voltage` and `wheel_rate` (the DC-motor line)."""
-        kw = self.k_wheel
-        v = np.clip(voltage, -self.v_max, self.v_max)
-        tau = kw / self.resistance * (v - kw * wheel_rate)
-        return np.clip(tau, -self.torque_limit, self.torque_limit)
+        return motor_torque(voltage, wheel_rate, self.k_wheel, self.resistance, self.v_max, self.torque_limit)
 
     def voltage_for(self, torque: np.ndarray, wheel_rate: np.ndarray) -> np.ndarray:
         """Voltage a voltage-mode driver applies for a wheel-torque request, V = R/K tau + K w."""
-        kw = self.k_wheel
-        return np.clip(self.resistance / kw * torque + kw * wheel_rate, -self.v_max, self.v_max)
+        return driver_voltage(torque, wheel_rate, self.k_wheel, self.resistance, self.v_max)
+
+    def saturated(self, requested: np.ndarray, voltage: np.ndarray, wheel_rate: np.ndarray) -> np.ndarray:
+        """Per wheel: the motor cannot deliver the request at this voltage (voltage or current limit)."""
+        return short_of(requested, self.available_torque(wheel_rate, voltage))
+
+
+# The DC-motor equations, written once: the motor constants may be scalars (`MotorParams`) or
+# (n, 1) columns of a bank of robots (`DriveBank`), broadcast over the wheels.
+def driver_voltage(torque: np.ndarray, wheel_rate: np.ndarray, k_wheel, resistance, v_max) -> np.ndarray:
+    """Voltage-mode driver: V = clip(R/K tau + K w, +-V_max)."""
+    return np.clip(resistance / k_wheel * torque + k_wheel * wheel_rate, -v_max, v_max)
+
+
+def motor_torque(voltage: np.ndarray, wheel_rate: np.ndarray, k_wheel, resistance, v_max,
+                 torque_limit) -> np.ndarray:
+    """The DC-motor line: tau = K/R (clip(V, +-V_max) - K w), clipped to the current limit."""
+    v = np.clip(voltage, -v_max, v_max)
+    return np.clip(k_wheel / resistance * (v - k_wheel * wheel_rate), -torque_limit, torque_limit)
+
+
+def short_of(requested: np.ndarray, delivered: np.ndarray) -> np.ndarray:
+    """Where a delivered torque misses its request by more than rounding."""
+    return np.abs(delivered - requested) > 1e-9 + 1e-6 * np.abs(requested)
 
 
 @dataclass(frozen=True)
@@ -149,6 +168,25 @@ class RobotParams:
         return r[:, 0] * a[:, 1] - r[:, 1] * a[:, 0]
 
     @cached_property
+    def wheel_matrix(self) -> np.ndarray:
+        """B, (3, n_wheels): body wrench (F_u, F_w, M) = B tau, f_n = tau_n / r_w along each drive
+        axis a_n at r_n; by power duality B^T maps (u, w, omega) to the rolling wheel rates. For a
+        differential drive (left, right) at +-b: F_u = (tau_L + tau_R)/r_w, M = b (tau_R - tau_L)/r_w."""
+        return np.vstack([self.wheel_axes.T, self.wheel_levers]) / self.wheel_radius
+
+    def wheel_wrench(self, torques: np.ndarray) -> np.ndarray:
+        """B tau of the nominal plant, (3,): the forces f = tau / r_w summed along the axes and levers."""
+        f = np.asarray(torques, float) / self.wheel_radius
+        force = self.wheel_axes.T @ f
+        return np.array([force[0], force[1], float(self.wheel_levers @ f)])
+
+    def rolling_rates(self, body_velocity: np.ndarray) -> np.ndarray:
+        """B^T (u, w, omega) of the nominal plant: wheel rates (a_n . (v + omega x r_n)) / r_w, (n_wheels,)."""
+        u, w, om = body_velocity
+        vel = np.array([u, w]) + om * np.stack([-self.wheel_positions[:, 1], self.wheel_positions[:, 0]], axis=1)
+        return np.einsum("ij,ij->i", self.wheel_axes, vel) / self.wheel_radius
+
+    @cached_property
     def inertia_effective(self) -> float:
         """I_e = I_z + sum_n I_w (r_n x a_n)^2 / r_w^2 (wheel inertia seen in yaw)."""
         return self.inertia_z + self.wheel_spin_inertia * float(np.sum(self.wheel_levers**2)) / self.wheel_radius**2
@@ -159,7 +197,7 @@ class RobotParams:
         return self.motor.no_load_speed
 
 
-def _robot_type(name: str):  # noqa: ANN202 - robots/ imports this module, so the import is late
+def _robot_type(name: str):
     from formation_mj.robots.types import get_robot_type
 
     return get_robot_type(name)

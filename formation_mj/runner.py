@@ -168,7 +168,6 @@ def run(
     rerun: str | Path | None = None,
     progress: Callable[[float], None] | None = None,
     on_start: Callable[[MujocoPlant | NominalPlant], None] | None = None,
-    batch: bool = True,
     video: str | Path | None = None,
     video_spec: VideoSpec | None = None,
 ) -> RunResult:
@@ -183,8 +182,6 @@ def run(
         rerun: path of a rerun `.rrd` recording to write.
         progress: called with the simulated time after each control step.
         on_start: called with the plant before the first step (the live viewer attaches here).
-        batch: run laws that have a vectorised form once for all their robots (False: one call per
-            robot, the reference path the batch is tested against).
         video: path of an mp4 to render the run into (`record.video`; MuJoCo must have been
             imported with an offscreen GL backend, see `video.select_backend`).
         video_spec: camera, frame size and rate of the video (default: top camera, 640 x 480, 30 fps).
@@ -221,7 +218,7 @@ def run(
         plant_obj = NominalPlant(prep.params, np.array([r.pose for r in prep.scenario.robots]), timestep=sc.timestep,
                                  velocities=np.array([r.velocity for r in sc.robots]))
     loop = Loop(sc, robots, plant_obj, prep.reference.sample if prep.reference else None,
-                obstacles_for_laws(sc), progress=progress, batch=batch)
+                obstacles_for_laws(sc), progress=progress)
     if on_start is not None:
         on_start(plant_obj)
     start = time.perf_counter()

@@ -14,8 +14,9 @@ import pytest
 
 from formation_mj.control.base import Command, Controller, Observation, RobotState
 from formation_mj.params import RobotParams
-from formation_mj.robots.carlike import V_MIN, CarlikeDrive, slew_steer, steer_for_yaw_rate
+from formation_mj.robots.carlike import CarlikeDrive
 from formation_mj.robots.drive import DriveGains
+from formation_mj.robots.steering import V_MIN, slew_steer, steer_for_yaw_rate
 from formation_mj.runner import prepare
 from formation_mj.scenario.schema import Limits, parse_scenario
 from formation_mj.sim.loop import Loop, Robot

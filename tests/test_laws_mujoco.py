@@ -30,7 +30,6 @@ from formation_mj.robots.drive import Drive, DriveGains
 from formation_mj.runner import RunResult, prepare, run
 from formation_mj.scenario.schema import Scenario, load_scenario, parse_scenario
 from formation_mj.sim.mujoco_plant import MujocoPlant
-from formation_mj.sim.nominal import wheel_rates
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 TASK1 = SCENARIOS / "seed002_task1_string_circle.toml"
@@ -188,7 +187,7 @@ def test_traction_control_brings_a_spinning_robot_back():
             tau = drive.torques(Command("acceleration", a), s)
             plant.apply_voltages(0, drive.voltages(tau, s.wheel_rates))
             plant.advance(0.001)
-            slip = s.wheel_rates - wheel_rates(p, np.array([s.u, s.w, s.omega]))
+            slip = s.wheel_rates - p.rolling_rates(np.array([s.u, s.w, s.omega]))
             worst = max(worst, float(np.max(np.abs(slip))) * p.wheel_radius)
         final[k_slip] = (plant.states()[0], worst)
     s, worst = final[DriveGains().k_slip]

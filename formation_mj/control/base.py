@@ -8,6 +8,7 @@ torques with the nominal `RobotParams`.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
@@ -184,13 +185,15 @@ class BatchObservation:
     leader: np.ndarray | None = None
     slots: np.ndarray | None = None
     reference: ReferenceSample | None = None
+    per_robot: Callable[[], Sequence[Observation]] | None = None  # each robot's `Observation`, built on call
 
 
 class BatchLaw:
-    """A vectorised stand-in for several instances of one law (`Controller.batch`).
+    """The array interface every law runs through: n robots of one law at once.
 
-    `kind` and `width` fix the command every step returns: (n, width) values of that kind.
-    Diagnostics are (n,) arrays of the law's `signals`.
+    `kind` and `width` name the command each step returns: (n, width) values of that kind (the
+    generic `StepLaws` learns them from its robots' commands). Diagnostics are (n,) arrays of
+    the law's `signals`.
     """
 
     kind: str = "velocity"
@@ -202,8 +205,100 @@ class BatchLaw:
     def step(self, obs: BatchObservation) -> np.ndarray:
         raise NotImplementedError
 
+    def applied(self, values: np.ndarray) -> None:
+        """Told the (n, width) commands actually applied after input limits (observers use it)."""
+
     def diagnostics(self) -> dict[str, np.ndarray]:
         return {}
+
+
+class LawFault(Exception):
+    """The law of one robot of a `BatchLaw` failed: `row` is the robot's row in the block.
+
+    Either `error` is what it raised, or `returned` completes "... returned <returned>".
+    """
+
+    def __init__(self, row: int, error: Exception | None = None, returned: str = ""):
+        super().__init__(returned or str(error))
+        self.row, self.error, self.returned = row, error, returned
+
+
+class StepLaws(BatchLaw):
+    """Laws that only write `step`, as one `BatchLaw`: each robot's `step` in robot order, the
+    commands checked (kind, shape, finite) and stacked. One kind and width per step for all."""
+
+    def __init__(self, laws: Sequence[Controller]):
+        self.laws = list(laws)
+        self.kind, self.width = "", 0  # not known before the first step
+        self._commands: list[Command] = []
+        self._shapes = [accepted_shapes(law.params) for law in self.laws]
+        # the law's `applied` only where it has one: it is called every step for every robot
+        self._observers = [j for j, law in enumerate(self.laws) if type(law).applied is not Controller.applied]
+
+    def reset(self, obs: BatchObservation) -> None:
+        for j, (law, o) in enumerate(zip(self.laws, obs.per_robot(), strict=True)):
+            try:
+                law.reset(o)
+            except Exception as exc:  # a law's bug: the loop names law, robot and step
+                raise LawFault(j, exc) from exc
+
+    def step(self, obs: BatchObservation) -> np.ndarray:
+        commands = self._commands = []
+        for j, (law, o) in enumerate(zip(self.laws, obs.per_robot(), strict=True)):
+            try:
+                cmd = law.step(o)
+            except Exception as exc:
+                raise LawFault(j, exc) from exc
+            _check_command(j, self._shapes[j], cmd)
+            commands.append(cmd)
+        first = commands[0]
+        self.kind, self.width = first.kind, len(first.values)
+        for j, cmd in enumerate(commands):
+            if cmd.kind != self.kind or len(cmd.values) != self.width:
+                raise LawFault(j, returned=f"a {cmd.kind} command of {len(cmd.values)} values, unlike the "
+                                          f"{self.kind} command of {self.width} of its law's first robot")
+        return np.array([cmd.values for cmd in commands], float)
+
+    def applied(self, values: np.ndarray) -> None:
+        for j in self._observers:
+            cmd = self._commands[j]
+            # the law's own command where the limits left it, as `clip_command` gave it before
+            same = np.array_equal(values[j], cmd.values)
+            self.laws[j].applied(cmd if same else Command(cmd.kind, values[j].copy()))
+
+    def diagnostics(self) -> dict[str, np.ndarray]:
+        diags = [law.diagnostics() for law in self.laws]
+        return {s: np.array([d.get(s, np.nan) for d in diags], float) for s in self.laws[0].signals}
+
+
+def _check_command(row: int, shapes: dict[str, tuple[tuple[int, ...], ...]], cmd: object) -> None:
+    """A `Command` of a shape the robot takes, finite; else `LawFault` saying what came back."""
+    values = cmd.values if isinstance(cmd, Command) else None
+    if isinstance(values, np.ndarray) and values.shape in shapes.get(cmd.kind, ()) and \
+            math.isfinite(float(values.sum())):
+        return  # the common case, checked cheaply every step
+    if not isinstance(cmd, Command):
+        raise LawFault(row, returned=f"{type(cmd).__name__}, not a Command")
+    values = np.asarray(cmd.values)
+    if values.shape not in shapes.get(cmd.kind, ()):
+        raise LawFault(row, returned=f"a {cmd.kind} command of shape {values.shape}")
+    if not np.all(np.isfinite(values)):
+        raise LawFault(row, returned=f"a non-finite command {values.tolist()}")
+
+
+def accepted_shapes(params: RobotParams) -> dict[str, tuple[tuple[int, ...], ...]]:
+    """The command shapes a robot takes, by kind (a holonomic robot also takes unicycle commands)."""
+    body = ((2,), (3,)) if params.holonomic else ((2,),)
+    return {"velocity": body, "acceleration": body, "wrench": body,
+            "wheel_torque": ((params.n_wheels,),), "drive_steer": ((2,),)}
+
+
+def batch_law(laws: Sequence[Controller]) -> BatchLaw:
+    """The `BatchLaw` that runs `laws` (instances of one class): the class's own `batch` where it
+    defines one itself (a subclass that overrides only `step` keeps `step`), else `StepLaws`."""
+    cls = type(laws[0])
+    own = cls.batch(laws) if "batch" in cls.__dict__ else None
+    return own if own is not None else StepLaws(laws)
 
 
 class Controller:
@@ -265,20 +360,49 @@ class Controller:
 
     def reset(self, obs: Observation) -> None:
         """Initialise internal state from the first observation."""
+        if self._array_form():
+            self._batch_of_one().reset(_one_row(obs))
 
     def step(self, obs: Observation) -> Command:
-        raise NotImplementedError
+        """The law's command. A law that writes only its array form (`batch`) runs it as a batch of one."""
+        one = self._batch_of_one()
+        return Command(one.kind, one.step(_one_row(obs))[0])
 
     def applied(self, command: Command) -> None:
         """Told the command actually applied after input limits (observers use it)."""
 
     def diagnostics(self) -> dict[str, float]:
-        """Current values of `signals` (empty by default)."""
-        return {}
+        """Current values of `signals` (empty by default; a batch of one's, for an array-form law)."""
+        one = self.__dict__.get("_one")
+        return {} if one is None else {s: float(v[0]) for s, v in one.diagnostics().items()}
 
     @classmethod
     def batch(cls, laws: Sequence[Controller]) -> BatchLaw | None:
         """A `BatchLaw` running `laws` (instances of `cls`) on arrays, or None (the default): then
-        the loop calls each law's `step`. Laws that need `applied`, neighbours or obstacles keep None.
+        the loop runs each law's `step` through `StepLaws`. Laws that need `applied`, neighbours or
+        obstacles keep None.
         """
         return None
+
+    def _array_form(self) -> bool:
+        return type(self).batch.__func__ is not Controller.batch.__func__
+
+    def _batch_of_one(self) -> BatchLaw:
+        """This robot alone as its class's `BatchLaw` (made on first use)."""
+        one = self.__dict__.get("_one")
+        if one is None:
+            one = type(self).batch([self]) if self._array_form() else None
+            if one is None:
+                raise NotImplementedError(f"{type(self).__name__} defines neither step nor batch")
+            self._one = one
+        return one
+
+
+def _one_row(obs: Observation) -> BatchObservation:
+    """`obs` as the `BatchObservation` of a group of one robot."""
+    row = lambda s: np.array([[s.x, s.y, s.theta, s.u, s.w, s.omega, s.a, s.alpha]])  # noqa: E731 (STATE_COLUMNS)
+    goal = obs.goal
+    if isinstance(goal, FormationSlot):
+        return BatchObservation(obs.t, row(obs.own), row(obs.leader),
+                                np.array([[goal.l_d, goal.psi_d, goal.dl_d, goal.dpsi_d]]))
+    return BatchObservation(obs.t, row(obs.own), reference=goal)

@@ -153,17 +153,6 @@ class CarLikeOutput:
         return np.linalg.solve(self.jacobian(theta, steer), h_dot)
 
 
-def wheel_input_matrix(params: RobotParams) -> np.ndarray:
-    """B, (3, n_wheels): body wrench (F_u, F_w, M) = B τ, f_n = τ_n / r_w along each drive axis.
-
-    The same map as `formation_mj.sim.nominal.wheel_wrench`; for a differential drive in the
-    order (left, right) at ±b: F_u = (τ_L + τ_R)/r_w, M = b (τ_R - τ_L)/r_w.
-    """
-    pos, axes = params.wheel_positions, params.wheel_axes
-    lever = pos[:, 0] * axes[:, 1] - pos[:, 1] * axes[:, 0]  # z of r_n x a_n (2-D np.cross is deprecated)
-    return np.vstack([params.wheel_axes.T, lever]) / params.wheel_radius
-
-
 class UnicycleDynamics:
     """Nominal (v, ω) dynamics M_ν ν̇ = B τ + q(ν) of a differential drive, from `RobotParams`.
 
@@ -178,7 +167,7 @@ class UnicycleDynamics:
         self.m_e = params.mass_effective
         self.i_e = params.inertia_effective
         self.md = params.mass * params.com_offset
-        self.B = wheel_input_matrix(params)[[0, 2]]
+        self.B = params.wheel_matrix[[0, 2]]
         self.M_inv = np.diag([1.0 / self.m_e, 1.0 / self.i_e])
 
     def coriolis(self, nu: np.ndarray) -> np.ndarray:
@@ -209,7 +198,7 @@ class CarLikeDynamics:
     """
 
     def __init__(self, params: RobotParams):
-        if params.robot_type != "carlike":
+        if not params.steered:
             raise ValueError(f"car-like dynamics need a carlike robot, {params.name} is {params.robot_type}")
         self.B = np.diag([1.0 / (params.wheel_radius * params.mass_effective), 1.0])
 

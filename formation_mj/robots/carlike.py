@@ -16,9 +16,8 @@ steering angle, never by the rear wheels.
 - wheel_torque: passed through; the servo holds its last command.
 The base drive's traction control is not applied: it would make the two rear torques unequal.
 Every steering command is slewed at most `steer_rate_limit` per second and clipped to
-+-`steer_limit` (`slew_steer`). Both rules live with the bicycle model in sim/nominal.py (which
-the base drive imports, so they cannot live here), and the nominal plant steers exactly as the
-drive commands.
++-`steer_limit` (`slew_steer`). Both rules live in robots/steering.py, which the nominal plant
+uses too, so it steers exactly as the drive commands.
 """
 
 from __future__ import annotations
@@ -28,9 +27,7 @@ import numpy as np
 from formation_mj.control.base import Command, RobotState
 from formation_mj.params import RobotParams
 from formation_mj.robots.drive import Drive, DriveGains
-from formation_mj.sim.nominal import V_MIN, slew_steer, steer_for_yaw_rate
-
-__all__ = ["V_MIN", "CarlikeDrive", "slew_steer", "steer_for_yaw_rate"]
+from formation_mj.robots.steering import slew_steer, steer_for_yaw_rate
 
 
 class CarlikeDrive(Drive):
@@ -41,7 +38,7 @@ class CarlikeDrive(Drive):
     """
 
     def __init__(self, params: RobotParams, gains: DriveGains | None = None, control_period: float = 0.01):
-        if params.robot_type != "carlike" or params.wheelbase <= 0.0:
+        if not params.steered or params.wheelbase <= 0.0:
             raise ValueError(f"CarlikeDrive drives car-like robots with a wheelbase, not {params.name!r}")
         super().__init__(params, gains, control_period)
         self.steer_angle: float | None = None

@@ -69,15 +69,16 @@ class Drive:
         self.params = params
         self.gains = gains or DriveGains()
         self.period = control_period
-        self.holonomic = params.robot_type == "omni"
-        lever = params.wheel_levers
-        self._wrench_of_torque = np.vstack([params.wheel_axes.T, lever]) / params.wheel_radius  # (3, W)
+        self.holonomic = params.holonomic
         rows = [0, 1, 2] if self.holonomic else [0, 2]
         self._rows = rows
-        self._alloc = np.linalg.pinv(self._wrench_of_torque[rows])  # (W, len(rows))
+        self._alloc = np.linalg.pinv(params.wheel_matrix[rows])  # (W, len(rows))
+        # (W, 3) the same allocation of (F_u, F_w, M); a unicycle's has no F_w column
+        self.allocation = np.zeros((params.n_wheels, 3))
+        self.allocation[:, rows] = self._alloc
         # traction control: slip damping per wheel [N m s/rad] and dead band [rad/s]
-        self._slip_gain = params.wheel_spin_inertia * min(self.gains.k_slip, 1.0 / control_period)
-        self._slip_band = self.gains.slip_deadband / params.wheel_radius
+        self.slip_gain = params.wheel_spin_inertia * min(self.gains.k_slip, 1.0 / control_period)
+        self.slip_band = self.gains.slip_deadband / params.wheel_radius
         self._prev_velocity: np.ndarray | None = None
         self._v_ref: np.ndarray | None = None
         self._integral = np.zeros(3)
@@ -130,21 +131,21 @@ class Drive:
             wrench = self._full_wrench(values, state)
         else:
             raise ValueError(f"a {p.robot_type} robot cannot take a {kind!r} command")
-        return self._alloc @ wrench[self._rows] - self._slip_gain * excess
+        return self._alloc @ wrench[self._rows] - self.slip_gain * excess
 
     def voltages(self, torques: np.ndarray, wheel_rates: np.ndarray) -> np.ndarray:
         """Voltage-mode driver with the nominal motor constants; notes saturation for anti-windup."""
         volts = self.params.motor.voltage_for(torques, wheel_rates)
-        self.saturated = motor_saturated(self.params, torques, volts, wheel_rates)
+        self.saturated = bool(self.params.motor.saturated(torques, volts, wheel_rates).any())
         return volts
 
     def _slip_excess(self, s: RobotState) -> np.ndarray:
         """(W,) wheel rate minus the rolling rate of its contact point, beyond the dead band [rad/s]."""
-        if self._slip_gain <= 0.0 or len(s.wheel_rates) != self.params.n_wheels:
+        if self.slip_gain <= 0.0 or len(s.wheel_rates) != self.params.n_wheels:
             return np.zeros(self.params.n_wheels)
         # rolling rates are the transpose of the wheel map (power duality): (a_n . (v + w x r_n)) / r_w
-        slip = s.wheel_rates - self._wrench_of_torque.T @ np.array([s.u, s.w, s.omega])
-        return np.sign(slip) * np.maximum(np.abs(slip) - self._slip_band, 0.0)
+        slip = s.wheel_rates - self.params.wheel_matrix.T @ np.array([s.u, s.w, s.omega])
+        return np.sign(slip) * np.maximum(np.abs(slip) - self.slip_band, 0.0)
 
     @staticmethod
     def _measured(s: RobotState, n: int) -> np.ndarray:
@@ -191,18 +192,3 @@ class Drive:
         if not self.holonomic:
             raise ValueError(f"a {self.params.robot_type} robot takes 2 command values, got {len(values)}")
 
-
-def motor_saturated(params: RobotParams, requested: np.ndarray, voltages: np.ndarray, wheel_rates: np.ndarray) -> bool:
-    """True when the motor cannot deliver a request (voltage or current limit).
-
-    `MotorParams.available_torque` per wheel, in plain floats: this runs every control step for
-    every robot, where numpy's per-call cost on 2-4 wheels dominates.
-    """
-    m = params.motor
-    kw, gain, v_max, limit = m.k_wheel, m.k_wheel / m.resistance, m.v_max, m.torque_limit
-    for tau, volts, rate in zip(requested.tolist(), voltages.tolist(), wheel_rates.tolist(), strict=True):
-        available = gain * (max(-v_max, min(v_max, volts)) - kw * rate)
-        available = max(-limit, min(limit, available))
-        if abs(available - tau) > 1e-9 + 1e-6 * abs(tau):
-            return True
-    return False

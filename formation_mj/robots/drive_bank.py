@@ -12,6 +12,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from formation_mj.params import driver_voltage, motor_torque, short_of
 from formation_mj.robots.drive import Drive
 
 
@@ -33,14 +34,9 @@ class DriveBank:
         # the lateral hold of holonomic robots, F_w = m_e (omega u - k_lateral w); 0 for the others
         self.lateral = np.array([p.mass_effective if d.holonomic else 0.0 for p, d in zip(params, drives, strict=True)])
         self.k_lateral = np.array([x.k_lateral for x in g], float)
-        self.rolling = np.stack([d._wrench_of_torque.T for d in drives])  # (n, W, 3): wheel rate of (u, w, omega)
-        alloc = []
-        for d in drives:  # (W, 3) allocation of (F_u, F_w, M); a unicycle's has no F_w column
-            a = np.zeros((d.params.n_wheels, 3))
-            a[:, d._rows] = d._alloc
-            alloc.append(a)
-        self.alloc = np.stack(alloc)
-        self.slip_gain, self.slip_band = col([d._slip_gain for d in drives]), col([d._slip_band for d in drives])
+        self.rolling = np.stack([p.wheel_matrix.T for p in params])  # (n, W, 3): wheel rate of (u, w, omega)
+        self.alloc = np.stack([d.allocation for d in drives])  # (n, W, 3) of (F_u, F_w, M)
+        self.slip_gain, self.slip_band = col([d.slip_gain for d in drives]), col([d.slip_band for d in drives])
         self._traction = self.slip_gain[:, 0] > 0.0
         motors = [p.motor for p in params]
         self.k_wheel = col([m.k_wheel for m in motors])
@@ -79,8 +75,7 @@ class DriveBank:
 
     def voltages(self, torques: np.ndarray, wheel_rates: np.ndarray) -> np.ndarray:
         """(n, W) voltages of the voltage-mode driver (nominal K, R); notes saturation per robot."""
-        kw = self.k_wheel
-        volts = np.clip(self.resistance / kw * torques + kw * wheel_rates, -self.v_max, self.v_max)
-        available = np.clip(kw / self.resistance * (volts - kw * wheel_rates), -self.torque_limit, self.torque_limit)
-        self.saturated = np.any(np.abs(available - torques) > 1e-9 + 1e-6 * np.abs(torques), axis=1)
+        motor = self.k_wheel, self.resistance, self.v_max
+        volts = driver_voltage(torques, wheel_rates, *motor)
+        self.saturated = short_of(torques, motor_torque(volts, wheel_rates, *motor, self.torque_limit)).any(axis=1)
         return volts

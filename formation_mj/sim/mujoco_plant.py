@@ -162,8 +162,6 @@ class MujocoPlant:
 
     def set_velocities(self, velocities: Sequence[tuple[float, float, float]]) -> None:
         """Initial body velocities (u, w, omega), with the wheels rolling to match."""
-        from formation_mj.sim.nominal import wheel_rates
-
         m, d = self.model, self.data
         for ix, p, vel in zip(self.index, self.params, velocities, strict=True):
             if not any(vel):
@@ -173,7 +171,7 @@ class MujocoPlant:
             u, w, om = vel
             dof = m.jnt_dofadr[m.body_jntadr[m.body_rootid[ix.root_body]]]
             d.qvel[dof:dof + 6] = (u * np.cos(yaw) - w * np.sin(yaw), u * np.sin(yaw) + w * np.cos(yaw), 0, 0, 0, om)
-            for a, rate in zip(ix.actuators, wheel_rates(p, np.array(vel)), strict=True):
+            for a, rate in zip(ix.actuators, p.rolling_rates(np.array(vel)), strict=True):
                 d.qvel[m.jnt_dofadr[m.actuator_trnid[a, 0]]] = rate
         mujoco.mj_forward(m, d)
 

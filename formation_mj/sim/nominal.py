@@ -16,52 +16,20 @@ v' = F / m_e from the rear-wheel torques (`wheel_torque`, `drive_steer`), or v f
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 
 import numpy as np
 
 from formation_mj.control.base import Command, RobotState
 from formation_mj.params import RobotParams
-
-HOLONOMIC = ("omni",)
-CARLIKE = "carlike"
-
-# Below this speed a yaw-rate command is referred to V_MIN: the wheel pre-steers toward the turn
-# (bounded by the lock) instead of swinging to the lock and back as v passes through zero [m/s].
-V_MIN = 0.05
-
-
-def steer_for_yaw_rate(v: float, omega: float, wheelbase: float, v_min: float = V_MIN) -> float:
-    """Steering angle of the bicycle model for (v, omega): atan(omega L / v).
-
-    Low-speed rule: |v| is raised to `v_min` (keeping its sign; v = 0 counts as forward), so
-    the angle stays bounded and continuous in omega as the robot stops or starts.
-    """
-    speed = math.copysign(max(abs(v), v_min), v if v != 0.0 else 1.0)
-    return math.atan(omega * wheelbase / speed)
-
-
-def slew_steer(current: float, target: float, limit: float, rate_limit: float, dt: float) -> float:
-    """The next servo angle command: move toward `target` by at most rate_limit dt, within +-limit."""
-    step = rate_limit * dt
-    nxt = current + min(max(target - current, -step), step)
-    return min(max(nxt, -limit), limit)
-
-
-def wheel_wrench(params: RobotParams, torques: np.ndarray) -> np.ndarray:
-    """Body wrench (F_u, F_w, M) of wheel torques: f_n = tau_n / r_w along each drive axis."""
-    f = np.asarray(torques, float) / params.wheel_radius
-    force = params.wheel_axes.T @ f
-    moment = float(params.wheel_levers @ f)
-    return np.array([force[0], force[1], moment])
+from formation_mj.robots.steering import slew_steer, steer_for_yaw_rate
 
 
 def wrench_to_acceleration(params: RobotParams, wrench: np.ndarray, u: float, w: float, omega: float) -> np.ndarray:
     """Inverse of the drive layer's dynamics: body accelerations (u_dot, w_dot, omega_dot)."""
     m_e, i_e, md = params.mass_effective, params.inertia_effective, params.mass * params.com_offset
     f_u, f_w, mom = wrench
-    if params.robot_type in HOLONOMIC:
+    if params.holonomic:
         return np.array([f_u / m_e + omega * w, f_w / m_e - omega * u, mom / i_e])
     return np.array([(f_u + md * omega**2) / m_e, 0.0, (mom - md * u * omega) / i_e])
 
@@ -90,7 +58,7 @@ class NominalPlant:
         # over the current hold, the forward acceleration, and the integrated yaw-rate reference
         # of acceleration commands (as the drive's)
         self.steer = np.zeros(n)
-        self._carlike = np.array([p.robot_type == CARLIKE for p in self.params])
+        self._carlike = np.array([p.steered for p in self.params])
         self._wheelbase = np.array([p.wheelbase for p in self.params])[self._carlike]
         self._steer_rate = np.zeros(n)
         self._accel = np.zeros(n)
@@ -100,7 +68,7 @@ class NominalPlant:
     def state_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(R, 6) state rows, (R, W_max) wheel rates (NaN-padded) and (R,) steering angles, as
         `MujocoPlant.state_arrays`."""
-        rates = [wheel_rates(p, s[3:6]) for p, s in zip(self.params, self.x, strict=True)]
+        rates = [p.rolling_rates(s[3:6]) for p, s in zip(self.params, self.x, strict=True)]
         table = np.full((len(rates), max(len(r) for r in rates)), np.nan)
         for i, r in enumerate(rates):
             table[i, : len(r)] = r
@@ -110,7 +78,7 @@ class NominalPlant:
         """Exact states (no noise): accelerations are filled by the loop."""
         out = []
         for i, (p, s) in enumerate(zip(self.params, self.x, strict=True)):
-            rates = wheel_rates(p, s[3:6])
+            rates = p.rolling_rates(s[3:6])
             out.append(RobotState(*s[:3], u=s[3], w=s[4], omega=s[5], wheel_rates=rates, steer=float(self.steer[i]),
                                   stamp=self.time))
         return out
@@ -171,7 +139,7 @@ class NominalPlant:
             self._accel[i] = values[0] / (p.wheel_radius * p.mass_effective)
             target = delta + values[1] * duration
         elif cmd.kind == "wheel_torque":
-            self._accel[i] = wheel_wrench(p, values)[0] / p.mass_effective
+            self._accel[i] = p.wheel_wrench(values)[0] / p.mass_effective
         else:
             raise ValueError(f"nominal plant: command kind {cmd.kind!r} is not supported for {p.robot_type}")
         nxt = slew_steer(delta, target, p.steer_limit, p.steer_rate_limit, duration)
@@ -200,7 +168,7 @@ class NominalPlant:
                 continue
             # a unicycle-type command (2 values) drives any robot as the unicycle its law assumes
             # (on an omni robot the drive layer's lateral hold does this in MuJoCo)
-            holonomic = p.robot_type in HOLONOMIC
+            holonomic = p.holonomic
             unicycle = not holonomic or np.asarray(cmd.values).shape == (2,)
             if cmd.kind == "acceleration":
                 F[i] = _body3(p, cmd.values)
@@ -209,7 +177,7 @@ class NominalPlant:
                 else:
                     rot[i] = 1.0
             elif cmd.kind in ("wrench", "wheel_torque"):
-                F[i] = _body3(p, cmd.values) if cmd.kind == "wrench" else wheel_wrench(p, cmd.values)
+                F[i] = _body3(p, cmd.values) if cmd.kind == "wrench" else p.wheel_wrench(cmd.values)
                 den[i] = (p.mass_effective, p.mass_effective, p.inertia_effective)
                 if holonomic:
                     rot[i] = (1.0, 0.0 if unicycle and cmd.kind == "wrench" else 1.0)
@@ -243,13 +211,6 @@ class NominalPlant:
         return dx
 
 
-def wheel_rates(params: RobotParams, body_velocity: np.ndarray) -> np.ndarray:
-    """Rolling wheel rates for body velocities (u, w, omega): (a_n . (v + omega x r_n)) / r_w."""
-    u, w, om = body_velocity
-    vel = np.array([u, w]) + om * np.stack([-params.wheel_positions[:, 1], params.wheel_positions[:, 0]], axis=1)
-    return np.einsum("ij,ij->i", params.wheel_axes, vel) / params.wheel_radius
-
-
 def _check_pair(params: RobotParams, values: np.ndarray) -> None:
     if values.shape != (2,):
         raise ValueError(f"a {params.robot_type} robot takes 2 command values, got shape {values.shape}")
@@ -260,6 +221,6 @@ def _body3(params: RobotParams, values: np.ndarray) -> tuple[float, float, float
     v = np.asarray(values, float)
     if v.shape == (2,):
         return float(v[0]), 0.0, float(v[1])
-    if v.shape == (3,) and params.robot_type in HOLONOMIC:
+    if v.shape == (3,) and params.holonomic:
         return float(v[0]), float(v[1]), float(v[2])
     raise ValueError(f"a {params.robot_type} robot takes 2 command values, got shape {v.shape}")

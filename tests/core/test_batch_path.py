@@ -1,5 +1,5 @@
-"""The vectorised path (one `BatchLaw` per law, one `DriveBank` per wheel count) gives the runs
-the per-robot path gives, and fails as clearly."""
+"""A law's own array form (its `BatchLaw`, one `DriveBank` per wheel count) gives the runs the
+generic adapter (`StepLaws`: each robot's `step`, its own `Drive`) gives, and fails as clearly."""
 
 from pathlib import Path
 
@@ -10,6 +10,7 @@ import tomllib
 from formation_mj.batch.bench import formation_scenario
 from formation_mj.control import Command, register_controller
 from formation_mj.control.base import BatchLaw, RobotState
+from formation_mj.control.laws.kanayama import Kanayama
 from formation_mj.control.laws.l_psi_fl import LPsiFL
 from formation_mj.robots.drive import Drive, DriveGains
 from formation_mj.robots.drive_bank import DriveBank
@@ -52,12 +53,33 @@ CASES = {
 }
 
 
+@register_controller("test_step_kanayama")
+class StepKanayama(Kanayama):
+    """Kanayama without an array form of its own: the loop runs it through `StepLaws`."""
+
+
+@register_controller("test_step_l_psi_fl")
+class StepLPsiFL(LPsiFL):
+    """l_psi_fl without an array form of its own: the loop runs it through `StepLaws`."""
+
+
+def _through_step(data: dict) -> dict:
+    """The scenario with its array-form laws replaced by the same laws run robot by robot."""
+    rename = {"kanayama": "test_step_kanayama", "l_psi_fl": "test_step_l_psi_fl"}
+    data = {**data, "robots": [{**rb, "controller": rename.get(rb["controller"], rb["controller"])}
+                               for rb in data["robots"]]}
+    data["controllers"] = {rename.get(k, k): v for k, v in data.get("controllers", {}).items()}
+    return data
+
+
 @pytest.mark.parametrize("case", list(CASES))
-def test_batch_and_per_robot_paths_give_the_same_run(case):
-    sc = parse_scenario(CASES[case](), name=case)
-    fast, slow = run(sc), run(sc, batch=False)
+def test_array_form_and_generic_adapter_give_the_same_run(case):
+    data = CASES[case]()
+    fast, slow = run(parse_scenario(data, name=case)), run(parse_scenario(_through_step(data), name=case))
     assert fast.ok and slow.ok
     for key, a in fast.trajectory.items():
+        if key == "controllers":  # the registry names, which differ by construction
+            continue
         b = slow.trajectory[key]
         if a.dtype.kind == "f":
             np.testing.assert_allclose(a, b, rtol=0, atol=1e-9, equal_nan=True, err_msg=key)
@@ -155,7 +177,7 @@ class Override(LPsiFL):
         return Command("velocity", np.zeros(2))
 
 
-def test_a_subclass_that_overrides_step_keeps_the_per_robot_path():
+def test_a_subclass_that_overrides_step_runs_its_own_step():
     OVERRIDE_CALLS.clear()
     sc = formation_scenario("diffdrive", 3, duration=0.1)
     for rb in sc["robots"][1:]:

@@ -4,17 +4,17 @@ v = v_r cos e3 + K_x e1, w = w_r + v_r K_y e2 + |v_r| K_theta sin e3. The paper'
 assumes v_r >= 0: with Kanayama's V = (e1^2 + e2^2)/2 + (1 - cos e3)/K_y it gives
 V_dot = -K_x e1^2 - v_r K_theta sin^2 e3 / K_y, which is positive while the reference reverses (seed 004's
 paths). |v_r| keeps V_dot <= 0 for either sign and is the paper's law whenever v_r >= 0.
-One implementation on arrays serves every robot tracking the reference (`batch`) and one robot (`step`).
+One implementation on arrays serves every robot tracking the reference (`batch`);
+one robot alone runs it as a batch of one (`Controller.step`).
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from functools import cached_property
 
 import numpy as np
 
-from formation_mj.control.base import BatchLaw, BatchObservation, Command, Controller, Observation, ReferenceSample
+from formation_mj.control.base import BatchLaw, BatchObservation, Controller, Observation, ReferenceSample
 from formation_mj.control.gains import positive
 from formation_mj.control.geometry import wrap
 from formation_mj.control.registry import register_controller
@@ -48,23 +48,6 @@ class Kanayama(Controller):
     }
     signals = ("e1", "e2", "e3")
     signal_units = {"e1": "m", "e2": "m", "e3": "rad"}  # tracking error in the robot frame
-
-    def step(self, obs: Observation) -> Command:
-        own = obs.own
-        batch = self._single
-        values = batch.step(BatchObservation(obs.t, np.array([[own.x, own.y, own.theta, own.u, own.w, own.omega,
-                                                                own.a, own.alpha]]), reference=obs.goal))
-        self._e = tuple(float(e[0]) for e in batch.e)
-        return Command("velocity", values[0])
-
-    def diagnostics(self) -> dict[str, float]:
-        e1, e2, e3 = getattr(self, "_e", (0.0, 0.0, 0.0))
-        return {"e1": e1, "e2": e2, "e3": e3}
-
-    @cached_property
-    def _single(self) -> _KanayamaBatch:
-        """This one robot as a batch of one (`step`)."""
-        return _KanayamaBatch([self])
 
     @classmethod
     def batch(cls, laws: Sequence[Kanayama]) -> BatchLaw:

@@ -2,17 +2,17 @@
 
 Implemented in the form without division by cos(gamma): v_j = a cos g - b sin g,
 w_j = (a sin g + b cos g)/d, which gives l_dot = alpha1 (l_d - l), psi_dot = alpha2 (psi_d - psi).
-One implementation on arrays serves every follower of a scene at once (`batch`) and one robot (`step`).
+One implementation on arrays serves every follower of a scene at once (`batch`);
+one robot alone runs it as a batch of one (`Controller.step`).
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from functools import cached_property
 
 import numpy as np
 
-from formation_mj.control.base import BatchLaw, BatchObservation, Command, Controller, Observation
+from formation_mj.control.base import BatchLaw, BatchObservation, Controller
 from formation_mj.control.gains import positive
 from formation_mj.control.geometry import l_psi_many, wrap
 from formation_mj.control.registry import register_controller
@@ -31,25 +31,6 @@ class LPsiFL(Controller):
     }
     signals = ("l", "psi")
     signal_units = {"l": "m", "psi": "rad"}
-
-    def step(self, obs: Observation) -> Command:
-        own, lead, slot = obs.own, obs.leader, obs.goal
-        batch = self._single
-        values = batch.step(BatchObservation(
-            obs.t, np.array([[own.x, own.y, own.theta, own.u, own.w, own.omega, own.a, own.alpha]]),
-            np.array([[lead.x, lead.y, lead.theta, lead.u, lead.w, lead.omega, lead.a, lead.alpha]]),
-            np.array([[slot.l_d, slot.psi_d, slot.dl_d, slot.dpsi_d]])))
-        self._lp = (float(batch.l[0]), float(batch.psi[0]))
-        return Command("velocity", values[0])
-
-    def diagnostics(self) -> dict[str, float]:
-        l, psi = getattr(self, "_lp", (np.nan, np.nan))
-        return {"l": l, "psi": psi}
-
-    @cached_property
-    def _single(self) -> _LPsiBatch:
-        """This one robot as a batch of one (`step`)."""
-        return _LPsiBatch([self])
 
     @classmethod
     def batch(cls, laws: Sequence[LPsiFL]) -> BatchLaw:

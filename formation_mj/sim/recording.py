@@ -1,0 +1,88 @@
+"""The loop's preallocated trajectory arrays: allocation, one sample per control step, and the
+formation errors computed from the recorded poses after the run (README "Metrics")."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from formation_mj.control.base import ReferenceSample
+from formation_mj.control.geometry import wrap
+from formation_mj.scenario.schema import VIRTUAL_LEADER
+
+if TYPE_CHECKING:
+    from formation_mj.sim.loop import Robot
+
+
+def allocate(robots: Sequence[Robot], n_steps: int, period: float) -> dict[str, np.ndarray]:
+    """NaN (or False, 0) arrays for n_steps + 1 samples of every robot."""
+    n, r = n_steps + 1, len(robots)
+    w = max(rb.params.n_wheels for rb in robots)
+    nan = lambda *shape: np.full(shape, np.nan)  # noqa: E731
+    arrays = {
+        "t": np.arange(n) * period,
+        "pose": nan(n, r, 3), "pos3": nan(n, r, 3), "quat": nan(n, r, 4), "vel": nan(n, r, 3),
+        "command": nan(n, r, 3), "torque_request": nan(n, r, w), "torque_delivered": nan(n, r, w),
+        "voltage": nan(n, r, w), "wheel_rate": nan(n, r, w), "wheel_angle": nan(n, r, w), "reference": nan(n, 3),
+        "l": nan(n, r), "psi": nan(n, r), "l_d": nan(n, r), "psi_d": nan(n, r),
+        "distance_error": nan(n, r), "bearing_error": nan(n, r), "position_error": nan(n, r),
+        "slot": nan(n, r, 2), "tracking_error": nan(n),
+        "motor_saturated": np.zeros((n, r), bool), "input_saturated": np.zeros((n, r), bool),
+        "robot_contacts": np.zeros(n, int), "obstacle_contacts": np.zeros(n, int),
+        "fallback_active": np.zeros((n, r), bool), "steer": np.zeros((n, r)),
+    }
+    for rb in robots:
+        for s in rb.law.signals:
+            arrays[f"diag/{rb.name}/{s}"] = nan(n)
+    return arrays
+
+
+def record_state(arrays: dict, k: int, truth: np.ndarray, rates: np.ndarray, steer: np.ndarray,
+                 ref: ReferenceSample | None) -> None:
+    """Sample k of the true states, wheel rates, steering angles and the reference."""
+    arrays["pose"][k] = truth[:, :3]
+    arrays["vel"][k] = truth[:, 3:6]
+    arrays["steer"][k] = steer
+    arrays["wheel_rate"][k] = rates
+    if ref is not None:
+        arrays["reference"][k] = (ref.p[0], ref.p[1], ref.theta)
+
+
+def record_nominal_body(arrays: dict, k: int, truth: np.ndarray, rates: np.ndarray, period: float) -> None:
+    """The nominal model has no wheel or 3-D state: the rolling angle, trapezoidal over the
+    rates, and the planar pose as a 3-D pose."""
+    arrays["wheel_angle"][k] = np.where(np.isfinite(rates), 0.0, np.nan) if k == 0 else \
+        arrays["wheel_angle"][k - 1] + 0.5 * period * (arrays["wheel_rate"][k - 1] + rates)
+    arrays["pos3"][k, :, :2] = truth[:, :2]
+    arrays["pos3"][k, :, 2] = 0.0
+    half = truth[:, 2] / 2
+    arrays["quat"][k] = 0.0
+    arrays["quat"][k, :, 0], arrays["quat"][k, :, 3] = np.cos(half), np.sin(half)
+
+
+def formation_errors(arrays: dict, robots: Sequence[Robot], index: dict[str, int], leader: int | None) -> None:
+    """l, psi, slots and errors of every follower, and the leader's tracking error, from the
+    recorded poses in one vectorised pass (the definitions of README "Metrics")."""
+    pose, ref = arrays["pose"], arrays["reference"]
+    if leader is not None:
+        arrays["tracking_error"][:] = np.hypot(pose[:, leader, 0] - ref[:, 0], pose[:, leader, 1] - ref[:, 1])
+    for i, rb in enumerate(robots):
+        if rb.follows is None:
+            continue
+        lead = ref if rb.follows == VIRTUAL_LEADER else pose[:, index[rb.follows]]
+        d = rb.params.lookahead
+        me = pose[:, i]
+        p = me[:, :2] + d * np.column_stack([np.cos(me[:, 2]), np.sin(me[:, 2])])
+        rel = p - lead[:, :2]
+        l = np.hypot(rel[:, 0], rel[:, 1])
+        psi = wrap(np.arctan2(rel[:, 1], rel[:, 0]) - lead[:, 2])
+        l_d, psi_d = arrays["l_d"][:, i], arrays["psi_d"][:, i]
+        slot = lead[:, :2] + l_d[:, None] * np.column_stack([np.cos(lead[:, 2] + psi_d), np.sin(lead[:, 2] + psi_d)])
+        arrays["l"][:, i], arrays["psi"][:, i] = l, psi
+        arrays["distance_error"][:, i] = l - l_d
+        # a slot on the leader itself (l_d = 0, seed 003's virtual leader) has no bearing
+        arrays["bearing_error"][:, i] = np.where(l_d > 0, wrap(psi - psi_d), np.nan)
+        arrays["slot"][:, i] = slot
+        arrays["position_error"][:, i] = np.hypot(*(p - slot).T)
