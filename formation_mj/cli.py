@@ -100,8 +100,8 @@ def cmd_validate(args: argparse.Namespace) -> int:
 def cmd_export(args: argparse.Namespace) -> int:
     from formation_mj.record.files import atomic_write_text
     from formation_mj.runner import prepare
-    from formation_mj.scene.builder import scene_xml
     from formation_mj.scenario.schema import load_scenario
+    from formation_mj.scene.builder import scene_xml
 
     target = check_output_file(args.file, "FILE")
     prep = prepare(load_scenario(args.scenario))

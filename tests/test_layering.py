@@ -15,8 +15,6 @@ MUJOCO = {"mujoco", "dm_control"}
 
 # (importing file, imported module): known violations, each to be removed.
 EXCEPTIONS = {
-    # the steering helpers move from sim/ into robots/ (issue 17)
-    ("formation_mj/robots/carlike.py", "formation_mj.sim.nominal"),
     # a function-level import: robots/ imports params, so params looks the robot type up late
     ("formation_mj/params.py", "formation_mj.robots.types"),
     # the name checks of output files belong in a lower room than record/
