@@ -23,7 +23,16 @@ from typing import ClassVar
 
 import numpy as np
 
-from formation_mj.api import Command, Controller, Observation, l_psi, register_controller, wrap
+from formation_mj.api import (
+    OMNIDIRECTIONAL,
+    UNICYCLE,
+    Command,
+    Controller,
+    Observation,
+    l_psi,
+    register_controller,
+    wrap,
+)
 
 
 def proportional_lpsi(leader_pose: np.ndarray, follower_pose: np.ndarray, l_d: float, psi_d: float, d: float,
@@ -49,7 +58,7 @@ class ProportionalLPsi(Controller):
     role = "follower"
     source = "example: seed 004 eq. 23-27 input matrix (Desai/Das), proportional feedback, no feed-forward"
     description = "proportional l-psi feedback without feed-forward; lags v_L / k_l behind a straight leader"
-    robot_types = ("diffdrive", "omni")
+    kinds = (UNICYCLE, OMNIDIRECTIONAL)  # Campion kinds it drives: differential drive and omni robots
     defaults: ClassVar[dict[str, float]] = {"k_l": 2.0, "k_psi": 2.0}  # [1/s]: decay rates, leader at rest
     signals = ("l", "psi")
 

@@ -27,7 +27,8 @@ class's `defaults` updated with the scenario's `[controllers.<name>]` table and 
 that raises or returns a wrong shape or a non-finite command fails its run, naming the law,
 the robot and the step.
 
-**Presets** (`register_preset`) are named overrides on a robot file; **reference types**
+**Robot types** (`register_robot_type`) are robot files with their Campion kind, presets and drive;
+**presets** (`register_preset`) are named overrides on a robot file; **reference types**
 (`register_reference`, usually returning a `PathReference`) are Python builders that scenario
 files name with `[reference] type = "..."`. Scenario files stay data: user code arrives only
 through `--plugin FILE.py` (or `load_plugins`) and the `formation_mj.controllers` entry points.
@@ -55,7 +56,8 @@ from formation_mj.control.geometry import l_psi, l_psi_rates, leader_frame_offse
 from formation_mj.control.registry import all_controllers, get_controller, register_controller
 from formation_mj.params import MotorParams, RobotParams
 from formation_mj.plugins import ENTRY_POINT_GROUP, load_entry_points, load_plugins
-from formation_mj.robots.types import PRESET_KEYS, ROBOT_TYPES, Preset, register_preset
+from formation_mj.robots.kinds import CAR_LIKE, OMNIDIRECTIONAL, UNICYCLE
+from formation_mj.robots.types import PRESET_KEYS, ROBOT_TYPES, Preset, RobotType, register_preset, register_robot_type
 from formation_mj.runner import RunResult, run
 from formation_mj.scenario.errors import ScenarioError
 from formation_mj.scenario.fields import check_keys, get_angle, get_float, get_int, get_str, get_vector
@@ -76,11 +78,14 @@ if TYPE_CHECKING:
 _LAZY = {"compare": "formation_mj.batch.compare", "sweep": "formation_mj.batch.sweep"}
 
 __all__ = [
+    "CAR_LIKE",
     "COMMAND_KINDS",
     "ENTRY_POINT_GROUP",
+    "OMNIDIRECTIONAL",
     "PRESET_KEYS",
     "REFERENCE_TYPES",
     "ROBOT_TYPES",
+    "UNICYCLE",
     "BatchLaw",
     "BatchObservation",
     "Command",
@@ -95,6 +100,7 @@ __all__ = [
     "ReferenceSample",
     "RobotParams",
     "RobotState",
+    "RobotType",
     "RunResult",
     "Scenario",
     "ScenarioError",
@@ -118,6 +124,7 @@ __all__ = [
     "register_controller",
     "register_preset",
     "register_reference",
+    "register_robot_type",
     "rot",
     "run",
     "slot_position",

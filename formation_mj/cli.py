@@ -135,7 +135,7 @@ def cmd_list(args: argparse.Namespace) -> int:
     for p in shipped_scenarios():
         print(f"  {p.stem}")
     print("\nRobot types and presets:")
-    for rt in ROBOT_TYPES.values():
+    for _, rt in ROBOT_TYPES.items():
         print(f"  {rt.name} {rt.kind}: {rt.description}; fidelity: {', '.join(rt.fidelities)}")
         for name, preset in rt.presets.items():
             print(f"    {name:10s} {preset.description}")

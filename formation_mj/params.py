@@ -128,6 +128,11 @@ class RobotParams:
         return _robot_type(self.robot_type).steered
 
     @property
+    def kind(self) -> str:
+        """Campion (m, s) class of its type, e.g. "(2,0)" (formation_mj/robots/kinds.py)."""
+        return _robot_type(self.robot_type).kind
+
+    @property
     def half_track(self) -> float:
         """Half the distance between the two driven wheels, b [m] (diffdrive, carlike)."""
         return float(abs(self.wheel_positions[0, 1]))
@@ -159,7 +164,7 @@ class RobotParams:
         return self.motor.no_load_speed
 
 
-def _robot_type(name: str):  # noqa: ANN202 - robots/ imports this module, so the import is late
+def _robot_type(name: str):  # robots/ imports this module, so the import is late
     from formation_mj.robots.types import get_robot_type
 
     return get_robot_type(name)

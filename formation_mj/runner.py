@@ -23,7 +23,7 @@ from formation_mj.record.files import atomic_write_text, write_json, write_npz
 from formation_mj.record.video import VideoSpec
 from formation_mj.robots.drive import DriveGains
 from formation_mj.robots.params import read_all_params
-from formation_mj.robots.types import drive_class, get_robot_type
+from formation_mj.robots.types import get_robot_type
 from formation_mj.safety import annotate, bodies_of, contact_metrics
 from formation_mj.scenario.effective import FILE_NAME as EFFECTIVE_FILE
 from formation_mj.scenario.effective import effective_toml
@@ -145,7 +145,7 @@ def build_robots(scenario: Scenario, params: list[RobotParams]) -> list[Robot]:
         except (KeyError, ValueError, TypeError) as exc:
             msg = exc.args[0] if exc.args else type(exc).__name__
             raise ScenarioError(f"{spec.controller}: {msg}", f"robots[{i}].controller", scenario.source) from None
-        drive = drive_class(get_robot_type(spec.robot_type))(p, DriveGains(**spec.drive), scenario.control_period)
+        drive = get_robot_type(spec.robot_type).drive(p, DriveGains(**spec.drive), scenario.control_period)
         slot = FormationSlot(spec.follows, spec.l_d, spec.psi_d) if spec.follows is not None else None
         robots.append(Robot(spec.name, p, law, drive, spec.limits, spec.follows, slot))
     return robots

@@ -376,7 +376,7 @@ def registrations(preset_plugin):
     for name, before in presets.items():
         current = api.ROBOT_TYPES[name].presets
         for key in set(current) - before:
-            del current[key]
+            del current._entries[key]  # a registry forgets nothing on purpose; only the tests do
     for key in set(profiles.REFERENCE_TYPES) - references:
         del profiles.REFERENCE_TYPES[key]
         profiles._PLUGIN_BUILDERS.pop(key, None)

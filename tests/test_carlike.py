@@ -16,6 +16,7 @@ from formation_mj.control.base import Command, Controller, Observation, RobotSta
 from formation_mj.params import RobotParams
 from formation_mj.robots.carlike import V_MIN, CarlikeDrive, slew_steer, steer_for_yaw_rate
 from formation_mj.robots.drive import DriveGains
+from formation_mj.robots.kinds import CAR_LIKE
 from formation_mj.runner import prepare
 from formation_mj.scenario.schema import Limits, parse_scenario
 from formation_mj.sim.loop import Loop, Robot
@@ -55,7 +56,7 @@ class ConstantTurn(Controller):
 
     name = "constant_turn"
     role = "leader"
-    robot_types = ("carlike",)
+    kinds = (CAR_LIKE,)
 
     def __init__(self, params: RobotParams, v: float, delta: float):
         super().__init__(params)
@@ -70,7 +71,7 @@ class Wild(Controller):
 
     name = "wild"
     role = "leader"
-    robot_types = ("carlike",)
+    kinds = (CAR_LIKE,)
 
     def __init__(self, params: RobotParams, seed: int):
         super().__init__(params)

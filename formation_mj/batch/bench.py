@@ -475,9 +475,13 @@ def run_bench(quick: bool, *, log: Any = None) -> dict[str, Any]:
     return result
 
 
+def _cases(rows: list[dict[str, Any]], case: str) -> list[dict[str, Any]]:
+    """The rows of one benchmark case (a robot type's name labels it)."""
+    return [r for r in rows if r["robot_type"] == case]
+
+
 def _row(rows: list[dict[str, Any]], robot_type: str, robots: int, variant: str | None = None) -> dict | None:
-    return next((r for r in rows if r["robot_type"] == robot_type and r["robots"] == robots
-                 and r.get("variant") == variant), None)
+    return next((r for r in _cases(rows, robot_type) if r["robots"] == robots and r.get("variant") == variant), None)
 
 
 def targets(result: dict[str, Any]) -> list[dict[str, Any]]:
@@ -497,7 +501,7 @@ def targets(result: dict[str, Any]) -> list[dict[str, Any]]:
     if dd5 and dd100:
         add("full cost per robot-step, 100 / 5 diff-drive robots", 1.2,
             dd100["full_us_per_robot_step"] / dd5["full_us_per_robot_step"])
-    omni = [r for r in cases if r["robot_type"] == "omni"]
+    omni = _cases(cases, "omni")
     if omni:
         worst = max(omni, key=lambda r: r["full_us_per_robot_step"])
         add(f"full us per robot-step, default omni (worst: {worst['robots']} robots)", 25.0,

@@ -17,6 +17,7 @@ import numpy as np
 from formation_mj.control.channels import Channel, default_channels
 from formation_mj.control.gains import GainRange
 from formation_mj.params import RobotParams
+from formation_mj.robots.kinds import OMNIDIRECTIONAL, UNICYCLE, kind_name
 
 # kind -> meaning of `Command.values`
 COMMAND_KINDS: dict[str, str] = {
@@ -218,7 +219,8 @@ class Controller:
         role: `leader` or `follower`.
         source: paper and equation, e.g. "seed 004 eq. 23-27 (Desai/Das SBC)".
         description: one line for `formation-mj list`.
-        robot_types: robot types the law can drive.
+        kinds: Campion kinds of robot the law can drive (formation_mj/robots/kinds.py): it asks
+            the robot's capabilities, never its type's name.
         defaults: default gains (the paper's where it prints them).
         gain_ranges: gain -> `GainRange` (formation_mj/control/gains.py): the sign and range the
             law's stability argument needs, enforced by `validate` (a law without one is unchecked).
@@ -234,12 +236,27 @@ class Controller:
     role: ClassVar[str] = "follower"
     source: ClassVar[str] = ""
     description: ClassVar[str] = ""
-    robot_types: ClassVar[tuple[str, ...]] = ("diffdrive", "omni")
+    kinds: ClassVar[tuple[str, ...]] = (UNICYCLE, OMNIDIRECTIONAL)
     defaults: ClassVar[dict[str, Any]] = {}
     gain_ranges: ClassVar[dict[str, GainRange]] = {}
     signals: ClassVar[tuple[str, ...]] = ()
     signal_units: ClassVar[dict[str, str]] = {}
     channels: ClassVar[tuple[Channel, ...] | None] = None
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if "robot_types" in cls.__dict__:  # the old declaration would be silently ignored
+            raise TypeError(f"{cls.__name__}: laws declare the Campion kinds they drive, not robot_types: "
+                            "kinds = (UNICYCLE, ...) from formation_mj.robots.kinds")
+
+    @classmethod
+    def unsupported(cls, robot: str, robot_type: str, kind: str) -> str | None:
+        """Why the law cannot drive robot `robot` (of `robot_type`, Campion `kind`); None if it can."""
+        if kind in cls.kinds:
+            return None
+        needs = " or ".join(kind_name(k) for k in cls.kinds)
+        return (f"law {cls.name!r} does not support robot {robot!r} (type {robot_type}, {kind_name(kind)}): "
+                f"it needs a robot of kind {needs}")
 
     @classmethod
     def command_channels(cls, kind: str, width: int) -> tuple[Channel, ...]:

@@ -13,6 +13,7 @@ import numpy as np
 
 from formation_mj.footprint import chassis_geoms, geom_outline, union
 from formation_mj.params import MotorParams, RobotParams
+from formation_mj.robots.types import get_robot_type
 
 
 def subtree_bodies(model: mujoco.MjModel, root: int) -> list[int]:
@@ -127,7 +128,7 @@ def read_params(model: mujoco.MjModel, prefix: str, robot_type: str, *, data: mu
     chassis_geom = model.geom(f"{prefix}chassis").id
     extra: dict = {}
     wheelbase = steer_limit = steer_rate = 0.0
-    if robot_type == "carlike":
+    if get_robot_type(robot_type).steered:  # a steered type's file has a `steer` joint and servo
         steer = model.joint(f"{prefix}steer")
         wheelbase = float(local(data.xanchor[steer.id])[0])
         steer_limit = float(model.actuator(f"{prefix}steer").ctrlrange[1])

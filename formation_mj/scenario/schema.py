@@ -292,10 +292,9 @@ def parse_scenario(data: Mapping[str, Any], *, name: str = "scenario", source: s
             raise ScenarioError(str(exc.args[0]), f"robots[{i}].controller") from None
         if law.role != r.role:
             raise ScenarioError(f"{r.controller!r} is a {law.role} law but this robot is a {r.role}", f"robots[{i}].controller")
-        if r.robot_type not in law.robot_types:
-            raise ScenarioError(
-                f"{r.controller!r} drives {', '.join(law.robot_types)} robots, not {r.robot_type}", f"robots[{i}].controller"
-            )
+        reason = law.unsupported(r.name, r.robot_type, ROBOT_TYPES[r.robot_type].kind)
+        if reason is not None:
+            raise ScenarioError(reason, f"robots[{i}].controller")
         merged = {**controllers.get(r.controller, {}), **r.gains}
         for key in merged:
             if key not in law.defaults:
@@ -385,8 +384,8 @@ def _parse_robot(raw: Any, path: str, robot_types: Mapping[str, Any]) -> RobotSp
 
         drive_gains["acceleration"] = get_str(drive, "acceleration", dpath, choices=ACCELERATION_POLICIES)
     velocity = get_vector(r, "velocity", path, None, (0.0, 0.0))
-    if len(velocity) not in (2, 3) or (len(velocity) == 3 and rtype != "omni"):
-        raise ScenarioError("expected [v, omega] (or [u, w, omega] for an omni robot)", join(path, "velocity"))
+    if len(velocity) not in (2, 3) or (len(velocity) == 3 and not robot_types[rtype].holonomic):
+        raise ScenarioError("expected [v, omega] (or [u, w, omega] for a holonomic robot)", join(path, "velocity"))
     velocity = (velocity[0], 0.0, velocity[1]) if len(velocity) == 2 else velocity
     return RobotSpec(
         name=name, robot_type=rtype, preset=preset, pose=pose, controller=get_str(r, "controller", path),

@@ -159,7 +159,7 @@ def _add_robot(group: mujoco.MjSpec, placement: RobotSpec, index: int, impratio:
         _let_wheels_touch_patches(robot)
     prefix = f"{placement.name}/"
     rtype = get_robot_type(placement.robot_type)
-    wheels = rtype.floor_pairs(robot) if rtype.floor_pairs is not None else []
+    wheels = rtype.floor_pairs(robot)
     # the roller model has none: its rollers touch the floor themselves
     pairs += [(prefix + g.name, _numeric(robot, "omni_pair_friction")) for g in wheels]
     need = robot_impratio(robot, impratio)  # read before attaching: attach moves the robot's elements

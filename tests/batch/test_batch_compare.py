@@ -29,7 +29,6 @@ from formation_mj.control.laws.l_psi_fl import LPsiFL
 @register_controller("batch_test_boom")
 class Boom(Controller):
     role = "follower"
-    robot_types = ("diffdrive", "omni")
     defaults = {}
 
     def reset(self, obs):

@@ -24,6 +24,7 @@ from formation_mj.control.laws.apf import point_velocity_command, slot_state
 from formation_mj.control.obstacles import collision_radius
 from formation_mj.control.registry import all_controllers, get_controller
 from formation_mj.params import RobotParams
+from formation_mj.robots.kinds import OMNIDIRECTIONAL, UNICYCLE
 from formation_mj.sim.nominal import NominalPlant, wrench_to_acceleration
 
 WEDGE = {"f1": FormationSlot("leader", 1.0, 3 * np.pi / 4), "f2": FormationSlot("leader", 1.0, -3 * np.pi / 4)}
@@ -136,10 +137,10 @@ def slot_errors(run: dict, laws: Sequence, slots: Sequence[FormationSlot]) -> np
 
 def test_laws_are_registered_with_their_roles():
     laws = all_controllers()
-    assert laws["omni_planner"].role == "leader" and laws["omni_planner"].robot_types == ("omni",)
+    assert laws["omni_planner"].role == "leader" and laws["omni_planner"].kinds == (OMNIDIRECTIONAL,)
     for name in ("rbf_dsmc_omni", "apf", "consensus"):
         assert laws[name].role == "follower"
-        assert set(laws[name].robot_types) == {"omni", "diffdrive"}
+        assert set(laws[name].kinds) == {OMNIDIRECTIONAL, UNICYCLE}
     assert set(laws["rbf_dsmc_omni"].signals) >= {"U1", "U2", "sigma1", "sigma2", "weight_norm"}
 
 

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from formation_mj.control import Command, Controller, register_controller
+from formation_mj.robots.kinds import OMNIDIRECTIONAL, UNICYCLE
 from formation_mj.runner import run
 from formation_mj.scenario.schema import load_scenario, parse_scenario
 
@@ -18,7 +19,7 @@ class ConstantTorque(Controller):
     """Open loop: the same torque on every wheel."""
 
     role = "leader"
-    robot_types = ("diffdrive", "omni")
+    kinds = (UNICYCLE, OMNIDIRECTIONAL)
     defaults = {"tau": 0.01}
 
     def step(self, obs):

@@ -23,7 +23,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_robot_files_resolve_and_exist():
-    for rtype in ROBOT_TYPES.values():
+    for _, rtype in ROBOT_TYPES.items():
         for fidelity, file in rtype.files.items():
             assert file.is_file(), (rtype.name, fidelity, file)
             assert file.resolve().is_relative_to(mjcf_dir().resolve())

@@ -16,6 +16,7 @@ from formation_mj.control.geometry import rot, wrap
 from formation_mj.control.obstacles import obstacle_radius
 from formation_mj.control.registry import register_controller
 from formation_mj.params import RobotParams
+from formation_mj.robots.kinds import OMNIDIRECTIONAL, UNICYCLE
 
 
 def slot_state(leader: RobotState, slot: FormationSlot) -> tuple[np.ndarray, np.ndarray]:
@@ -47,7 +48,7 @@ def point_velocity_command(params: RobotParams, own: RobotState, velocity: np.nd
     """
     d, th = params.lookahead, own.theta
     e, e_perp = np.array([np.cos(th), np.sin(th)]), np.array([-np.sin(th), np.cos(th)])
-    if params.robot_type == "omni":
+    if params.holonomic:
         body = rot(th).T @ (np.asarray(velocity, float) - d * yaw_rate * e_perp)
         return Command("velocity", np.array([body[0], body[1], yaw_rate]))
     return Command("velocity", np.array([e @ velocity, e_perp @ velocity / d]))
@@ -72,7 +73,7 @@ class APF(Controller):
     role = "follower"
     source = "seed 000 §3 baseline (artificial potential field); formula docs/models.md §2.5 [T]"
     description = "slot attraction + obstacle/robot repulsion on the look-ahead point, slot-velocity feed-forward"
-    robot_types = ("omni", "diffdrive")
+    kinds = (OMNIDIRECTIONAL, UNICYCLE)
     defaults = {
         "k_att": 1.0,
         "k_rep": 0.1,

@@ -19,6 +19,7 @@ from formation_mj.control.geometry import rot
 from formation_mj.control.laws.apf import heading_hold, point_velocity_command, slot_state
 from formation_mj.control.obstacles import OBSTACLE_GAIN_RANGES, avoidance_discs, check_radii, in_band, total_gradient
 from formation_mj.control.registry import register_controller
+from formation_mj.robots.kinds import OMNIDIRECTIONAL, UNICYCLE
 
 
 @register_controller()
@@ -27,7 +28,7 @@ class Consensus(Controller):
     role = "follower"
     source = "seed 000 §3 baseline (graph theory); docs/models.md §2.5, Ren-type consensus with pinning"
     description = "consensus on offset-corrected look-ahead points, leader pinning b_k, slot feed-forward"
-    robot_types = ("omni", "diffdrive")
+    kinds = (OMNIDIRECTIONAL, UNICYCLE)
     # neighbours: names this follower listens to (a_kj = 1); None = every other follower of the same leader.
     # avoid: planner mode near obstacles; radii, r_c, r_b, phi_x, phi_y as for omni_planner.
     defaults = {"k_c": 1.0, "neighbours": None, "pinned": 1.0, "k_gamma": 2.0, "v_max": 1.0, "avoid": True,

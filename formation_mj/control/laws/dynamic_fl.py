@@ -14,6 +14,7 @@ import numpy as np
 from formation_mj.control.base import Command, Controller, Observation, ReferenceSample, RobotState
 from formation_mj.control.gains import GainRange, positive
 from formation_mj.control.registry import register_controller
+from formation_mj.robots.kinds import CAR_LIKE, OMNIDIRECTIONAL, UNICYCLE
 
 
 def dfl_inputs(ref: ReferenceSample, own: RobotState, xi: float, gains: dict[str, Any]) -> np.ndarray:
@@ -49,7 +50,7 @@ class DynamicFL(Controller):
     role = "leader"
     source = "seed 004 eq. 10-13 (Oriolo, De Luca & Vendittelli 2002); docs/models.md §1.3c"
     description = "dynamic feedback linearization on (x, y) with speed state xi; singular at xi = 0"
-    robot_types = ("diffdrive", "omni", "carlike")
+    kinds = (UNICYCLE, OMNIDIRECTIONAL, CAR_LIKE)
     defaults: ClassVar[dict[str, Any]] = {"k_p1": 4.0, "k_p2": 4.0, "k_d1": 4.0, "k_d2": 4.0, "xi_min": 1e-3}
     gain_ranges: ClassVar[dict[str, GainRange]] = {
         "k_p1": positive("s^2 + k_d s + k_p is Hurwitz only for k_p, k_d > 0"),

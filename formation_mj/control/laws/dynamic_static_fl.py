@@ -16,6 +16,7 @@ from formation_mj.control.gains import GainRange, between, non_negative, positiv
 from formation_mj.control.geometry import wrap
 from formation_mj.control.laws.dynamic_fl import DynamicFL, dfl_command, dfl_inputs, initial_speed
 from formation_mj.control.registry import register_controller
+from formation_mj.robots.kinds import CAR_LIKE, OMNIDIRECTIONAL, UNICYCLE
 
 DYNAMIC, STATIC = 1.0, 0.0
 
@@ -37,7 +38,7 @@ class DynamicStaticFL(Controller):
     role = "leader"
     source = "seed 004 eq. 10-16 and §3 'switching control' (García et al.); docs/models.md §1.3c-e"
     description = "DFL away from stops, static (x, theta) linearization near xi = 0, bumpless switching"
-    robot_types = ("diffdrive", "omni", "carlike")
+    kinds = (UNICYCLE, OMNIDIRECTIONAL, CAR_LIKE)
     defaults: ClassVar[dict[str, Any]] = {
         **DynamicFL.defaults,
         "k_x": 2.0,

@@ -16,6 +16,7 @@ from formation_mj.control.gains import GainRange, non_negative, positive
 from formation_mj.control.geometry import leader_frame_offset, wrap
 from formation_mj.control.registry import register_controller
 from formation_mj.control.switching import switch
+from formation_mj.robots.kinds import CAR_LIKE, UNICYCLE
 
 
 def slot_offset_derivatives(slot: FormationSlot) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -42,7 +43,7 @@ class GaoSMC(Controller):
     role = "follower"
     source = "seed 001 eq. 3-9 (Gao, Huang, Wan & Liu, AICI 2010); docs/models.md §3.2-3.3"
     description = "acceleration-level sliding mode on leader-frame offsets; s reaches 0 in |s(0)|/f"
-    robot_types = ("diffdrive", "carlike")
+    kinds = (UNICYCLE, CAR_LIKE)
     defaults: ClassVar[dict[str, Any]] = {"k1": 12.0, "k2": 12.0, "f1": 0.5, "f2": 0.5, "boundary_layer": 0.0}
     gain_ranges: ClassVar[dict[str, GainRange]] = {
         "k1": positive("s_i = e_dot_i + k_i e_i slides to e_i = 0 only for k_i > 0"),

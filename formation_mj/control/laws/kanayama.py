@@ -18,6 +18,7 @@ from formation_mj.control.base import BatchLaw, BatchObservation, Command, Contr
 from formation_mj.control.gains import positive
 from formation_mj.control.geometry import wrap
 from formation_mj.control.registry import register_controller
+from formation_mj.robots.kinds import CAR_LIKE, OMNIDIRECTIONAL, UNICYCLE
 
 
 def tracking_error(obs: Observation) -> tuple[float, float, float]:
@@ -39,7 +40,7 @@ class Kanayama(Controller):
     role = "leader"
     source = "Kanayama, Kimura, Miyazaki & Noguchi 1990 (seed 002 ref. [27]); docs/models.md §1.3a"
     description = "stable tracking v = v_r cos e3 + Kx e1, w = w_r + v_r Ky e2 + |v_r| Kth sin e3"
-    robot_types = ("diffdrive", "omni", "carlike")
+    kinds = (UNICYCLE, OMNIDIRECTIONAL, CAR_LIKE)
     defaults = {"k_x": 10.0, "k_y": 64.0, "k_theta": 16.0}
     gain_ranges = {
         "k_x": positive("Kanayama's Lyapunov proof needs K_x > 0"),

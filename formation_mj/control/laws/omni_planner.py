@@ -22,6 +22,7 @@ from formation_mj.control.obstacles import (
     modified_error,
 )
 from formation_mj.control.registry import register_controller
+from formation_mj.robots.kinds import OMNIDIRECTIONAL
 
 
 @register_controller()
@@ -30,7 +31,7 @@ class OmniPlanner(Controller):
     role = "leader"
     source = "seed 000 eqs. 6-14 (obstacle function, modified error, hypotheses 2-3); docs/models.md §2.2"
     description = "holonomic reference tracking with the avoidance function's modified error and a paused reference"
-    robot_types = ("omni",)
+    kinds = (OMNIDIRECTIONAL,)
     defaults = {
         "k_p": 1.0,
         "v_max": 0.6,

@@ -28,6 +28,7 @@ from formation_mj.control.obstacles import (
 from formation_mj.control.rbf import RBFSwitchingGain
 from formation_mj.control.registry import register_controller
 from formation_mj.control.switching import switch
+from formation_mj.robots.kinds import OMNIDIRECTIONAL, UNICYCLE
 
 
 def offset_derivatives(slot: FormationSlot) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -96,7 +97,7 @@ class RBFDSMCOmni(Controller):
     role = "follower"
     source = "seed 000 eqs. 15-25 (RBF-adaptive PI dynamic SMC; Asif, Khan & Cai 2014); docs/models.md §2.4"
     description = "kinematic offset law + torque-level PI sliding mode with an RBF-adapted switching gain"
-    robot_types = ("omni", "diffdrive")
+    kinds = (OMNIDIRECTIONAL, UNICYCLE)
     defaults = {
         "variant": "A",
         "k_e": 1.0,
@@ -226,7 +227,7 @@ class RBFDSMCOmni(Controller):
         # U back, where sigma works again (docs/seed000.md §2.3).
         self._integral += np.where(np.abs(surface) <= self._u_hold, e_c, 0.0) * self.dt
         accel = self._dmu_c + g["kappa"] * e_c + self._switching(surface)
-        if p.robot_type == "omni":
+        if p.holonomic:
             n_bar = np.array([-self._m_bar[0] * own.omega * own.w, 0.0])
         else:
             md = p.mass * p.com_offset

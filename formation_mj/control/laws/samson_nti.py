@@ -14,6 +14,7 @@ from formation_mj.control.base import Command, Controller, Observation
 from formation_mj.control.gains import GainRange, positive
 from formation_mj.control.laws.kanayama import tracking_error
 from formation_mj.control.registry import register_controller
+from formation_mj.robots.kinds import CAR_LIKE, OMNIDIRECTIONAL, UNICYCLE
 
 
 def nti_gains(zeta: float, b: float, v_d: float, w_d: float) -> tuple[float, float, float]:
@@ -31,7 +32,7 @@ class SamsonNTI(Controller):
     role = "leader"
     source = "seed 004 eq. 17-22 (Samson 1993 via De Luca, Oriolo & Vendittelli 2001); docs/models.md §1.3b"
     description = "nonlinear time-invariant tracking v = v_d cos e3 + k1 e1, w = w_d + b v_d sinc(e3) e2 + k3 e3"
-    robot_types = ("diffdrive", "omni", "carlike")
+    kinds = (UNICYCLE, OMNIDIRECTIONAL, CAR_LIKE)
     defaults: ClassVar[dict[str, Any]] = {"zeta": 0.7, "b": 100.0}
     gain_ranges: ClassVar[dict[str, GainRange]] = {
         "zeta": positive("damping of the linearized error dynamics, positive for convergence"),

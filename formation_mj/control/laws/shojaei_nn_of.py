@@ -33,6 +33,7 @@ from formation_mj.control.output import (
 )
 from formation_mj.control.registry import register_controller
 from formation_mj.params import RobotParams
+from formation_mj.robots.kinds import CAR_LIKE, UNICYCLE
 
 
 def slot_reference(leader: RobotState, slot: FormationSlot) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -118,7 +119,7 @@ class CarLikeChannel:
     """
 
     def __init__(self, params: RobotParams, tau_max: float, steer_arm: float, steer_accel_max: float):
-        if params.robot_type != "carlike":
+        if not params.steered:
             raise ValueError(f"robot {params.name!r} is not car-like")
         if not 0.0 < steer_arm <= params.lookahead + 1e-9:  # the compiled site position carries rounding
             raise ValueError(f"steer_arm must be in (0, lookahead = {params.lookahead:g}] m, got {steer_arm:g}")
@@ -178,7 +179,7 @@ class CarLikeChannel:
 def make_channel(params: RobotParams, gains: Mapping[str, Any]) -> UnicycleChannel | CarLikeChannel:
     """The output channel of a robot type, with the law's torque limit."""
     tau_max = effective_torque_limit(params, float(gains["tau_max"]))
-    if params.robot_type == "carlike":
+    if params.steered:
         return CarLikeChannel(params, tau_max, float(gains["steer_arm"]), float(gains["steer_accel_max"]))
     return UnicycleChannel(params, tau_max)
 
@@ -190,12 +191,13 @@ class OutputFeedbackBase(Controller):
     """
 
     role = "follower"
-    robot_types = ("diffdrive",)
+    kinds = (UNICYCLE,)
 
     def __init__(self, params: RobotParams, gains: Mapping[str, Any] | None = None, dt: float = 0.02):
         super().__init__(params, gains, dt)
-        if params.robot_type not in self.robot_types:
-            raise ValueError(f"{self.name}: robot type {params.robot_type!r} not supported; use {self.robot_types}")
+        reason = self.unsupported(params.name, params.robot_type, params.kind)
+        if reason is not None:
+            raise ValueError(reason)
         self.channel = make_channel(params, self.gains)
         self.tau_max = self.channel.tau_max
 
@@ -216,7 +218,7 @@ class ShojaeiNNOF(OutputFeedbackBase):
     name = "shojaei_nn_of"
     source = "seed 003 eqs. 7, 14-22 (Shojaei 2017, IET CTA 11(4)); reconstruction, docs/models.md §5.3"
     description = "saturated FL of the look-ahead point onto its slot + RBFNN + adaptive robust term + saturated observer"
-    robot_types = ("diffdrive", "carlike")
+    kinds = (UNICYCLE, CAR_LIKE)
     defaults = {
         "Lambda": 1.0,
         "K": 5.0,

@@ -1,0 +1,40 @@
+"""Campion's kinematic classes (m, s) of wheeled robots: what a law asks of a robot.
+
+m is the degree of mobility (independent velocities the wheels leave free), s the degree of
+steerability (independently steered wheels). A robot type declares its kind; a control law
+declares the kinds it can drive (`Controller.kinds`), so no law names a robot type. Plain data:
+the control package imports it, so it imports nothing.
+"""
+
+from __future__ import annotations
+
+OMNIDIRECTIONAL = "(3,0)"
+UNICYCLE = "(2,0)"
+STEERED_UNICYCLE = "(2,1)"
+CAR_LIKE = "(1,1)"
+TWO_STEER = "(1,2)"
+
+KIND_NAMES: dict[str, str] = {
+    OMNIDIRECTIONAL: "omnidirectional",
+    UNICYCLE: "unicycle",
+    STEERED_UNICYCLE: "steered unicycle",
+    CAR_LIKE: "car-like",
+    TWO_STEER: "two-steer",
+}
+
+
+def mobility_steerability(kind: str) -> tuple[int, int]:
+    """(m, s) of a kind string such as "(2,0)".
+
+    Raises:
+        ValueError: not one of Campion's five classes.
+    """
+    if kind not in KIND_NAMES:
+        raise ValueError(f"unknown Campion kind {kind!r}; expected one of {', '.join(KIND_NAMES)}")
+    m, s = kind.strip("()").split(",")
+    return int(m), int(s)
+
+
+def kind_name(kind: str) -> str:
+    """A kind in words, for messages: "car-like (1,1)"."""
+    return f"{KIND_NAMES.get(kind, 'unknown')} {kind}"
