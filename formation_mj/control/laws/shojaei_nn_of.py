@@ -119,7 +119,7 @@ class CarLikeChannel:
     """
 
     def __init__(self, params: RobotParams, tau_max: float, steer_arm: float, steer_accel_max: float):
-        if not params.steered:
+        if params.kind != CAR_LIKE:
             raise ValueError(f"robot {params.name!r} is not car-like")
         if not 0.0 < steer_arm <= params.lookahead + 1e-9:  # the compiled site position carries rounding
             raise ValueError(f"steer_arm must be in (0, lookahead = {params.lookahead:g}] m, got {steer_arm:g}")
@@ -179,7 +179,7 @@ class CarLikeChannel:
 def make_channel(params: RobotParams, gains: Mapping[str, Any]) -> UnicycleChannel | CarLikeChannel:
     """The output channel of a robot type, with the law's torque limit."""
     tau_max = effective_torque_limit(params, float(gains["tau_max"]))
-    if params.steered:
+    if params.kind == CAR_LIKE:
         return CarLikeChannel(params, tau_max, float(gains["steer_arm"]), float(gains["steer_accel_max"]))
     return UnicycleChannel(params, tau_max)
 
