@@ -147,6 +147,11 @@ class RobotParams:
         return _robot_type(self.robot_type).steered
 
     @property
+    def kind(self) -> str:
+        """Campion (m, s) class of its type, e.g. "(2,0)" (formation_mj/kinds.py)."""
+        return _robot_type(self.robot_type).kind
+
+    @property
     def half_track(self) -> float:
         """Half the distance between the two driven wheels, b [m] (diffdrive, carlike)."""
         return float(abs(self.wheel_positions[0, 1]))

@@ -387,7 +387,7 @@ def registrations(preset_plugin, monkeypatch):
     for name, before in presets.items():
         current = api.ROBOT_TYPES[name].presets
         for key in set(current) - before:
-            del current[key]
+            del current._entries[key]  # a registry forgets nothing on purpose; only the tests do
 
 
 def one_robot(preset: str = "default", reference: dict | None = None) -> dict:

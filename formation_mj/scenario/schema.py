@@ -27,6 +27,7 @@ from formation_mj.budget import check_robot_count, check_run
 from formation_mj.control.reference import Reference
 from formation_mj.record.paths import check_name, sanitise_name
 from formation_mj.resources import scenario_path
+from formation_mj.robots.types import ROBOT_TYPES
 from formation_mj.scenario.errors import ScenarioError
 from formation_mj.scenario.fields import (
     angle_keys,
@@ -239,8 +240,6 @@ def parse_structure(data: Mapping[str, Any], *, name: str = "scenario", source: 
                     text: str = "") -> Scenario:
     """TOML data -> a typed `Scenario`: keys, types, ranges and the robots' relations, every error
     with its key path. Laws, gains and the reference type are `validate`'s (its reference is None)."""
-    from formation_mj.robots.types import ROBOT_TYPES
-
     data = require_table(data, "")
     check_depth(data)
     check_keys(data, TOP_KEYS, "")
@@ -322,10 +321,9 @@ def _check_law(sc: Scenario, i: int, r: RobotSpec) -> None:
     law = _law(r.controller, f"robots[{i}].controller")
     if law.role != r.role:
         raise ScenarioError(f"{r.controller!r} is a {law.role} law but this robot is a {r.role}", f"robots[{i}].controller")
-    if r.robot_type not in law.robot_types:
-        raise ScenarioError(
-            f"{r.controller!r} drives {', '.join(law.robot_types)} robots, not {r.robot_type}", f"robots[{i}].controller"
-        )
+    reason = law.unsupported(r.name, r.robot_type, ROBOT_TYPES[r.robot_type].kind)
+    if reason is not None:
+        raise ScenarioError(reason, f"robots[{i}].controller")
     merged = sc.gains_for(r)
     for key in merged:
         if key not in law.defaults:
@@ -410,8 +408,8 @@ def _parse_robot(raw: Any, path: str, robot_types: Mapping[str, Any]) -> RobotSp
 
         drive_gains["acceleration"] = get_str(drive, "acceleration", dpath, choices=ACCELERATION_POLICIES)
     velocity = get_vector(r, "velocity", path, None, (0.0, 0.0))
-    if len(velocity) not in (2, 3) or (len(velocity) == 3 and rtype != "omni"):
-        raise ScenarioError("expected [v, omega] (or [u, w, omega] for an omni robot)", join(path, "velocity"))
+    if len(velocity) not in (2, 3) or (len(velocity) == 3 and not robot_types[rtype].holonomic):
+        raise ScenarioError("expected [v, omega] (or [u, w, omega] for a holonomic robot)", join(path, "velocity"))
     velocity = (velocity[0], 0.0, velocity[1]) if len(velocity) == 2 else velocity
     return RobotSpec(
         name=name, robot_type=rtype, preset=preset, pose=pose, controller=get_str(r, "controller", path),

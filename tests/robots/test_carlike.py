@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from formation_mj.control.base import Command, Controller, Observation, RobotState
+from formation_mj.kinds import CAR_LIKE
 from formation_mj.params import RobotParams
 from formation_mj.robots.carlike import CarlikeDrive
 from formation_mj.robots.drive import DriveGains
@@ -56,7 +57,7 @@ class ConstantTurn(Controller):
 
     name = "constant_turn"
     role = "leader"
-    robot_types = ("carlike",)
+    kinds = (CAR_LIKE,)
 
     def __init__(self, params: RobotParams, v: float, delta: float):
         super().__init__(params)
@@ -71,7 +72,7 @@ class Wild(Controller):
 
     name = "wild"
     role = "leader"
-    robot_types = ("carlike",)
+    kinds = (CAR_LIKE,)
 
     def __init__(self, params: RobotParams, seed: int):
         super().__init__(params)
