@@ -19,7 +19,8 @@ if TYPE_CHECKING:
     from formation_mj.batch.plan import Plan
 
 from formation_mj import cli_args
-from formation_mj.exit_codes import EXIT_BAD_INPUT, EXIT_COLLISION, EXIT_RUN_FAILED, PLUGIN_HELP
+from formation_mj.cli_args import add_command, add_controller, add_plugin, add_scenarios
+from formation_mj.exit_codes import EXIT_BAD_INPUT, EXIT_COLLISION, EXIT_RUN_FAILED
 from formation_mj.record.paths import DEFAULT_ROOT, check_output_dir, safe_join, sanitise_name
 from formation_mj.scenario.errors import ScenarioError
 
@@ -142,8 +143,6 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def _common(p: argparse.ArgumentParser) -> None:
-    from formation_mj.cli import add_controller
-
     add_controller(p, "--controllers", single=False)
     p.add_argument("--seeds", type=cli_args.positive_int, default=1, metavar="N",
                    help="runs per combination; run i uses the scenario seed + i")
@@ -151,7 +150,7 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--duration", type=cli_args.duration, metavar="S",
                    help="simulated seconds of every run (default: each scenario's)")
     p.add_argument("--plant", choices=("mujoco", "nominal"), help="physics or the papers' nominal model")
-    p.add_argument("--plugin", action="append", metavar="FILE.py", help=PLUGIN_HELP + "; workers load it too")
+    add_plugin(p, "; workers load it too")
     p.add_argument("--rerun-dir", metavar="DIR", help="write one rerun recording per run into DIR")
     p.add_argument("--engine", choices=("local", "dask"), default="local",
                    help="local worker processes, or dask.distributed")
@@ -181,30 +180,27 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 
 def add_commands(sub: argparse._SubParsersAction) -> None:
-    c = sub.add_parser("compare", help="run scenarios x controllers x seeds in parallel; tables, figures, report",
-                       description="Run scenarios x controllers x seeds in parallel; write tables, figures, a report.")
-    c.add_argument("scenario", nargs="+", metavar="SCENARIO", help="scenario files (TOML)")
+    c = add_command(sub, "compare", cmd_compare,
+                    "run scenarios x controllers x seeds in parallel; tables, figures, report",
+                    "Run scenarios x controllers x seeds in parallel; write tables, figures, a report.")
+    add_scenarios(c, many=True)
     c.add_argument("--out", metavar="DIR", help="results folder (default runs/compare); rerunning resumes")
     _common(c)
-    c.set_defaults(func=cmd_compare)
 
-    s = sub.add_parser("sweep", help="Monte Carlo and parameter sweeps of one scenario",
-                       description="Monte Carlo and parameter sweeps of one scenario.")
-    s.add_argument("scenario", metavar="SCENARIO", help="scenario file (TOML)")
+    s = add_command(sub, "sweep", cmd_sweep, "Monte Carlo and parameter sweeps of one scenario",
+                    "Monte Carlo and parameter sweeps of one scenario.")
+    add_scenarios(s)
     s.add_argument("--param", action="append", metavar="KEY.PATH=V1,V2,...",
                    help="values for a key of the scenario's TOML (repeatable: Cartesian product)")
     s.add_argument("--out", metavar="DIR", help="results folder (default runs/sweep_<scenario>); rerunning resumes")
     _common(s)
-    s.set_defaults(func=cmd_sweep)
 
-    b = sub.add_parser("bench", help="formation-mj's overhead against raw MuJoCo stepping; many-robot scenes; batch",
-                       description="formation-mj's overhead against raw MuJoCo stepping; many-robot scenes; batch.")
+    b = add_command(sub, "bench", cmd_bench,
+                    "formation-mj's overhead against raw MuJoCo stepping; many-robot scenes; batch",
+                    "formation-mj's overhead against raw MuJoCo stepping; many-robot scenes; batch.")
     b.add_argument("--json", metavar="FILE", help="also write the results as JSON")
     b.add_argument("--quick", action="store_true", help="few robots, short runs: a smoke test, not a measurement")
-    b.set_defaults(func=cmd_bench)
 
-    v = sub.add_parser("view", help="open a rerun recording (or say how to open it)",
-                       description="Open a rerun recording in the rerun viewer, or say how to open it.")
+    v = add_command(sub, "view", cmd_view, "open a rerun recording (or say how to open it)",
+                    "Open a rerun recording in the rerun viewer, or say how to open it.")
     v.add_argument("file", metavar="FILE", help="the .rrd recording")
-    v.set_defaults(func=cmd_view)
-

@@ -15,7 +15,8 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from formation_mj import cli_args
-from formation_mj.exit_codes import EPILOG, EXIT_BAD_INPUT, EXIT_COLLISION, EXIT_INTERRUPTED, EXIT_RUN_FAILED, PLUGIN_HELP
+from formation_mj.cli_args import add_command, add_controller, add_plugin, add_scenarios
+from formation_mj.exit_codes import EPILOG, EXIT_BAD_INPUT, EXIT_COLLISION, EXIT_INTERRUPTED, EXIT_RUN_FAILED
 from formation_mj.progress import progress
 from formation_mj.record.paths import DEFAULT_ROOT, check_output_dir, check_output_file, safe_join
 from formation_mj.resources import claims_file, shipped_scenarios
@@ -159,27 +160,24 @@ def cmd_audit(args: argparse.Namespace) -> int:
     return run_audit(args)
 
 
-def add_plugin(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--plugin", action="append", metavar="FILE.py", help=PLUGIN_HELP)
-
-
-def add_controller(p: argparse.ArgumentParser, *aliases: str, single: bool) -> None:
-    what = ("law NAME for every robot of ROLE (leader or follower)" if single else
-            "laws compared for every robot of ROLE (leader or follower); repeatable; default: the file's")
-    p.add_argument("--controller", *aliases, dest="controller", action="append",
-                   metavar="ROLE=NAME" if single else "ROLE=NAME[,NAME...]", help=what)
-
-
 def build_parser() -> argparse.ArgumentParser:
-    from formation_mj import __version__
+    from formation_mj import __version__, batch_cli
 
     p = _Parser(prog="formation-mj", description="MuJoCo testbed for leader-follower formation control.")
     p.add_argument("--version", action="version", version=f"formation-mj {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser, metavar="COMMAND")
+    for add in (_add_run, _add_validate, _add_export, _add_record, _add_list, _add_audit):
+        add(sub)
+    batch_cli.add_commands(sub)
+    return p
 
-    r = sub.add_parser("run", help="run one scenario headless; writes metrics.json and trajectory.npz",
-                       description="Run one scenario headless; write metrics.json and trajectory.npz.")
-    r.add_argument("scenario", metavar="SCENARIO", help="scenario file (TOML)")
+
+def _add_run(sub: argparse._SubParsersAction) -> None:
+    from formation_mj import video_cli
+
+    r = add_command(sub, "run", cmd_run, "run one scenario headless; writes metrics.json and trajectory.npz",
+                    "Run one scenario headless; write metrics.json and trajectory.npz.")
+    add_scenarios(r)
     r.add_argument("--out", metavar="DIR", help="output folder (default runs/<scenario name>)")
     r.add_argument("--duration", type=cli_args.duration, metavar="S", help="simulated seconds (default: the scenario's)")
     r.add_argument("--seed", type=cli_args.seed, metavar="N", help="random seed, >= 0 (default: the scenario's)")
@@ -192,40 +190,43 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--quiet", action="store_true", help="no progress bar or progress lines")
     r.add_argument("--fail-on-collision", action="store_true",
                    help="exit 4 when robots touched (not for a contact the scenario declares expected)")
-    from formation_mj import video_cli
-
     video_cli.add_options(r)
-    r.set_defaults(func=cmd_run)
 
-    v = sub.add_parser("validate", help="check scenario files without running them",
-                       description="Parse, compose and compile scenario files without running them.")
-    v.add_argument("scenario", nargs="+", metavar="SCENARIO", help="scenario files (TOML)")
+
+def _add_validate(sub: argparse._SubParsersAction) -> None:
+    v = add_command(sub, "validate", cmd_validate, "check scenario files without running them",
+                    "Parse, compose and compile scenario files without running them.")
+    add_scenarios(v, many=True)
     add_controller(v, single=True)
     add_plugin(v)
-    v.set_defaults(func=cmd_validate)
 
-    e = sub.add_parser("export", help="write the composed scene as one MJCF file",
-                       description="Write the composed scene of a scenario as one MJCF file (MuJoCo's own "
-                                   "writer: numbers with 6 significant digits, so stepping the file reproduces a "
-                                   "run to about 1e-6, not bit for bit; runs never go through the file).")
-    e.add_argument("scenario", metavar="SCENARIO", help="scenario file (TOML)")
+
+def _add_export(sub: argparse._SubParsersAction) -> None:
+    e = add_command(sub, "export", cmd_export, "write the composed scene as one MJCF file",
+                    "Write the composed scene of a scenario as one MJCF file (MuJoCo's own writer: numbers with 6 "
+                    "significant digits, so stepping the file reproduces a run to about 1e-6, not bit for bit; runs "
+                    "never go through the file).")
+    add_scenarios(e)
     e.add_argument("file", metavar="FILE", help="the MJCF (.xml) file to write")
-    e.set_defaults(func=cmd_export)
 
-    rc = sub.add_parser("record", help="rebuild a run's rerun recording from its folder (trajectory.npz, scenario.toml)",
-                        description="Rebuild a run's rerun recording from its folder (trajectory.npz, scenario.toml).")
+
+def _add_record(sub: argparse._SubParsersAction) -> None:
+    rc = add_command(sub, "record", cmd_record,
+                     "rebuild a run's rerun recording from its folder (trajectory.npz, scenario.toml)",
+                     "Rebuild a run's rerun recording from its folder (trajectory.npz, scenario.toml).")
     rc.add_argument("run_dir", metavar="RUN_DIR", help="a run's output folder")
     rc.add_argument("--out", metavar="FILE.rrd", help="recording to write (default RUN_DIR/recording.rrd)")
     add_plugin(rc)
-    rc.set_defaults(func=cmd_record)
 
-    ls = sub.add_parser("list", help="scenarios, robot types and presets, controllers, reference profiles",
-                        description="List shipped scenarios, robot types and presets, controllers, reference profiles.")
-    add_plugin(ls)
-    ls.set_defaults(func=cmd_list)
 
-    au = sub.add_parser("audit", help="check the seeds' claims on both plants; writes audit.md",
-                        description="Check the papers' claims on both plants; write audit.md.")
+def _add_list(sub: argparse._SubParsersAction) -> None:
+    add_plugin(add_command(sub, "list", cmd_list, "scenarios, robot types and presets, controllers, reference profiles",
+                           "List shipped scenarios, robot types and presets, controllers, reference profiles."))
+
+
+def _add_audit(sub: argparse._SubParsersAction) -> None:
+    au = add_command(sub, "audit", cmd_audit, "check the seeds' claims on both plants; writes audit.md",
+                     "Check the papers' claims on both plants; write audit.md.")
     au.add_argument("--claims", default=str(claims_file()), metavar="FILE",
                     help="the claims file (default: the shipped claims.toml)")
     au.add_argument("--out", default="audit", metavar="DIR", help="output folder (default audit/)")
@@ -236,12 +237,6 @@ def build_parser() -> argparse.ArgumentParser:
     au.add_argument("--jobs", type=cli_args.positive_int, default=min(4, cpus), metavar="N",
                     help="worker processes for the runs (default: the usable CPUs, at most 4)")
     au.add_argument("--quiet", action="store_true", help="no progress lines")
-    au.set_defaults(func=cmd_audit)
-
-    from formation_mj import batch_cli
-
-    batch_cli.add_commands(sub)
-    return p
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -1,12 +1,14 @@
 """Value types of command-line options: each rejects a bad value with one line naming the
-option and what it expects (argparse turns the message into exit status 2)."""
+option and what it expects (argparse turns the message into exit status 2); and the options
+and sub-command declarations that `cli` and `batch_cli` share."""
 
 from __future__ import annotations
 
 import argparse
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
+from formation_mj.exit_codes import PLUGIN_HELP
 from formation_mj.scenario.errors import ScenarioError
 
 SEED_MAX = 2**63 - 1  # numpy's generators take any integer; a bound keeps seeds printable and portable
@@ -52,3 +54,30 @@ def one_law_per_role(values: Sequence[str] | None, option: str = "--controller")
                                 f"with `formation-mj compare --controller {role}={','.join(laws)}`", option)
         out[role] = laws[0]
     return out
+
+
+def add_command(sub: argparse._SubParsersAction, name: str, func: Callable[[argparse.Namespace], int], summary: str,
+                description: str) -> argparse.ArgumentParser:
+    """A sub-command running `func`: `summary` in the command list, `description` atop its --help."""
+    p = sub.add_parser(name, help=summary, description=description)
+    p.set_defaults(func=func)
+    return p
+
+
+def add_scenarios(p: argparse.ArgumentParser, *, many: bool = False) -> None:
+    """The SCENARIO positional: one scenario file, or one or more (`many`)."""
+    if many:
+        p.add_argument("scenario", nargs="+", metavar="SCENARIO", help="scenario files (TOML)")
+    else:
+        p.add_argument("scenario", metavar="SCENARIO", help="scenario file (TOML)")
+
+
+def add_plugin(p: argparse.ArgumentParser, note: str = "") -> None:
+    p.add_argument("--plugin", action="append", metavar="FILE.py", help=PLUGIN_HELP + note)
+
+
+def add_controller(p: argparse.ArgumentParser, *aliases: str, single: bool) -> None:
+    what = ("law NAME for every robot of ROLE (leader or follower)" if single else
+            "laws compared for every robot of ROLE (leader or follower); repeatable; default: the file's")
+    p.add_argument("--controller", *aliases, dest="controller", action="append",
+                   metavar="ROLE=NAME" if single else "ROLE=NAME[,NAME...]", help=what)

@@ -243,14 +243,14 @@ def _wheel_exists(traj: Mapping[str, np.ndarray], i: int, j: int) -> bool:
     return bool(np.isfinite(np.asarray(traj["wheel_rate"][:, i, j], float)).any())
 
 
-def extra_metrics(traj: Mapping[str, np.ndarray], robot_names: Sequence[str], roles: Sequence[str],
-                  metrics_from: float, *, limits: Sequence[Any] | None = None) -> dict[str, dict[str, float]]:
+def extra_metrics(traj: Mapping[str, np.ndarray], robot_names: Sequence[str], metrics_from: float, *,
+                  limits: Sequence[Any] | None = None) -> dict[str, dict[str, float]]:
     """Effort, chattering and saturation-duty metrics per robot (module docstring).
 
     Args:
         traj: the trajectory arrays (`trajectory.npz`).
-        robot_names, roles: per robot, in trajectory order (roles are accepted for symmetry with
-            `compute_metrics`; these metrics mean the same for leaders and followers).
+        robot_names: per robot, in trajectory order (these metrics mean the same for leaders and
+            followers, so they take no roles).
         metrics_from: start of the window for the chattering metrics [s].
         limits: per robot, its command limits (a `Limits` or a mapping with a_max, beta_max,
             v_max, omega_max); without them the command saturation duty is not derived.

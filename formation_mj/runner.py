@@ -27,7 +27,7 @@ from formation_mj.record.video import VideoSpec
 from formation_mj.robots.drive import DriveGains
 from formation_mj.robots.params import read_all_params
 from formation_mj.robots.types import get_robot_type
-from formation_mj.safety import annotate, bodies_of, contact_metrics
+from formation_mj.safety import Bodies, annotate, bodies_of, contact_metrics
 from formation_mj.scenario.effective import FILE_NAME as EFFECTIVE_FILE
 from formation_mj.scenario.effective import effective_toml
 from formation_mj.scenario.errors import ScenarioError
@@ -184,7 +184,37 @@ def run(
     Raises:
         ScenarioError: the scenario is malformed (the run does not start).
     """
-    sc = as_scenario(scenario)
+    sc = _with_overrides(as_scenario(scenario), plant, seed, duration)
+    _check_budget(sc, rerun is not None)
+    prep = prepare(sc)
+    robots = build_robots(sc, prep.params)
+    bodies = bodies_of(prep.model, prep.params, [o.name for o in sc.obstacles])
+    plant_obj = _make_plant(sc, prep, bodies)
+    loop = Loop(sc, robots, plant_obj, prep.reference, obstacles_for_laws(sc), progress=progress)
+    if on_start is not None:
+        on_start(plant_obj)
+    start = time.perf_counter()
+    with quiet_warnings():
+        result = loop.run()
+    wall = time.perf_counter() - start
+    traj = dict(result.arrays)
+    traj.update(robot_columns(sc, robots))
+    annotate(traj, bodies, footprint_contacts=sc.plant == "nominal")
+    res = RunResult(sc, result.status, result.reason, traj, _run_metrics(sc, result.status, result.reason, traj, wall),
+                    prep.model, prep.params, effective=effective_toml(sc))
+    if out is not None:
+        res.out = write_outputs(res, out)
+    if rerun is not None:
+        write_rerun(res, rerun)
+    if video is not None:
+        from formation_mj.record.video import render_video
+
+        render_video(video, res.trajectory, res.model, video_spec or VideoSpec())
+    return res
+
+
+def _with_overrides(sc: Scenario, plant: str | None, seed: int | None, duration: float | None) -> Scenario:
+    """The scenario with `run`'s plant, seed and duration overrides applied (None: the scenario's own)."""
     changes: dict[str, Any] = {}
     if plant is not None:
         if plant not in ("mujoco", "nominal"):
@@ -197,43 +227,41 @@ def run(
             raise ScenarioError("expected a positive duration", "duration_s", sc.source)
         changes["duration"] = float(duration)
         changes["metrics_from"] = min(sc.metrics_from, 0.5 * float(duration))
-    sc = replace(sc, **changes)
+    return replace(sc, **changes)
+
+
+def _check_budget(sc: Scenario, rerun: bool) -> None:
     try:
-        check_run(sc.duration, sc.timestep, sc.control_period, len(sc.robots), rerun=rerun is not None,
+        check_run(sc.duration, sc.timestep, sc.control_period, len(sc.robots), rerun=rerun,
                   diag_signals=sum(len(get_controller(r.controller).signals) for r in sc.robots))
     except ScenarioError as exc:
         raise exc.with_file(sc.source) from None
-    prep = prepare(sc)
-    robots = build_robots(sc, prep.params)
-    bodies = bodies_of(prep.model, prep.params, [o.name for o in sc.obstacles])
+
+
+def _make_plant(sc: Scenario, prep: Prepared, bodies: Bodies) -> MujocoPlant | NominalPlant:
+    """The scenario's plant at its start poses and velocities."""
     if sc.plant == "mujoco":
-        plant_obj: MujocoPlant | NominalPlant = MujocoPlant(prep.model, prep.params, bodies)
-        plant_obj.set_velocities([r.velocity for r in sc.robots])
-    else:
-        plant_obj = NominalPlant(prep.params, np.array([r.pose for r in prep.scenario.robots]), timestep=sc.timestep,
-                                 velocities=np.array([r.velocity for r in sc.robots]))
-    loop = Loop(sc, robots, plant_obj, prep.reference, obstacles_for_laws(sc), progress=progress)
-    if on_start is not None:
-        on_start(plant_obj)
-    start = time.perf_counter()
-    with quiet_warnings():
-        result = loop.run()
-    wall = time.perf_counter() - start
-    traj = dict(result.arrays)
-    traj.update(robot_columns(sc, robots))
-    annotate(traj, bodies, footprint_contacts=sc.plant == "nominal")
+        plant = MujocoPlant(prep.model, prep.params, bodies)
+        plant.set_velocities([r.velocity for r in sc.robots])
+        return plant
+    return NominalPlant(prep.params, np.array([r.pose for r in prep.scenario.robots]), timestep=sc.timestep,
+                        velocities=np.array([r.velocity for r in sc.robots]))
+
+
+def _run_metrics(sc: Scenario, status: str, reason: str, traj: dict[str, np.ndarray], wall: float) -> dict[str, Any]:
+    """metrics.json of a finished run: per robot, the formation's, safety, timing and provenance."""
     sim_time = float(traj["t"][-1]) if len(traj["t"]) else 0.0
     names, roles = [r.name for r in sc.robots], [r.role for r in sc.robots]
     robot_metrics = compute_metrics(traj, roles, names, [r.controller for r in sc.robots], sc.metrics_from)
-    extras = extra_metrics(traj, names, roles, sc.metrics_from, limits=[r.limits for r in sc.robots])
+    extras = extra_metrics(traj, names, sc.metrics_from, limits=[r.limits for r in sc.robots])
     for name, extra in extras.items():
         robot_metrics[name].update(extra)
     safety = contact_metrics(traj, sc.expected_contact)
-    metrics = {
+    return {
         "scenario": sc.name,
-        "status": result.status,
+        "status": status,
         "collision": safety.pop("collision"),
-        "reason": result.reason,
+        "reason": reason,
         "plant": sc.plant,
         "seed": sc.seed,
         "sim_time_s": sim_time,
@@ -245,17 +273,6 @@ def run(
         "provenance": provenance(sc),
         "allow_unstable_gains": sc.allow_unstable_gains,  # the study's reason for gains outside their ranges
     }
-    res = RunResult(sc, result.status, result.reason, traj, metrics, prep.model, prep.params,
-                    effective=effective_toml(sc))
-    if out is not None:
-        res.out = write_outputs(res, out)
-    if rerun is not None:
-        write_rerun(res, rerun)
-    if video is not None:
-        from formation_mj.record.video import render_video
-
-        render_video(video, res.trajectory, res.model, video_spec or VideoSpec())
-    return res
 
 
 def robot_columns(sc: Scenario, robots: list[Robot]) -> dict[str, np.ndarray]:

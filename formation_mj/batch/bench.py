@@ -18,7 +18,7 @@ import os
 import statistics
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from functools import cache
@@ -90,17 +90,15 @@ def formation_scenario(robot_type: str, robots: int, *, duration: float, control
     """A scenario mapping: `robots` robots in a grid formation, the leader on the x axis.
 
     Followers start exactly in their slots (offset = their look-ahead point in their leader's
-    frame, all headings 0) and, where the schema has initial velocities, every robot starts at the
-    reference speed: the run measures steady formation keeping, not a start-up transient.
+    frame, all headings 0) and every robot starts at the reference speed: the run measures steady
+    formation keeping, not a start-up transient.
 
     Args:
         d: the look-ahead distance used for the offsets (default: read from the model).
     """
-    from formation_mj.scenario.schema import ROBOT_KEYS
-
     d = lookahead(robot_type, fidelity) if d is None else d
     spacing, speed = SPACING[robot_type], SPEED[robot_type]
-    moving = {"velocity": [speed, 0.0]} if "velocity" in ROBOT_KEYS else {}
+    moving = {"velocity": [speed, 0.0]}
     slots = grid_slots(robots, spacing)
     reach = max([spacing, *(math.hypot(x, y) for _, x, y in slots)])
     half = reach + speed * duration + 2.0 * spacing
@@ -429,27 +427,7 @@ def run_bench(quick: bool, *, log: Any = None) -> dict[str, Any]:
         if log is not None:
             print(msg, file=log, flush=True)
 
-    cases: list[dict[str, Any]] = []
-    variants: list[dict[str, Any]] = []
-    skipped: list[dict[str, Any]] = []
-
-    def measure(rows: list[dict[str, Any]], variant: str | None, robot_type: str, n: int, **kw: Any) -> None:
-        note(f"bench: {robot_type} x {n}" + (f" ({variant})" if variant else ""))
-        try:
-            row = measure_case(robot_type, n, repeats=plan.repeats, **kw)
-        except (ScenarioError, RuntimeError) as exc:  # a scene that does not compile or a run that fails
-            skipped.append({"variant": variant, "robot_type": robot_type, "robots": n, "reason": str(exc)})
-            note(f"bench: skipped: {exc}")
-            return
-        rows.append(row if variant is None else {"variant": variant, **row})
-
-    for robot_type in ("diffdrive", "omni"):
-        for n in plan.counts:
-            measure(cases, None, robot_type, n, duration=plan.duration if n < 50 else plan.duration / 2)
-    for n in plan.variant_counts:
-        for robot_type in ("diffdrive", "omni"):
-            measure(variants, "control_1khz", robot_type, n, duration=plan.variant_duration, control_period=TIMESTEP)
-        measure(variants, "omni_rollers", "omni", n, duration=plan.variant_duration, fidelity="rollers")
+    cases, variants, skipped = _measure_cases(plan, note)
     note("bench: batch throughput")
     batch = measure_batch(plan.batch_runs, plan.batch_duration, plan.batch_repeats)
     import formation_mj
@@ -473,6 +451,36 @@ def run_bench(quick: bool, *, log: Any = None) -> dict[str, Any]:
     }
     result["targets"] = targets(result)
     return result
+
+
+Rows = list[dict[str, Any]]
+
+
+def _measure_cases(plan: Plan, note: Callable[[str], None]) -> tuple[Rows, Rows, Rows]:
+    """(cases, variants, skipped): every robot type and count of `plan`, then the variants; a
+    case whose scene does not compile or whose run fails is skipped with its reason."""
+    cases: Rows = []
+    variants: Rows = []
+    skipped: Rows = []
+
+    def measure(rows: Rows, variant: str | None, robot_type: str, n: int, **kw: Any) -> None:
+        note(f"bench: {robot_type} x {n}" + (f" ({variant})" if variant else ""))
+        try:
+            row = measure_case(robot_type, n, repeats=plan.repeats, **kw)
+        except (ScenarioError, RuntimeError) as exc:  # a scene that does not compile or a run that fails
+            skipped.append({"variant": variant, "robot_type": robot_type, "robots": n, "reason": str(exc)})
+            note(f"bench: skipped: {exc}")
+            return
+        rows.append(row if variant is None else {"variant": variant, **row})
+
+    for robot_type in ("diffdrive", "omni"):
+        for n in plan.counts:
+            measure(cases, None, robot_type, n, duration=plan.duration if n < 50 else plan.duration / 2)
+    for n in plan.variant_counts:
+        for robot_type in ("diffdrive", "omni"):
+            measure(variants, "control_1khz", robot_type, n, duration=plan.variant_duration, control_period=TIMESTEP)
+        measure(variants, "omni_rollers", "omni", n, duration=plan.variant_duration, fidelity="rollers")
+    return cases, variants, skipped
 
 
 def _cases(rows: list[dict[str, Any]], case: str) -> list[dict[str, Any]]:

@@ -94,12 +94,7 @@ def run_batch(specs: Sequence[RunSpec], out: str | Path, engine: Engine, *, prov
     todo = [s for s, r in zip(specs, records, strict=True) if r is None]
     skipped = len(specs) - len(todo)
     log = _Log(Path(out) / LOG)
-    for s, r in zip(specs, records, strict=True):
-        if r is not None:
-            log("skip", s)
-    if skipped:
-        echo(f"skipped {skipped} of {len(specs)} runs: results exist for the same scenario, controllers, seed "
-             f"and code version")
+    _note_skipped(specs, records, log, echo)
     bar = make_progress(len(specs), "runs", "batch", enabled=progress, stream=stream, initial=skipped)
     by_index = {s.index: k for k, s in enumerate(specs)}
     ran, last_tables, interrupted = 0, 0.0, False
@@ -114,11 +109,7 @@ def run_batch(specs: Sequence[RunSpec], out: str | Path, engine: Engine, *, prov
                 if bar is not None:
                     bar.update(1)
                 if outcome.status != "ok":
-                    msg = f"{specs[k].run_id}: failed: {outcome.reason}"
-                    if bar is not None:  # above the bar, not through it
-                        bar.write(msg, file=stream)
-                    else:
-                        print(msg, file=stream, flush=True)
+                    _print_failure(f"{specs[k].run_id}: failed: {outcome.reason}", bar, stream)
                 if time.monotonic() - last_tables > TABLE_INTERVAL_S:
                     store.write_tables(records)
                     last_tables = time.monotonic()
@@ -136,3 +127,22 @@ def run_batch(specs: Sequence[RunSpec], out: str | Path, engine: Engine, *, prov
     final = [r for r in records if r is not None]
     failed = [r["row"] for r in final if r["row"]["status"] != "ok"]
     return BatchResult(list(specs), final, skipped, ran, failed)
+
+
+def _note_skipped(specs: Sequence[RunSpec], records: Sequence[dict[str, Any] | None], log: _Log,
+                  echo: Callable[[str], None]) -> None:
+    """Log each run whose stored result is reused, and say how many there are."""
+    for s, r in zip(specs, records, strict=True):
+        if r is not None:
+            log("skip", s)
+    skipped = sum(r is not None for r in records)
+    if skipped:
+        echo(f"skipped {skipped} of {len(specs)} runs: results exist for the same scenario, controllers, seed "
+             f"and code version")
+
+
+def _print_failure(msg: str, bar: Any, stream: TextIO) -> None:
+    if bar is not None:  # above the bar, not through it
+        bar.write(msg, file=stream)
+    else:
+        print(msg, file=stream, flush=True)

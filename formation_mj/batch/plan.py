@@ -78,17 +78,11 @@ def plan_runs(files: Sequence[str], *, controllers: Mapping[str, Sequence[str]] 
     Raises:
         ScenarioError: any input is invalid; nothing has run.
     """
-    if seeds < 1:
-        raise ScenarioError(f"expected at least 1 seed, got {seeds}", "--seeds")
-    if duration is not None and not duration > 0:
-        raise ScenarioError(f"expected a positive duration, got {duration}", "--duration")
-    plugin_paths = tuple(str(Path(p).resolve()) for p in plugins)
-    if plugin_paths:
-        from formation_mj.plugins import load_plugins
-
-        load_plugins(plugin_paths)
+    _check_counts(seeds, duration)
+    plugin_paths = _load_plugin_files(plugins)
     from formation_mj.runner import prepare, provenance
 
+    shared = _Shared(seeds, plant, duration, plugin_paths, rerun_dir, video_dir, tuple(video_spec))
     controllers = dict(controllers or {})
     choices = [[(role, law) for law in controllers[role]] if role in controllers else [None] for role in ROLES]
     keys = [k for k, _ in params]
@@ -104,37 +98,88 @@ def plan_runs(files: Sequence[str], *, controllers: Mapping[str, Sequence[str]] 
             for values in itertools.product(*(v for _, v in params)):
                 overrides = tuple(zip(keys, values, strict=True))
                 sc = build_scenario(file, text, laws, overrides)
-                try:
-                    check_run(float(duration) if duration is not None else sc.duration, sc.timestep,
-                              sc.control_period, len(sc.robots), rerun=rerun_dir is not None)
-                except ScenarioError as exc:
-                    raise exc.with_file(str(file)) from None
+                _check_budget(sc, file, shared)
                 if check_start:
                     prepare(sc)
                 if not prov:
                     prov = provenance(sc)
                     code = code_version(prov, plugin_paths)
-                leader, follower = laws_of(sc)
                 if seeds > 1 and seeds_change_nothing(sc, plant or sc.plant) and str(file) not in seedless:
                     seedless.append(str(file))
-                for i in range(seeds):
-                    spec = RunSpec(
-                        index=len(specs), scenario_file=str(file), scenario_text=text, controllers=laws,
-                        overrides=overrides, seed=sc.seed + i, plant=plant or sc.plant,
-                        duration=float(duration) if duration is not None else sc.duration, plugins=plugin_paths,
-                        rerun=None, scenario=sc.name, sha256=sc.digest, leader_controller=leader,
-                        follower_controller=follower, code=code)
-                    if rerun_dir is not None:
-                        spec = replace(spec, rerun=str(safe_join(Path(rerun_dir).resolve(), f"{spec.run_id}.rrd")))
-                    if video_dir is not None:
-                        spec = replace(spec, video=str(safe_join(Path(video_dir).resolve(), f"{spec.run_id}.mp4")),
-                                       video_spec=tuple(video_spec))
-                    specs.append(spec)
-                    scenarios.append(sc)
+                added = _seed_specs(shared, sc, str(file), text, laws, overrides, code, first=len(specs))
+                specs += added
+                scenarios += [sc] * len(added)
     check_batch([(s.duration, sc.timestep, len(sc.robots)) for s, sc in zip(specs, scenarios, strict=True)], "--seeds")
+    _check_unique_ids(specs)
+    return Plan(specs, scenarios, prov, varies_controllers=any(len(v) > 1 for v in controllers.values()), params=keys,
+                seedless=seedless)
+
+
+@dataclass(frozen=True)
+class _Shared:
+    """What every run of a batch shares: `plan_runs`' arguments."""
+
+    seeds: int
+    plant: str | None
+    duration: float | None
+    plugins: tuple[str, ...]
+    rerun_dir: str | None
+    video_dir: str | None
+    video_spec: tuple[str, int, int, int]
+
+    def duration_of(self, sc: Scenario) -> float:
+        return float(self.duration) if self.duration is not None else sc.duration
+
+
+def _check_counts(seeds: int, duration: float | None) -> None:
+    if seeds < 1:
+        raise ScenarioError(f"expected at least 1 seed, got {seeds}", "--seeds")
+    if duration is not None and not duration > 0:
+        raise ScenarioError(f"expected a positive duration, got {duration}", "--duration")
+
+
+def _load_plugin_files(plugins: Sequence[str]) -> tuple[str, ...]:
+    """The plugin files as absolute paths, loaded into this process."""
+    plugin_paths = tuple(str(Path(p).resolve()) for p in plugins)
+    if plugin_paths:
+        from formation_mj.plugins import load_plugins
+
+        load_plugins(plugin_paths)
+    return plugin_paths
+
+
+def _check_budget(sc: Scenario, file: str | Path, shared: _Shared) -> None:
+    try:
+        check_run(shared.duration_of(sc), sc.timestep, sc.control_period, len(sc.robots),
+                  rerun=shared.rerun_dir is not None)
+    except ScenarioError as exc:
+        raise exc.with_file(str(file)) from None
+
+
+def _seed_specs(shared: _Shared, sc: Scenario, file: str, text: str, laws: tuple[tuple[str, str], ...],
+                overrides: tuple[tuple[str, Any], ...], code: tuple[tuple[str, str], ...], *,
+                first: int) -> list[RunSpec]:
+    """The runs of one variant, one per seed, indexed from `first`."""
+    leader, follower = laws_of(sc)
+    out = []
+    for i in range(shared.seeds):
+        spec = RunSpec(
+            index=first + i, scenario_file=file, scenario_text=text, controllers=laws,
+            overrides=overrides, seed=sc.seed + i, plant=shared.plant or sc.plant,
+            duration=shared.duration_of(sc), plugins=shared.plugins,
+            rerun=None, scenario=sc.name, sha256=sc.digest, leader_controller=leader,
+            follower_controller=follower, code=code)
+        if shared.rerun_dir is not None:
+            spec = replace(spec, rerun=str(safe_join(Path(shared.rerun_dir).resolve(), f"{spec.run_id}.rrd")))
+        if shared.video_dir is not None:
+            spec = replace(spec, video=str(safe_join(Path(shared.video_dir).resolve(), f"{spec.run_id}.mp4")),
+                           video_spec=shared.video_spec)
+        out.append(spec)
+    return out
+
+
+def _check_unique_ids(specs: Sequence[RunSpec]) -> None:
     ids = [s.run_id for s in specs]
     if len(set(ids)) != len(ids):
         dup = next(i for i in ids if ids.count(i) > 1)
         raise ScenarioError(f"the batch names two runs {dup!r}: give each scenario file once", "SCENARIO")
-    return Plan(specs, scenarios, prov, varies_controllers=any(len(v) > 1 for v in controllers.values()), params=keys,
-                seedless=seedless)

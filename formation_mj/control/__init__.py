@@ -1,27 +1,6 @@
-"""Control layer: pure numpy laws behind one interface; never imports MuJoCo."""
+"""Control layer: pure numpy laws behind one interface; never imports MuJoCo.
 
-from formation_mj.control.base import (
-    COMMAND_KINDS,
-    Command,
-    Controller,
-    FormationSlot,
-    Observation,
-    Obstacle,
-    ReferenceSample,
-    RobotState,
-)
-from formation_mj.control.registry import all_controllers, get_controller, register_controller
-
-__all__ = [
-    "COMMAND_KINDS",
-    "Command",
-    "Controller",
-    "FormationSlot",
-    "Observation",
-    "Obstacle",
-    "ReferenceSample",
-    "RobotState",
-    "all_controllers",
-    "get_controller",
-    "register_controller",
-]
+Its public names (`Controller`, `Command`, `Observation`, `register_controller`, ...) are
+exported once, by `formation_mj.api`; inside the package, import them from their modules
+(`control.base`, `control.registry`).
+"""

@@ -25,7 +25,7 @@ def register_controller(name: str | None = None) -> Callable[[type[Controller]],
     def add(cls: type[Controller]) -> type[Controller]:
         key = name or cls.name
         if not (isinstance(cls, type) and issubclass(cls, Controller)):
-            raise ValueError(f"{key!r}: a controller must subclass formation_mj.control.Controller")
+            raise ValueError(f"{key!r}: a controller must subclass formation_mj.api.Controller")
         if not key:
             raise ValueError(f"{cls.__name__} has no name")
         existing = CONTROLLERS.get(key)

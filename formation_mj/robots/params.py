@@ -8,6 +8,8 @@ the `lookahead` site. Names follow the robot files' contract (assets/mjcf/*/READ
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import mujoco
 import numpy as np
 
@@ -96,19 +98,53 @@ def read_params(model: mujoco.MjModel, prefix: str, robot_type: str, *, data: mu
     def local(p: np.ndarray) -> np.ndarray:
         return (o_rot.T @ (p - o_pos))[:2]
 
-    bodies = subtree_bodies(model, root)
-    mass = float(model.body_subtreemass[root])
+    actuators = wheel_actuators(model, prefix, motors)
+    if not actuators:
+        raise ValueError(f"robot {name!r}: no actuators named '{prefix}motor*'")
+    positions, axes, radii, spin = _wheels(model, data, actuators, o_rot, local)
+    look = model.site(f"{prefix}lookahead").id
+    chassis_geom = model.geom(f"{prefix}chassis").id
+    steered = get_robot_type(robot_type).steered
+    wheelbase, steer_limit, steer_rate = _steering(model, data, prefix, local) if steered else (0.0, 0.0, 0.0)
+    return RobotParams(
+        name=name,
+        robot_type=robot_type,
+        mass=float(model.body_subtreemass[root]),
+        inertia_z=_yaw_inertia(model, data, root, local),
+        com_offset=float(local(data.subtree_com[root])[0]),
+        wheel_radius=float(np.mean(radii)),
+        wheel_positions=np.array(positions),
+        wheel_axes=np.array(axes),
+        wheel_spin_inertia=float(np.mean(spin)),
+        lookahead=float(local(data.site_xpos[look])[0]),
+        body_radius=float(model.geom_size[chassis_geom, 0]),
+        motor=motor_params(model, actuators[0]),
+        wheelbase=wheelbase,
+        steer_limit=steer_limit,
+        steer_rate_limit=steer_rate,
+        extra={},
+        footprint=union([geom_outline(model, data, g, local) for g in chassis_geoms(model, root)]),
+    )
+
+
+Local = Callable[[np.ndarray], np.ndarray]  # a world point -> (x, y) in the robot's origin frame
+
+
+def _yaw_inertia(model: mujoco.MjModel, data: mujoco.MjData, root: int, local: Local) -> float:
+    """Yaw inertia of the robot's subtree about its origin (parallel-axis theorem, body by body)."""
     inertia_z = 0.0
-    for b in bodies:
+    for b in subtree_bodies(model, root):
         rot = data.ximat[b].reshape(3, 3)
         inertia_world = rot @ np.diag(model.body_inertia[b]) @ rot.T
         r = local(data.xipos[b])
         inertia_z += inertia_world[2, 2] + model.body_mass[b] * float(r @ r)
-    com_offset = float(local(data.subtree_com[root])[0])
+    return inertia_z
 
-    actuators = wheel_actuators(model, prefix, motors)
-    if not actuators:
-        raise ValueError(f"robot {name!r}: no actuators named '{prefix}motor*'")
+
+def _wheels(model: mujoco.MjModel, data: mujoco.MjData, actuators: list[int], o_rot: np.ndarray,
+            local: Local) -> tuple[list, list, list[float], list]:
+    """Per driven wheel: position and drive direction in the robot frame, radius, spin inertia
+    (the wheel's own about its axle, plus joint and reflected actuator armature)."""
     positions, axes, radii, spin = [], [], [], []
     for a in actuators:
         joint = model.actuator_trnid[a, 0]
@@ -123,35 +159,16 @@ def read_params(model: mujoco.MjModel, prefix: str, robot_type: str, *, data: mu
         i_axis = float(axis_world @ rot @ np.diag(model.body_inertia[body]) @ rot.T @ axis_world)
         dof = model.jnt_dofadr[joint]
         spin.append(i_axis + model.dof_armature[dof] + model.actuator_armature[a] * model.actuator_gear[a, 0] ** 2)
+    return positions, axes, radii, spin
 
-    look = model.site(f"{prefix}lookahead").id
-    chassis_geom = model.geom(f"{prefix}chassis").id
-    extra: dict = {}
-    wheelbase = steer_limit = steer_rate = 0.0
-    if get_robot_type(robot_type).steered:  # a steered type's file has a `steer` joint and servo
-        steer = model.joint(f"{prefix}steer")
-        wheelbase = float(local(data.xanchor[steer.id])[0])
-        steer_limit = float(model.actuator(f"{prefix}steer").ctrlrange[1])
-        steer_rate = float(_numeric(model, f"{prefix}steer_rate_limit", default=np.inf))
-    return RobotParams(
-        name=name,
-        robot_type=robot_type,
-        mass=mass,
-        inertia_z=inertia_z,
-        com_offset=com_offset,
-        wheel_radius=float(np.mean(radii)),
-        wheel_positions=np.array(positions),
-        wheel_axes=np.array(axes),
-        wheel_spin_inertia=float(np.mean(spin)),
-        lookahead=float(local(data.site_xpos[look])[0]),
-        body_radius=float(model.geom_size[chassis_geom, 0]),
-        motor=motor_params(model, actuators[0]),
-        wheelbase=wheelbase,
-        steer_limit=steer_limit,
-        steer_rate_limit=steer_rate,
-        extra=extra,
-        footprint=union([geom_outline(model, data, g, local) for g in chassis_geoms(model, root)]),
-    )
+
+def _steering(model: mujoco.MjModel, data: mujoco.MjData, prefix: str, local: Local) -> tuple[float, float, float]:
+    """(wheelbase, steer limit, steer rate limit) of a steered type: its file has a `steer` joint and servo."""
+    steer = model.joint(f"{prefix}steer")
+    wheelbase = float(local(data.xanchor[steer.id])[0])
+    steer_limit = float(model.actuator(f"{prefix}steer").ctrlrange[1])
+    steer_rate = float(_numeric(model, f"{prefix}steer_rate_limit", default=np.inf))
+    return wheelbase, steer_limit, steer_rate
 
 
 def _roller_wheel_radius(model: mujoco.MjModel, data: mujoco.MjData, wheel_body: int) -> float:

@@ -7,12 +7,13 @@ says exactly where it is. Angles may be given in radians (`psi_d`) or degrees (`
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
-from typing import Any
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from typing import Any, TypeVar
 
 from formation_mj.scenario.errors import ScenarioError
 
 _MISSING = object()
+_T = TypeVar("_T")
 MAX_DEPTH = 32  # arrays / tables nested deeper than this are refused (no scenario needs more than 4)
 DEG_TURNS = 4  # degree keys: at most this many turns (a larger value is a typo, not a heading)
 INT_MAX = 2**63 - 1  # integer keys (seeds, indices) beyond this are refused, not carried into numpy
@@ -51,12 +52,25 @@ def require_table(value: Any, path: str) -> Mapping[str, Any]:
     return value
 
 
-def get_table(table: Mapping[str, Any], key: str, path: str, default: Any = _MISSING) -> Mapping[str, Any]:
+def _read(table: Mapping[str, Any], key: str, path: str, default: Any, what: str, convert: Callable[[Any, str], _T]) -> _T:
+    """`convert(table[key], its key path)`; absent: `default`, or a "missing required `what`" error."""
     if key not in table:
         if default is _MISSING:
-            raise ScenarioError("missing required table", join(path, key))
+            raise ScenarioError(f"missing required {what}", join(path, key))
         return default
-    return require_table(table[key], join(path, key))
+    return convert(table[key], join(path, key))
+
+
+def table_array(raw: Any, path: str) -> Iterator[tuple[int, str, Mapping[str, Any]]]:
+    """(index, path, table) of each element of the array of tables `[[path]]`, checked one by one."""
+    if not isinstance(raw, list):
+        raise ScenarioError(f"expected an array of tables ([[{path}]])", path)
+    for i, item in enumerate(raw):
+        yield i, join(path, i), require_table(item, join(path, i))
+
+
+def get_table(table: Mapping[str, Any], key: str, path: str, default: Any = _MISSING) -> Mapping[str, Any]:
+    return _read(table, key, path, default, "table", require_table)
 
 
 def get_float(
@@ -68,11 +82,8 @@ def get_float(
     positive: bool = False,
     non_negative: bool = False,
 ) -> float:
-    if key not in table:
-        if default is _MISSING:
-            raise ScenarioError("missing required number", join(path, key))
-        return default
-    return to_float(table[key], join(path, key), positive=positive, non_negative=non_negative)
+    return _read(table, key, path, default, "number",
+                 lambda v, p: to_float(v, p, positive=positive, non_negative=non_negative))
 
 
 def to_float(value: Any, path: str, *, positive: bool = False, non_negative: bool = False) -> float:
@@ -92,54 +103,47 @@ def to_float(value: Any, path: str, *, positive: bool = False, non_negative: boo
 
 
 def get_int(table: Mapping[str, Any], key: str, path: str, default: Any = _MISSING, *, minimum: int | None = None) -> int:
-    if key not in table:
-        if default is _MISSING:
-            raise ScenarioError("missing required integer", join(path, key))
-        return default
-    value = table[key]
+    return _read(table, key, path, default, "integer", lambda v, p: to_int(v, p, minimum=minimum))
+
+
+def to_int(value: Any, path: str, *, minimum: int | None = None) -> int:
     if isinstance(value, bool) or not isinstance(value, int):
-        raise ScenarioError(f"expected an integer, got {_kind(value)}", join(path, key))
+        raise ScenarioError(f"expected an integer, got {_kind(value)}", path)
     if minimum is not None and value < minimum:
-        raise ScenarioError(f"expected an integer >= {minimum}, got {_kind(value)}", join(path, key))
+        raise ScenarioError(f"expected an integer >= {minimum}, got {_kind(value)}", path)
     if abs(value) > INT_MAX:
-        raise ScenarioError(f"expected an integer of magnitude at most {INT_MAX}, got {_kind(value)}", join(path, key))
+        raise ScenarioError(f"expected an integer of magnitude at most {INT_MAX}, got {_kind(value)}", path)
     return value
 
 
 def get_str(
     table: Mapping[str, Any], key: str, path: str, default: Any = _MISSING, *, choices: Sequence[str] | None = None
 ) -> str:
-    if key not in table:
-        if default is _MISSING:
-            raise ScenarioError("missing required string", join(path, key))
-        return default
-    value = table[key]
+    return _read(table, key, path, default, "string", lambda v, p: to_str(v, p, choices=choices))
+
+
+def to_str(value: Any, path: str, *, choices: Sequence[str] | None = None) -> str:
     if not isinstance(value, str):
-        raise ScenarioError(f"expected a string, got {_kind(value)}", join(path, key))
+        raise ScenarioError(f"expected a string, got {_kind(value)}", path)
     if choices is not None and value not in choices:
-        raise ScenarioError(f"unknown value {value!r}; expected one of {', '.join(choices)}", join(path, key))
+        raise ScenarioError(f"unknown value {value!r}; expected one of {', '.join(choices)}", path)
     return value
 
 
 def get_bool(table: Mapping[str, Any], key: str, path: str, default: Any = _MISSING) -> bool:
-    if key not in table:
-        if default is _MISSING:
-            raise ScenarioError("missing required boolean", join(path, key))
-        return default
-    value = table[key]
+    return _read(table, key, path, default, "boolean", to_bool)
+
+
+def to_bool(value: Any, path: str) -> bool:
     if not isinstance(value, bool):
-        raise ScenarioError(f"expected true or false, got {_kind(value)}", join(path, key))
+        raise ScenarioError(f"expected true or false, got {_kind(value)}", path)
     return value
 
 
 def get_vector(
     table: Mapping[str, Any], key: str, path: str, length: int | None = None, default: Any = _MISSING
 ) -> tuple[float, ...]:
-    if key not in table:
-        if default is _MISSING:
-            raise ScenarioError("missing required array of numbers", join(path, key))
-        return default
-    return to_vector(table[key], join(path, key), length)
+    return _read(table, key, path, default, "array of numbers", lambda v, p: to_vector(v, p, length))
 
 
 def to_vector(value: Any, path: str, length: int | None = None) -> tuple[float, ...]:

@@ -10,7 +10,7 @@ physics and what the sensors and the radio deliver.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -242,120 +242,139 @@ def parse_options(raw: Mapping[str, Any], names: Sequence[str], n_wheels: Mappin
     """Validate the option tables (`uncertainty`, `disturbances`, `sensors`, `communication`,
     `faults`, `leader_failure`, `start_jitter`)."""
     out: dict[str, Any] = {}
-    if "uncertainty" in raw:
-        p = "uncertainty"
-        t = require_table(raw[p], p)
-        check_keys(t, ["mass", "inertia", "friction", "motor_k", "motor_r", "resample", "robots", "fixed"], p)
-        fixed = require_table(t.get("fixed", {}), join(p, "fixed"))
-        check_keys(fixed, ["mass", "inertia", "friction", "motor_k", "motor_r"], join(p, "fixed"))
-        out["uncertainty"] = Uncertainty(
-            **{k: _fraction(t, k, p) for k in ("mass", "inertia", "friction", "motor_k", "motor_r")},
-            resample=get_str(t, "resample", p, "run", choices=("run", "step")),
-            robots=_robots(t, p, names),
-            fixed={k: _factor(fixed, k, join(p, "fixed")) for k in fixed},
-        )
-    if "disturbances" in raw:
-        p = "disturbances"
-        t = require_table(raw[p], p)
-        check_keys(t, ["force", "wheels", "floor_patch"], p)
-        patches = []
-        for i, f in enumerate(t.get("floor_patch", [])):
-            q = f"{p}.floor_patch[{i}]"
-            f = require_table(f, q)
-            check_keys(f, ["pos", "half_size", "friction"], q)
-            hs = get_vector(f, "half_size", q, 2)
-            if min(hs) <= 0:
-                raise ScenarioError("expected two positive numbers", join(q, "half_size"))
-            patches.append(FloorPatch(get_vector(f, "pos", q, 2), hs, get_float(f, "friction", q, positive=True)))
-        out["floor_patches"] = tuple(patches)
-        if "wheels" in t:
-            q = f"{p}.wheels"
-            w = require_table(t["wheels"], q)
-            check_keys(w, ["frictionloss", "damping", "robots"], q)
-            out["wheel_loss"] = WheelLoss(get_float(w, "frictionloss", q, 0.0, non_negative=True),
-                                          get_float(w, "damping", q, 0.0, non_negative=True), _robots(w, q, names))
-        dists = []
-        for i, d in enumerate(t.get("force", [])):
-            q = f"{p}.force[{i}]"
-            d = require_table(d, q)
-            kind = get_str(d, "kind", q, choices=("sine", "constant", "impulse"))
-            allowed = {"sine": ["accel", "freq_hz", *("phase", "phase_deg")],
-                       "constant": ["force", "torque", "t_start", "t_end"],
-                       "impulse": ["force", "torque", "t_start", "duration"]}[kind]
-            check_keys(d, ["kind", "robots", *allowed], q)
-            if kind == "sine":
-                dists.append(Disturbance(kind, _robots(d, q, names), accel=get_vector(d, "accel", q, 3),
-                                         freq_hz=get_float(d, "freq_hz", q, positive=True),
-                                         phase=get_angle(d, "phase", q, 0.0)))
-            else:
-                start = get_float(d, "t_start", q, 0.0, non_negative=True)
-                end = start + get_float(d, "duration", q, positive=True) if kind == "impulse" else get_float(
-                    d, "t_end", q, math.inf, positive=True)
-                dists.append(Disturbance(kind, _robots(d, q, names), force=get_vector(d, "force", q, 2, (0.0, 0.0)),
-                                         torque=get_float(d, "torque", q, 0.0), t_start=start, t_end=end))
-        out["disturbances"] = tuple(dists)
-    if "sensors" in raw:
-        p = "sensors"
-        t = require_table(raw[p], p)
-        check_keys(t, ["position_noise_m", "heading_noise_rad", "velocity_noise", "yaw_rate_noise",
-                       "position_bias_m", "heading_bias_rad", "robots"], p)
-        out["sensors"] = SensorNoise(
-            position=get_float(t, "position_noise_m", p, 0.0, non_negative=True),
-            heading=get_float(t, "heading_noise_rad", p, 0.0, non_negative=True),
-            velocity=get_float(t, "velocity_noise", p, 0.0, non_negative=True),
-            yaw_rate=get_float(t, "yaw_rate_noise", p, 0.0, non_negative=True),
-            position_bias=get_vector(t, "position_bias_m", p, 2, (0.0, 0.0)),
-            heading_bias=get_float(t, "heading_bias_rad", p, 0.0),
-            robots=_robots(t, p, names),
-        )
-    if "communication" in raw:
-        p = "communication"
-        t = require_table(raw[p], p)
-        check_keys(t, ["rate_hz", "delay_s", "jitter_s", "packet_loss"], p)
-        out["communication"] = Communication(
-            rate_hz=get_float(t, "rate_hz", p, math.inf, positive=True),
-            delay=get_float(t, "delay_s", p, 0.0, non_negative=True),
-            jitter=get_float(t, "jitter_s", p, 0.0, non_negative=True),
-            loss=_fraction(t, "packet_loss", p),
-        )
-    if "faults" in raw:
-        p = "faults"
-        t = require_table(raw[p], p)
-        check_keys(t, ["motor"], p)
-        faults = []
-        for i, f in enumerate(t.get("motor", [])):
-            q = f"{p}.motor[{i}]"
-            f = require_table(f, q)
-            check_keys(f, ["robot", "wheel", "t_s", "kind", "torque_loss"], q)
-            robot = get_str(f, "robot", q, choices=tuple(names))
-            wheel = get_int(f, "wheel", q, minimum=0)
-            if n_wheels is not None and wheel >= n_wheels[robot]:
-                raise ScenarioError(f"robot {robot!r} has wheels 0..{n_wheels[robot] - 1}", join(q, "wheel"))
-            kind = get_str(f, "kind", q, choices=("weak", "stuck"))
-            frac = get_float(f, "torque_loss", q, 0.5, non_negative=True) if kind == "weak" else 1.0
-            if frac > 1.0:
-                raise ScenarioError("expected a fraction in [0, 1]", join(q, "torque_loss"))
-            faults.append(MotorFault(robot, wheel, get_float(f, "t_s", q, non_negative=True), kind, frac))
-        out["faults"] = tuple(faults)
-    if "leader_failure" in raw:
-        p = "leader_failure"
-        t = require_table(raw[p], p)
-        check_keys(t, ["t_s", "mode", "fallback", "timeout_s"], p)
-        out["leader_failure"] = LeaderFailure(
-            t=get_float(t, "t_s", p, non_negative=True),
-            mode=get_str(t, "mode", p, "silent", choices=("silent", "stop")),
-            fallback=get_str(t, "fallback", p, "extrapolate", choices=("extrapolate", "hold")),
-            timeout=get_float(t, "timeout_s", p, 0.1, positive=True),
-        )
-    if "start_jitter" in raw:
-        p = "start_jitter"
-        t = require_table(raw[p], p)
-        check_keys(t, ["position_m", "heading_rad", "heading_deg", "distribution", "robots", "attempts"], p)
-        out["start_jitter"] = StartJitter(
-            position=get_float(t, "position_m", p, 0.0, non_negative=True),
-            heading=_spread_angle(t, p),
-            distribution=get_str(t, "distribution", p, "uniform", choices=("uniform", "normal")),
-            robots=_robots(t, p, names),
-            attempts=get_int(t, "attempts", p, 100, minimum=1),
-        )
+    for key, parse in _PARSERS.items():  # in this order: the first bad table is the one reported
+        if key in raw:
+            out.update(parse(require_table(raw[key], key), key, names, n_wheels))
     return Options(**out)
+
+
+Fields = dict[str, Any]  # keyword arguments of `Options`
+Wheels = Mapping[str, int] | None
+
+
+def _uncertainty(t: Mapping[str, Any], p: str, names: Sequence[str], n_wheels: Wheels) -> Fields:
+    check_keys(t, ["mass", "inertia", "friction", "motor_k", "motor_r", "resample", "robots", "fixed"], p)
+    fixed = require_table(t.get("fixed", {}), join(p, "fixed"))
+    check_keys(fixed, ["mass", "inertia", "friction", "motor_k", "motor_r"], join(p, "fixed"))
+    return {"uncertainty": Uncertainty(
+        **{k: _fraction(t, k, p) for k in ("mass", "inertia", "friction", "motor_k", "motor_r")},
+        resample=get_str(t, "resample", p, "run", choices=("run", "step")),
+        robots=_robots(t, p, names),
+        fixed={k: _factor(fixed, k, join(p, "fixed")) for k in fixed},
+    )}
+
+
+def _disturbances(t: Mapping[str, Any], p: str, names: Sequence[str], n_wheels: Wheels) -> Fields:
+    check_keys(t, ["force", "wheels", "floor_patch"], p)
+    out: Fields = {"floor_patches": tuple(_floor_patch(f, f"{p}.floor_patch[{i}]")
+                                          for i, f in enumerate(t.get("floor_patch", [])))}
+    if "wheels" in t:
+        q = f"{p}.wheels"
+        w = require_table(t["wheels"], q)
+        check_keys(w, ["frictionloss", "damping", "robots"], q)
+        out["wheel_loss"] = WheelLoss(get_float(w, "frictionloss", q, 0.0, non_negative=True),
+                                      get_float(w, "damping", q, 0.0, non_negative=True), _robots(w, q, names))
+    out["disturbances"] = tuple(_force(d, f"{p}.force[{i}]", names) for i, d in enumerate(t.get("force", [])))
+    return out
+
+
+def _floor_patch(f: Any, q: str) -> FloorPatch:
+    f = require_table(f, q)
+    check_keys(f, ["pos", "half_size", "friction"], q)
+    hs = get_vector(f, "half_size", q, 2)
+    if min(hs) <= 0:
+        raise ScenarioError("expected two positive numbers", join(q, "half_size"))
+    return FloorPatch(get_vector(f, "pos", q, 2), hs, get_float(f, "friction", q, positive=True))
+
+
+def _force(d: Any, q: str, names: Sequence[str]) -> Disturbance:
+    d = require_table(d, q)
+    kind = get_str(d, "kind", q, choices=("sine", "constant", "impulse"))
+    allowed = {"sine": ["accel", "freq_hz", *("phase", "phase_deg")],
+               "constant": ["force", "torque", "t_start", "t_end"],
+               "impulse": ["force", "torque", "t_start", "duration"]}[kind]
+    check_keys(d, ["kind", "robots", *allowed], q)
+    if kind == "sine":
+        return Disturbance(kind, _robots(d, q, names), accel=get_vector(d, "accel", q, 3),
+                           freq_hz=get_float(d, "freq_hz", q, positive=True), phase=get_angle(d, "phase", q, 0.0))
+    start = get_float(d, "t_start", q, 0.0, non_negative=True)
+    end = start + get_float(d, "duration", q, positive=True) if kind == "impulse" else get_float(
+        d, "t_end", q, math.inf, positive=True)
+    return Disturbance(kind, _robots(d, q, names), force=get_vector(d, "force", q, 2, (0.0, 0.0)),
+                       torque=get_float(d, "torque", q, 0.0), t_start=start, t_end=end)
+
+
+def _sensors(t: Mapping[str, Any], p: str, names: Sequence[str], n_wheels: Wheels) -> Fields:
+    check_keys(t, ["position_noise_m", "heading_noise_rad", "velocity_noise", "yaw_rate_noise",
+                   "position_bias_m", "heading_bias_rad", "robots"], p)
+    return {"sensors": SensorNoise(
+        position=get_float(t, "position_noise_m", p, 0.0, non_negative=True),
+        heading=get_float(t, "heading_noise_rad", p, 0.0, non_negative=True),
+        velocity=get_float(t, "velocity_noise", p, 0.0, non_negative=True),
+        yaw_rate=get_float(t, "yaw_rate_noise", p, 0.0, non_negative=True),
+        position_bias=get_vector(t, "position_bias_m", p, 2, (0.0, 0.0)),
+        heading_bias=get_float(t, "heading_bias_rad", p, 0.0),
+        robots=_robots(t, p, names),
+    )}
+
+
+def _communication(t: Mapping[str, Any], p: str, names: Sequence[str], n_wheels: Wheels) -> Fields:
+    check_keys(t, ["rate_hz", "delay_s", "jitter_s", "packet_loss"], p)
+    return {"communication": Communication(
+        rate_hz=get_float(t, "rate_hz", p, math.inf, positive=True),
+        delay=get_float(t, "delay_s", p, 0.0, non_negative=True),
+        jitter=get_float(t, "jitter_s", p, 0.0, non_negative=True),
+        loss=_fraction(t, "packet_loss", p),
+    )}
+
+
+def _faults(t: Mapping[str, Any], p: str, names: Sequence[str], n_wheels: Wheels) -> Fields:
+    check_keys(t, ["motor"], p)
+    return {"faults": tuple(_motor_fault(f, f"{p}.motor[{i}]", names, n_wheels) for i, f in enumerate(t.get("motor", [])))}
+
+
+def _motor_fault(f: Any, q: str, names: Sequence[str], n_wheels: Wheels) -> MotorFault:
+    f = require_table(f, q)
+    check_keys(f, ["robot", "wheel", "t_s", "kind", "torque_loss"], q)
+    robot = get_str(f, "robot", q, choices=tuple(names))
+    wheel = get_int(f, "wheel", q, minimum=0)
+    if n_wheels is not None and wheel >= n_wheels[robot]:
+        raise ScenarioError(f"robot {robot!r} has wheels 0..{n_wheels[robot] - 1}", join(q, "wheel"))
+    kind = get_str(f, "kind", q, choices=("weak", "stuck"))
+    frac = get_float(f, "torque_loss", q, 0.5, non_negative=True) if kind == "weak" else 1.0
+    if frac > 1.0:
+        raise ScenarioError("expected a fraction in [0, 1]", join(q, "torque_loss"))
+    return MotorFault(robot, wheel, get_float(f, "t_s", q, non_negative=True), kind, frac)
+
+
+def _leader_failure(t: Mapping[str, Any], p: str, names: Sequence[str], n_wheels: Wheels) -> Fields:
+    check_keys(t, ["t_s", "mode", "fallback", "timeout_s"], p)
+    return {"leader_failure": LeaderFailure(
+        t=get_float(t, "t_s", p, non_negative=True),
+        mode=get_str(t, "mode", p, "silent", choices=("silent", "stop")),
+        fallback=get_str(t, "fallback", p, "extrapolate", choices=("extrapolate", "hold")),
+        timeout=get_float(t, "timeout_s", p, 0.1, positive=True),
+    )}
+
+
+def _start_jitter(t: Mapping[str, Any], p: str, names: Sequence[str], n_wheels: Wheels) -> Fields:
+    check_keys(t, ["position_m", "heading_rad", "heading_deg", "distribution", "robots", "attempts"], p)
+    return {"start_jitter": StartJitter(
+        position=get_float(t, "position_m", p, 0.0, non_negative=True),
+        heading=_spread_angle(t, p),
+        distribution=get_str(t, "distribution", p, "uniform", choices=("uniform", "normal")),
+        robots=_robots(t, p, names),
+        attempts=get_int(t, "attempts", p, 100, minimum=1),
+    )}
+
+
+# One parser per table: (table, its path, robot names, driven wheels per robot) -> Options fields.
+_PARSERS: dict[str, Callable[[Mapping[str, Any], str, Sequence[str], Wheels], Fields]] = {
+    "uncertainty": _uncertainty,
+    "disturbances": _disturbances,
+    "sensors": _sensors,
+    "communication": _communication,
+    "faults": _faults,
+    "leader_failure": _leader_failure,
+    "start_jitter": _start_jitter,
+}

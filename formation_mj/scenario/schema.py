@@ -43,6 +43,7 @@ from formation_mj.scenario.fields import (
     get_vector,
     join,
     require_table,
+    table_array,
 )
 from formation_mj.scenario.options import Options, parse_options
 
@@ -488,12 +489,8 @@ def _check_acyclic(robots: list[RobotSpec]) -> None:
 
 
 def _parse_changes(raw: Any, names: list[str], robots: list[RobotSpec]) -> tuple[FormationChange, ...]:
-    if not isinstance(raw, list):
-        raise ScenarioError("expected an array of tables ([[formation_changes]])", "formation_changes")
     out = []
-    for i, c in enumerate(raw):
-        path = f"formation_changes[{i}]"
-        c = require_table(c, path)
+    for _, path, c in table_array(raw, "formation_changes"):
         check_keys(c, ["t_s", "robot", "l_d", *angle_keys("psi_d")], path)
         robot = get_str(c, "robot", path)
         if robot not in names or robots[names.index(robot)].follows is None:
@@ -504,12 +501,8 @@ def _parse_changes(raw: Any, names: list[str], robots: list[RobotSpec]) -> tuple
 
 
 def _parse_obstacles(raw: Any) -> tuple[ObstacleSpec, ...]:
-    if not isinstance(raw, list):
-        raise ScenarioError("expected an array of tables ([[obstacles]])", "obstacles")
     out = []
-    for i, o in enumerate(raw):
-        path = f"obstacles[{i}]"
-        o = require_table(o, path)
+    for i, path, o in table_array(raw, "obstacles"):
         check_keys(o, ["name", "shape", "pos", "radius", "half_size", *angle_keys("yaw"), "height"], path)
         shape = get_str(o, "shape", path, "cylinder", choices=("cylinder", "box"))
         name = check_name(get_str(o, "name", path, f"obstacle_{i}"), join(path, "name"))

@@ -22,7 +22,8 @@ DURATION = "0.3"
 PLUGIN = '''
 import numpy as np
 
-from formation_mj.control import Command, Controller, register_controller
+from formation_mj.control.base import Command, Controller
+from formation_mj.control.registry import register_controller
 from formation_mj.control.laws.l_psi_fl import LPsiFL
 
 

@@ -26,7 +26,7 @@ def test_control_effort_of_constant_torques_is_their_squared_norm_times_time():
     tr = _traj()
     tr["torque_delivered"][:-1, 0] = [0.3, -0.4]  # |tau| = 0.5 N m; the last sample has no step
     tr["voltage"][:] = 1.0
-    m = extra_metrics(tr, ["r"], ["leader"], 0.0)["r"]
+    m = extra_metrics(tr, ["r"], 0.0)["r"]
     assert m["control_effort_n2m2s"] == pytest.approx(0.25 * 2.0)  # 0.25 N^2 m^2 for 200 steps of 10 ms
     assert m["torque_tv_per_s"] == pytest.approx(0.0)
 
@@ -51,8 +51,8 @@ def test_chattering_is_measured_in_the_window_only():
     k = np.arange(201)
     tr["command"][:, 0, 0] = np.where(k < 100, (-1.0) ** k, 0.25)  # bang-bang, then constant
     tr["command"][:, 0, 1] = 0.0
-    early = extra_metrics(tr, ["r"], ["follower"], 0.0)["r"]
-    late = extra_metrics(tr, ["r"], ["follower"], 1.0)["r"]
+    early = extra_metrics(tr, ["r"], 0.0)["r"]
+    late = extra_metrics(tr, ["r"], 1.0)["r"]
     # 99 reversals among the first 100 samples, one more onto +0.25, over 2 s
     assert early["command0_sign_changes_per_s"] == pytest.approx(100 / 2.0)
     assert late["command0_sign_changes_per_s"] == 0.0
@@ -66,7 +66,7 @@ def test_wheel_saturation_duty_counts_voltage_and_current_limits():
     tr["voltage"][:-1, 0] = 3.0
     tr["voltage"][:50, 0, 0] = -12.0  # 50 of 200 steps at the voltage limit
     tr["torque_delivered"][150:180, 0, 1] = 1.0  # 30 steps at the current limit
-    m = extra_metrics(tr, ["r"], ["leader"], 0.0)["r"]
+    m = extra_metrics(tr, ["r"], 0.0)["r"]
     assert m["wheel0_saturation_fraction"] == pytest.approx(50 / 200)
     assert m["wheel1_saturation_fraction"] == pytest.approx(30 / 200)
 
@@ -85,18 +85,18 @@ def test_command_saturation_duty_per_channel_from_the_limits():
     tr["command"][:, 0, 1] = 3.0
     tr["command"][20:60, 0, 1] = -15.0  # clipped to -beta_max for 40 steps
     tr["input_saturated"][20:60, 0] = True
-    m = extra_metrics(tr, ["r"], ["follower"], 0.0, limits=[_Limits()])["r"]
+    m = extra_metrics(tr, ["r"], 0.0, limits=[_Limits()])["r"]
     assert m["command0_saturation_fraction"] == 0.0
     assert m["command1_saturation_fraction"] == pytest.approx(40 / 200)
     # the same values without a cut are not saturation (the law happened to output the bound)
     tr["input_saturated"][:] = False
-    m = extra_metrics(tr, ["r"], ["follower"], 0.0, limits=[_Limits()])["r"]
+    m = extra_metrics(tr, ["r"], 0.0, limits=[_Limits()])["r"]
     assert m["command1_saturation_fraction"] == 0.0
-    assert "command1_saturation_fraction" not in extra_metrics(tr, ["r"], ["follower"], 0.0)["r"]
+    assert "command1_saturation_fraction" not in extra_metrics(tr, ["r"], 0.0)["r"]
 
 
 def test_torque_metrics_are_undefined_without_torques():
-    m = extra_metrics(_traj(), ["r"], ["leader"], 0.0)["r"]  # the nominal plant records none
+    m = extra_metrics(_traj(), ["r"], 0.0)["r"]  # the nominal plant records none
     assert np.isnan(m["control_effort_n2m2s"])
     assert np.isnan(m["wheel0_saturation_fraction"])
 

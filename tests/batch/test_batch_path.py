@@ -8,10 +8,10 @@ import pytest
 import tomllib
 
 from formation_mj.batch.bench import formation_scenario
-from formation_mj.control import Command, register_controller
-from formation_mj.control.base import BatchLaw, RobotState
+from formation_mj.control.base import BatchLaw, Command, RobotState
 from formation_mj.control.laws.kanayama import Kanayama
 from formation_mj.control.laws.l_psi_fl import LPsiFL
+from formation_mj.control.registry import register_controller
 from formation_mj.robots.drive import Drive, DriveGains
 from formation_mj.robots.drive_bank import DriveBank
 from formation_mj.runner import prepare, run

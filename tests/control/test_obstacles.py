@@ -8,7 +8,7 @@ from helpers import make_omni
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from formation_mj.control import Observation, Obstacle, ReferenceSample, get_controller
+from formation_mj.control.base import Observation, Obstacle, ReferenceSample
 from formation_mj.control.obstacles import (
     AvoidanceDisc,
     HeadingRateEstimator,
@@ -23,6 +23,7 @@ from formation_mj.control.obstacles import (
     first_clear_time,
     modified_error,
 )
+from formation_mj.control.registry import get_controller
 from formation_mj.sim.nominal import NominalPlant
 
 OMEGA_SINE = 2 * np.pi * 0.3 / 4  # seed 000's sine: wavelength 4 m at 0.3 m/s

@@ -18,7 +18,7 @@ import pytest
 from helpers import make_diffdrive, make_omni
 from test_obstacles import line_reference, sine_reference
 
-from formation_mj.control import Command, FormationSlot, Observation, Obstacle, ReferenceSample, RobotState
+from formation_mj.control.base import Command, FormationSlot, Observation, Obstacle, ReferenceSample, RobotState
 from formation_mj.control.geometry import rot, slot_position
 from formation_mj.control.laws.apf import point_velocity_command, slot_state
 from formation_mj.control.obstacles import collision_radius

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from formation_mj.cli import main
-from formation_mj.control import Command, Controller, register_controller
+from formation_mj.control.base import Command, Controller
+from formation_mj.control.registry import register_controller
 from formation_mj.runner import run
 from formation_mj.scenario.schema import parse_scenario
 
