@@ -135,12 +135,12 @@ def build_robots(scenario: Scenario, params: list[RobotParams]) -> list[Robot]:
     for i, (spec, p) in enumerate(zip(scenario.robots, params, strict=True)):
         law_cls = get_controller(spec.controller)
         try:
-            law = law_cls(p, scenario.gains_for(spec), dt=scenario.control_period)
+            law = law_cls(p, scenario.gains_for(spec), control_period=scenario.control_period)
             law.check(obstacles)
         except (KeyError, ValueError, TypeError) as exc:
             msg = exc.args[0] if exc.args else type(exc).__name__
             raise ScenarioError(f"{spec.controller}: {msg}", f"robots[{i}].controller", scenario.source) from None
-        drive = get_robot_type(spec.robot_type).drive(p, DriveGains(**spec.drive), scenario.control_period)
+        drive = get_robot_type(spec.robot_type).drive(p, DriveGains(**spec.drive), control_period=scenario.control_period)
         slot = FormationSlot(spec.follows, spec.l_d, spec.psi_d) if spec.follows is not None else None
         robots.append(Robot(spec.name, p, law, drive, spec.limits, spec.follows, slot))
     return robots

@@ -41,14 +41,18 @@ def run_nominal(
     goals: Callable[[float, list[RobotState]], Sequence[ReferenceSample | FormationSlot]],
     duration: float,
     *,
-    control_period: float = 1e-3,
     leader_index: int = 0,
     leader_states: Callable[[float], RobotState] | None = None,
 ) -> dict[str, np.ndarray]:
-    """Run laws[i] on robot i; robot `leader_index` (or `leader_states(t)`) is everyone's leader.
+    """Run laws[i] on robot i at the laws' one control period; robot `leader_index` (or
+    `leader_states(t)`) is everyone's leader.
 
     Returns arrays `t` (n,), `pose` (n, R, 3), `vel` (n, R, 3), and per-law `diag` dicts.
     """
+    periods = {law.control_period for law in laws}
+    if len(periods) != 1:
+        raise ValueError(f"laws built with different control periods {sorted(periods)}")
+    control_period = periods.pop()
     plant = NominalPlant([law.params for law in laws], poses, timestep=min(1e-3, control_period))
     n = round(duration / control_period)
     t_log, pose_log, vel_log, diag_log = [], [], [], []

@@ -328,6 +328,9 @@ class Controller:
         channels: what the command's values are (symbol, unit); None: they follow from the
             command kind (`default_channels`), which is right for every law that returns a
             kind's own quantities.
+        control_period_range_s: (shortest, longest) control period [s] the law is made for, both
+            included, or None (the default): any. A law is always built with the scenario's
+            period; this says which periods it refuses, checked by `validate` and the constructor.
     """
 
     name: ClassVar[str] = ""
@@ -340,6 +343,7 @@ class Controller:
     signals: ClassVar[tuple[str, ...]] = ()
     signal_units: ClassVar[dict[str, str]] = {}
     channels: ClassVar[tuple[Channel, ...] | None] = None
+    control_period_range_s: ClassVar[tuple[float, float] | None] = None
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
@@ -357,18 +361,31 @@ class Controller:
                 f"it needs a robot of kind {needs}")
 
     @classmethod
+    def period_unsupported(cls, robot: str, control_period: float) -> str | None:
+        """Why the law cannot run robot `robot` at `control_period` [s]; None if it can."""
+        needs = cls.control_period_range_s
+        if needs is None or needs[0] <= control_period <= needs[1]:
+            return None
+        wanted = f"{needs[0]:g} s" if needs[0] == needs[1] else f"{needs[0]:g} to {needs[1]:g} s"
+        return f"robot {robot!r}: law {cls.name!r} needs a control period of {wanted}, not {control_period:g} s"
+
+    @classmethod
     def command_channels(cls, kind: str, width: int) -> tuple[Channel, ...]:
         """The channels of this law's commands of `kind` and `width`: its own declaration, else the kind's."""
         if cls.channels is not None and len(cls.channels) == width:
             return cls.channels
         return default_channels(kind, width)
 
-    def __init__(self, params: RobotParams, gains: Mapping[str, Any] | None = None, dt: float = 0.01):
+    def __init__(self, params: RobotParams, gains: Mapping[str, Any] | None = None, *, control_period: float):
+        """`control_period` [s] is the scenario's, always given: no law runs at a period of its own."""
         unknown = set(gains or {}) - set(self.defaults)
         if unknown:
             raise KeyError(f"{self.name}: unknown gain(s) {sorted(unknown)}; expected {sorted(self.defaults)}")
+        reason = self.period_unsupported(params.name, control_period)
+        if reason is not None:
+            raise ValueError(reason)
         self.params = params
-        self.dt = float(dt)
+        self.control_period = float(control_period)
         self.gains: dict[str, Any] = {**self.defaults, **(gains or {})}
 
     def check(self, obstacles: tuple[Obstacle, ...]) -> None:

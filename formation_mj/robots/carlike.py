@@ -37,10 +37,10 @@ class CarlikeDrive(Drive):
         steer_angle: the servo's angle command for this control step [rad], or None (hold).
     """
 
-    def __init__(self, params: RobotParams, gains: DriveGains | None = None, control_period: float = 0.01):
+    def __init__(self, params: RobotParams, gains: DriveGains | None = None, *, control_period: float):
         if not params.steered or params.wheelbase <= 0.0:
             raise ValueError(f"CarlikeDrive drives car-like robots with a wheelbase, not {params.name!r}")
-        super().__init__(params, gains, control_period)
+        super().__init__(params, gains, control_period=control_period)
         self.steer_angle: float | None = None
         # open differential: equal torques, F = (tau_RL + tau_RR) / r_w and no yaw moment
         self._split = np.full(params.n_wheels, params.wheel_radius / params.n_wheels)
@@ -64,18 +64,18 @@ class CarlikeDrive(Drive):
             self._prev_velocity = self._v_ref = None
             axle_torque, rate = values
             held = self._held(state)
-            self._steer(held + rate * self.period, held)
+            self._steer(held + rate * self.control_period, held)
             return np.full(p.n_wheels, axle_torque / p.n_wheels)
         if kind == "velocity":
             prev = self._prev_velocity if self._prev_velocity is not None else values
-            rate = (values - prev) / self.period
+            rate = (values - prev) / self.control_period
             self._prev_velocity = values.copy()
             self._v_ref = None
             target = values
         elif kind == "acceleration" and self.gains.acceleration == "direct":
             self._prev_velocity = self._v_ref = None
             a, beta = values
-            self._steer(steer_for_yaw_rate(state.u + a * self.period, state.omega + beta * self.period,
+            self._steer(steer_for_yaw_rate(state.u + a * self.control_period, state.omega + beta * self.control_period,
                                            p.wheelbase), self._held(state))
             return self._split * (p.mass_effective * a)
         elif kind == "acceleration":
@@ -85,7 +85,7 @@ class CarlikeDrive(Drive):
                 self._v_ref = np.array([state.u, state.omega])  # (re)start; track-back anti-windup
             rate = values.copy()
             target = self._v_ref
-            self._v_ref = target + rate * self.period
+            self._v_ref = target + rate * self.control_period
         else:
             raise ValueError(f"a carlike robot cannot take a {kind!r} command")
         self._steer(steer_for_yaw_rate(target[0], target[1], p.wheelbase), self._held(state))
@@ -100,4 +100,4 @@ class CarlikeDrive(Drive):
 
     def _steer(self, target: float, current: float) -> None:
         p = self.params
-        self.steer_angle = slew_steer(current, target, p.steer_limit, p.steer_rate_limit, self.period)
+        self.steer_angle = slew_steer(current, target, p.steer_limit, p.steer_rate_limit, self.control_period)

@@ -65,10 +65,12 @@ class DriveGains:
 class Drive:
     """Turns commands of one robot into wheel torque requests and voltages."""
 
-    def __init__(self, params: RobotParams, gains: DriveGains | None = None, control_period: float = 0.01):
+    def __init__(self, params: RobotParams, gains: DriveGains | None = None, *, control_period: float):
+        """`control_period` [s] is the scenario's, always given: the backward differences, the
+        integral and the slip damping are per control period."""
         self.params = params
         self.gains = gains or DriveGains()
-        self.period = control_period
+        self.control_period = control_period
         self.holonomic = params.holonomic
         rows = [0, 1, 2] if self.holonomic else [0, 2]
         self._rows = rows
@@ -104,7 +106,7 @@ class Drive:
         if kind == "velocity":
             prev = self._prev_velocity if self._prev_velocity is not None and len(self._prev_velocity) == len(values) \
                 else values
-            rate = (values - prev) / self.period
+            rate = (values - prev) / self.control_period
             self._prev_velocity = values.copy()
             self._v_ref = None
             values = self._track(values, rate, state)
@@ -121,7 +123,7 @@ class Drive:
                 rate[0] += state.omega * state.w
                 rate[1] -= state.omega * state.u
             target = self._v_ref
-            self._v_ref = target + rate * self.period
+            self._v_ref = target + rate * self.control_period
             values = self._track(target, rate, state)
         else:
             self._prev_velocity = self._v_ref = None
@@ -160,7 +162,7 @@ class Drive:
             err = np.array([target[0] - s.u, target[1] - s.w, target[2] - s.omega])
         # anti-windup: hold the integral while a motor is at its limit or a wheel has lost grip
         if not (self.saturated or self.slipping):
-            self._integral += err * self.period
+            self._integral += err * self.control_period
         ki = g.k_i * self._integral
         du = rate[0] + g.k_v * err[0] + ki[0]
         dom = rate[-1] + g.k_omega * err[2] + ki[2]

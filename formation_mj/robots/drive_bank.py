@@ -24,7 +24,7 @@ class DriveBank:
         wheels = {p.n_wheels for p in params}
         if len(wheels) != 1:
             raise ValueError(f"a drive bank needs robots with one wheel count, got {sorted(wheels)}")
-        self.period = drives[0].period
+        self.control_period = drives[0].control_period
         col = lambda values: np.array(values, float)[:, None]  # noqa: E731 (n, 1) columns broadcast over wheels
         g = [d.gains for d in drives]
         self.k_p = np.column_stack([[x.k_v for x in g], [x.k_omega for x in g]]).astype(float)  # (n, 2)
@@ -63,8 +63,8 @@ class DriveBank:
         self._prev = command.copy()
         err = command - vel[:, ::2]
         # anti-windup: hold the integral while a motor is at its limit or a wheel has lost grip
-        self._integral += err * (~(self.saturated | self.slipping) * self.period)[:, None]
-        acc = (command - prev) / self.period + self.k_p * err + self.k_i * self._integral
+        self._integral += err * (~(self.saturated | self.slipping) * self.control_period)[:, None]
+        acc = (command - prev) / self.control_period + self.k_p * err + self.k_i * self._integral
         wrench = self._wrench
         wrench[:, ::2] = self.inertia * acc
         wrench[:, 0] -= self.md * (om * om)

@@ -290,8 +290,8 @@ def validate(sc: Scenario) -> Scenario:
     """Check a parsed scenario against the registries and build its reference (once: the runner
     uses `Scenario.leader_reference`).
 
-    The reference type and its keys, then each robot's law (known, its role, its robot types),
-    the gains (known names, the law's declared ranges), and the laws of `[controllers]` tables.
+    The reference type and its keys, then each robot's law (known, its role, its robot types, the
+    control period), the gains (known names, the law's declared ranges), and the laws of `[controllers]` tables.
     """
     from formation_mj.scenario.profiles import build_reference
 
@@ -317,11 +317,13 @@ def _law(name: str, key: str) -> Any:
 
 
 def _check_law(sc: Scenario, i: int, r: RobotSpec) -> None:
-    """Robot i's law fits the robot (role, robot type) and every gain it is given is known and in range."""
+    """Robot i's law fits the robot (role, robot type), the scenario's control period, and every gain
+    it is given is known and in range."""
     law = _law(r.controller, f"robots[{i}].controller")
     if law.role != r.role:
         raise ScenarioError(f"{r.controller!r} is a {law.role} law but this robot is a {r.role}", f"robots[{i}].controller")
-    reason = law.unsupported(r.name, r.robot_type, ROBOT_TYPES[r.robot_type].kind)
+    kind = ROBOT_TYPES[r.robot_type].kind
+    reason = law.unsupported(r.name, r.robot_type, kind) or law.period_unsupported(r.name, sc.control_period)
     if reason is not None:
         raise ScenarioError(reason, f"robots[{i}].controller")
     merged = sc.gains_for(r)

@@ -206,8 +206,9 @@ class MujocoPlant:
         np.maximum.at(depth, inverse, -d.contact.dist[keep])
         return np.column_stack([key // self._n_bodies, key % self._n_bodies, depth])
 
-    def advance(self, duration: float) -> None:
-        steps = max(1, round(duration / self.timestep))
+    def advance(self, control_period: float) -> None:
+        """Step the physics over one control period [s] (whole timesteps; the inputs set are held)."""
+        steps = max(1, round(control_period / self.timestep))
         mujoco.mj_step(self.model, self.data, nstep=steps)
 
     def problem(self, arena_half_size: tuple[float, float]) -> str | None:

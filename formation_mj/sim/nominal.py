@@ -41,7 +41,7 @@ class NominalPlant:
         params: nominal parameters per robot.
         poses: (n_robots, 3) initial poses (x, y, theta).
         velocities: (n_robots, 3) initial body velocities (u, w, omega); zero by default.
-        timestep: integration step [s]; commands are held over `advance`'s duration.
+        timestep: integration step [s]; commands are held over the control period `advance` is given.
     """
 
     def __init__(self, params: Sequence[RobotParams], poses: np.ndarray, timestep: float = 1e-3,
@@ -83,16 +83,16 @@ class NominalPlant:
                                   stamp=self.time))
         return out
 
-    def advance(self, commands: Sequence[Command], duration: float) -> None:
-        """Hold `commands` for `duration` seconds."""
+    def advance(self, commands: Sequence[Command], control_period: float) -> None:
+        """Hold `commands` for one control period [s]."""
         for i, (p, cmd) in enumerate(zip(self.params, commands, strict=True)):
             if self._carlike[i]:
-                self._set_carlike(i, p, cmd, duration)
+                self._set_carlike(i, p, cmd, control_period)
             else:
                 self._set_kinematic(i, p, cmd)
         self._hold(commands)
-        steps = max(1, round(duration / self.timestep))
-        h = duration / steps
+        steps = max(1, round(control_period / self.timestep))
+        h = control_period / steps
         z = np.column_stack([self.x, self.steer])
         for _ in range(steps):
             k1 = self._deriv(z)
@@ -104,7 +104,7 @@ class NominalPlant:
         # the steering rate was chosen to land inside the limit; clip the last rounding
         self.steer[self._carlike] = np.clip(self.steer[self._carlike], *self._steer_bounds())
         self._sync_yaw_rates()
-        self.time += duration
+        self.time += control_period
 
     def _steer_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         lim = np.array([p.steer_limit for p, c in zip(self.params, self._carlike, strict=True) if c])
@@ -116,7 +116,7 @@ class NominalPlant:
             self.x[i, 4] = 0.0
             self.x[i, 5] = self.x[i, 3] * np.tan(self.steer[i]) / self.params[i].wheelbase
 
-    def _set_carlike(self, i: int, p: RobotParams, cmd: Command, duration: float) -> None:
+    def _set_carlike(self, i: int, p: RobotParams, cmd: Command, control_period: float) -> None:
         """Forward acceleration and the steering rate held over this period (as CarlikeDrive commands)."""
         values = np.asarray(cmd.values, float)
         delta = float(self.steer[i])
@@ -132,18 +132,18 @@ class NominalPlant:
             _check_pair(p, values)
             self._accel[i] = values[0]
             ref = self.x[i, 5] if self._omega_ref[i] is None else self._omega_ref[i]
-            self._omega_ref[i] = ref + values[1] * duration
-            target = steer_for_yaw_rate(self.x[i, 3] + values[0] * duration, self._omega_ref[i], p.wheelbase)
+            self._omega_ref[i] = ref + values[1] * control_period
+            target = steer_for_yaw_rate(self.x[i, 3] + values[0] * control_period, self._omega_ref[i], p.wheelbase)
         elif cmd.kind == "drive_steer":
             _check_pair(p, values)
             self._accel[i] = values[0] / (p.wheel_radius * p.mass_effective)
-            target = delta + values[1] * duration
+            target = delta + values[1] * control_period
         elif cmd.kind == "wheel_torque":
             self._accel[i] = p.wheel_wrench(values)[0] / p.mass_effective
         else:
             raise ValueError(f"nominal plant: command kind {cmd.kind!r} is not supported for {p.robot_type}")
-        nxt = slew_steer(delta, target, p.steer_limit, p.steer_rate_limit, duration)
-        self._steer_rate[i] = (nxt - delta) / duration
+        nxt = slew_steer(delta, target, p.steer_limit, p.steer_rate_limit, control_period)
+        self._steer_rate[i] = (nxt - delta) / control_period
 
     def _set_kinematic(self, i: int, p: RobotParams, cmd: Command) -> None:
         if cmd.kind == "velocity":

@@ -104,8 +104,8 @@ def _params(robot_type: str) -> list:
 def test_drive_bank_equals_drive_through_saturation_and_slip(robot_type):
     params = _params(robot_type)
     gains = [DriveGains(), DriveGains(k_v=5.0, k_i=0.0, k_slip=0.0)]
-    drives = [Drive(p, g, 0.01) for p, g in zip(params, gains, strict=True)]
-    bank = DriveBank([Drive(p, g, 0.01) for p, g in zip(params, gains, strict=True)])
+    drives = [Drive(p, g, control_period=0.01) for p, g in zip(params, gains, strict=True)]
+    bank = DriveBank([Drive(p, g, control_period=0.01) for p, g in zip(params, gains, strict=True)])
     rng = np.random.default_rng(1)
     w = params[0].n_wheels
     saturated = slipping = 0

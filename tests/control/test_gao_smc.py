@@ -51,14 +51,13 @@ class LeaderProfile(Controller):
 
 
 def seed001_run(duration: float, **gains: float) -> dict[str, np.ndarray]:
-    law = get_controller("gao_smc")(make_diffdrive("f", d=D1), gains, dt=DT)
-    leader = LeaderProfile(make_diffdrive("leader", d=D1), dt=DT)
+    law = get_controller("gao_smc")(make_diffdrive("f", d=D1), gains, control_period=DT)
+    leader = LeaderProfile(make_diffdrive("leader", d=D1), control_period=DT)
     out = run_nominal(
         [leader, law],
         np.array([[0.0, -1.5, 0.0], FOLLOWER0]),
         lambda t, s: [SLOT, SLOT],
         duration,
-        control_period=DT,
         leader_states=seed001_leader(duration),
     )
     sig = {k: np.array([d[1][k] for d in out["diag"]]) for k in ("s1", "s2", "e1", "e2")}
@@ -86,7 +85,7 @@ def check_theorem(out: dict[str, np.ndarray], f: float) -> None:
 
 
 def test_seed001_initial_errors_and_surfaces() -> None:
-    law = get_controller("gao_smc")(make_diffdrive("f", d=D1), dt=DT)
+    law = get_controller("gao_smc")(make_diffdrive("f", d=D1), control_period=DT)
     lead = seed001_leader(0.0)(0.0)
     own = RobotState(*FOLLOWER0)
     law.step(Observation(0.0, own, SLOT, leader=lead))
@@ -138,7 +137,7 @@ def test_surface_rate_is_the_reaching_law(seed: int) -> None:
     rng = np.random.default_rng(seed)
     lead, own = random_pair(rng)
     slot = FormationSlot("leader", rng.uniform(0.3, 1.5), rng.uniform(-np.pi, np.pi))
-    law = get_controller("gao_smc")(make_diffdrive("f", d=D1), {"f1": 0.7, "f2": 0.3}, dt=DT)
+    law = get_controller("gao_smc")(make_diffdrive("f", d=D1), {"f1": 0.7, "f2": 0.3}, control_period=DT)
     mu_dot = law.step(Observation(0.0, own, slot, leader=lead)).values
     s0 = np.array([law.diagnostics()["s1"], law.diagnostics()["s2"]])
     h = 1e-5  # central difference: error h^2 s_ddd / 6, and s_ddd reaches ~1e5 for the wilder random states
@@ -165,7 +164,7 @@ def test_displaced_follower_is_pulled_back(where: str) -> None:
     lead = RobotState(0.0, 0.0, 0.0, u=0.5)
     own = RobotState(-0.5 - D1 + dx, dy, 0.0, u=0.5)
     slot = FormationSlot("leader", 0.5, np.pi)
-    law = get_controller("gao_smc")(make_diffdrive("f", d=D1), {"boundary_layer": 1e-3}, dt=DT)
+    law = get_controller("gao_smc")(make_diffdrive("f", d=D1), {"boundary_layer": 1e-3}, control_period=DT)
     mu_dot = law.step(Observation(0.0, own, slot, leader=lead)).values
     e0 = np.array([law.diagnostics()["e1"], law.diagnostics()["e2"]])
     assert e0 == pytest.approx([-dx, -dy], abs=1e-12)

@@ -174,7 +174,7 @@ def test_first_clear_time_lies_beyond_the_band():
 
 
 def test_planner_tracks_reference_without_obstacles():
-    law = get_controller("omni_planner")(make_omni("leader"), dt=0.01)
+    law = get_controller("omni_planner")(make_omni("leader"), control_period=0.01)
     t, x, diag = run_planner(law, [0.08, -0.1, 0.4], sine_reference, (), 10.0, 0.01)
     err = np.array([d["error"] for d in diag])
     assert err[0] > 0.1
@@ -188,7 +188,7 @@ def test_planner_passes_obstacle_on_its_path_and_pauses_reference():
     params = make_omni("leader")
     centre = sine_reference(5.0).p  # on the path, where it bends
     obstacle = Obstacle("post", "disc", centre, radius=0.1)
-    law = get_controller("omni_planner")(params, dt=0.01)
+    law = get_controller("omni_planner")(params, control_period=0.01)
     r_c = collision_radius(obstacle, params, law.gains)
     r_b = detection_radius(obstacle, params, law.gains)
     _, x, diag = run_planner(law, [0.0, 0.0, sine_reference(0.0).theta], sine_reference, (obstacle,), 25.0, 0.01)
@@ -212,7 +212,7 @@ def test_literal_freeze_deadlocks_when_path_crosses_band():
     # rests where -E' = grad f: the descent of |E|^2/2 + f has its minimum inside the band.
     params = make_omni("leader")
     centre = sine_reference(5.0).p
-    law = get_controller("omni_planner")(params, {"skip_occluded": False}, dt=0.01)
+    law = get_controller("omni_planner")(params, {"skip_occluded": False}, control_period=0.01)
     obstacle = Obstacle("post", "disc", centre, radius=0.1)
     _, x, diag = run_planner(law, [0.0, 0.0, sine_reference(0.0).theta], sine_reference, (obstacle,), 25.0, 0.01)
     assert diag[-1]["frozen"] == 1.0
@@ -223,7 +223,7 @@ def test_literal_freeze_deadlocks_when_path_crosses_band():
 def test_head_on_saddle_and_circulation(k_t, passes):
     # Head-on, the line through the obstacle is invariant: the descent stops at a saddle unless
     # the optional circulation term k_t S grad f breaks the symmetry.
-    law = get_controller("omni_planner")(make_omni("leader"), {"k_t": k_t}, dt=0.01)
+    law = get_controller("omni_planner")(make_omni("leader"), {"k_t": k_t}, control_period=0.01)
     obstacle = Obstacle("post", "disc", np.array([3.0, 0.0]), radius=0.1)
     _, x, _ = run_planner(law, [0.0, 0.0, 0.0], line_reference, (obstacle,), 25.0, 0.01)
     assert (x[-1, 0] > 5.0) == passes

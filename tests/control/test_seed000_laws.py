@@ -145,13 +145,13 @@ def test_laws_are_registered_with_their_roles():
 
 
 def test_consensus_listens_to_followers_of_the_same_leader_by_default():
-    law = get_controller("consensus")(make_omni("f1"))
+    law = get_controller("consensus")(make_omni("f1"), control_period=0.01)
     slots = {"f2": FormationSlot("leader", 1.0, 2.0), "f3": FormationSlot("f2", 1.0, 3.0),
              "f4": FormationSlot("leader", 2.0, 3.1), "f1": WEDGE["f1"]}
     obs = Observation(0.0, RobotState(0.0, 0.0, 0.0), WEDGE["f1"], leader=RobotState(1.0, 0.0, 0.0),
                       neighbour_slots=slots)
     assert law.listens_to(obs) == ["f2", "f4"]
-    chosen = get_controller("consensus")(make_omni("f1"), {"neighbours": ["f3", "f1"]})
+    chosen = get_controller("consensus")(make_omni("f1"), {"neighbours": ["f3", "f1"]}, control_period=0.01)
     assert chosen.listens_to(obs) == ["f3"]
 
 
@@ -169,7 +169,7 @@ def test_first_command_moves_follower_back(law_name, gains, robot, where):
     offset = 0.1 * rot(lead.theta) @ np.array(DISPLACEMENTS[where])  # leader-frame direction
     x, y, th = pose_at_slot(lead, slot, params.lookahead, offset)
     own = RobotState(x, y, th, u=0.3)  # moving with its slot, so only the command can close the gap
-    law = get_controller(law_name)(params, gains, dt=1e-3)
+    law = get_controller(law_name)(params, gains, control_period=1e-3)
     obs = Observation(0.0, own, slot, leader=lead)
     law.reset(obs)
     cmd = law.step(obs)
@@ -208,7 +208,7 @@ def test_formation_error_converges_on_sine(law_name, gains, robot, dt):
     make = omni if robot == "omni" else (lambda n: cached(make_diffdrive(n, d=0.1)))
     leader = leader_on(sine_reference)
     names = ("f1", "f2") if law_name != "rbf_dsmc_omni" else ("f1",)
-    laws = [get_controller(law_name)(make(n), gains, dt=dt) for n in names]
+    laws = [get_controller(law_name)(make(n), gains, control_period=dt) for n in names]
     slots = [WEDGE[n] for n in names]
     starts = [np.array([0.08, -0.08]), np.array([-0.1, -0.06])]
     poses = np.array([pose_at_slot(leader(0.0), s, law.params.lookahead, e0)
@@ -245,7 +245,7 @@ def test_consensus_rate_is_smallest_eigenvalue_of_laplacian_plus_pinning(graph):
     # |eps| decays at k_c lambda_min(L + B) once the faster modes have died out.
     dt, k_c = 0.01, 1.0
     slots = {"f1": WEDGE["f1"], "f2": WEDGE["f2"], "f3": FormationSlot("leader", 2.0, np.pi)}
-    laws = [get_controller("consensus")(omni(n), {"neighbours": nb, "pinned": b, "k_c": k_c}, dt=dt)
+    laws = [get_controller("consensus")(omni(n), {"neighbours": nb, "pinned": b, "k_c": k_c}, control_period=dt)
             for n, (nb, b) in graph.items()]
     leader = leader_on(line_reference)
     rng = np.random.default_rng(0)
@@ -266,7 +266,7 @@ def test_rbf_gain_grows_past_an_injected_disturbance():
     # condition needs sigma_i > 1, so the RBF gain must climb above it, and U then returns to 0.
     dt, t_on, size = 2e-3, 2.0, 1.0
     params = omni("f1")
-    law = get_controller("rbf_dsmc_omni")(params, dt=dt)
+    law = get_controller("rbf_dsmc_omni")(params, control_period=dt)
     leader = leader_on(sine_reference)
 
     def disturbance(t: float, cmd: Command) -> Command:
@@ -298,7 +298,7 @@ def test_rbf_weights_stay_bounded_over_60_s():
     # can only creep at varsigma |U_i| <= varsigma sigma_i dt per second: bounded growth, well
     # inside the projection bound, with the formation error held below 1 mm.
     dt = 2e-3
-    law = get_controller("rbf_dsmc_omni")(omni("f1"), dt=dt)
+    law = get_controller("rbf_dsmc_omni")(omni("f1"), control_period=dt)
     leader = leader_on(sine_reference)
     pose = pose_at_slot(leader(0.0), WEDGE["f1"], 0.2, np.array([0.1, -0.1]))
     run = run_followers([law], np.array([pose]), [WEDGE["f1"]], 60.0, dt, leader)
@@ -324,7 +324,7 @@ def test_follower_goes_round_obstacle_on_its_slot_path(variant):
     # the approach is not the symmetric saddle). Its centre must stay outside r_c and rejoin.
     dt = 2e-3
     params = omni("f1")
-    law = get_controller("rbf_dsmc_omni")(params, {"variant": variant}, dt=dt)
+    law = get_controller("rbf_dsmc_omni")(params, {"variant": variant}, control_period=dt)
     slot = WEDGE["f1"]
     leader = leader_on(line_reference)
     post = Obstacle("post", "disc", np.array([2.0, slot.offset[1] + 0.1]), radius=0.1)

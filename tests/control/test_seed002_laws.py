@@ -70,7 +70,7 @@ class Harness(Controller):
         launch: Sequence[float] | None = None,
         disturbance: Sequence[float] | None = None,
     ):
-        super().__init__(law.params, dt=law.dt)
+        super().__init__(law.params, control_period=law.control_period)
         self.law, self.box, self.launch = law, box, launch
         self.disturbance = np.zeros(2) if disturbance is None else np.asarray(disturbance, float)
         self.commands: list[np.ndarray] = []  # what the law saw applied
@@ -100,7 +100,7 @@ class Harness(Controller):
 
 def make_law(key: str, **extra: object) -> Controller:
     name, gains = LAWS[key]
-    return get_controller(name)(make_diffdrive("f", d=D), {**gains, **extra}, dt=DT)
+    return get_controller(name)(make_diffdrive("f", d=D), {**gains, **extra}, control_period=DT)
 
 
 def slot_errors(out: dict, j: int, slot: FormationSlot) -> np.ndarray:
@@ -110,8 +110,8 @@ def slot_errors(out: dict, j: int, slot: FormationSlot) -> np.ndarray:
 
 
 def run_task1(followers: Sequence[Controller], duration: float) -> dict:
-    laws = [CircleLeader(make_diffdrive("leader", d=D)), *followers]
-    return run_nominal(laws, TASK1_POSES, lambda t, s: [None, *TASK1_SLOTS], duration, control_period=DT)
+    laws = [CircleLeader(make_diffdrive("leader", d=D), control_period=DT), *followers]
+    return run_nominal(laws, TASK1_POSES, lambda t, s: [None, *TASK1_SLOTS], duration)
 
 
 def steady_slot(leader_pose: np.ndarray, slot: FormationSlot, d: float) -> tuple[np.ndarray, float, float]:
@@ -205,7 +205,7 @@ def test_first_command_pushes_error_back(key: str, direction: str, robot: str) -
         for theta in (0.0, np.pi / 2, np.pi, -np.pi / 4):
             own = at_rest(np.array([*(look - d * np.array([np.cos(theta), np.sin(theta)])), theta]))
             obs = Observation(0.0, own, slot, leader=leader)
-            law = get_controller(name)(params, gains, dt=DT)
+            law = get_controller(name)(params, gains, control_period=DT)
             law.reset(obs)
             u = law.step(obs).values
             st = lpsi_state(leader, own, d)
@@ -254,8 +254,8 @@ def test_ndob_smc_reduces_to_smc_in_steady_formation() -> None:
     runs = {}
     for key, extra in (("ndob_paper", {}), ("sole_smc", {"kappa": 2.0})):
         h = Harness(make_law(key, **extra), launch=(v, w))
-        laws = [CircleLeader(make_diffdrive("leader", d=D)), h]
-        out = run_nominal(laws, np.array([TASK1_POSES[0], pose]), lambda t, s: [None, slot], 2.0, control_period=DT)
+        laws = [CircleLeader(make_diffdrive("leader", d=D), control_period=DT), h]
+        out = run_nominal(laws, np.array([TASK1_POSES[0], pose]), lambda t, s: [None, slot], 2.0)
         runs[key] = (h, slot_errors(out, 1, slot))
     ndob, sole = runs["ndob_paper"][0], runs["sole_smc"][0]
     d_hat = np.array([[q["dhat1"], q["dhat2"]] for q in ndob.diags])
@@ -274,8 +274,8 @@ def test_ndob_smc_estimates_constant_input_disturbance(surface: str) -> None:
     pose, v, w = steady_slot(TASK1_POSES[0], slot, D)
     duration = 8.0 if surface == "corrected" else 16.0
     h = Harness(make_law(f"ndob_{surface}"), launch=(v, w), disturbance=delta)
-    laws = [CircleLeader(make_diffdrive("leader", d=D)), h]
-    out = run_nominal(laws, np.array([TASK1_POSES[0], pose]), lambda t, s: [None, slot], duration, control_period=DT)
+    laws = [CircleLeader(make_diffdrive("leader", d=D), control_period=DT), h]
+    out = run_nominal(laws, np.array([TASK1_POSES[0], pose]), lambda t, s: [None, slot], duration)
     d_true = lumped_term(out, 1, delta)[1:]
     d_hat = np.array([[q["dhat1"], q["dhat2"]] for q in h.diags])
     e = slot_errors(out, 1, slot)[1:]
@@ -312,7 +312,7 @@ def test_defoort_reports_its_variant() -> None:
     cls = get_controller("defoort_2smc")
     assert cls.defaults["variant"] == "fallback" and "fallback" in cls.description
     for variant, flag in (("literal", 0.0), ("fallback", 1.0)):
-        law = cls(make_diffdrive("f", d=D), {"variant": variant}, dt=DT)
+        law = cls(make_diffdrive("f", d=D), {"variant": variant}, control_period=DT)
         assert law.diagnostics()["variant"] == flag
 
 

@@ -70,7 +70,7 @@ def slot_point(lead: RobotState, l_d: float, psi_d: float) -> np.ndarray:
 
 def run_formation(
     law: str, l_ds, psi_ds, *, duration: float, noise: float = 0.0, disturbance: float = 0.0,
-    offset: float = 1.0, heading_offset: float = 0.3, w: float = W_D, gains: dict | None = None, dt: float = DT,
+    offset: float = 1.0, heading_offset: float = 0.3, w: float = W_D, gains: dict | None = None, control_period: float = DT,
 ) -> dict[str, np.ndarray]:
     """Look-ahead points start `offset` m off their slots (directions 0.7 + 2πi/n), headings ±`heading_offset`
     off the leader's, at rest; poses-only observations.
@@ -88,13 +88,13 @@ def run_formation(
         p0 = slot_point(lead0, l_d, psi_d) + offset * np.array([np.cos(a), np.sin(a)]) - L * np.array([np.cos(th), np.sin(th)])
         poses.append([p0[0], p0[1], th])
     params = [seed003_robot(f"r{i}") for i in range(n)]
-    plant = NominalPlant(params, np.array(poses), timestep=dt)  # RK4 per control period: smooth, non-stiff dynamics
-    laws = [get_controller(law)(p, gains, dt) for p in params]
+    plant = NominalPlant(params, np.array(poses), timestep=control_period)  # RK4 per control period: smooth, non-stiff dynamics
+    laws = [get_controller(law)(p, gains, control_period=control_period) for p in params]
     slots = [FormationSlot("virtual", l_d, psi_d) for l_d, psi_d in zip(l_ds, psi_ds, strict=True)]
-    steps = round(duration / dt)
+    steps = round(duration / control_period)
     log: dict[str, list] = {"t": [], "e": [], "h_dot": [], "tau": [], "diag": []}
     for k in range(steps + 1):
-        t = k * dt
+        t = k * control_period
         lead = virtual_leader(t, w=w)
         x = plant.x
         meas = x[:, :2] + noise * rng.standard_normal((n, 2))
@@ -114,7 +114,7 @@ def run_formation(
         log["diag"].append([lw.diagnostics() for lw in laws])
         if k < steps:
             d = disturbance * np.sin(t)
-            plant.advance([Command("wheel_torque", c.values + d) for c in cmds], dt)
+            plant.advance([Command("wheel_torque", c.values + d) for c in cmds], control_period)
     out = {k: np.array(v) for k, v in log.items() if k != "diag"}
     out["diag"] = log["diag"]
     out["law"] = laws
@@ -223,13 +223,13 @@ def test_carlike_jacobian_rate_is_the_derivative_along_the_motion() -> None:
 def test_carlike_output_is_the_lookahead_point_when_driving_straight() -> None:
     """h = p + (d - l_s) e(θ) + l_s e(θ + β_s): P itself at β_s = 0, and l_s |e(θ + β) - e(θ)| off it otherwise."""
     p = replace(make_diffdrive(d=0.3), robot_type="carlike", wheelbase=0.25, steer_limit=0.6, steer_rate_limit=2.0)
-    law = ShojaeiNNOF(p, {"steer_arm": 0.2}, dt=DT)
+    law = ShojaeiNNOF(p, {"steer_arm": 0.2}, control_period=DT)
     own = RobotState(1.0, -0.5, 0.7)
     np.testing.assert_allclose(law.channel.h(own), own.lookahead_point(0.3), atol=1e-12)
     turned = replace(own, steer=0.3)
     assert np.linalg.norm(law.channel.h(turned) - own.lookahead_point(0.3)) == pytest.approx(2 * 0.2 * np.sin(0.15))
     with pytest.raises(ValueError, match="steer_arm"):  # p_bx < 0: det Φ vanishes inside the lock
-        ShojaeiNNOF(p, {"steer_arm": 0.5}, dt=DT)
+        ShojaeiNNOF(p, {"steer_arm": 0.5}, control_period=DT)
 
 
 def test_slot_reference_is_the_slot_point_and_its_derivatives() -> None:
@@ -367,7 +367,7 @@ def test_high_gain_observer_lag_matches_its_transfer_function() -> None:
 def test_law_never_reads_own_velocities(law) -> None:
     """Identical torques whether obs.own carries true or NaN velocities: poses only."""
     p = seed003_robot()
-    a, b = law(p, dt=DT), law(p, dt=DT)
+    a, b = law(p, control_period=DT), law(p, control_period=DT)
     slot = FormationSlot("virtual", 2.0, np.pi / 6)
     plant = NominalPlant([p], np.array([[-3.0, 0.5, 0.2]]), timestep=DT)
     nan = np.nan
@@ -393,9 +393,9 @@ def test_law_never_reads_own_velocities(law) -> None:
 
 def test_torque_limit_follows_the_motor_when_it_is_below_5_nm() -> None:
     small = make_diffdrive()  # current-limited at N K I_max = 0.1 N m
-    assert ShojaeiNNOF(small).tau_max == pytest.approx(small.motor.torque_limit)
-    assert ShojaeiNNOF(seed003_robot()).tau_max == 5.0
-    law = HGONNBackstepping(small, dt=DT)
+    assert ShojaeiNNOF(small, control_period=DT).tau_max == pytest.approx(small.motor.torque_limit)
+    assert ShojaeiNNOF(seed003_robot(), control_period=DT).tau_max == 5.0
+    law = HGONNBackstepping(small, control_period=DT)
     o = Observation(0.0, RobotState(-20.0, 0.0, 0.0), FormationSlot("virtual", 0.0, 0.0), leader=virtual_leader(0.0))
     law.reset(o)
     assert np.max(np.abs(law.step(o).values)) == pytest.approx(small.motor.torque_limit)
@@ -430,7 +430,7 @@ def test_velocity_observer_on_the_nominal_plant_with_output_noise(two_robot_run:
 
 
 def test_shojaei_works_at_a_faster_control_period() -> None:
-    res = run_formation("shojaei_nn_of", (0.0, 4.0), (0.0, -5 * np.pi / 6), duration=12.0, dt=0.01)
+    res = run_formation("shojaei_nn_of", (0.0, 4.0), (0.0, -5 * np.pi / 6), duration=12.0, control_period=0.01)
     assert np.max(error_norm(res)[res["t"] >= 8.0]) < 0.01
 
 

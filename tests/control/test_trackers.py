@@ -54,8 +54,8 @@ def seed004_reference(path: str, a: float = 0.5, period: float = 20.0) -> Refere
 
 
 def track(name: str, ref: Reference, pose0: np.ndarray, duration: float, dt: float, **gains: float) -> dict:
-    law = get_controller(name)(make_diffdrive(d=0.06), gains, dt=dt)
-    out = run_nominal([law], np.asarray(pose0, float)[None], lambda t, s: [ref(t)], duration, control_period=dt)
+    law = get_controller(name)(make_diffdrive(d=0.06), gains, control_period=dt)
+    out = run_nominal([law], np.asarray(pose0, float)[None], lambda t, s: [ref(t)], duration)
     ref_p = np.array([ref(t).p for t in out["t"]])
     ref_th = np.array([ref(t).theta for t in out["t"]])
     out["err"] = np.linalg.norm(out["pose"][:, 0, :2] - ref_p, axis=1)
@@ -131,12 +131,12 @@ DISPLACED = {"left": (0.0, 0.05), "right": (0.0, -0.05), "ahead": (0.05, 0.0), "
 
 def first_command(name: str, x: float, y: float, theta: float = 0.0) -> tuple[Command, float]:
     """The first command for a robot at (x, y, theta) tracking LINE, and the law's xi_dot (DFL-type laws)."""
-    law = get_controller(name)(make_diffdrive(d=0.06), dt=1e-3)
+    law = get_controller(name)(make_diffdrive(d=0.06), control_period=1e-3)
     obs = Observation(0.0, RobotState(x, y, theta, u=V_D), LINE)
     law.reset(obs)
     xi0 = getattr(law, "xi", 0.0)
     cmd = law.step(obs)
-    return cmd, (getattr(law, "xi", 0.0) - xi0) / law.dt
+    return cmd, (getattr(law, "xi", 0.0) - xi0) / law.control_period
 
 
 @pytest.mark.parametrize("where", DISPLACED)
@@ -212,7 +212,7 @@ def test_dsfl_transfer_is_bumpless_and_fades_linearly() -> None:
     # A robot 2 cm left of a slowing reference: DFL asks w = k_p e_y / xi = -1.6 rad/s, the static law w = 0,
     # so a plain switch would step w by 1.6 rad/s. The transfer must start from the last command sent and
     # reach the static law after exactly blend_time; on the way back v must continue from the last v.
-    law = get_controller("dynamic_static_fl")(make_diffdrive(d=0.06), dt=0.01)
+    law = get_controller("dynamic_static_fl")(make_diffdrive(d=0.06), control_period=0.01)
     g, own = law.gains, RobotState(0.0, 0.02, 0.0, u=0.05)
     speeds = [0.05] * 10 + [0.01] * 80 + [0.05] * 10  # v_d below v_sw for 0.8 s
     cmds, modes, laws = [], [], []

@@ -278,7 +278,8 @@ def test_tracker_follows_seed004_path_on_the_robot(law, path):
 def test_kanayama_lyapunov_decreases_when_reversing():
     """Kanayama's V = (e1^2 + e2^2)/2 + (1 - cos e3)/K_y has V_dot = -K_x e1^2 - |v_r| K_th sin^2 e3 / K_y
     under the law for either sign of v_r (module docstring); the paper's v_r K_th would make it positive."""
-    law = get_controller("kanayama")(prepare(load_scenario(SCENARIOS / "seed004_track_line.toml")).params[0], {})
+    sc = load_scenario(SCENARIOS / "seed004_track_line.toml")
+    law = get_controller("kanayama")(prepare(sc).params[0], {}, control_period=sc.control_period)
     g = law.gains
     rng = np.random.default_rng(3)
     for _ in range(200):

@@ -60,7 +60,7 @@ class ConstantTurn(Controller):
     kinds = (CAR_LIKE,)
 
     def __init__(self, params: RobotParams, v: float, delta: float):
-        super().__init__(params)
+        super().__init__(params, control_period=PERIOD)
         self.values = np.array([v, v * np.tan(delta) / params.wheelbase])
 
     def step(self, obs: Observation) -> Command:
@@ -75,7 +75,7 @@ class Wild(Controller):
     kinds = (CAR_LIKE,)
 
     def __init__(self, params: RobotParams, seed: int):
-        super().__init__(params)
+        super().__init__(params, control_period=PERIOD)
         self.rng, self.k, self.cmd = np.random.default_rng(seed), 0, None
 
     def step(self, obs: Observation) -> Command:

@@ -251,3 +251,28 @@ def test_robot_count_limit_is_checked_before_parsing_robots(tmp_path, capsys):
     assert main(["validate", str(path)]) == 2
     assert time.perf_counter() - start < 5.0
     assert "the limit is 2000" in _one_clean_line(capsys.readouterr().err)
+
+
+PERIOD_LAW = '''
+from formation_mj.api import Controller, register_controller
+
+
+@register_controller("bad_input_needs_1khz")
+class NeedsOneKilohertz(Controller):
+    role = "follower"
+    control_period_range_s = (1e-3, 1e-3)
+'''
+
+
+def test_law_that_needs_another_control_period_exits_2_with_one_line(tmp_path, capsys):
+    """A law that declares its control periods is refused at any other scenario period, naming
+    the robot, the law, what it needs and the scenario's period."""
+    plugin = _case(tmp_path, PERIOD_LAW, "needs_1khz.py")
+    path = _case(tmp_path, GOOD.replace('controller = "l_psi_fl"', 'controller = "bad_input_needs_1khz"', 1))
+    assert main(["validate", str(path), "--plugin", str(plugin)]) == 2
+    line = _one_clean_line(capsys.readouterr().err)
+    assert str(path) in line
+    assert "robots[1].controller: robot 'f1': law 'bad_input_needs_1khz' needs a control period of 0.001 s, not 0.01 s" \
+        in line, line
+    ok = _case(tmp_path, path.read_text().replace("control_period_s = 0.01", "control_period_s = 0.001"), "ok.toml")
+    assert main(["validate", str(ok), "--plugin", str(plugin)]) == 0

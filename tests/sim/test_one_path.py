@@ -10,7 +10,7 @@ from formation_mj.control.laws.l_psi_fl import LPsiFL
 
 def test_step_of_an_array_form_law_is_its_row_of_the_block():
     rng = np.random.default_rng(3)
-    laws = [LPsiFL(make_diffdrive(f"f{j}", d=0.1 + 0.05 * j), {"alpha1": 1.0 + j}) for j in range(3)]
+    laws = [LPsiFL(make_diffdrive(f"f{j}", d=0.1 + 0.05 * j), {"alpha1": 1.0 + j}, control_period=0.01) for j in range(3)]
     own, lead = rng.normal(size=(3, 8)), rng.normal(size=(3, 8))
     slots = np.column_stack([rng.uniform(0.5, 1.5, 3), rng.uniform(-3, 3, 3), np.zeros(3), np.zeros(3)])
     block = type(laws[0]).batch(laws).step(BatchObservation(0.0, own, lead, slots))
@@ -24,8 +24,8 @@ def test_step_of_an_array_form_law_is_its_row_of_the_block():
 class _Observer(Controller):
     name = "test_observer"
 
-    def __init__(self, params, gains=None, dt=0.01):
-        super().__init__(params, gains, dt)
+    def __init__(self, params, gains=None, *, control_period):
+        super().__init__(params, gains, control_period=control_period)
         self.told: list[Command] = []
         self.sent: Command | None = None
 
@@ -38,7 +38,7 @@ class _Observer(Controller):
 
 
 def test_step_laws_stack_commands_in_robot_order_and_pass_back_the_applied_ones():
-    laws = [_Observer(make_diffdrive(f"r{j}")) for j in range(2)]
+    laws = [_Observer(make_diffdrive(f"r{j}"), control_period=0.01) for j in range(2)]
     adapter = StepLaws(laws)
     obs = [Observation(0.0, RobotState(float(j + 1), 0.0, 0.0), None) for j in range(2)]
     block = adapter.step(BatchObservation(0.0, np.zeros((2, 8)), per_robot=lambda: obs))

@@ -78,8 +78,8 @@ class Defoort2SMC(Controller):
     }
     signals = ("s1", "s2", "variant")
 
-    def __init__(self, params: RobotParams, gains: Mapping[str, Any] | None = None, dt: float = 1e-3):
-        super().__init__(params, gains, dt)
+    def __init__(self, params: RobotParams, gains: Mapping[str, Any] | None = None, *, control_period: float):
+        super().__init__(params, gains, control_period=control_period)
         g = self.gains
         if g["variant"] not in VARIANTS:
             raise ValueError(f"defoort_2smc: variant must be one of {VARIANTS}, not {g['variant']!r}")
@@ -108,7 +108,7 @@ class Defoort2SMC(Controller):
         if self._fallback:
             u_dot = G_inv @ (nu / self._K)
             # Anti-windup: the integrator never leaves the input box.
-            u = np.clip(self._u + self.dt * u_dot, -self._box, self._box)
+            u = np.clip(self._u + self.control_period * u_dot, -self._box, self._box)
         elif self.gains["lumped"]:
             u = G_inv @ nu
         else:

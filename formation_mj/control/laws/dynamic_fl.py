@@ -72,7 +72,7 @@ class DynamicFL(Controller):
         xi_dot, w = dfl_command(u, own.theta, self.xi, self.gains["xi_min"])
         v = self.xi
         # Explicit Euler over the control period: the command sent now uses xi(t), the next one xi(t + dt).
-        self.xi += self.dt * xi_dot
+        self.xi += self.control_period * xi_dot
         return Command("velocity", np.array([v, w]))
 
     def diagnostics(self) -> dict[str, float]:

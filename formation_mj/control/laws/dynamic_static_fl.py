@@ -87,7 +87,7 @@ class DynamicStaticFL(Controller):
         fade = max(0.0, 1.0 - (obs.t - self._t_switch) / g["blend_time"]) if g["blend_time"] > 0 else 0.0
         cmd = law + fade * self._offset
         if mode == DYNAMIC:
-            self.xi += self.dt * xi_dot
+            self.xi += self.control_period * xi_dot
         else:
             # xi follows the speed actually commanded, so a return to DFL starts with v = xi, no jump.
             self.xi = float(cmd[0])

@@ -62,8 +62,8 @@ class HGONNBackstepping(OutputFeedbackBase):
     }
     signals = ("e1", "e2", "hdot_hat1", "hdot_hat2", "W_norm")
 
-    def __init__(self, params: RobotParams, gains: Mapping[str, Any] | None = None, dt: float = 0.02):
-        super().__init__(params, gains, dt)
+    def __init__(self, params: RobotParams, gains: Mapping[str, Any] | None = None, *, control_period: float):
+        super().__init__(params, gains, control_period=control_period)
         g = self.gains
         self.nn = velocity_network(g)
         self.observer = HighGainObserver(g["hgo_eps"], g["hgo_lambda1"], g["hgo_substep"])
@@ -82,7 +82,7 @@ class HGONNBackstepping(OutputFeedbackBase):
         h = self.channel.h(own)
         # Digital implementation: the newest sample is held over the last period, then used.
         if self._started:
-            self.observer.step(h, self.dt)
+            self.observer.step(h, self.control_period)
         self._started = True
         h_dot_hat = self.observer.h_dot
 
@@ -96,8 +96,8 @@ class HGONNBackstepping(OutputFeedbackBase):
         S = self.nn.features(np.array([obs.leader.v, obs.leader.omega]))
         R = rot(own.theta)
         h_acc = -z1 - g["K2"] * z2 + alpha1_dot - R @ self.nn.output(S)
-        u, _ = self.channel.limit(own, self.channel.solve(own, h_acc), self.dt)
-        self.nn.update_sigma(S, R.T @ z2, g["gamma_W"], g["sigma_W"], self.dt)
+        u, _ = self.channel.limit(own, self.channel.solve(own, h_acc), self.control_period)
+        self.nn.update_sigma(S, R.T @ z2, g["gamma_W"], g["sigma_W"], self.control_period)
 
         self._z1 = z1
         return self.channel.command(u)

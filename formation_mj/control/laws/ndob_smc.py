@@ -63,8 +63,8 @@ class NdobSMC(Controller):
     }
     signals = ("s1", "s2", "dhat1", "dhat2")
 
-    def __init__(self, params: RobotParams, gains: Mapping[str, Any] | None = None, dt: float = 1e-3):
-        super().__init__(params, gains, dt)
+    def __init__(self, params: RobotParams, gains: Mapping[str, Any] | None = None, *, control_period: float):
+        super().__init__(params, gains, control_period=control_period)
         g = self.gains
         if g["surface"] not in SURFACES:
             raise ValueError(f"ndob_smc: surface must be one of {SURFACES}, not {g['surface']!r}")
@@ -98,7 +98,7 @@ class NdobSMC(Controller):
         x = self._state_vector(fe)
         if self._pending is not None:
             x0, b1, u0 = self._pending
-            dt = obs.t - self._t if obs.t > self._t else self.dt
+            dt = obs.t - self._t if obs.t > self._t else self.control_period
             self.observer.update(x0, LPSI_A @ x0, b1 @ u0, dt)
         self._t = obs.t
         d_hat = self.observer.estimate(x)

@@ -87,7 +87,7 @@ class OmniPlanner(Controller):
             self._discs = self._freeze.discs = avoidance_discs(obs.obstacles, self.params, g)
         p = own.position
         reference = obs.reference
-        tau = self._freeze.update(p, self.dt, reference)
+        tau = self._freeze.update(p, self.control_period, reference)
         # Without a reference function there is no clock to stop: the sample in `goal` is used.
         ref = reference(tau) if reference is not None else obs.goal
         frozen = self._freeze.frozen

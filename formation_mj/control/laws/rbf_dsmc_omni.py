@@ -203,7 +203,7 @@ class RBFDSMCOmni(Controller):
         """sigma (.) switch(U), then one adaptation step of the weights."""
         self._sigma = self.rbf.gain(surface)
         out = self._sigma * switch(surface, float(self.gains["boundary_layer"]))
-        self.rbf.update(surface, self.dt)
+        self.rbf.update(surface, self.control_period)
         return out
 
     def _variant_a(self, obs: Observation, model: OffsetModel, e_mod: np.ndarray) -> tuple[np.ndarray, Command]:
@@ -217,15 +217,15 @@ class RBFDSMCOmni(Controller):
             z *= g["v_max"] / speed
         mu_c = model.Z_inv @ z
         # Filtered backward difference of mu_c: no leader acceleration is needed.
-        raw = np.zeros(2) if self._mu_c_prev is None else (mu_c - self._mu_c_prev) / self.dt
-        self._dmu_c += self.dt / (g["tau_f"] + self.dt) * (raw - self._dmu_c)
+        raw = np.zeros(2) if self._mu_c_prev is None else (mu_c - self._mu_c_prev) / self.control_period
+        self._dmu_c += self.control_period / (g["tau_f"] + self.control_period) * (raw - self._dmu_c)
         self._mu_c_prev = mu_c
         e_c = mu_c - np.array([own.u, own.omega])
         surface = e_c + g["kappa"] * self._integral
         # Conditional integration: beyond the node span the RBF activations vanish and sigma with
         # them, so a wound-up surface would stay there; holding the integral lets kappa e_c bring
         # U back, where sigma works again (docs/seed000.md §2.3).
-        self._integral += np.where(np.abs(surface) <= self._u_hold, e_c, 0.0) * self.dt
+        self._integral += np.where(np.abs(surface) <= self._u_hold, e_c, 0.0) * self.control_period
         accel = self._dmu_c + g["kappa"] * e_c + self._switching(surface)
         if p.holonomic:
             n_bar = np.array([-self._m_bar[0] * own.omega * own.w, 0.0])
@@ -246,7 +246,7 @@ class RBFDSMCOmni(Controller):
             term_dot = -model.leader.omega * np.array([-term[1], term[0]]) + r_h @ p_dot
             drift = drift - kappa * term_dot
         dmu = model.Z_inv @ (-drift - self._switching(surface))
-        self._mu = self._mu + dmu * self.dt
+        self._mu = self._mu + dmu * self.control_period
         return surface, Command("velocity", self._mu.copy())
 
     def diagnostics(self) -> dict[str, float]:

@@ -193,8 +193,8 @@ class OutputFeedbackBase(Controller):
     role = "follower"
     kinds = (UNICYCLE,)
 
-    def __init__(self, params: RobotParams, gains: Mapping[str, Any] | None = None, dt: float = 0.02):
-        super().__init__(params, gains, dt)
+    def __init__(self, params: RobotParams, gains: Mapping[str, Any] | None = None, *, control_period: float):
+        super().__init__(params, gains, control_period=control_period)
         reason = self.unsupported(params.name, params.robot_type, params.kind)
         if reason is not None:
             raise ValueError(reason)
@@ -263,8 +263,8 @@ class ShojaeiNNOF(OutputFeedbackBase):
     }
     signals = ("e1", "e2", "zhat1", "zhat2", "W_norm", "a1", "a2")
 
-    def __init__(self, params: RobotParams, gains: Mapping[str, Any] | None = None, dt: float = 0.02):
-        super().__init__(params, gains, dt)
+    def __init__(self, params: RobotParams, gains: Mapping[str, Any] | None = None, *, control_period: float):
+        super().__init__(params, gains, control_period=control_period)
         g = self.gains
         self.nn = velocity_network(g)
         self.observer = SaturatedVelocityObserver(g["k_o1"], g["k_o2"], g["eps_o"])
@@ -306,13 +306,13 @@ class ShojaeiNNOF(OutputFeedbackBase):
             - self.a_hat * np.tanh(r_hat / g["eps"])
         )
         u_raw = ch.solve(own, h_acc)
-        u, cut = ch.limit(own, u_raw, self.dt)
+        u, cut = ch.limit(own, u_raw, self.control_period)
 
         # Conditional integration: while an input saturates, r̂ cannot follow the commanded
         # dynamics and the updates would wind Ŵ up into a wrong, slowly unlearned drift (docs §4.3).
         if not (g["freeze_on_saturation"] and cut):
-            self.nn.update_projection(phi, R.T @ r_hat, g["gamma_W"], g["W_max"], self.dt)
-            self.a_hat = update_box(self.a_hat, g["gamma_a"] * r_hat * np.tanh(r_hat / g["eps"]), g["a_max"], self.dt)
+            self.nn.update_projection(phi, R.T @ r_hat, g["gamma_W"], g["W_max"], self.control_period)
+            self.a_hat = update_box(self.a_hat, g["gamma_a"] * r_hat * np.tanh(r_hat / g["eps"]), g["a_max"], self.control_period)
 
         self._e = e
         f_model = (f_nn if g["observer_nn"] else 0.0) + f_known
@@ -327,7 +327,7 @@ class ShojaeiNNOF(OutputFeedbackBase):
 
     def _propagate_observer(self) -> None:
         p = self._pending
-        self.observer.step(p.h, p.gain @ p.u + p.f_hat, self.dt)
+        self.observer.step(p.h, p.gain @ p.u + p.f_hat, self.control_period)
         self._pending = None
 
     def diagnostics(self) -> dict[str, float]:

@@ -44,8 +44,8 @@ class SoleSMC(Controller):
     }
     signals = ("s1", "s2")
 
-    def __init__(self, params: RobotParams, gains: Mapping[str, Any] | None = None, dt: float = 1e-3):
-        super().__init__(params, gains, dt)
+    def __init__(self, params: RobotParams, gains: Mapping[str, Any] | None = None, *, control_period: float):
+        super().__init__(params, gains, control_period=control_period)
         self._J, self._K = channel_gain(self.gains["J"]), channel_gain(self.gains["K"])
         self._kappa, self._eta = channel_gain(self.gains["kappa"]), channel_gain(self.gains["eta"])
 
