@@ -21,7 +21,7 @@ if TYPE_CHECKING:
 from formation_mj import cli_args
 from formation_mj.cli_args import add_command, add_controller, add_plugin, add_scenarios
 from formation_mj.exit_codes import EXIT_BAD_INPUT, EXIT_COLLISION, EXIT_RUN_FAILED
-from formation_mj.record.paths import DEFAULT_ROOT, check_output_dir, safe_join, sanitise_name
+from formation_mj.paths import DEFAULT_ROOT, check_output_dir, safe_join, sanitise_name
 from formation_mj.scenario.errors import ScenarioError
 
 
@@ -172,7 +172,7 @@ def _common(p: argparse.ArgumentParser) -> None:
 
 def cmd_bench(args: argparse.Namespace) -> int:
     from formation_mj.batch.bench import main
-    from formation_mj.record.paths import check_output_file
+    from formation_mj.paths import check_output_file
 
     if args.json:
         check_output_file(args.json, "--json")

@@ -17,8 +17,8 @@ from pathlib import Path
 from formation_mj import cli_args
 from formation_mj.cli_args import add_command, add_controller, add_plugin, add_scenarios
 from formation_mj.exit_codes import EPILOG, EXIT_BAD_INPUT, EXIT_COLLISION, EXIT_INTERRUPTED, EXIT_RUN_FAILED
+from formation_mj.paths import DEFAULT_ROOT, check_output_dir, check_output_file, safe_join
 from formation_mj.progress import progress
-from formation_mj.record.paths import DEFAULT_ROOT, check_output_dir, check_output_file, safe_join
 from formation_mj.resources import claims_file, shipped_scenarios
 from formation_mj.scenario.errors import ScenarioError
 
@@ -116,7 +116,7 @@ def cmd_export(args: argparse.Namespace) -> int:
 
 
 def cmd_record(args: argparse.Namespace) -> int:
-    from formation_mj.record.rebuild import load_run
+    from formation_mj.rebuild import load_run
     from formation_mj.runner import write_rerun
 
     _load_plugins(args.plugin)

@@ -17,10 +17,6 @@ MUJOCO = {"mujoco", "dm_control"}
 EXCEPTIONS = {
     # a function-level import: robots/ imports params, so params looks the robot type up late
     ("formation_mj/params.py", "formation_mj.robots.types"),
-    # the name checks of output files belong in a lower room than record/
-    ("formation_mj/scenario/schema.py", "formation_mj.record.paths"),
-    # rebuilding a run's recording compiles its scene again: a run-level job, above the runner
-    ("formation_mj/record/rebuild.py", "formation_mj.runner"),
 }
 
 

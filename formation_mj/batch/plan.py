@@ -12,7 +12,7 @@ from typing import Any
 
 from formation_mj.batch.specs import RunSpec, build_scenario, file_sha256, laws_of
 from formation_mj.budget import check_batch, check_run
-from formation_mj.record.paths import safe_join
+from formation_mj.paths import safe_join
 from formation_mj.scenario.errors import ScenarioError
 from formation_mj.scenario.schema import Scenario, load_scenario
 

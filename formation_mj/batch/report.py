@@ -19,8 +19,8 @@ from formation_mj.batch.execute import BatchResult
 from formation_mj.batch.plan import Plan
 from formation_mj.batch.results import HEAD, PARAM_PREFIX, TAIL, ResultStore, cell
 from formation_mj.batch.specs import RunSpec
+from formation_mj.paths import safe_join
 from formation_mj.record.files import atomic_write_text, read_npz
-from formation_mj.record.paths import safe_join
 from formation_mj.stats import t_interval
 
 NOT_STATS = {"status", "reason", "collision", "expected_contact"}

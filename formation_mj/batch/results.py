@@ -22,8 +22,8 @@ from typing import Any
 
 from formation_mj.batch.specs import RunSpec
 from formation_mj.batch.worker import Outcome
+from formation_mj.paths import safe_join
 from formation_mj.record.files import atomic_write_text, write_json, write_npz
-from formation_mj.record.paths import safe_join
 
 HEAD = ["run_id", "scenario", "leader_controller", "follower_controller", "seed", "plant", "duration_s"]
 TAIL = ["formation_mj_version", "git", "mujoco_version", "scenario_sha256"]

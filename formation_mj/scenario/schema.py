@@ -25,7 +25,7 @@ else:  # pragma: no cover
 
 from formation_mj.budget import check_robot_count, check_run
 from formation_mj.control.reference import Reference
-from formation_mj.record.paths import check_name, sanitise_name
+from formation_mj.paths import check_name, sanitise_name
 from formation_mj.resources import scenario_path
 from formation_mj.robots.types import ROBOT_TYPES
 from formation_mj.scenario.errors import ScenarioError

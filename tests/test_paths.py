@@ -9,10 +9,10 @@ from pathlib import Path
 import pytest
 
 from formation_mj.cli import main
-from formation_mj.record.paths import check_name, safe_join, sanitise_name
+from formation_mj.paths import check_name, safe_join, sanitise_name
 from formation_mj.scenario.errors import ScenarioError
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[1]
 GOOD = (ROOT / "scenarios" / "triangle_line.toml").read_text()
 
 HOSTILE = {
@@ -108,7 +108,7 @@ def test_safe_join_refuses_escapes(tmp_path):
 
 
 def test_output_folder_checks(tmp_path):
-    from formation_mj.record.paths import check_output_dir, check_output_file
+    from formation_mj.paths import check_output_dir, check_output_file
 
     a_file = tmp_path / "f"
     a_file.write_text("x")
