@@ -13,6 +13,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from formation_mj.kinds import mobility_steerability
+
 if TYPE_CHECKING:
     from formation_mj.footprint import Footprint
 
@@ -96,7 +98,8 @@ class RobotParams:
 
     Attributes:
         name: robot name in the scene (`leader`, `f1`, ...).
-        robot_type: `diffdrive`, `omni` or `carlike`.
+        robot_type: the robot type's name (`diffdrive`, `omni`, `carlike`, or a user's type).
+        kind: the type's Campion (m, s) class (formation_mj/kinds.py): what laws and plants ask.
         mass: total mass [kg].
         inertia_z: yaw inertia about the body origin, wheels included [kg m^2].
         com_offset: CoM position ahead of the origin, d_c [m].
@@ -116,6 +119,7 @@ class RobotParams:
 
     name: str
     robot_type: str
+    kind: str  # Campion (m, s) class of its type, e.g. "(2,0)" (formation_mj/kinds.py)
     mass: float
     inertia_z: float
     com_offset: float
@@ -138,18 +142,13 @@ class RobotParams:
 
     @property
     def holonomic(self) -> bool:
-        """The robot can move sideways (its type's capability, declared in robots/)."""
-        return _robot_type(self.robot_type).holonomic
+        """The robot can move sideways: mobility 3, Campion's (3,0)."""
+        return mobility_steerability(self.kind)[0] == 3
 
     @property
     def steered(self) -> bool:
-        """The robot turns by a steered wheel (its type's capability, declared in robots/)."""
-        return _robot_type(self.robot_type).steered
-
-    @property
-    def kind(self) -> str:
-        """Campion (m, s) class of its type, e.g. "(2,0)" (formation_mj/kinds.py)."""
-        return _robot_type(self.robot_type).kind
+        """The robot turns by steering a wheel: steerability at least 1."""
+        return mobility_steerability(self.kind)[1] >= 1
 
     @property
     def half_track(self) -> float:
@@ -201,8 +200,3 @@ class RobotParams:
         """No-load wheel speed [rad/s]."""
         return self.motor.no_load_speed
 
-
-def _robot_type(name: str):  # robots/ imports this module, so the import is late
-    from formation_mj.robots.types import get_robot_type
-
-    return get_robot_type(name)

@@ -14,10 +14,7 @@ DOC = ROOT / "docs" / "architecture.md"
 MUJOCO = {"mujoco", "dm_control"}
 
 # (importing file, imported module): known violations, each to be removed.
-EXCEPTIONS = {
-    # a function-level import: robots/ imports params, so params looks the robot type up late
-    ("formation_mj/params.py", "formation_mj.robots.types"),
-}
+EXCEPTIONS: set[tuple[str, str]] = set()
 
 
 def layers() -> tuple[dict[str, int], set[str]]:

@@ -109,6 +109,7 @@ def read_params(model: mujoco.MjModel, prefix: str, robot_type: str, *, data: mu
     return RobotParams(
         name=name,
         robot_type=robot_type,
+        kind=get_robot_type(robot_type).kind,
         mass=float(model.body_subtreemass[root]),
         inertia_z=_yaw_inertia(model, data, root, local),
         com_offset=float(local(data.subtree_com[root])[0]),

@@ -29,6 +29,7 @@ from formation_mj.control.output import (
     reference_point,
 )
 from formation_mj.control.registry import get_controller
+from formation_mj.kinds import CAR_LIKE, UNICYCLE
 from formation_mj.params import MotorParams, RobotParams
 from formation_mj.scenario.profiles import build_reference
 from formation_mj.sim.nominal import NominalPlant
@@ -50,7 +51,7 @@ def seed003_robot(name: str = "r") -> RobotParams:
     m_c, m_w, d_c, b = 30.0, 1.0, 0.3, 0.75
     inertia = m_c * d_c**2 + 2 * m_w * b**2 + 15.625 + 2 * 0.0025
     return RobotParams(
-        name=name, robot_type="diffdrive", mass=m_c + 2 * m_w, inertia_z=inertia,
+        name=name, robot_type="diffdrive", kind=UNICYCLE, mass=m_c + 2 * m_w, inertia_z=inertia,
         com_offset=m_c * d_c / (m_c + 2 * m_w), wheel_radius=0.15,
         wheel_positions=np.array([[0.0, b], [0.0, -b]]), wheel_axes=np.array([[1.0, 0.0], [1.0, 0.0]]),
         wheel_spin_inertia=0.005, lookahead=L, body_radius=1.0, motor=MOTOR,
@@ -222,7 +223,7 @@ def test_carlike_jacobian_rate_is_the_derivative_along_the_motion() -> None:
 
 def test_carlike_output_is_the_lookahead_point_when_driving_straight() -> None:
     """h = p + (d - l_s) e(θ) + l_s e(θ + β_s): P itself at β_s = 0, and l_s |e(θ + β) - e(θ)| off it otherwise."""
-    p = replace(make_diffdrive(d=0.3), robot_type="carlike", wheelbase=0.25, steer_limit=0.6, steer_rate_limit=2.0)
+    p = replace(make_diffdrive(d=0.3), robot_type="carlike", kind=CAR_LIKE, wheelbase=0.25, steer_limit=0.6, steer_rate_limit=2.0)
     law = ShojaeiNNOF(p, {"steer_arm": 0.2}, control_period=DT)
     own = RobotState(1.0, -0.5, 0.7)
     np.testing.assert_allclose(law.channel.h(own), own.lookahead_point(0.3), atol=1e-12)
