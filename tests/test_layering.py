@@ -14,14 +14,7 @@ DOC = ROOT / "docs" / "architecture.md"
 MUJOCO = {"mujoco", "dm_control"}
 
 # (importing file, imported module): known violations, each to be removed.
-EXCEPTIONS = {
-    # a function-level import: robots/ imports params, so params looks the robot type up late
-    ("formation_mj/params.py", "formation_mj.robots.types"),
-    # the name checks of output files belong in a lower room than record/
-    ("formation_mj/scenario/schema.py", "formation_mj.record.paths"),
-    # rebuilding a run's recording compiles its scene again: a run-level job, above the runner
-    ("formation_mj/record/rebuild.py", "formation_mj.runner"),
-}
+EXCEPTIONS: set[tuple[str, str]] = set()
 
 
 def layers() -> tuple[dict[str, int], set[str]]:
