@@ -35,6 +35,16 @@ def mobility_steerability(kind: str) -> tuple[int, int]:
     return int(m), int(s)
 
 
+def is_holonomic(kind: str) -> bool:
+    """A robot of this kind can move sideways: mobility 3, Campion's (3,0)."""
+    return mobility_steerability(kind)[0] == 3
+
+
+def is_steered(kind: str) -> bool:
+    """A robot of this kind turns by steering a wheel: steerability at least 1."""
+    return mobility_steerability(kind)[1] >= 1
+
+
 def kind_name(kind: str) -> str:
     """A kind in words, for messages: "car-like (1,1)"."""
     return f"{KIND_NAMES.get(kind, 'unknown')} {kind}"

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from formation_mj.kinds import mobility_steerability
+from formation_mj.kinds import is_holonomic, is_steered
 
 if TYPE_CHECKING:
     from formation_mj.footprint import Footprint
@@ -142,13 +142,13 @@ class RobotParams:
 
     @property
     def holonomic(self) -> bool:
-        """The robot can move sideways: mobility 3, Campion's (3,0)."""
-        return mobility_steerability(self.kind)[0] == 3
+        """The robot can move sideways (formation_mj.kinds)."""
+        return is_holonomic(self.kind)
 
     @property
     def steered(self) -> bool:
-        """The robot turns by steering a wheel: steerability at least 1."""
-        return mobility_steerability(self.kind)[1] >= 1
+        """The robot turns by steering a wheel (formation_mj.kinds)."""
+        return is_steered(self.kind)
 
     @property
     def half_track(self) -> float:

@@ -22,7 +22,7 @@ from typing import Any
 
 import mujoco
 
-from formation_mj.kinds import mobility_steerability
+from formation_mj.kinds import is_holonomic, is_steered, mobility_steerability
 from formation_mj.registry import Registry
 from formation_mj.robots.drive import Drive
 from formation_mj.robots.overrides import COMMON_KEYS, MOTOR_KEYS, apply_common
@@ -75,13 +75,13 @@ class RobotType:
 
     @property
     def holonomic(self) -> bool:
-        """The robot can move sideways: mobility 3, Campion's (3,0)."""
-        return mobility_steerability(self.kind)[0] == 3
+        """The robot can move sideways (formation_mj.kinds)."""
+        return is_holonomic(self.kind)
 
     @property
     def steered(self) -> bool:
-        """The robot turns by steering a wheel: steerability at least 1."""
-        return mobility_steerability(self.kind)[1] >= 1
+        """The robot turns by steering a wheel (formation_mj.kinds)."""
+        return is_steered(self.kind)
 
     def accepts(self, command: str, width: int, n_wheels: int) -> bool:
         """Whether its drive takes a `command` of `width` values (a robot with `n_wheels` driven wheels)."""
@@ -138,7 +138,7 @@ def _build(name: str, kind: str, description: str, files: Mapping[str, str | Pat
     if not (isinstance(drive, type) and issubclass(drive, Drive)):
         raise ValueError(f"robot type {name!r}: drive must be a subclass of robots.drive.Drive, got {drive!r}")
     if commands is None:
-        body = (2, 3) if mobility_steerability(kind)[0] == 3 else (2,)
+        body = (2, 3) if is_holonomic(kind) else (2,)
         commands = dict.fromkeys(BODY_COMMANDS, body)
     rtype = RobotType(name=name, kind=kind, description=str(description), files=paths,
                       presets=Registry("preset", same=lambda a, b: a == b), preset_keys=tuple(preset_keys), apply=apply,
