@@ -45,6 +45,22 @@ def is_steered(kind: str) -> bool:
     return mobility_steerability(kind)[1] >= 1
 
 
+class KindCapabilities:
+    """`holonomic` and `steered` of anything with a Campion `kind` (robot types, RobotParams)."""
+
+    kind: str  # a class without fields of its own: the dataclasses that mix it in declare `kind`
+
+    @property
+    def holonomic(self) -> bool:
+        """The robot can move sideways."""
+        return is_holonomic(self.kind)
+
+    @property
+    def steered(self) -> bool:
+        """The robot turns by steering a wheel."""
+        return is_steered(self.kind)
+
+
 def kind_name(kind: str) -> str:
     """A kind in words, for messages: "car-like (1,1)"."""
     return f"{KIND_NAMES.get(kind, 'unknown')} {kind}"

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from formation_mj.kinds import is_holonomic, is_steered
+from formation_mj.kinds import KindCapabilities
 
 if TYPE_CHECKING:
     from formation_mj.footprint import Footprint
@@ -92,7 +92,7 @@ def short_of(requested: np.ndarray, delivered: np.ndarray) -> np.ndarray:
 
 
 @dataclass(frozen=True)
-class RobotParams:
+class RobotParams(KindCapabilities):
     """Nominal parameters of one robot, in its body frame (x forward, y left, origin at the
     axle midpoint for differential drive and car-like robots, at the centre for omni robots).
 
@@ -139,16 +139,6 @@ class RobotParams:
     @property
     def n_wheels(self) -> int:
         return len(self.wheel_positions)
-
-    @property
-    def holonomic(self) -> bool:
-        """The robot can move sideways (formation_mj.kinds)."""
-        return is_holonomic(self.kind)
-
-    @property
-    def steered(self) -> bool:
-        """The robot turns by steering a wheel (formation_mj.kinds)."""
-        return is_steered(self.kind)
 
     @property
     def half_track(self) -> float:

@@ -22,7 +22,7 @@ from typing import Any
 
 import mujoco
 
-from formation_mj.kinds import is_holonomic, is_steered, mobility_steerability
+from formation_mj.kinds import KindCapabilities, is_holonomic, mobility_steerability
 from formation_mj.registry import Registry
 from formation_mj.robots.drive import Drive
 from formation_mj.robots.overrides import COMMON_KEYS, MOTOR_KEYS, apply_common
@@ -44,7 +44,7 @@ def no_floor_pairs(model: mujoco.MjSpec) -> list[mujoco.MjsGeom]:
 
 
 @dataclass(frozen=True)
-class RobotType:
+class RobotType(KindCapabilities):
     """A registered robot type (build it with `register_robot_type`).
 
     Attributes:
@@ -72,16 +72,6 @@ class RobotType:
     @property
     def fidelities(self) -> tuple[str, ...]:
         return tuple(self.files)
-
-    @property
-    def holonomic(self) -> bool:
-        """The robot can move sideways (formation_mj.kinds)."""
-        return is_holonomic(self.kind)
-
-    @property
-    def steered(self) -> bool:
-        """The robot turns by steering a wheel (formation_mj.kinds)."""
-        return is_steered(self.kind)
 
     def accepts(self, command: str, width: int, n_wheels: int) -> bool:
         """Whether its drive takes a `command` of `width` values (a robot with `n_wheels` driven wheels)."""
