@@ -73,7 +73,7 @@ class MotorParams:
 
 
 # The DC-motor equations, written once: the motor constants may be scalars (`MotorParams`) or
-# (n, 1) columns of a bank of robots (`DriveBank`), broadcast over the wheels.
+# (n, 1) columns of the robots of one `Drive`, broadcast over the wheels.
 def driver_voltage(torque: np.ndarray, wheel_rate: np.ndarray, k_wheel, resistance, v_max) -> np.ndarray:
     """Voltage-mode driver: V = clip(R/K tau + K w, +-V_max)."""
     return np.clip(resistance / k_wheel * torque + k_wheel * wheel_rate, -v_max, v_max)

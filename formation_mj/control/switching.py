@@ -9,6 +9,17 @@ from __future__ import annotations
 
 import numpy as np
 
+from formation_mj.control.gains import GainRange, positive
+
+# The gains of seed 002's l-psi sliding surface s = J e + K e_dot and reaching law
+# s_dot = -kappa sgn(s) - eta s, shared by its proposed law and its comparison law.
+LPSI_SMC_GAIN_RANGES: dict[str, GainRange] = {
+    "J": positive("the sliding surface J e + e_dot is Hurwitz for J > 0"),
+    "K": positive("s_dot = -kappa sgn(s) - eta s needs K > 0 in its Lyapunov argument"),
+    "kappa": positive("reaching gain of -kappa sgn(s)"),
+    "eta": positive("proportional reaching gain of -eta s"),
+}
+
 
 def switch(s: np.ndarray | float, boundary_layer: float = 0.0) -> np.ndarray:
     """sgn(s) when `boundary_layer` == 0 (the papers' form), else sat(s / boundary_layer).

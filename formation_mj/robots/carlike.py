@@ -17,87 +17,101 @@ steering angle, never by the rear wheels.
 The base drive's traction control is not applied: it would make the two rear torques unequal.
 Every steering command is slewed at most `steer_rate_limit` per second and clipped to
 +-`steer_limit` (`slew_steer`). Both rules live in robots/steering.py, which the nominal plant
-uses too, so it steers exactly as the drive commands.
+uses too, so it steers exactly as the drive commands. Like `Drive`, one row per robot.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
-from formation_mj.control.base import Command, RobotState
 from formation_mj.params import RobotParams
-from formation_mj.robots.drive import Drive, DriveGains
+from formation_mj.robots.drive import CommandRejected, Drive, DriveGains
 from formation_mj.robots.steering import slew_steer, steer_for_yaw_rate
 
 
 class CarlikeDrive(Drive):
-    """Turns a law's command into equal rear-wheel torques and a steering-servo angle command.
+    """Turns the commands of n car-like robots into equal rear-wheel torques and servo angle commands."""
 
-    Attributes:
-        steer_angle: the servo's angle command for this control step [rad], or None (hold).
-    """
-
-    def __init__(self, params: RobotParams, gains: DriveGains | None = None, *, control_period: float):
-        if not params.steered or params.wheelbase <= 0.0:
-            raise ValueError(f"CarlikeDrive drives car-like robots with a wheelbase, not {params.name!r}")
+    def __init__(self, params: RobotParams | Sequence[RobotParams],
+                 gains: DriveGains | Sequence[DriveGains | None] | None = None, *, control_period: float):
         super().__init__(params, gains, control_period=control_period)
-        self.steer_angle: float | None = None
+        for p in self.params:
+            if not p.steered or p.wheelbase <= 0.0:
+                raise ValueError(f"CarlikeDrive drives car-like robots with a wheelbase, not {p.name!r}")
+        p = self.params
+        self.wheelbase = np.array([x.wheelbase for x in p])
+        self.steer_limit = np.array([x.steer_limit for x in p])
+        self.steer_rate_limit = np.array([x.steer_rate_limit for x in p])
         # open differential: equal torques, F = (tau_RL + tau_RR) / r_w and no yaw moment
-        self._split = np.full(params.n_wheels, params.wheel_radius / params.n_wheels)
+        self._split = np.array([[x.wheel_radius / x.n_wheels] * x.n_wheels for x in p])  # (n, W)
 
     def reset(self) -> None:
         super().reset()
-        self.steer_angle = None
+        self._steer = np.full(len(self.params), np.nan)
 
-    def torques(self, command: Command, state: RobotState) -> np.ndarray:
-        """Rear-wheel torque requests (2,) for `command`; sets `steer_angle` for this step."""
-        p, kind, values = self.params, command.kind, np.asarray(command.values, float)
+    @property
+    def steer_command(self) -> np.ndarray:
+        """(n,) the servo angle commands of this step [rad]; NaN: hold the last one."""
+        return self._steer
+
+    @property
+    def steer_angle(self) -> float | None:
+        """A one-row drive's servo angle command of this step [rad], or None (hold)."""
+        angle = float(self._steer[0])
+        return None if np.isnan(angle) else angle
+
+    def wheel_torques(self, kind: str, values: np.ndarray, rows: np.ndarray, rates: np.ndarray,
+                      steer: np.ndarray) -> np.ndarray:
+        """(n, W) rear-wheel torque requests; sets `steer_command` for this step."""
+        width, period = values.shape[1], self.control_period
+        if (kind, width) != self._last:
+            self._last, self._prev, self._v_ref = (kind, width), None, None
         if kind == "wheel_torque":
-            if values.shape != (p.n_wheels,):
-                raise ValueError(f"expected {p.n_wheels} wheel torques, got shape {values.shape}")
-            self._prev_velocity = self._v_ref = None
-            self.steer_angle = None
+            if width != self.n_wheels:
+                raise CommandRejected(0, f"expected {self.n_wheels} wheel torques, got {width}")
+            self._steer = np.full(len(self.params), np.nan)
             return values
-        if values.shape != (2,):
-            raise ValueError(f"a carlike robot takes 2 command values, got shape {values.shape}")
+        if width != 2:
+            raise CommandRejected(0, f"a carlike robot takes 2 command values, got {width}")
+        vel = rows[:, 3:6]
+        held = np.where(np.isnan(self._steer), np.clip(steer, -self.steer_limit, self.steer_limit), self._steer)
         if kind == "drive_steer":
-            self._prev_velocity = self._v_ref = None
-            axle_torque, rate = values
-            held = self._held(state)
-            self._steer(held + rate * self.control_period, held)
-            return np.full(p.n_wheels, axle_torque / p.n_wheels)
+            axle_torque, rate = values.T
+            self._slew(held + rate * period, held)
+            return np.repeat((axle_torque / self.n_wheels)[:, None], self.n_wheels, axis=1)
         if kind == "velocity":
-            prev = self._prev_velocity if self._prev_velocity is not None else values
-            rate = (values - prev) / self.control_period
-            self._prev_velocity = values.copy()
-            self._v_ref = None
-            target = values
-        elif kind == "acceleration" and self.gains.acceleration == "direct":
-            self._prev_velocity = self._v_ref = None
-            a, beta = values
-            self._steer(steer_for_yaw_rate(state.u + a * self.control_period, state.omega + beta * self.control_period,
-                                           p.wheelbase), self._held(state))
-            return self._split * (p.mass_effective * a)
+            prev = values if self._prev is None else self._prev
+            self._prev = values.copy()
+            rate, target = (values - prev) / period, values
+        elif kind == "acceleration" and not self.track.any():
+            self._slew(self._direct_angle(values, vel), held)
+            return self._split * (self.mass_eff * values[:, 0])[:, None]
         elif kind == "acceleration":
             # (a, beta) integrated into (v_ref, omega_ref), as the base drive's "track" (docs/models.md §7.1)
-            self._prev_velocity = None
-            if self._v_ref is None or len(self._v_ref) != 2 or self.saturated:
-                self._v_ref = np.array([state.u, state.omega])  # (re)start; track-back anti-windup
-            rate = values.copy()
-            target = self._v_ref
-            self._v_ref = target + rate * self.control_period
+            measured = vel[:, ::2]
+            if self._v_ref is None:
+                self._v_ref = measured.copy()
+            self._v_ref[self.saturated] = measured[self.saturated]  # track-back anti-windup
+            rate, target = values.copy(), self._v_ref
+            self._v_ref = target + rate * period
         else:
-            raise ValueError(f"a carlike robot cannot take a {kind!r} command")
-        self._steer(steer_for_yaw_rate(target[0], target[1], p.wheelbase), self._held(state))
-        accel = self._track(target, rate, state)[0]  # the forward channel of the base P + I loop
-        return self._split * (p.mass_effective * accel)
+            raise CommandRejected(0, f"a carlike robot cannot take a {kind!r} command")
+        angle = steer_for_yaw_rate(target[:, 0], target[:, 1], self.wheelbase)
+        active = self.track if kind == "acceleration" else None
+        # the forward channel of the base P + I loop
+        tau = self._split * (self.mass_eff * self._follow(target, rate, vel, active)[:, 0])[:, None]
+        if active is not None and not active.all():  # robots of the "direct" policy among them
+            angle = np.where(active, angle, self._direct_angle(values, vel))
+            tau = np.where(active[:, None], tau, self._split * (self.mass_eff * values[:, 0])[:, None])
+        self._slew(angle, held)
+        return tau
 
-    def _held(self, state: RobotState) -> float:
-        """The servo command in force: the last one sent, else the measured angle (first step, after a hold)."""
-        if self.steer_angle is not None:
-            return self.steer_angle
-        return min(max(state.steer, -self.params.steer_limit), self.params.steer_limit)
+    def _direct_angle(self, values: np.ndarray, vel: np.ndarray) -> np.ndarray:
+        """"direct" accelerations: steer for the yaw rate one control period on."""
+        period = self.control_period
+        return steer_for_yaw_rate(vel[:, 0] + values[:, 0] * period, vel[:, 2] + values[:, 1] * period, self.wheelbase)
 
-    def _steer(self, target: float, current: float) -> None:
-        p = self.params
-        self.steer_angle = slew_steer(current, target, p.steer_limit, p.steer_rate_limit, self.control_period)
+    def _slew(self, target: np.ndarray, current: np.ndarray) -> None:
+        self._steer = slew_steer(current, target, self.steer_limit, self.steer_rate_limit, self.control_period)

@@ -1,4 +1,4 @@
-"""Drive layer: a law's body command -> wheel torque requests -> motor voltages.
+"""Drive layer: a law's body commands -> wheel torque requests -> motor voltages, for n robots at once.
 
 Uses only the nominal `RobotParams` (docs/models.md §7.1-7.2):
 - velocity (v, w) / (u, w, w): velocity feedback a = v_c' + k_v (v_c - v), beta = w_c' + k_w (w_c - w),
@@ -12,23 +12,29 @@ Uses only the nominal `RobotParams` (docs/models.md §7.1-7.2):
   holonomic (a_u, a_w, beta), inertial acceleration in body axes: F = m_e a, M = I_e beta;
 - wrench: as given; a unicycle command on an omni robot gets the lateral hold F_w = m_e (w u - k_lat w);
 - wheel torques: as given.
-The body wrench is allocated to the wheels with the minimum-norm inverse of the wheel map
-(f_n = tau_n / r_w along each drive direction), which is docs/models.md's allocation for four omni
-wheels and the exact inverse for two wheels. Traction control (velocity, acceleration and wrench
-commands): a wheel whose rim speed leaves the ground speed of its contact point by more than a
-dead band gets a torque opposing the excess, so a wheel that loses grip comes back to rolling
-instead of spinning up. A voltage-mode driver then applies V = clip(R/K tau + K w_wheel, +-V_max),
-held until the next control instant.
+The body wrench (F_u, F_w, M), or (F, M) of a unicycle, is allocated to the wheels with the
+minimum-norm inverse of the wheel map (f_n = tau_n / r_w along each drive direction), which is
+docs/models.md's allocation for four omni wheels and the exact inverse for two wheels.
+Traction control (velocity, acceleration and wrench commands): a wheel whose rim speed leaves the
+ground speed of its contact point by more than a dead band gets a torque opposing the excess, so a
+wheel that loses grip comes back to rolling instead of spinning up. A voltage-mode driver then
+applies V = clip(R/K tau + K w_wheel, +-V_max), held until the next control instant.
+
+`Drive` works on (n, ...) arrays, one row per robot; one robot's drive is the bank with one row.
+The loop gives every group of robots (one law, role, wheel count, drive class and holonomy) one `Drive`
+(`Drive.stack`), so each quantity is one numpy call per step whatever the number of robots.
+`torques` and `voltages` take one robot's `Command` and `RobotState`, for tools and tests.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from formation_mj.control.base import Command, RobotState
-from formation_mj.params import RobotParams
+from formation_mj.params import RobotParams, driver_voltage, motor_torque, short_of
 
 ACCELERATION_POLICIES = ("direct", "track")
 
@@ -62,135 +68,202 @@ class DriveGains:
                              f"not {self.acceleration!r}")
 
 
-class Drive:
-    """Turns commands of one robot into wheel torque requests and voltages."""
+class CommandRejected(ValueError):
+    """A robot's drive cannot take its command; `row` is the robot's row in the `Drive`."""
 
-    def __init__(self, params: RobotParams, gains: DriveGains | None = None, *, control_period: float):
+    def __init__(self, row: int, message: str):
+        super().__init__(message)
+        self.row = row
+
+
+def _column(values: Sequence[float]) -> np.ndarray:
+    """(n, 1): one number per robot, broadcast over its wheels or channels."""
+    return np.array(values, float)[:, None]
+
+
+class Drive:
+    """Turns the commands of n robots with one wheel count into wheel torque requests and voltages.
+
+    Attributes:
+        saturated: (n,) did the last `motor_voltages` hit a motor limit (anti-windup)?
+        slipping: (n,) did the last `wheel_torques` find a wheel outside the slip dead band?
+    """
+
+    def __init__(self, params: RobotParams | Sequence[RobotParams],
+                 gains: DriveGains | Sequence[DriveGains | None] | None = None, *, control_period: float):
         """`control_period` [s] is the scenario's, always given: the backward differences, the
         integral and the slip damping are per control period."""
-        self.params = params
-        self.gains = gains or DriveGains()
+        self.params = [params] if isinstance(params, RobotParams) else list(params)
+        n = len(self.params)
+        per_row = gains if isinstance(gains, Sequence) else [gains] * n
+        self.gains = [g or DriveGains() for g in per_row]
+        wheels, holonomic = {p.n_wheels for p in self.params}, {p.holonomic for p in self.params}
+        if len(wheels) != 1 or len(holonomic) != 1 or len(self.gains) != n:
+            raise ValueError(f"a drive takes robots of one wheel count and holonomy with a gain set each, got wheel "
+                             f"counts {sorted(wheels)}, holonomic {sorted(holonomic)} and {len(self.gains)} gain sets "
+                             f"for {n} robots")
+        self.n_wheels = wheels.pop()
+        self.holonomic = holonomic.pop()
         self.control_period = control_period
-        self.holonomic = params.holonomic
-        rows = [0, 1, 2] if self.holonomic else [0, 2]
-        self._rows = rows
-        self._alloc = np.linalg.pinv(params.wheel_matrix[rows])  # (W, len(rows))
-        # (W, 3) the same allocation of (F_u, F_w, M); a unicycle's has no F_w column
-        self.allocation = np.zeros((params.n_wheels, 3))
-        self.allocation[:, rows] = self._alloc
+        p, g = self.params, self.gains
+        self.k_p = np.array([[x.k_v, x.k_v, x.k_omega] for x in g], float)  # (n, 3) on (u, w, omega)
+        self.k_i = _column([x.k_i for x in g])
+        self.k_lateral = np.array([x.k_lateral for x in g], float)
+        self.track = np.array([x.acceleration == "track" for x in g])
+        self.mass_eff = np.array([x.mass_effective for x in p])
+        self.inertia_eff = np.array([x.inertia_effective for x in p])
+        self.md = np.array([x.mass * x.com_offset for x in p])
+        # the wrench components the robots exert, (F_u, F_w, M) or a unicycle's (F, M), and their
+        # (n, W, 3 or 2) allocation: the minimum-norm inverse of those rows of the wheel map
+        self._exerted = slice(None) if self.holonomic else slice(None, None, 2)
+        self.allocation = np.stack([np.linalg.pinv(x.wheel_matrix[self._exerted]) for x in p])
+        self.rolling = np.stack([x.wheel_matrix.T for x in p])  # (n, W, 3): wheel rate of (u, w, omega)
         # traction control: slip damping per wheel [N m s/rad] and dead band [rad/s]
-        self.slip_gain = params.wheel_spin_inertia * min(self.gains.k_slip, 1.0 / control_period)
-        self.slip_band = self.gains.slip_deadband / params.wheel_radius
-        self._prev_velocity: np.ndarray | None = None
-        self._v_ref: np.ndarray | None = None
-        self._integral = np.zeros(3)
-        self.saturated = False  # did the last voltages() call hit a motor limit?
-        self.slipping = False  # did the last torques() call find a wheel outside the slip dead band?
+        self.slip_gain = _column([x.wheel_spin_inertia * min(y.k_slip, 1.0 / control_period) for x, y in zip(p, g)])
+        self.slip_band = _column([y.slip_deadband / x.wheel_radius for x, y in zip(p, g)])
+        self._traction = self.slip_gain[:, 0] > 0.0
+        motors = [x.motor for x in p]
+        self._motor = (_column([m.k_wheel for m in motors]), _column([m.resistance for m in motors]),
+                       _column([m.v_max for m in motors]))
+        self._torque_limit = _column([m.torque_limit for m in motors])
+        self.reset()
+
+    @classmethod
+    def stack(cls, drives: Sequence[Drive]) -> Drive:
+        """One drive for the robots of several (of this class, one control period)."""
+        return cls([p for d in drives for p in d.params], [g for d in drives for g in d.gains],
+                   control_period=drives[0].control_period)
 
     def reset(self) -> None:
-        self._prev_velocity = self._v_ref = None
-        self._integral[:] = 0.0
+        n = len(self.params)
+        self._last = ("", 0)  # kind and width of the last command: the memories below belong to it
+        self._prev: np.ndarray | None = None  # last velocity command, for its backward difference
+        self._v_ref: np.ndarray | None = None  # the velocity reference of "track" accelerations
+        self._integral = np.zeros((n, 3))  # of the (u, w, omega) velocity errors
+        self.saturated = np.zeros(n, bool)
+        self.slipping = np.zeros(n, bool)
 
-    def torques(self, command: Command, state: RobotState) -> np.ndarray:
-        """Wheel torque requests (W,) for `command` at the measured `state`."""
-        p, kind, values = self.params, command.kind, np.asarray(command.values, float)
+    # -- arrays: the loop's interface ------------------------------------------------------------
+    def wheel_torques(self, kind: str, values: np.ndarray, rows: np.ndarray, rates: np.ndarray,
+                      steer: np.ndarray) -> np.ndarray:
+        """(n, W) wheel torque requests for (n, width) commands of `kind` at the measured (n, >= 6)
+        state rows (x, y, theta, u, w, omega, ...), (n, W) wheel rates and (n,) steering angles.
+
+        Raises:
+            CommandRejected: a robot cannot take a command of this kind or width.
+        """
+        width = values.shape[1]
+        if (kind, width) != self._last:
+            self._last, self._prev, self._v_ref = (kind, width), None, None
         if kind == "wheel_torque":
-            if values.shape != (p.n_wheels,):
-                raise ValueError(f"expected {p.n_wheels} wheel torques, got shape {values.shape}")
-            self.slipping = False
+            if width != self.n_wheels:
+                raise CommandRejected(0, f"expected {self.n_wheels} wheel torques, got {width}")
+            self.slipping[:] = False
             return values
-        excess = self._slip_excess(state)
-        self.slipping = bool(np.any(excess))
-        if kind in ("velocity", "acceleration") and len(values) == 3:
-            self._check_holonomic(values)
+        if width == 3 and not self.holonomic:
+            raise CommandRejected(0, f"a {self.params[0].robot_type} robot takes 2 command values, got 3")
+        if width not in (2, 3):
+            raise CommandRejected(0, f"expected 2 or 3 command values, got {width}")
+        vel = rows[:, 3:6]
+        excess = self._slip_excess(vel, rates)
         if kind == "velocity":
-            prev = self._prev_velocity if self._prev_velocity is not None and len(self._prev_velocity) == len(values) \
-                else values
-            rate = (values - prev) / self.control_period
-            self._prev_velocity = values.copy()
-            self._v_ref = None
-            values = self._track(values, rate, state)
-            kind = "acceleration"
-        elif kind == "acceleration" and self.gains.acceleration == "track":
-            # The law's accelerations are integrated into a velocity reference that the loop tracks
-            # (docs/models.md §7.1, "for 001").
-            self._prev_velocity = None
-            measured = self._measured(state, len(values))
-            if self._v_ref is None or len(self._v_ref) != len(values) or self.saturated or self.slipping:
-                self._v_ref = measured  # (re)start, and track-back anti-windup in saturation or slip
-            rate = values.copy()
-            if len(values) == 3:  # inertial components -> body-frame rates of (u, w)
-                rate[0] += state.omega * state.w
-                rate[1] -= state.omega * state.u
-            target = self._v_ref
-            self._v_ref = target + rate * self.control_period
-            values = self._track(target, rate, state)
-        else:
-            self._prev_velocity = self._v_ref = None
-        if kind == "acceleration":
-            wrench = self._acceleration_to_wrench(values, state)
+            prev = values if self._prev is None else self._prev
+            self._prev = values.copy()
+            wrench = self._acceleration_wrench(self._follow(values, (values - prev) / self.control_period, vel), vel)
+        elif kind == "acceleration":
+            wrench = self._acceleration_wrench(self._tracked(values, vel), vel)
         elif kind == "wrench":
-            wrench = self._full_wrench(values, state)
+            wrench = self._wrench(values, vel)
         else:
-            raise ValueError(f"a {p.robot_type} robot cannot take a {kind!r} command")
-        return self._alloc @ wrench[self._rows] - self.slip_gain * excess
+            raise CommandRejected(0, f"a {self.params[0].robot_type} robot cannot take a {kind!r} command")
+        tau = (self.allocation @ wrench[:, self._exerted, None])[:, :, 0]
+        return tau - self.slip_gain * excess
 
-    def voltages(self, torques: np.ndarray, wheel_rates: np.ndarray) -> np.ndarray:
-        """Voltage-mode driver with the nominal motor constants; notes saturation for anti-windup."""
-        volts = self.params.motor.voltage_for(torques, wheel_rates)
-        self.saturated = bool(self.params.motor.saturated(torques, volts, wheel_rates).any())
+    def motor_voltages(self, torques: np.ndarray, rates: np.ndarray) -> np.ndarray:
+        """(n, W) voltages of the voltage-mode driver (nominal K, R); notes saturation per robot."""
+        volts = driver_voltage(torques, rates, *self._motor)
+        self.saturated = short_of(torques, motor_torque(volts, rates, *self._motor, self._torque_limit)).any(axis=1)
         return volts
 
-    def _slip_excess(self, s: RobotState) -> np.ndarray:
-        """(W,) wheel rate minus the rolling rate of its contact point, beyond the dead band [rad/s]."""
-        if self.slip_gain <= 0.0 or len(s.wheel_rates) != self.params.n_wheels:
-            return np.zeros(self.params.n_wheels)
+    @property
+    def steer_command(self) -> np.ndarray | None:
+        """(n,) steering-servo angle commands of this step (NaN: hold); None for unsteered robots."""
+        return None
+
+    # -- one robot ----------------------------------------------------------------------------------
+    def torques(self, command: Command, state: RobotState) -> np.ndarray:
+        """(W,) wheel torque requests of a one-row drive for one robot's `command` at `state`."""
+        values = np.asarray(command.values, float)
+        rates = state.wheel_rates if len(state.wheel_rates) == self.n_wheels else np.full(self.n_wheels, np.nan)
+        row = np.array([[state.x, state.y, state.theta, state.u, state.w, state.omega]])
+        return self.wheel_torques(command.kind, values[None], row, np.asarray(rates, float)[None],
+                                  np.array([state.steer]))[0]
+
+    def voltages(self, torques: np.ndarray, wheel_rates: np.ndarray) -> np.ndarray:
+        """(W,) voltages of a one-row drive."""
+        return self.motor_voltages(np.asarray(torques, float)[None], np.asarray(wheel_rates, float)[None])[0]
+
+    # -- the pieces -----------------------------------------------------------------------------------
+    def _slip_excess(self, vel: np.ndarray, rates: np.ndarray) -> np.ndarray:
+        """(n, W) wheel rate minus the rolling rate of its contact point, beyond the dead band [rad/s]
+        (0 inside it, and without traction control or wheel rates)."""
         # rolling rates are the transpose of the wheel map (power duality): (a_n . (v + w x r_n)) / r_w
-        slip = s.wheel_rates - self.params.wheel_matrix.T @ np.array([s.u, s.w, s.omega])
-        return np.sign(slip) * np.maximum(np.abs(slip) - self.slip_band, 0.0)
+        slip = rates - (self.rolling @ vel[:, :, None])[:, :, 0]
+        beyond = np.abs(slip) - self.slip_band
+        outside = beyond > 0.0
+        self.slipping = outside.any(axis=1) & self._traction
+        return np.where(outside, np.copysign(beyond, slip), 0.0)
 
-    @staticmethod
-    def _measured(s: RobotState, n: int) -> np.ndarray:
-        return np.array([s.u, s.omega]) if n == 2 else np.array([s.u, s.w, s.omega])
-
-    def _track(self, target: np.ndarray, rate: np.ndarray, s: RobotState) -> np.ndarray:
-        """Accelerations that make the velocities follow `target` (body-frame rate `rate`): P + I."""
-        g = self.gains
-        if len(target) == 2:
-            err = np.array([target[0] - s.u, 0.0, target[1] - s.omega])
-        else:
-            err = np.array([target[0] - s.u, target[1] - s.w, target[2] - s.omega])
+    def _follow(self, target: np.ndarray, rate: np.ndarray, vel: np.ndarray, active: np.ndarray | None = None) -> np.ndarray:
+        """Accelerations that make the velocities follow `target` (body-frame rate `rate`): P + I.
+        The integral runs on the `active` rows (all by default)."""
+        n, width = target.shape
+        err, rate3 = np.zeros((n, 3)), np.zeros((n, 3))
+        cols = [0, 2] if width == 2 else [0, 1, 2]
+        err[:, cols] = target - vel[:, cols]
+        rate3[:, cols] = rate
         # anti-windup: hold the integral while a motor is at its limit or a wheel has lost grip
-        if not (self.saturated or self.slipping):
-            self._integral += err * self.control_period
-        ki = g.k_i * self._integral
-        du = rate[0] + g.k_v * err[0] + ki[0]
-        dom = rate[-1] + g.k_omega * err[2] + ki[2]
-        if len(target) == 2:
-            return np.array([du, dom])
+        hold = self.saturated | self.slipping if active is None else ~active | self.saturated | self.slipping
+        self._integral += err * (~hold * self.control_period)[:, None]
+        acc = rate3 + self.k_p * err + self.k_i * self._integral
+        if width == 2:
+            return acc[:, ::2]
         # body-frame rates of (u, w) -> inertial acceleration components (rotating frame)
-        dw = rate[1] + g.k_v * err[1] + ki[1]
-        return np.array([du - s.omega * s.w, dw + s.omega * s.u, dom])
+        u, w, om = vel.T
+        return np.column_stack([acc[:, 0] - om * w, acc[:, 1] + om * u, acc[:, 2]])
 
-    def _acceleration_to_wrench(self, values: np.ndarray, s: RobotState) -> np.ndarray:
-        p = self.params
-        m_e, i_e, md = p.mass_effective, p.inertia_effective, p.mass * p.com_offset
-        if len(values) == 2:
-            a, beta = values
-            return self._full_wrench(np.array([m_e * a - md * s.omega**2, i_e * beta + md * s.u * s.omega]), s)
-        self._check_holonomic(values)
-        return np.array([m_e * values[0], m_e * values[1], i_e * values[2]])
-
-    def _full_wrench(self, values: np.ndarray, s: RobotState) -> np.ndarray:
-        if len(values) == 3:
-            self._check_holonomic(values)
+    def _tracked(self, values: np.ndarray, vel: np.ndarray) -> np.ndarray:
+        """The accelerations the drive realises: the law's ("direct"), or tracked through a velocity
+        reference they are integrated into ("track", docs/models.md §7.1, "for 001")."""
+        if not self.track.any():
             return values
-        if len(values) != 2:
-            raise ValueError(f"expected 2 or 3 command values, got {len(values)}")
-        f_w = self.params.mass_effective * (s.omega * s.u - self.gains.k_lateral * s.w) if self.holonomic else 0.0
-        return np.array([values[0], f_w, values[1]])
+        width = values.shape[1]
+        cols = [0, 2] if width == 2 else [0, 1, 2]
+        measured = vel[:, cols]
+        if self._v_ref is None:
+            self._v_ref = measured.copy()
+        # (re)start, and track-back anti-windup in saturation or slip
+        restart = self.saturated | self.slipping
+        self._v_ref[restart] = measured[restart]
+        rate = values.copy()
+        if width == 3:  # inertial components -> body-frame rates of (u, w)
+            rate[:, 0] += vel[:, 2] * vel[:, 1]
+            rate[:, 1] -= vel[:, 2] * vel[:, 0]
+        target = self._v_ref
+        self._v_ref = target + rate * self.control_period
+        return np.where(self.track[:, None], self._follow(target, rate, vel, self.track), values)
 
-    def _check_holonomic(self, values: np.ndarray) -> None:
-        if not self.holonomic:
-            raise ValueError(f"a {self.params.robot_type} robot takes 2 command values, got {len(values)}")
+    def _acceleration_wrench(self, acc: np.ndarray, vel: np.ndarray) -> np.ndarray:
+        u, om = vel[:, 0], vel[:, 2]
+        if acc.shape[1] == 3:
+            return np.column_stack([self.mass_eff * acc[:, 0], self.mass_eff * acc[:, 1], self.inertia_eff * acc[:, 2]])
+        return self._wrench(np.column_stack([self.mass_eff * acc[:, 0] - self.md * (om * om),
+                                             self.inertia_eff * acc[:, 1] + self.md * u * om]), vel)
 
+    def _wrench(self, values: np.ndarray, vel: np.ndarray) -> np.ndarray:
+        """(n, 3) (F_u, F_w, M): a 2-wide wrench gets a holonomic robot's lateral hold."""
+        if values.shape[1] == 3:
+            return values
+        u, w, om = vel.T
+        f_w = self.mass_eff * (om * u - self.k_lateral * w) if self.holonomic else np.zeros(len(values))
+        return np.column_stack([values[:, 0], f_w, values[:, 1]])

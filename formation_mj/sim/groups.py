@@ -1,6 +1,5 @@
-"""The loop's groups of robots: which robots run one `BatchLaw` (`Group`), which share one
-`DriveBank` on MuJoCo (`Bank`), and the drive layer's pass that turns their commands into
-motor voltages each control step."""
+"""The loop's groups of robots: which robots run one `BatchLaw` and share one `Drive` (`Group`),
+and the drive layer's pass that turns their commands into motor voltages each control step."""
 
 from __future__ import annotations
 
@@ -13,8 +12,7 @@ import numpy as np
 from formation_mj.control.base import BatchLaw, Command, Controller, FormationSlot, LawFault, batch_law
 from formation_mj.metrics import channel_bounds
 from formation_mj.params import RobotParams
-from formation_mj.robots.drive import Drive
-from formation_mj.robots.drive_bank import DriveBank
+from formation_mj.robots.drive import CommandRejected, Drive
 from formation_mj.scenario.schema import Limits
 from formation_mj.sim.mujoco_plant import MujocoPlant
 from formation_mj.sim.states import StateList
@@ -39,18 +37,8 @@ class Robot:
 
 
 @dataclass
-class Bank:
-    """Robots with one wheel count whose (v, omega) commands go through one `DriveBank` (MuJoCo)."""
-
-    robots: np.ndarray  # (n,) robot indices
-    drive: DriveBank
-    actuators: np.ndarray  # (n, W) wheel actuator ids
-    command: np.ndarray  # (n, 2) this step's commands, filled by the groups
-
-
-@dataclass
 class Group:
-    """Robots whose laws run as one `BatchLaw`."""
+    """Robots whose laws run as one `BatchLaw` and, on MuJoCo, whose drives are one `Drive`."""
 
     robots: np.ndarray  # (n,) robot indices, ascending
     law: BatchLaw
@@ -61,9 +49,9 @@ class Group:
     diag: dict[str, np.ndarray] = field(default_factory=dict)  # signal -> (n_steps + 1, n)
     command: np.ndarray | None = None  # (n, width) after limits, this step
     kind: str = ""  # of `command`
-    bankable: bool = False  # (v, omega) commands for plain `Drive`s: a `Bank` can take them
-    bank: Bank | None = None  # where the commands go on MuJoCo (None: through each robot's Drive)
-    bank_rows: slice = field(default_factory=lambda: slice(0))
+    drive: Drive | None = None  # the robots' drives as one (MuJoCo)
+    actuators: np.ndarray | None = None  # (n, W) wheel actuator ids (MuJoCo)
+    steer_actuators: np.ndarray | None = None  # (n,) steering servo ids of steered robots (MuJoCo)
     _bounds: dict[tuple[str, int], np.ndarray | None] = field(default_factory=dict)
 
     def bounds(self, kind: str, width: int) -> np.ndarray | None:
@@ -97,20 +85,19 @@ class Group:
 
 
 def build_groups(robots: Sequence[Robot], index: dict[str, int], n_steps: int) -> list[Group]:
-    """Robots of one law class, role, wheel count and drive type, each group one `BatchLaw`."""
+    """Robots of one law class, role, wheel count, drive class and holonomy, each group one
+    `BatchLaw` (and, on MuJoCo, one `Drive`)."""
     keys: dict[tuple, list[int]] = {}
     for i, rb in enumerate(robots):
-        keys.setdefault((type(rb.law), rb.follows is not None, rb.params.n_wheels, type(rb.drive) is Drive),
-                        []).append(i)
+        key = (type(rb.law), rb.follows is not None, rb.params.n_wheels, type(rb.drive), rb.params.holonomic)
+        keys.setdefault(key, []).append(i)
     groups = []
-    for (_cls, followers, _wheels, plain_drive), members in keys.items():
+    for (_cls, followers, *_drive), members in keys.items():
         rbs = [robots[i] for i in members]
         law = batch_law([rb.law for rb in rbs])
         group = Group(np.array(members), law, rbs[0].law.name, followers,
                       np.array([index.get(rb.follows, -1) if followers else -1 for rb in rbs]),
                       [rb.limits for rb in rbs], kind=law.kind)
-        # a bank of drives takes unicycle velocity commands on plain `Drive`s
-        group.bankable = plain_drive and law.kind == "velocity" and law.width == 2
         for s in rbs[0].law.signals:
             group.diag[s] = np.full((n_steps + 1, len(members)), np.nan)
         for rb in rbs:
@@ -119,55 +106,37 @@ def build_groups(robots: Sequence[Robot], index: dict[str, int], n_steps: int) -
     return groups
 
 
-def build_banks(groups: Sequence[Group], robots: Sequence[Robot], plant: MujocoPlant) -> list[Bank]:
-    """One `Bank` per wheel count over every group that can use one."""
-    by_wheels: dict[int, list[Group]] = {}
+def attach_drives(groups: Sequence[Group], robots: Sequence[Robot], plant: MujocoPlant) -> None:
+    """Each group's drives as one `Drive`, with the actuators its voltages and angles go to."""
     for g in groups:
-        if g.bankable:
-            by_wheels.setdefault(robots[g.robots[0]].params.n_wheels, []).append(g)
-    banks = []
-    for wheels, members in by_wheels.items():
-        idx = np.concatenate([g.robots for g in members])
-        bank = Bank(idx, DriveBank([robots[i].drive for i in idx]), plant.wheel_actuators[idx, :wheels],
-                    np.zeros((len(idx), 2)))
-        start = 0
-        for g in members:
-            g.bank, g.bank_rows = bank, slice(start, start + len(g.robots))
-            start += len(g.robots)
-        banks.append(bank)
-    return banks
+        drives = [robots[i].drive for i in g.robots]
+        g.drive = type(drives[0]).stack(drives)
+        g.actuators = plant.wheel_actuators[g.robots, :g.drive.n_wheels]
+        if g.drive.steer_command is not None:
+            g.steer_actuators = np.array([plant.index[i].steer_actuator for i in g.robots])
 
 
-def drive_mujoco(plant: MujocoPlant, robots: Sequence[Robot], banks: Sequence[Bank], arrays: dict, k: int,
-                 states: StateList, commands: Sequence[Command | None]) -> None:
+def drive_mujoco(plant: MujocoPlant, groups: Sequence[Group], robots: Sequence[Robot], arrays: dict, k: int,
+                 states: StateList) -> None:
     """Wheel torques and voltages of every robot for this step's commands, into the plant's controls.
 
     Raises:
         DriveFailed: a robot's drive cannot take its command.
     """
-    for b in banks:
-        idx, w = b.robots, b.actuators.shape[1]
+    for g in groups:
+        idx, drive = g.robots, g.drive
+        w = drive.n_wheels
         rates = states.rates[idx, :w]
-        tau = b.drive.torques(b.command, states.rows[idx], rates)
-        volts = b.drive.voltages(tau, rates)
-        plant.data.ctrl[b.actuators] = volts
+        try:
+            tau = drive.wheel_torques(g.kind, g.command, states.rows[idx], rates, states.steer[idx])
+        except CommandRejected as exc:
+            raise DriveFailed(f"robot {robots[idx[exc.row]].name!r}: {exc}") from None
+        volts = drive.motor_voltages(tau, rates)
+        plant.data.ctrl[g.actuators] = volts
+        steer = drive.steer_command
+        if steer is not None:  # car-like robots: the servos' angle commands (NaN: hold the last)
+            send = ~np.isnan(steer)
+            plant.data.ctrl[g.steer_actuators[send]] = steer[send]
         arrays["torque_request"][k, idx, :w] = tau
         arrays["voltage"][k, idx, :w] = volts
-        arrays["motor_saturated"][k, idx] = b.drive.saturated
-    for i, cmd in enumerate(commands):
-        if cmd is None:
-            continue
-        rb, s = robots[i], states[i]
-        try:
-            tau = rb.drive.torques(cmd, s)
-        except ValueError as exc:
-            raise DriveFailed(f"robot {rb.name!r}: {exc}") from None
-        volts = rb.drive.voltages(tau, s.wheel_rates)
-        plant.apply_voltages(i, volts)
-        steer = getattr(rb.drive, "steer_angle", None)  # car-like robots: the servo's angle command
-        if steer is not None:
-            plant.apply_steer(i, steer)
-        w = rb.params.n_wheels
-        arrays["torque_request"][k, i, :w] = tau
-        arrays["voltage"][k, i, :w] = volts
-        arrays["motor_saturated"][k, i] = rb.drive.saturated
+        arrays["motor_saturated"][k, idx] = drive.saturated

@@ -28,7 +28,7 @@ from formation_mj.control.base import (
 from formation_mj.control.reference import Reference
 from formation_mj.scenario.schema import VIRTUAL_LEADER, Scenario
 from formation_mj.sim.comm import Radio, Sensors
-from formation_mj.sim.groups import DriveFailed, Group, Robot, build_banks, build_groups, drive_mujoco
+from formation_mj.sim.groups import DriveFailed, Group, Robot, attach_drives, build_groups, drive_mujoco
 from formation_mj.sim.mujoco_plant import MujocoPlant
 from formation_mj.sim.nominal import NominalPlant
 from formation_mj.sim.perturb import PhysicsEffects, cut_motors
@@ -57,8 +57,7 @@ class Loop:
 
     Every law runs through its `BatchLaw` (`batch_law`: the law's own array form, or `StepLaws`
     calling each robot's `step`), once per step for each group of robots of one law class, role,
-    wheel count and drive type. On MuJoCo, unicycle velocity commands of plain drives go through
-    one `DriveBank` per wheel count.
+    wheel count and drive class; on MuJoCo the group's drives are one `Drive` too.
     """
 
     def __init__(
@@ -94,7 +93,8 @@ class Loop:
         self._leader = next((i for i, r in enumerate(self.robots) if r.follows is None), None)
         self._options()
         self.groups = build_groups(self.robots, self._index, self.n_steps)
-        self.banks = build_banks(self.groups, self.robots, plant) if self.mujoco else []
+        if self.mujoco:
+            attach_drives(self.groups, self.robots, plant)
 
     def _reference_table(self) -> dict | None:
         """The reference at every control instant, in one vectorised evaluation, where it has one."""
@@ -180,11 +180,11 @@ class Loop:
             if self.progress is not None:
                 self.progress(t + period)
 
-    def _advance(self, arrays: dict, k: int, t: float, states: StateList, commands: list[Command | None]) -> None:
+    def _advance(self, arrays: dict, k: int, t: float, states: StateList, commands: list[Command]) -> None:
         """Drive the plant through one control period; a diverged plant fails the run."""
         if self.mujoco:
             try:
-                drive_mujoco(self.plant, self.robots, self.banks, arrays, k, states, commands)
+                drive_mujoco(self.plant, self.groups, self.robots, arrays, k, states)
             except DriveFailed as exc:
                 raise RunFailed(str(exc)) from None
             if self.failure is not None and self.failure.mode == "stop" and t + 1e-12 >= self.failure.t:
@@ -223,16 +223,18 @@ class Loop:
 
     # -- control -------------------------------------------------------------------------------
     def _control(self, k: int, t: float, states: StateList, ref: ReferenceSample | None,
-                 received: dict[int, RobotState] | None) -> list[Command | None]:
-        """Every law's command after input limits: a `Command` per robot, None for robots whose
-        group drives through a bank (their commands are in `Bank.command`)."""
-        commands: list[Command | None] = [None] * len(self.robots)
+                 received: dict[int, RobotState] | None) -> list[Command]:
+        """Every law's command after input limits, into each group's `command`; for the nominal
+        plant also as a `Command` per robot."""
         neighbours: list[StateMap] = []  # built once per step, by the first group that asks
         for g in self.groups:
             self._control_group(g, k, t, states, ref, received, neighbours)
-            if g.bank is None:
-                for j, i in enumerate(g.robots):
-                    commands[i] = Command(g.kind, g.command[j])
+        if self.mujoco:
+            return []
+        commands: list[Command] = [None] * len(self.robots)  # type: ignore[list-item]
+        for g in self.groups:
+            for j, i in enumerate(g.robots):
+                commands[i] = Command(g.kind, g.command[j])
         return commands
 
     def _control_group(self, g: Group, k: int, t: float, states: StateList, ref: ReferenceSample | None,
@@ -261,8 +263,6 @@ class Loop:
             if s in diag:
                 block[k] = diag[s]
         g.command = values
-        if g.bank is not None:
-            g.bank.command[g.bank_rows] = values
 
     def _fault_message(self, g: Group, fault: LawFault, k: int, t: float) -> str:
         where = f"controller {g.name!r} of robot {self._names[g.robots[fault.row]]!r}"

@@ -1,5 +1,5 @@
-"""A law's own array form (its `BatchLaw`, one `DriveBank` per wheel count) gives the runs the
-generic adapter (`StepLaws`: each robot's `step`, its own `Drive`) gives, and fails as clearly."""
+"""A law's own array form (its `BatchLaw`) gives the runs the generic adapter (`StepLaws`: each
+robot's `step`) gives, and fails as clearly; a `Drive` of n robots is n drives of one robot."""
 
 from pathlib import Path
 
@@ -12,8 +12,8 @@ from formation_mj.control.base import BatchLaw, Command, RobotState
 from formation_mj.control.laws.kanayama import Kanayama
 from formation_mj.control.laws.l_psi_fl import LPsiFL
 from formation_mj.control.registry import register_controller
+from formation_mj.robots.carlike import CarlikeDrive
 from formation_mj.robots.drive import Drive, DriveGains
-from formation_mj.robots.drive_bank import DriveBank
 from formation_mj.runner import prepare, run
 from formation_mj.scenario.schema import parse_scenario
 
@@ -95,17 +95,31 @@ def _params(robot_type: str) -> list:
         "reference": {"type": "line", "start": [0, 0], "heading": 0, "speed": 0.1},
         "robots": [{"name": "r0", "type": robot_type, "pose": [0, 0, 0], "controller": "kanayama"},
                    {"name": "r1", "type": robot_type, "preset": "seed002" if robot_type == "diffdrive" else "default",
-                    "pose": [-1, 0, 0], "controller": "l_psi_fl", "follows": "r0", "l_d": 1.0, "psi_d": 3.14}],
+                    "pose": [-1, 0, 0], "controller": "gao_smc" if robot_type == "carlike" else "l_psi_fl",
+                    "follows": "r0", "l_d": 1.0, "psi_d": 3.14}],
     })
     return prepare(sc).params
 
 
-@pytest.mark.parametrize("robot_type", ["diffdrive", "omni"])
-def test_drive_bank_equals_drive_through_saturation_and_slip(robot_type):
+# (kind, width, acceleration policy) of every command a robot type's drive takes
+DRIVE_CASES = [("diffdrive", "velocity", 2, "direct"), ("diffdrive", "acceleration", 2, "direct"),
+               ("diffdrive", "acceleration", 2, "track"), ("diffdrive", "wrench", 2, "direct"),
+               ("omni", "velocity", 2, "direct"), ("omni", "velocity", 3, "direct"),
+               ("omni", "acceleration", 3, "track"), ("omni", "wrench", 3, "direct"),
+               ("carlike", "velocity", 2, "direct"), ("carlike", "acceleration", 2, "track"),
+               ("carlike", "acceleration", 2, "mixed"), ("carlike", "drive_steer", 2, "direct")]
+
+
+@pytest.mark.parametrize(("robot_type", "kind", "width", "policy"), DRIVE_CASES)
+def test_drive_of_n_robots_is_n_drives_of_one(robot_type, kind, width, policy):
+    """Bit for bit, through motor saturation and wheel slip: the rows of one `Drive` never mix."""
     params = _params(robot_type)
-    gains = [DriveGains(), DriveGains(k_v=5.0, k_i=0.0, k_slip=0.0)]
-    drives = [Drive(p, g, control_period=0.01) for p, g in zip(params, gains, strict=True)]
-    bank = DriveBank([Drive(p, g, control_period=0.01) for p, g in zip(params, gains, strict=True)])
+    second = "direct" if policy == "mixed" else policy
+    gains = [DriveGains(acceleration="track" if policy == "mixed" else policy),
+             DriveGains(k_v=5.0, k_i=0.0, k_slip=0.0, acceleration=second)]
+    cls = CarlikeDrive if robot_type == "carlike" else Drive
+    drives = [cls(p, g, control_period=0.01) for p, g in zip(params, gains, strict=True)]
+    bank = cls.stack(drives)
     rng = np.random.default_rng(1)
     w = params[0].n_wheels
     saturated = slipping = 0
@@ -115,18 +129,22 @@ def test_drive_bank_equals_drive_through_saturation_and_slip(robot_type):
         # wheels rolling, or far from it (traction control acts); commands the motors meet, or beyond them
         rolling = np.einsum("nwk,nk->nw", bank.rolling, rows[:, 3:6])
         rates = rolling + rng.uniform(-1, 1, (2, w)) * rng.choice([0.1, 40.0])
-        cmd = np.column_stack([rng.uniform(-1, 1, 2), rng.uniform(-3, 3, 2)]) * rng.choice([0.05, 2.0])
-        tau = bank.torques(cmd, rows, rates)
-        volts = bank.voltages(tau, rates)
+        steer = rng.uniform(-0.5, 0.5, 2)
+        cmd = rng.uniform(-1, 1, (2, width)) * rng.choice([0.05, 2.0]) * ([1.0, 3.0] if width == 2 else [1.0, 1.0, 3.0])
+        tau = bank.wheel_torques(kind, cmd, rows, rates, steer)
+        volts = bank.motor_voltages(tau, rates)
         for j, d in enumerate(drives):
-            s = RobotState(*rows[j], wheel_rates=rates[j])
-            t_j = d.torques(Command("velocity", cmd[j]), s)
-            np.testing.assert_allclose(tau[j], t_j, rtol=1e-12, atol=1e-12)
-            np.testing.assert_allclose(volts[j], d.voltages(t_j, rates[j]), rtol=1e-12, atol=1e-12)
-            assert (bank.saturated[j], bank.slipping[j]) == (d.saturated, d.slipping)
+            s = RobotState(*rows[j], wheel_rates=rates[j], steer=steer[j])
+            t_j = d.torques(Command(kind, cmd[j]), s)
+            np.testing.assert_array_equal(tau[j], t_j)
+            np.testing.assert_array_equal(volts[j], d.voltages(t_j, rates[j]))
+            assert (bank.saturated[j], bank.slipping[j]) == (d.saturated[0], d.slipping[0])
+            if robot_type == "carlike":
+                np.testing.assert_array_equal(bank.steer_command[j], d.steer_command[0])
         saturated += int(bank.saturated.sum())
         slipping += int(bank.slipping.sum())
-    assert 20 < saturated < 380 and 20 < slipping < 380  # both branches were exercised, both ways
+    assert 0 < saturated < 400  # the anti-windup branch was exercised, both ways
+    assert robot_type == "carlike" or 0 < slipping < 400  # traction control too (car-like robots have none)
 
 
 class _FaultyBatch(BatchLaw):

@@ -92,15 +92,15 @@ def run_loop(prepared, law: Controller, duration: float) -> tuple[dict, np.ndarr
     """The project's loop with CarlikeDrive on MuJoCo; returns arrays, measured and commanded steering per step."""
     p = prepared.params[0]
     plant = MujocoPlant(prepared.model, prepared.params)
-    drive = CarlikeDrive(p, control_period=PERIOD)
     measured, commanded = [], []
 
     def sample(_t: float) -> None:
+        drive = loop.groups[0].drive  # the loop's drive of the robot's group
         measured.append(plant.states()[0].steer)
         commanded.append(np.nan if drive.steer_angle is None else drive.steer_angle)
 
-    loop = Loop(scenario(duration), [Robot("c", p, law, drive, Limits(), None)], plant, prepared.reference,
-                progress=sample)
+    robot = Robot("c", p, law, CarlikeDrive(p, control_period=PERIOD), Limits(), None)
+    loop = Loop(scenario(duration), [robot], plant, prepared.reference, progress=sample)
     res = loop.run()
     assert res.status == "ok", res.reason
     return res.arrays, np.array(measured), np.array(commanded)
@@ -157,7 +157,7 @@ def test_drive_splits_the_axle_torque_equally(car: RobotParams) -> None:
     # velocity command: F = m_e (k_v (v_c - v) + k_i ∫) on the first step, shared by the two rear wheels
     tau = drive.torques(Command("velocity", np.array([0.2, 0.0])), s)
     assert tau[0] == tau[1]
-    g = drive.gains
+    g = drive.gains[0]
     expected = car.mass_effective * (g.k_v * 0.2 + g.k_i * 0.2 * PERIOD) * car.wheel_radius / 2
     assert tau[0] == pytest.approx(expected)
     with pytest.raises(ValueError, match="cannot take"):

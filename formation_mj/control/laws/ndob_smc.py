@@ -14,7 +14,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from formation_mj.control.base import Command, Controller, Observation
-from formation_mj.control.gains import GainRange, choice, free, non_negative, positive
+from formation_mj.control.gains import GainRange, choice, free, non_negative
 from formation_mj.control.geometry import wrap
 from formation_mj.control.lpsi_dynamics import (
     FormationError,
@@ -25,7 +25,7 @@ from formation_mj.control.lpsi_dynamics import (
 )
 from formation_mj.control.ndob import LPSI_A, SEED002_GAIN, lpsi_input_matrix, lpsi_observer
 from formation_mj.control.registry import register_controller
-from formation_mj.control.switching import switch
+from formation_mj.control.switching import LPSI_SMC_GAIN_RANGES, switch
 from formation_mj.params import RobotParams
 
 SURFACES = ("paper", "corrected")
@@ -53,10 +53,7 @@ class NdobSMC(Controller):
         "boundary_layer": 0.0,
     }
     gain_ranges: ClassVar[dict[str, GainRange]] = {
-        "J": positive("the sliding surface J e + e_dot is Hurwitz for J > 0"),
-        "K": positive("s_dot = -kappa sgn(s) - eta s needs K > 0 in its Lyapunov argument"),
-        "kappa": positive("reaching gain of -kappa sgn(s)"),
-        "eta": positive("proportional reaching gain of -eta s"),
+        **LPSI_SMC_GAIN_RANGES,
         "L": free("observer gain matrix (2 x 4); its condition (L g positive definite) is not elementwise"),
         "surface": choice("paper", "corrected", why="the surface with or without d_hat"),
         "boundary_layer": non_negative("width of the sgn boundary layer (0: the discontinuous law)"),

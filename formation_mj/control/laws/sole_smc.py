@@ -12,10 +12,10 @@ from typing import Any, ClassVar
 import numpy as np
 
 from formation_mj.control.base import Command, Controller, Observation
-from formation_mj.control.gains import GainRange, non_negative, positive
+from formation_mj.control.gains import GainRange, non_negative
 from formation_mj.control.lpsi_dynamics import channel_gain, formation_error, input_matrix_inverse
 from formation_mj.control.registry import register_controller
-from formation_mj.control.switching import switch
+from formation_mj.control.switching import LPSI_SMC_GAIN_RANGES, switch
 from formation_mj.params import RobotParams
 
 
@@ -36,10 +36,7 @@ class SoleSMC(Controller):
         "boundary_layer": 0.0,
     }
     gain_ranges: ClassVar[dict[str, GainRange]] = {
-        "J": positive("the sliding surface J e + e_dot is Hurwitz for J > 0"),
-        "K": positive("s_dot = -kappa sgn(s) - eta s needs K > 0 in its Lyapunov argument"),
-        "kappa": positive("reaching gain of -kappa sgn(s)"),
-        "eta": positive("proportional reaching gain of -eta s"),
+        **LPSI_SMC_GAIN_RANGES,
         "boundary_layer": non_negative("width of the sgn boundary layer (0: the discontinuous law)"),
     }
     signals = ("s1", "s2")
