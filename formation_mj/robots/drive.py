@@ -119,8 +119,8 @@ class Drive:
         self.allocation = np.stack([np.linalg.pinv(x.wheel_matrix[self._exerted]) for x in p])
         self.rolling = np.stack([x.wheel_matrix.T for x in p])  # (n, W, 3): wheel rate of (u, w, omega)
         # traction control: slip damping per wheel [N m s/rad] and dead band [rad/s]
-        self.slip_gain = _column([x.wheel_spin_inertia * min(y.k_slip, 1.0 / control_period) for x, y in zip(p, g)])
-        self.slip_band = _column([y.slip_deadband / x.wheel_radius for x, y in zip(p, g)])
+        self.slip_gain = _column([x.wheel_spin_inertia * min(y.k_slip, 1.0 / control_period) for x, y in zip(p, g, strict=True)])
+        self.slip_band = _column([y.slip_deadband / x.wheel_radius for x, y in zip(p, g, strict=True)])
         self._traction = self.slip_gain[:, 0] > 0.0
         motors = [x.motor for x in p]
         self._motor = (_column([m.k_wheel for m in motors]), _column([m.resistance for m in motors]),

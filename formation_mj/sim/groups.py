@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from formation_mj.control.base import BatchLaw, Command, Controller, FormationSlot, LawFault, batch_law
+from formation_mj.control.base import BatchLaw, Controller, FormationSlot, LawFault, batch_law
 from formation_mj.metrics import channel_bounds
 from formation_mj.params import RobotParams
 from formation_mj.robots.drive import CommandRejected, Drive
