@@ -1,4 +1,6 @@
-"""`run(scenario, ...)`: the one entry point that the CLI, the batch tools and the tests call."""
+"""`run(scenario, ...)`: the one entry point that the CLI, the batch tools and the tests call, and
+`run_worlds(scenarios)`, which steps many runs side by side as worlds of one loop (a run alone is
+a batch of one world)."""
 
 from __future__ import annotations
 
@@ -6,7 +8,7 @@ import functools
 import math
 import subprocess
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -33,10 +35,12 @@ from formation_mj.scenario.effective import effective_toml
 from formation_mj.scenario.errors import ScenarioError
 from formation_mj.scenario.schema import Scenario, load_scenario
 from formation_mj.scene.builder import ArenaSpec, compile_scene, compose
-from formation_mj.sim.loop import Loop, Robot
+from formation_mj.sim.groups import Robot
+from formation_mj.sim.loop import Loop, LoopResult
 from formation_mj.sim.mujoco_plant import MujocoPlant, quiet_warnings
 from formation_mj.sim.nominal import NominalPlant
 from formation_mj.sim.start import jittered_poses, start_problem
+from formation_mj.sim.world import World
 
 
 @dataclass
@@ -186,22 +190,7 @@ def run(
     """
     sc = _with_overrides(as_scenario(scenario), plant, seed, duration)
     _check_budget(sc, rerun is not None)
-    prep = prepare(sc)
-    robots = build_robots(sc, prep.params)
-    bodies = bodies_of(prep.model, prep.params, [o.name for o in sc.obstacles])
-    plant_obj = _make_plant(sc, prep, bodies)
-    loop = Loop(sc, robots, plant_obj, prep.reference, obstacles_for_laws(sc), progress=progress)
-    if on_start is not None:
-        on_start(plant_obj)
-    start = time.perf_counter()
-    with quiet_warnings():
-        result = loop.run()
-    wall = time.perf_counter() - start
-    traj = dict(result.arrays)
-    traj.update(robot_columns(sc, robots))
-    annotate(traj, bodies, footprint_contacts=sc.plant == "nominal")
-    res = RunResult(sc, result.status, result.reason, traj, _run_metrics(sc, result.status, result.reason, traj, wall),
-                    prep.model, prep.params, effective=effective_toml(sc))
+    res = _run_batch([sc], progress=progress, on_start=on_start)[0]
     if out is not None:
         res.out = write_outputs(res, out)
     if rerun is not None:
@@ -211,6 +200,80 @@ def run(
 
         render_video(video, res.trajectory, res.model, video_spec or VideoSpec())
     return res
+
+
+def run_worlds(scenarios: Sequence[Scenario | str | Path], *, plant: str | None = None, duration: float | None = None,
+               threads: int = 1, progress: Callable[[float], None] | None = None) -> list[RunResult]:
+    """Run scenarios side by side as the worlds of one loop: one `RunResult` per scenario, each
+    identical (bit for bit, timing aside) to the scenario run alone with `run`.
+
+    Scenarios of one plant, control period and number of steps share a batch; any other
+    difference (seed, start jitter, gains, laws, perturbations, noise, faults, obstacles) is
+    the worlds' own. A world that fails stops alone and is reported with its reason.
+    `threads`: physics threads per batch (MuJoCo releases the GIL; results do not depend on it).
+
+    Raises:
+        ScenarioError: a scenario is malformed (nothing runs).
+    """
+    scs = [_with_overrides(as_scenario(s), plant, None, duration) for s in scenarios]
+    for sc in scs:
+        _check_budget(sc, False)
+    batches: dict[tuple, list[int]] = {}
+    for i, sc in enumerate(scs):
+        batches.setdefault((sc.plant, sc.control_period, round(sc.duration / sc.control_period)), []).append(i)
+    results: list[RunResult | None] = [None] * len(scs)
+    for members in batches.values():
+        for i, res in zip(members, _run_batch([scs[i] for i in members], threads=threads, progress=progress),
+                          strict=True):
+            results[i] = res
+    return results  # type: ignore[return-value]
+
+
+def _run_batch(scs: Sequence[Scenario], *, threads: int = 1, progress: Callable[[float], None] | None = None,
+               on_start: Callable[[MujocoPlant | NominalPlant], None] | None = None) -> list[RunResult]:
+    """One loop over the scenarios' worlds; worlds the loop interrupts (another world's law
+    error stopped it) run again without the failed one, each alone when the law did not say
+    which robot failed."""
+    results: list[RunResult | None] = [None] * len(scs)
+    pending, alone = list(range(len(scs))), False
+    while pending:
+        if alone and len(pending) > 1:
+            for i in pending:
+                results[i] = _run_batch([scs[i]])[0]
+            break
+        worlds, preps, offset = [], [], 0
+        for i in pending:
+            prep = prepare(scs[i])
+            bodies = bodies_of(prep.model, prep.params, [o.name for o in scs[i].obstacles])
+            world = World(scs[i], build_robots(scs[i], prep.params), _make_plant(scs[i], prep, bodies), prep.reference,
+                          obstacles_for_laws(scs[i]), offset=offset)
+            worlds.append(world)
+            preps.append((prep, bodies))
+            offset += len(world.robots)
+        loop = Loop(worlds, progress=progress, threads=threads)
+        if on_start is not None:
+            on_start(worlds[0].plant)
+        start = time.perf_counter()
+        with quiet_warnings():
+            outs = loop.run()
+        wall = (time.perf_counter() - start) / len(worlds)  # each world's share of the loop's time
+        again = []
+        for i, world, out, (prep, bodies) in zip(pending, worlds, outs, preps, strict=True):
+            if out.status == "interrupted":
+                again.append(i)
+            else:
+                results[i] = _result(scs[i], out, world.robots, prep, bodies, wall)
+        pending, alone = again, loop.rerun_alone
+    return results  # type: ignore[return-value]
+
+
+def _result(sc: Scenario, out: LoopResult, robots: list[Robot], prep: Prepared, bodies: Bodies,
+            wall: float) -> RunResult:
+    traj = dict(out.arrays)
+    traj.update(robot_columns(sc, robots))
+    annotate(traj, bodies, footprint_contacts=sc.plant == "nominal")
+    return RunResult(sc, out.status, out.reason, traj, _run_metrics(sc, out.status, out.reason, traj, wall),
+                     prep.model, prep.params, effective=effective_toml(sc))
 
 
 def _with_overrides(sc: Scenario, plant: str | None, seed: int | None, duration: float | None) -> Scenario:

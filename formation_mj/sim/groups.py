@@ -3,6 +3,7 @@ and the drive layer's pass that turns their commands into motor voltages each co
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -19,7 +20,11 @@ from formation_mj.sim.states import StateList
 
 
 class DriveFailed(Exception):
-    """A robot's drive layer rejected its command; the message names the robot."""
+    """A robot's drive layer rejected its command; the message names the robot, `row` is its row."""
+
+    def __init__(self, row: int, message: str):
+        super().__init__(message)
+        self.row = row
 
 
 @dataclass
@@ -50,8 +55,9 @@ class Group:
     command: np.ndarray | None = None  # (n, width) after limits, this step
     kind: str = ""  # of `command`
     drive: Drive | None = None  # the robots' drives as one (MuJoCo)
-    actuators: np.ndarray | None = None  # (n, W) wheel actuator ids (MuJoCo)
-    steer_actuators: np.ndarray | None = None  # (n,) steering servo ids of steered robots (MuJoCo)
+    # (plant, the group's rows on it, their (m, W) wheel actuator ids, steering servo ids or None):
+    # where the voltages and angles go, one entry per world (MuJoCo)
+    outputs: list[tuple[MujocoPlant, slice, np.ndarray, np.ndarray | None]] = field(default_factory=list)
     _bounds: dict[tuple[str, int], np.ndarray | None] = field(default_factory=dict)
 
     def bounds(self, kind: str, width: int) -> np.ndarray | None:
@@ -84,20 +90,21 @@ class Group:
         return values
 
 
-def build_groups(robots: Sequence[Robot], index: dict[str, int], n_steps: int) -> list[Group]:
+def build_groups(robots: Sequence[Robot], leaders: Sequence[int], sees: Sequence[int], n_steps: int) -> list[Group]:
     """Robots of one law class, role, wheel count, drive class and holonomy, each group one
-    `BatchLaw` (and, on MuJoCo, one `Drive`)."""
+    `BatchLaw` (and, on MuJoCo, one `Drive`). `leaders`: the row each robot follows (-1: the
+    reference, or none); `sees`: the reference a robot's law gets (-1: none), one group per reference."""
     keys: dict[tuple, list[int]] = {}
     for i, rb in enumerate(robots):
-        key = (type(rb.law), rb.follows is not None, rb.params.n_wheels, type(rb.drive), rb.params.holonomic)
+        key = (type(rb.law), rb.follows is not None, rb.params.n_wheels, type(rb.drive), rb.params.holonomic, sees[i])
         keys.setdefault(key, []).append(i)
     groups = []
     for (_cls, followers, *_drive), members in keys.items():
         rbs = [robots[i] for i in members]
         law = batch_law([rb.law for rb in rbs])
         group = Group(np.array(members), law, rbs[0].law.name, followers,
-                      np.array([index.get(rb.follows, -1) if followers else -1 for rb in rbs]),
-                      [rb.limits for rb in rbs], kind=law.kind)
+                      np.array([leaders[i] if followers else -1 for i in members]), [rb.limits for rb in rbs],
+                      kind=law.kind)
         for s in rbs[0].law.signals:
             group.diag[s] = np.full((n_steps + 1, len(members)), np.nan)
         for rb in rbs:
@@ -106,19 +113,21 @@ def build_groups(robots: Sequence[Robot], index: dict[str, int], n_steps: int) -
     return groups
 
 
-def attach_drives(groups: Sequence[Group], robots: Sequence[Robot], plant: MujocoPlant) -> None:
-    """Each group's drives as one `Drive`, with the actuators its voltages and angles go to."""
-    for g in groups:
-        drives = [robots[i].drive for i in g.robots]
-        g.drive = type(drives[0]).stack(drives)
-        g.actuators = plant.wheel_actuators[g.robots, :g.drive.n_wheels]
-        if g.drive.steer_command is not None:
-            g.steer_actuators = np.array([plant.index[i].steer_actuator for i in g.robots])
+def attach_drive(g: Group, robots: Sequence[Robot], plants: Sequence[MujocoPlant], local: Sequence[int]) -> None:
+    """The group's drives as one `Drive`, and per world the actuators its voltages and angles go to;
+    `plants` and `local` are each row's plant and its index there."""
+    drives = [robots[i].drive for i in g.robots]
+    g.drive = type(drives[0]).stack(drives)
+    start = 0
+    for end in [*np.flatnonzero([a is not b for a, b in itertools.pairwise(plants)]) + 1, len(plants)]:
+        plant, mine = plants[start], list(local[start:end])
+        steer = np.array([plant.index[i].steer_actuator for i in mine]) if g.drive.steer_command is not None else None
+        g.outputs.append((plant, slice(start, end), plant.wheel_actuators[mine, :g.drive.n_wheels], steer))
+        start = end
 
 
-def drive_mujoco(plant: MujocoPlant, groups: Sequence[Group], robots: Sequence[Robot], arrays: dict, k: int,
-                 states: StateList) -> None:
-    """Wheel torques and voltages of every robot for this step's commands, into the plant's controls.
+def drive_mujoco(groups: Sequence[Group], robots: Sequence[Robot], arrays: dict, k: int, states: StateList) -> None:
+    """Wheel torques and voltages of every robot for this step's commands, into the plants' controls.
 
     Raises:
         DriveFailed: a robot's drive cannot take its command.
@@ -130,13 +139,14 @@ def drive_mujoco(plant: MujocoPlant, groups: Sequence[Group], robots: Sequence[R
         try:
             tau = drive.wheel_torques(g.kind, g.command, states.rows[idx], rates, states.steer[idx])
         except CommandRejected as exc:
-            raise DriveFailed(f"robot {robots[idx[exc.row]].name!r}: {exc}") from None
+            raise DriveFailed(int(idx[exc.row]), f"robot {robots[idx[exc.row]].name!r}: {exc}") from None
         volts = drive.motor_voltages(tau, rates)
-        plant.data.ctrl[g.actuators] = volts
         steer = drive.steer_command
-        if steer is not None:  # car-like robots: the servos' angle commands (NaN: hold the last)
-            send = ~np.isnan(steer)
-            plant.data.ctrl[g.steer_actuators[send]] = steer[send]
+        for plant, rows, actuators, servos in g.outputs:
+            plant.data.ctrl[actuators] = volts[rows]
+            if servos is not None:  # car-like robots: the servos' angle commands (NaN: hold the last)
+                send = ~np.isnan(steer[rows])
+                plant.data.ctrl[servos[send]] = steer[rows][send]
         arrays["torque_request"][k, idx, :w] = tau
         arrays["voltage"][k, idx, :w] = volts
         arrays["motor_saturated"][k, idx] = drive.saturated

@@ -1,46 +1,45 @@
-"""The control loop, the same for both plants.
+"""The control loop, the same for both plants and for any number of worlds.
 
 Each control step: sensors -> robot states -> (leader broadcast) -> laws -> input limits ->
-drive layer -> plant; everything recorded into preallocated arrays (sim/recording.py). States are
-gathered for all robots at once as arrays, and every law runs through one array interface
-(`BatchLaw`): once per step for all the robots of one law, role and wheel count. A run that diverges, or a
-law that raises or returns a bad command, stops with status `failed` and the reason; the
-arrays up to that point are kept.
+drive layer -> plant; everything recorded into preallocated arrays (sim/recording.py). The loop
+steps W worlds (sim/world.py) side by side: their robots' states are stacked into one set of
+rows, and every law runs through one array interface (`BatchLaw`) once per step for all the
+robots of one law, role, wheel count and drive class in all worlds, as the drive layer does.
+A run alone is a batch of one world. A world that diverges stops alone (its rows are frozen);
+a law that raises or returns a bad command fails its world, and the batch stops there for the
+runner to run the other worlds again (`interrupted`). The arrays up to the failure are kept.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from formation_mj.control.base import (
-    BatchObservation,
-    Command,
-    FormationSlot,
-    LawFault,
-    Observation,
-    Obstacle,
-    ReferenceSample,
-    RobotState,
-)
+from formation_mj import trajectory as layout
+from formation_mj.control.base import Command, LawFault, ReferenceSample, RobotState
 from formation_mj.control.reference import Reference
-from formation_mj.scenario.schema import VIRTUAL_LEADER, Scenario
-from formation_mj.sim.comm import Radio, Sensors
-from formation_mj.sim.groups import DriveFailed, Group, Robot, attach_drives, build_groups, drive_mujoco
-from formation_mj.sim.mujoco_plant import MujocoPlant
-from formation_mj.sim.nominal import NominalPlant
-from formation_mj.sim.perturb import PhysicsEffects, cut_motors
+from formation_mj.scenario.schema import VIRTUAL_LEADER
+from formation_mj.sim.control import control_group
+from formation_mj.sim.groups import DriveFailed, Group, attach_drive, build_groups, drive_mujoco
+from formation_mj.sim.perturb import cut_motors
 from formation_mj.sim.recording import allocate, formation_errors, record_nominal_body, record_state
-from formation_mj.sim.states import Others, StateList, StateMap, leader_state_from_reference, state_row
-
-# independent random streams, one per option, so enabling one never changes another's draws
-STREAM_UNCERTAINTY, STREAM_SENSORS, STREAM_RADIO = 1, 2, 3
+from formation_mj.sim.states import StateList, leader_state_from_reference
+from formation_mj.sim.world import World, WorldStates
 
 
 class RunFailed(Exception):
-    """Stops the loop; the message is the reason recorded in metrics.json."""
+    """Stops the whole batch (every live world fails with this reason)."""
+
+
+class WorldFault(Exception):
+    """A law or drive error of one world; `world` is its index in the batch."""
+
+    def __init__(self, world: int, reason: str):
+        super().__init__(reason)
+        self.world = world
 
 
 @dataclass
@@ -53,276 +52,294 @@ class LoopResult:
 
 
 class Loop:
-    """Runs robots on a plant for a scenario's duration at its control period.
+    """Runs W worlds on their plants for their scenarios' duration at their control period.
 
     Every law runs through its `BatchLaw` (`batch_law`: the law's own array form, or `StepLaws`
-    calling each robot's `step`), once per step for each group of robots of one law class, role,
-    wheel count and drive class; on MuJoCo the group's drives are one `Drive` too.
+    calling each robot's `step`), once per step for each group of robots (sim/groups.py) across
+    the worlds; robots that see the leader reference are grouped per distinct reference. The
+    worlds share the control period and the number of steps; physics runs on `threads` threads.
     """
 
-    def __init__(
-        self,
-        scenario: Scenario,
-        robots: Sequence[Robot],
-        plant: MujocoPlant | NominalPlant,
-        reference: Reference | None,
-        obstacles: Sequence[Obstacle] = (),
-        *,
-        duration: float | None = None,
-        progress: Callable[[float], None] | None = None,
-    ):
-        self.scenario = scenario
-        self.robots = list(robots)
-        self.plant = plant
-        self.mujoco = isinstance(plant, MujocoPlant)
-        self.reference = reference
-        self.obstacles = tuple(obstacles)
-        self.control_period = scenario.control_period
-        self.n_steps = round((duration or scenario.duration) / self.control_period)
-        self.progress = progress
-        self._names = [r.name for r in self.robots]
-        self._index = {n: i for i, n in enumerate(self._names)}
+    def __init__(self, worlds: Sequence[World], *, duration: float | None = None,
+                 progress: Callable[[float], None] | None = None, threads: int = 1):
+        self.worlds = list(worlds)
+        first = self.worlds[0].scenario
+        self.control_period = first.control_period
+        self.n_steps = round((duration or first.duration) / self.control_period)
+        for w in self.worlds:
+            if w.scenario.control_period != self.control_period or w.scenario.plant != first.plant or \
+                    round((duration or w.scenario.duration) / self.control_period) != self.n_steps:
+                raise ValueError("the worlds of one batch need one plant, control period and duration")
+        self.mujoco = self.worlds[0].mujoco
+        self.progress, self.threads = progress, max(1, threads)
+        self.robots = [rb for w in self.worlds for rb in w.robots]
+        self.world_of = np.concatenate([np.full(len(w.robots), j) for j, w in enumerate(self.worlds)])
         self._wheels = [r.params.n_wheels for r in self.robots]
-        self._changes = list(scenario.formation_changes)
-        self._slots = np.full((len(self.robots), 4), np.nan)  # l_d, psi_d, dl_d, dpsi_d of each follower
-        self._slot_map = {rb.name: rb.slot for rb in self.robots if rb.slot is not None}  # the same, by name
+        self.slots = np.full((len(self.robots), 4), np.nan)  # l_d, psi_d, dl_d, dpsi_d of each follower
         for i, rb in enumerate(self.robots):
             if rb.slot is not None:
-                self._slots[i] = (rb.slot.l_d, rb.slot.psi_d, rb.slot.dl_d, rb.slot.dpsi_d)
-        self._ref_table = self._reference_table()
-        self._leader = next((i for i, r in enumerate(self.robots) if r.follows is None), None)
-        self._options()
-        self.groups = build_groups(self.robots, self._index, self.n_steps)
-        if self.mujoco:
-            attach_drives(self.groups, self.robots, plant)
+                self.slots[i] = (rb.slot.l_d, rb.slot.psi_d, rb.slot.dl_d, rb.slot.dpsi_d)
+        self._references()
+        leaders = [i for w in self.worlds for i in w.leader_rows()]
+        # robots that see the reference are grouped per distinct reference; the others across worlds
+        sees = [self._ref_of[self.world_of[i]] if rb.follows is None else -1 for i, rb in enumerate(self.robots)]
+        self.groups = build_groups(self.robots, leaders, sees, self.n_steps)
+        self.rerun_alone = False  # a law raised without naming its robot: the runner runs each world alone
+        for g in self.groups if self.mujoco else ():
+            worlds = [self.worlds[j] for j in self.world_of[g.robots]]
+            attach_drive(g, self.robots, [w.plant for w in worlds],
+                         [i - w.offset for i, w in zip(g.robots, worlds, strict=True)])
+        # the nominal plants take a `Command` per robot: its group and row there
+        self._command_rows = [(g, j) for i, g, j in sorted((i, g, j) for g in self.groups
+                                                           for j, i in enumerate(g.robots))]
 
-    def _reference_table(self) -> dict | None:
-        """The reference at every control instant, in one vectorised evaluation, where it has one."""
-        if self.reference is None:
-            return None
-        try:
-            return self.reference.sample_many(np.arange(self.n_steps + 1) * self.control_period)
-        except Exception:  # a plugin's reference: sampled step by step, its error fails the run there
-            return None
-
-    def _options(self) -> None:
-        """Sensors, radio, leader failure and physics effects of the scenario's options."""
-        scenario, opts = self.scenario, self.scenario.options
-        roles = ["leader" if r.follows is None else "follower" for r in self.robots]
-        rng = lambda stream: np.random.default_rng([scenario.seed, stream])  # noqa: E731
-        self.sensors = Sensors(opts.sensors, self._names, roles, rng(STREAM_SENSORS)) if opts.sensors else None
-        self.radio = None
-        if opts.communication is not None or opts.leader_failure is not None:
-            links = {i: self._index[r.follows] for i, r in enumerate(self.robots)
-                     if r.follows is not None and r.follows != VIRTUAL_LEADER}
-            self.radio = Radio(links, opts.communication, opts.leader_failure, self._leader, self.control_period,
-                               rng(STREAM_RADIO))
-        self.failure = opts.leader_failure
-        self.effects = None
-        if self.mujoco and (opts.uncertainty or opts.disturbances or opts.faults or opts.wheel_loss):
-            self.effects = PhysicsEffects(self.plant, opts, self._names, roles, rng(STREAM_UNCERTAINTY))
+    def _references(self) -> None:
+        """The distinct references of the worlds (equal scenario reference tables and leader start
+        share one), each sampled at every control instant in one evaluation where it can be."""
+        keys: dict[tuple, int] = {}
+        self._ref_of = []
+        self._refs: list[Reference | None] = []
+        for w in self.worlds:
+            sc = w.scenario
+            key = (repr(sc.reference), sc.leader.pose if sc.leader is not None else None, sc.duration)
+            if key not in keys:
+                keys[key] = len(self._refs)
+                self._refs.append(w.reference)
+            self._ref_of.append(keys[key])
+        times = np.arange(self.n_steps + 1) * self.control_period
+        self._tables = []
+        for ref in self._refs:
+            try:
+                self._tables.append(None if ref is None else ref.sample_many(times))
+            except Exception:  # a plugin's reference: sampled step by step, its error fails the run there
+                self._tables.append(None)
 
     # -- the loop ------------------------------------------------------------------------------
-    def run(self) -> LoopResult:
-        arrays = self.arrays = allocate(self.robots, self.n_steps, self.control_period)
-        self._slot_log: list[tuple[int, np.ndarray]] = []
-        self._contact_events: list[np.ndarray] = []  # (m, 4) rows: step k, body a, body b, depth
-        status, reason = "ok", ""
-        self._recorded = -1
-        if self.effects is not None:
-            self.effects.start()
+    def run(self) -> list[LoopResult]:
+        """One result per world, in order."""
+        arrays = self.arrays = layout.allocate(self.n_steps + 1, len(self.robots), max(self._wheels),
+                                               self.control_period)
+        self._contacts = np.zeros((self.n_steps + 1, len(self.worlds), 2), np.int64)  # robot, obstacle pairs
+        for w in self.worlds:
+            if w.effects is not None:
+                w.effects.start()
         try:
             self._steps(arrays)
+        except _AllStopped:
+            pass
         except RunFailed as exc:
-            status, reason = "failed", str(exc)
-        recorded = self._recorded
-        for start, slots in self._slot_log:
-            arrays["l_d"][start:], arrays["psi_d"][start:] = slots[:, 0], slots[:, 1]
-        for g in self.groups:
-            for s, block in g.diag.items():
-                for j, i in enumerate(g.robots):
-                    arrays[f"diag/{self._names[i]}/{s}"] = block[:, j].copy()
-        if status != "ok":
-            keep = recorded + 1
-            arrays = {key: (a[:keep] if a.ndim and a.shape[0] == self.n_steps + 1 else a) for key, a in arrays.items()}
-        # after the cut above: the events are a list of their own, not one row per sample
-        arrays["contact_events"] = np.concatenate([np.zeros((0, 4)), *self._contact_events])
-        formation_errors(arrays, self.robots, self._index, self._leader)
-        return LoopResult(status, reason, arrays, recorded)
+            for w in self.worlds:
+                if w.alive:
+                    w.fail(str(exc))
+        except WorldFault as fault:
+            self.rerun_alone = fault.world < 0
+            for j, w in enumerate(self.worlds):
+                if j == fault.world and w.alive:
+                    w.fail(str(fault))
+                elif w.alive:
+                    w.fail("", status="interrupted")
+        return [self._result(j, w) for j, w in enumerate(self.worlds)]
 
     def _steps(self, arrays: dict) -> None:
-        """Every control step: sense, control, record, drive, advance the plant."""
+        """Every control step: sense, control, record, drive, advance the plants."""
         period, prev = self.control_period, None
         for k in range(self.n_steps + 1):
             t = k * period
-            truth, rates, steer = self.plant.state_arrays()
-            measured = self.sensors.measure(truth) if self.sensors else truth
+            truth, rates, steer, measured = self._sense()
             rows = np.empty((len(truth), 8))
             rows[:, :6] = measured
             # accelerations: backward differences of the measured u and omega (0 at the first step)
             rows[:, 6:] = 0.0 if prev is None else (measured[:, 3:6:2] - prev[:, 3:6:2]) / period
             prev = measured
-            states = StateList(rows, rates, steer, self.plant.time, self._wheels)
-            self._apply_changes(k, t)
+            states = StateList(rows, rates, steer, self._stamp(), self._wheels)
+            for w in self.worlds:
+                w.apply_changes(k, t, self.slots)
             try:
-                ref = self._reference_at(k, t)
-            except Exception as exc:  # a plugin's reference: fail this run, not the batch
+                refs = [self._reference_at(j, k, t) for j in range(len(self._refs))]
+            except Exception as exc:  # a plugin's reference: fail the run, not the batch
                 raise RunFailed(f"the reference raised {type(exc).__name__} at step {k} (t = {t:.3f} s): {exc}") from None
-            received = self.radio.step(t, states) if self.radio is not None else None
-            commands = self._control(k, t, states, ref, received)
-            self._record(arrays, k, truth, rates, steer, ref)
-            if self.radio is not None and self.radio.fallback:
-                arrays["fallback_active"][k, list(self.radio.fallback)] = list(self.radio.fallback.values())
-            self._recorded = k
+            received = self._receive(t, states)
+            self._control(k, t, states, refs, received)
+            self._record(arrays, k, truth, rates, steer, refs)
             if k == self.n_steps:
                 break
-            self._advance(arrays, k, t, states, commands)
+            self._advance(arrays, k, t, states)
             if self.progress is not None:
                 self.progress(t + period)
 
-    def _advance(self, arrays: dict, k: int, t: float, states: StateList, commands: list[Command]) -> None:
-        """Drive the plant through one control period; a diverged plant fails the run."""
-        if self.mujoco:
-            try:
-                drive_mujoco(self.plant, self.groups, self.robots, arrays, k, states)
-            except DriveFailed as exc:
-                raise RunFailed(str(exc)) from None
-            if self.failure is not None and self.failure.mode == "stop" and t + 1e-12 >= self.failure.t:
-                cut_motors(self.plant, self._leader)
-            if self.effects is not None:
-                self.effects.before_step(t)
-            self.plant.advance(self.control_period)
-            arrays["torque_delivered"][k] = self.plant.all_delivered_torques()
-            problem = self.plant.problem(self.scenario.arena_half_size)
-        else:
-            self.plant.advance(commands, self.control_period)
-            problem = None if np.isfinite(self.plant.x).all() else "NaN or Inf in the nominal plant state"
-        if problem:
-            raise RunFailed(problem)
+    def _sense(self) -> tuple[np.ndarray, ...]:
+        """(truth, rates, steer, measured) of every robot: the live worlds' plants now, a frozen
+        world's last."""
+        for w in self.worlds:
+            if w.alive:
+                truth, rates, steer = w.plant.state_arrays()
+                w.last = truth, rates, steer, (w.sensors.measure(truth) if w.sensors else truth)
+        if len(self.worlds) == 1:
+            return self.worlds[0].last
+        return tuple(np.concatenate(parts) for parts in zip(*(w.last for w in self.worlds), strict=True))
 
-    def _reference_at(self, k: int, t: float) -> ReferenceSample | None:
-        if self._ref_table is None:
-            return self.reference(t) if self.reference is not None else None
-        r = self._ref_table
+    def _stamp(self) -> float:
+        return next((w.plant.time for w in self.worlds if w.alive), 0.0)
+
+    def _receive(self, t: float, states: StateList) -> dict[int, RobotState] | None:
+        """The followed robots' states as each follower's radio has them (batch rows); None when
+        no world has a radio."""
+        received: dict[int, RobotState] | None = None
+        for w in self.worlds:
+            if w.radio is not None:
+                got = w.radio.step(t, WorldStates(states, w.offset, len(w.robots)))
+                received = received if received is not None else {}
+                received.update({w.offset + i: s for i, s in got.items()})
+        return received
+
+    def _reference_at(self, j: int, k: int, t: float) -> ReferenceSample | None:
+        r, ref = self._tables[j], self._refs[j]
+        if r is None:
+            return ref(t) if ref is not None else None
         return ReferenceSample(p=r["p"][k], dp=r["dp"][k], ddp=r["ddp"][k], theta=float(r["theta"][k]),
                                v=float(r["v"][k]), omega=float(r["omega"][k]), dv=float(r["dv"][k]),
                                domega=float(r["domega"][k]))
 
-    def _apply_changes(self, k: int, t: float) -> None:
-        changed = False
-        while self._changes and self._changes[0].t <= t + 1e-12:
-            c = self._changes.pop(0)
-            i = self._index[c.robot]
-            rb = self.robots[i]
-            rb.slot = self._slot_map[rb.name] = FormationSlot(rb.slot.leader, c.l_d, c.psi_d)
-            self._slots[i] = (c.l_d, c.psi_d, 0.0, 0.0)
-            changed = True
-        if changed or k == 0:
-            # (l_d, psi_d) from step k on: recorded into the arrays after the run
-            self._slot_log.append((k, self._slots[:, :2].copy()))
+    def _advance(self, arrays: dict, k: int, t: float, states: StateList) -> None:
+        """Drive the plants through one control period; a diverged plant stops its world."""
+        live = [w for w in self.worlds if w.alive]
+        if self.mujoco:
+            try:
+                drive_mujoco(self.groups, self.robots, arrays, k, states)
+            except DriveFailed as exc:
+                raise WorldFault(int(self.world_of[exc.row]), str(exc)) from None
+            for w in live:
+                if w.failure is not None and w.failure.mode == "stop" and t + 1e-12 >= w.failure.t:
+                    cut_motors(w.plant, w.leader)
+                if w.effects is not None:
+                    w.effects.before_step(t)
+            self._physics(live)
+            for w in live:
+                arrays["torque_delivered"][k, w.rows] = w.plant.all_delivered_torques()
+                problem = w.plant.problem(w.scenario.arena_half_size)
+                if problem:
+                    w.fail(problem)
+        else:
+            for w in live:
+                w.plant.advance([Command(g.kind, g.command[j]) for g, j in self._command_rows[w.offset:w.rows.stop]],
+                                self.control_period)
+                if not np.isfinite(w.plant.x).all():
+                    w.fail("NaN or Inf in the nominal plant state")
+        if not any(w.alive for w in self.worlds):
+            raise _AllStopped
+
+    def _physics(self, live: Sequence[World]) -> None:
+        """mj_step over one control period in every live world; on threads the bindings release
+        the GIL, and the worlds share nothing, so the result does not depend on the threads."""
+        if self.threads == 1 or len(live) == 1:
+            for w in live:
+                w.plant.advance(self.control_period)
+            return
+        with ThreadPoolExecutor(min(self.threads, len(live))) as pool:
+            list(pool.map(lambda w: w.plant.advance(self.control_period), live))
 
     # -- control -------------------------------------------------------------------------------
-    def _control(self, k: int, t: float, states: StateList, ref: ReferenceSample | None,
-                 received: dict[int, RobotState] | None) -> list[Command]:
-        """Every law's command after input limits, into each group's `command`; for the nominal
-        plant also as a `Command` per robot."""
-        neighbours: list[StateMap] = []  # built once per step, by the first group that asks
+    def _control(self, k: int, t: float, states: StateList, refs: list[ReferenceSample | None],
+                 received: dict[int, RobotState] | None) -> None:
+        """Every law's command after input limits, into each group's `command`."""
+        neighbours: dict[int, object] = {}  # per world, built once per step by the first group that asks
         for g in self.groups:
-            self._control_group(g, k, t, states, ref, received, neighbours)
-        if self.mujoco:
-            return []
-        commands: list[Command] = [None] * len(self.robots)  # type: ignore[list-item]
-        for g in self.groups:
-            for j, i in enumerate(g.robots):
-                commands[i] = Command(g.kind, g.command[j])
-        return commands
-
-    def _control_group(self, g: Group, k: int, t: float, states: StateList, ref: ReferenceSample | None,
-                       received: dict[int, RobotState] | None, neighbours: list[StateMap]) -> None:
-        idx, law = g.robots, g.law
-        per_robot = lambda: self._observations(g, t, states, ref, received, neighbours)  # noqa: E731
-        if g.followers:
-            obs = BatchObservation(t, states.rows[idx], self._leader_rows(g, states, ref, t, received),
-                                   self._slots[idx], per_robot=per_robot)
-        else:
-            obs = BatchObservation(t, states.rows[idx], reference=ref, per_robot=per_robot)
-        try:
-            if k == 0:
-                law.reset(obs)
-            values = np.asarray(law.step(obs), float)
-            values = g.limit(values, self.arrays, k, self.robots)
-            law.applied(values)
-            diag = law.diagnostics()
-        except LawFault as fault:
-            raise RunFailed(self._fault_message(g, fault, k, t)) from None
-        except Exception as exc:  # a law's bug must fail this run, not the batch
-            robots = ", ".join(repr(self._names[i]) for i in idx)
-            raise RunFailed(f"controller {g.name!r} of robots {robots} raised "
-                            f"{type(exc).__name__} at step {k} (t = {t:.3f} s): {exc}") from None
-        for s, block in g.diag.items():
-            if s in diag:
-                block[k] = diag[s]
-        g.command = values
+            try:
+                control_group(self, g, k, t, states, refs, received, neighbours)
+            except LawFault as fault:
+                raise WorldFault(int(self.world_of[g.robots[fault.row]]), self._fault_message(g, fault, k, t)) from None
+            except Exception as exc:  # a law's bug must fail this run, not the batch
+                names = ", ".join(repr(self.robots[i].name) for i in g.robots)
+                reason = f"controller {g.name!r} of robots {names} raised {type(exc).__name__} at step {k} (t = {t:.3f} s): {exc}"
+                if len(self.worlds) == 1:
+                    raise RunFailed(reason) from None
+                raise WorldFault(-1, reason) from None  # which world is unknown: the runner runs each alone
 
     def _fault_message(self, g: Group, fault: LawFault, k: int, t: float) -> str:
-        where = f"controller {g.name!r} of robot {self._names[g.robots[fault.row]]!r}"
+        where = f"controller {g.name!r} of robot {self.robots[g.robots[fault.row]].name!r}"
         if fault.error is not None:
             exc = fault.error
             return f"{where} raised {type(exc).__name__} at step {k} (t = {t:.3f} s): {exc}"
         return f"{where} at step {k} (t = {t:.3f} s) returned {fault.returned}"
 
-    def _observations(self, g: Group, t: float, states: StateList, ref: ReferenceSample | None,
-                      received: dict[int, RobotState] | None, neighbours: list[StateMap]) -> list[Observation]:
-        """Each robot's `Observation`, for laws that run robot by robot (`StepLaws`)."""
-        if not neighbours:
-            neighbours.append(StateMap(self._index, states))
-        others, slots, out = neighbours[0], self._slot_map, []
-        for i in g.robots:
-            rb = self.robots[i]
-            # views without the robot itself, built in O(1) per robot (100-robot scenes)
-            out.append(Observation(
-                t=t, own=states[i], goal=rb.slot if rb.follows is not None else ref,
-                leader=self._leader_of(rb, states, ref, t, received),
-                neighbours=Others(others, rb.name), neighbour_slots=Others(slots, rb.name),
-                obstacles=self.obstacles, reference=self.reference if rb.follows is None else None,
-            ))
-        return out
-
-    def _leader_of(self, rb: Robot, states: StateList, ref: ReferenceSample | None, t: float,
-                   received: dict[int, RobotState] | None = None) -> RobotState | None:
+    def leader_state(self, i: int, states: StateList, refs: list[ReferenceSample | None], t: float,
+                     received: dict[int, RobotState] | None) -> RobotState | None:
+        """The state robot row i follows, as it has it."""
+        rb = self.robots[i]
         if rb.follows is None:
             return None
+        w = self.worlds[self.world_of[i]]
         if rb.follows == VIRTUAL_LEADER:
-            return leader_state_from_reference(ref, t)
-        if received is not None:
-            return received[self._index[rb.name]]
-        return states[self._index[rb.follows]]
+            return leader_state_from_reference(self.reference_of(i, refs), t)
+        if received is not None and i in received:
+            return received[i]
+        return states[w.index[rb.follows]]
 
-    def _leader_rows(self, g: Group, states: StateList, ref: ReferenceSample | None, t: float,
-                     received: dict[int, RobotState] | None) -> np.ndarray:
-        """(n, 8) the followed robots' states as each follower of the group has them."""
-        rows = states.rows[np.maximum(g.leaders, 0)]
-        if received is None and g.leaders.min() >= 0:
-            return rows
-        for j in np.nonzero(g.leaders < 0)[0]:
-            rows[j] = state_row(leader_state_from_reference(ref, t))
-        if received is not None:
-            for j in np.nonzero(g.leaders >= 0)[0]:
-                rows[j] = state_row(received[g.robots[j]])
-        return rows
+    def reference_of(self, i: int, refs: list[ReferenceSample | None]) -> ReferenceSample | None:
+        return refs[self._ref_of[self.world_of[i]]]
 
-    # -- drive and record ----------------------------------------------------------------------
+    # -- record --------------------------------------------------------------------------------
     def _record(self, arrays: dict, k: int, truth: np.ndarray, rates: np.ndarray, steer: np.ndarray,
-                ref: ReferenceSample | None) -> None:
-        record_state(arrays, k, truth, rates, steer, ref)
+                refs: list[ReferenceSample | None]) -> None:
+        record_state(arrays, k, truth, rates, steer, refs[0])
+        for j, w in enumerate(self.worlds):
+            if not w.alive:
+                continue
+            w.recorded = k
+            if w.radio is not None and w.radio.fallback:
+                arrays["fallback_active"][k, [w.offset + i for i in w.radio.fallback]] = list(w.radio.fallback.values())
+            if not self.mujoco:
+                continue
+            arrays["wheel_angle"][k, w.rows] = w.plant.wheel_angles()
+            arrays["pos3"][k, w.rows], arrays["quat"][k, w.rows] = w.plant.pos3, w.plant.quat
+            touching = w.plant.chassis_contacts()
+            if len(touching):
+                robot_pair = np.count_nonzero(touching[:, 1] < len(w.robots))
+                self._contacts[k, j] = robot_pair, len(touching) - robot_pair
+                w.contact_events.append(np.column_stack([np.full(len(touching), k), touching]))
         if not self.mujoco:
             record_nominal_body(arrays, k, truth, rates, self.control_period)
-            return
-        arrays["wheel_angle"][k] = self.plant.wheel_angles()
-        arrays["pos3"][k], arrays["quat"][k] = self.plant.pos3, self.plant.quat
-        touching = self.plant.chassis_contacts()
-        if len(touching):
-            robot_pair = touching[:, 1] < len(self.robots)
-            arrays["robot_contacts"][k] = np.count_nonzero(robot_pair)
-            arrays["obstacle_contacts"][k] = len(touching) - arrays["robot_contacts"][k]
-            self._contact_events.append(np.column_stack([np.full(len(touching), k), touching]))
+
+    def _result(self, j: int, w: World) -> LoopResult:
+        """World j's arrays: its rows, its wheels, cut after its last recorded step when it failed."""
+        arrays, n = self.arrays, self.n_steps + 1
+        wheels = max(rb.params.n_wheels for rb in w.robots)
+        own: dict[str, np.ndarray] = {}
+        for key, a in arrays.items():
+            axes = layout.LAYOUT[key].axes
+            if len(axes) > 1 and axes[1] == "R":
+                a = a[:, w.rows]
+                if len(axes) > 2 and axes[2] == "W":
+                    a = a[:, :, :wheels]
+            own[key] = a.copy()
+        own["robot_contacts"], own["obstacle_contacts"] = self._contacts[:, j, 0].copy(), self._contacts[:, j, 1].copy()
+        if len(self._refs) > 1 and self._ref_of[j] != 0:
+            own["reference"] = self._reference_column(self._ref_of[j])
+        for start, slots in w.slot_log:
+            own["l_d"][start:], own["psi_d"][start:] = slots[:, 0], slots[:, 1]
+        for g in self.groups:
+            for col, i in enumerate(g.robots):
+                if w.offset <= i < w.rows.stop:
+                    for s, block in g.diag.items():
+                        own[f"{layout.DIAG_PREFIX}{self.robots[i].name}/{s}"] = block[:, col].copy()
+        own = {key: own[key] for key in allocate(w.robots, self.n_steps, self.control_period) if key in own}
+        if w.status != "ok":
+            keep = w.recorded + 1
+            own = {key: (a[:keep] if a.ndim and a.shape[0] == n else a) for key, a in own.items()}
+        # after the cut above: the events are a list of their own, not one row per sample
+        own["contact_events"] = np.concatenate([np.zeros((0, 4)), *w.contact_events])
+        formation_errors(own, w.robots, w.local, w.leader)
+        return LoopResult(w.status, w.reason, own, w.recorded)
+
+    def _reference_column(self, j: int) -> np.ndarray:
+        """The (n, 3) reference record of distinct reference j."""
+        out = np.full((self.n_steps + 1, 3), np.nan)
+        for k in range(self.n_steps + 1):
+            r = self._reference_at(j, k, k * self.control_period)
+            if r is not None:
+                out[k] = (r.p[0], r.p[1], r.theta)
+        return out
+
+
+class _AllStopped(Exception):
+    """Every world has stopped: nothing is left to step."""

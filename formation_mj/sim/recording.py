@@ -14,7 +14,7 @@ from formation_mj.control.geometry import wrap
 from formation_mj.scenario.schema import VIRTUAL_LEADER
 
 if TYPE_CHECKING:
-    from formation_mj.sim.loop import Robot
+    from formation_mj.sim.groups import Robot
 
 
 def allocate(robots: Sequence[Robot], n_steps: int, period: float) -> dict[str, np.ndarray]:

@@ -20,9 +20,11 @@ from formation_mj.robots.drive import DriveGains
 from formation_mj.robots.steering import V_MIN, slew_steer, steer_for_yaw_rate
 from formation_mj.runner import prepare
 from formation_mj.scenario.schema import Limits, parse_scenario
-from formation_mj.sim.loop import Loop, Robot
+from formation_mj.sim.groups import Robot
+from formation_mj.sim.loop import Loop
 from formation_mj.sim.mujoco_plant import MujocoPlant
 from formation_mj.sim.nominal import NominalPlant
+from formation_mj.sim.world import World
 
 PERIOD = 0.01
 
@@ -100,8 +102,8 @@ def run_loop(prepared, law: Controller, duration: float) -> tuple[dict, np.ndarr
         commanded.append(np.nan if drive.steer_angle is None else drive.steer_angle)
 
     robot = Robot("c", p, law, CarlikeDrive(p, control_period=PERIOD), Limits(), None)
-    loop = Loop(scenario(duration), [robot], plant, prepared.reference, progress=sample)
-    res = loop.run()
+    loop = Loop([World(scenario(duration), [robot], plant, prepared.reference)], progress=sample)
+    [res] = loop.run()
     assert res.status == "ok", res.reason
     return res.arrays, np.array(measured), np.array(commanded)
 

@@ -1,0 +1,78 @@
+"""One group's control step in the loop (sim/loop.py): its `BatchObservation`, its law, the input
+limits and the diagnostics; and each robot's `Observation` for laws that run robot by robot."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from formation_mj.control.base import BatchObservation, Observation, ReferenceSample, RobotState
+from formation_mj.sim.groups import Group
+from formation_mj.sim.states import Others, StateList, StateMap, leader_state_from_reference, state_row
+
+if TYPE_CHECKING:
+    from formation_mj.sim.loop import Loop
+
+
+def control_group(loop: Loop, g: Group, k: int, t: float, states: StateList, refs: list[ReferenceSample | None],
+                  received: dict[int, RobotState] | None, neighbours: dict[int, StateMap]) -> None:
+    """The group's commands of step k, after its robots' input limits, into `g.command`.
+
+    Raises:
+        LawFault: the law of one robot failed (its row); any other exception is the law's bug.
+    """
+    idx, law = g.robots, g.law
+    per_robot = lambda: observations(loop, g, t, states, refs, received, neighbours)  # noqa: E731
+    if g.followers:
+        obs = BatchObservation(t, states.rows[idx], leader_rows(loop, g, states, refs, t, received),
+                               loop.slots[idx], per_robot=per_robot)
+    else:
+        obs = BatchObservation(t, states.rows[idx], reference=loop.reference_of(idx[0], refs), per_robot=per_robot)
+    if k == 0:
+        law.reset(obs)
+    values = np.asarray(law.step(obs), float)
+    values = g.limit(values, loop.arrays, k, loop.robots)
+    law.applied(values)
+    diag = law.diagnostics()
+    for s, block in g.diag.items():
+        if s in diag:
+            block[k] = diag[s]
+    g.command = values
+
+
+def observations(loop: Loop, g: Group, t: float, states: StateList, refs: list[ReferenceSample | None],
+                 received: dict[int, RobotState] | None, neighbours: dict[int, StateMap]) -> list[Observation]:
+    """Each robot's `Observation`, for laws that run robot by robot (`StepLaws`)."""
+    out = []
+    for i in g.robots:
+        j = int(loop.world_of[i])
+        w = loop.worlds[j]
+        if j not in neighbours:
+            neighbours[j] = StateMap(w.index, states)
+        rb = loop.robots[i]
+        ref = loop.reference_of(i, refs)
+        # views without the robot itself, built in O(1) per robot (100-robot scenes)
+        out.append(Observation(
+            t=t, own=states[i], goal=rb.slot if rb.follows is not None else ref,
+            leader=loop.leader_state(i, states, refs, t, received),
+            neighbours=Others(neighbours[j], rb.name), neighbour_slots=Others(w.slot_map, rb.name),
+            obstacles=w.obstacles, reference=w.reference if rb.follows is None else None,
+        ))
+    return out
+
+
+def leader_rows(loop: Loop, g: Group, states: StateList, refs: list[ReferenceSample | None], t: float,
+                received: dict[int, RobotState] | None) -> np.ndarray:
+    """(n, 8) the followed robots' states as each follower of the group has them."""
+    rows = states.rows[np.maximum(g.leaders, 0)]
+    if received is None and g.leaders.min() >= 0:
+        return rows
+    for j in np.nonzero(g.leaders < 0)[0]:
+        rows[j] = state_row(leader_state_from_reference(loop.reference_of(g.robots[j], refs), t))
+    if received is not None:
+        for j in np.nonzero(g.leaders >= 0)[0]:
+            got = received.get(int(g.robots[j]))
+            if got is not None:
+                rows[j] = state_row(got)
+    return rows
