@@ -129,6 +129,7 @@ __all__ = [
     "register_robot_type",
     "rot",
     "run",
+    "run_worlds",
     "slot_position",
     "sweep",
     "wrap",
@@ -154,6 +155,7 @@ all_controllers = _with_entry_points(_registry.all_controllers)
 load_scenario = _with_entry_points(_schema.load_scenario)
 parse_scenario = _with_entry_points(_schema.parse_scenario)
 run = _with_entry_points(_runner.run)
+run_worlds = _with_entry_points(_runner.run_worlds)
 
 
 def __getattr__(name: str) -> Any:

@@ -203,7 +203,8 @@ def run(
 
 
 def run_worlds(scenarios: Sequence[Scenario | str | Path], *, plant: str | None = None, duration: float | None = None,
-               threads: int = 1, progress: Callable[[float], None] | None = None) -> list[RunResult]:
+               threads: int = 1, progress: Callable[[float], None] | None = None,
+               on_start: Callable[[MujocoPlant | NominalPlant], None] | None = None) -> list[RunResult]:
     """Run scenarios side by side as the worlds of one loop: one `RunResult` per scenario, each
     identical (bit for bit, timing aside) to the scenario run alone with `run`.
 
@@ -211,6 +212,7 @@ def run_worlds(scenarios: Sequence[Scenario | str | Path], *, plant: str | None 
     difference (seed, start jitter, gains, laws, perturbations, noise, faults, obstacles) is
     the worlds' own. A world that fails stops alone and is reported with its reason.
     `threads`: physics threads per batch (MuJoCo releases the GIL; results do not depend on it).
+    `on_start`: called with each world's plant before the first step.
 
     Raises:
         ScenarioError: a scenario is malformed (nothing runs).
@@ -223,8 +225,8 @@ def run_worlds(scenarios: Sequence[Scenario | str | Path], *, plant: str | None 
         batches.setdefault((sc.plant, sc.control_period, round(sc.duration / sc.control_period)), []).append(i)
     results: list[RunResult | None] = [None] * len(scs)
     for members in batches.values():
-        for i, res in zip(members, _run_batch([scs[i] for i in members], threads=threads, progress=progress),
-                          strict=True):
+        batch = _run_batch([scs[i] for i in members], threads=threads, progress=progress, on_start=on_start)
+        for i, res in zip(members, batch, strict=True):
             results[i] = res
     return results  # type: ignore[return-value]
 
@@ -239,7 +241,7 @@ def _run_batch(scs: Sequence[Scenario], *, threads: int = 1, progress: Callable[
     while pending:
         if alone and len(pending) > 1:
             for i in pending:
-                results[i] = _run_batch([scs[i]])[0]
+                results[i] = _run_batch([scs[i]], on_start=on_start)[0]
             break
         worlds, preps, offset = [], [], 0
         for i in pending:
@@ -251,8 +253,8 @@ def _run_batch(scs: Sequence[Scenario], *, threads: int = 1, progress: Callable[
             preps.append((prep, bodies))
             offset += len(world.robots)
         loop = Loop(worlds, progress=progress, threads=threads)
-        if on_start is not None:
-            on_start(worlds[0].plant)
+        for world in worlds if on_start is not None else ():
+            on_start(world.plant)
         start = time.perf_counter()
         with quiet_warnings():
             outs = loop.run()

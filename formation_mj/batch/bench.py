@@ -428,6 +428,9 @@ def run_bench(quick: bool, *, log: Any = None) -> dict[str, Any]:
             print(msg, file=log, flush=True)
 
     cases, variants, skipped = _measure_cases(plan, note)
+    from formation_mj.batch.bench_worlds import measure_all_worlds
+
+    worlds = measure_all_worlds(quick, note)
     note("bench: batch throughput")
     batch = measure_batch(plan.batch_runs, plan.batch_duration, plan.batch_repeats)
     import formation_mj
@@ -446,6 +449,7 @@ def run_bench(quick: bool, *, log: Any = None) -> dict[str, Any]:
         "statistic": "median",
         "cases": cases,
         "variants": variants,
+        "worlds": worlds,
         "batch": batch,
         "skipped": skipped,
     }
@@ -515,6 +519,10 @@ def targets(result: dict[str, Any]) -> list[dict[str, Any]]:
         add(f"full us per robot-step, default omni (worst: {worst['robots']} robots)", 25.0,
             worst["full_us_per_robot_step"])
     add("batch parallel efficiency, 2 workers", 0.9, result["batch"]["efficiency"], at_least=True)
+    from formation_mj.batch.bench_worlds import worlds_targets
+
+    for name, limit, value, at_least in worlds_targets(result.get("worlds", []), result["batch"]["machine_efficiency"]):
+        add(name, limit, value, at_least=at_least)
     return out
 
 
@@ -538,6 +546,9 @@ def format_table(result: dict[str, Any]) -> str:
             f"{row['loop_python_s_per_sim_s']:7.3f} "
             f"{row['overhead']:8.2f} {row['real_time_factor']:7.2f} {row['raw_us_per_robot_step']:7.1f} "
             f"{row['full_us_per_robot_step']:7.1f}")
+    from formation_mj.batch.bench_worlds import format_worlds
+
+    lines.extend(format_worlds(result.get("worlds", [])))
     for row in result["skipped"]:
         lines.append(f"skipped: {row['robot_type']} x {row['robots']} {row['variant'] or ''}: {row['reason']}")
     b = result["batch"]

@@ -88,6 +88,10 @@ def test_quick_bench_writes_the_documented_json(tmp_path, capsys) -> None:
         assert row["real_time_factor"] == pytest.approx(1.0 / row["full_s_per_sim_s"])
         assert row["raw_us_per_robot_step"] == pytest.approx(row["raw_s_per_sim_s"] / steps_per_s / row["robots"] * 1e6)
 
+    worlds = result["worlds"]  # W worlds in one loop, and the thread scaling of one batch
+    assert worlds and all(set(r) >= ROW_KEYS | {"worlds", "control_hz", "threads"} for r in worlds)
+    assert {r["threads"] for r in worlds} == {1, 2} and max(r["worlds"] for r in worlds) > 1
+
     batch = result["batch"]
     assert batch["runs"] >= 1
     for key in ("workers_1_runs_per_s", "workers_2_runs_per_s", "efficiency"):

@@ -1,0 +1,182 @@
+"""`formation-mj bench`'s worlds rows: W worlds of one small formation stepped side by side by one
+loop (`runner.run_worlds`), against raw MuJoCo stepping of the same W models.
+
+The raw floor is the faster of `mj_step(nstep=k)` world after world and one `mujoco.rollout` over
+all W worlds (single thread), both from the states the loop started in and holding each run's
+mean voltages. The worlds' Python floor replays the runs' own voltages with one state read and
+one control write per world and control step (`bench.python_floor`, world after world). The
+worlds differ in seed and a 2 mm / 0.5 deg start jitter of the followers.
+"""
+
+from __future__ import annotations
+
+import copy
+import statistics
+import time
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from formation_mj.batch.bench import (
+    TIMESTEP,
+    formation_scenario,
+    mean_controls,
+    physics_state,
+    python_floor,
+    raw_step,
+    recorded_controls,
+)
+
+ROBOTS = 5
+WORLDS_FULL, WORLDS_QUICK = (1, 4, 16, 64), (1, 4)
+RATES_HZ = (100, 1000)
+
+
+def world_scenarios(robot_type: str, robots: int, worlds: int, *, duration: float, control_period: float) -> list:
+    """W parsed bench scenarios that differ in seed (and so in their followers' start jitter)."""
+    from formation_mj.scenario.schema import parse_scenario
+
+    base = formation_scenario(robot_type, robots, duration=duration, control_period=control_period)
+    out = []
+    for j in range(worlds):
+        data = copy.deepcopy(base)
+        data["seed"] = j
+        data["start_jitter"] = {"position_m": 0.002, "heading_deg": 0.5, "robots": "followers"}
+        out.append(parse_scenario(data, name=base["name"]))
+    return out
+
+
+def rollout_worlds(models: list[mujoco.MjModel], ctrls: list[np.ndarray], initial: list[np.ndarray], steps: int,
+                   chunk: int = 500) -> float:
+    """Wall seconds of one single-thread `mujoco.rollout` of all worlds (their own models, fixed
+    controls) over `steps` physics steps, in chunks into preallocated outputs."""
+    from mujoco import rollout
+
+    init = np.array(initial)
+    data = mujoco.MjData(models[0])
+    n = min(chunk, steps)
+    state = np.empty((len(models), n, init.shape[1]))
+    sensordata = np.empty((len(models), n, models[0].nsensordata))
+    control = np.array(ctrls).reshape(len(models), 1, -1)
+    with rollout.Rollout(nthread=0) as pool:
+        start = time.perf_counter()
+        done = 0
+        while done < steps:
+            k = min(n, steps - done)
+            pool.rollout(models, data, init, control, nstep=k, state=state[:, :k], sensordata=sensordata[:, :k])
+            init[:] = state[:, k - 1]
+            done += k
+        return time.perf_counter() - start
+
+
+def _timed_batch(scenarios: list, threads: int) -> tuple[float, float, list, list[np.ndarray]]:
+    """(loop wall [s], physics inside it summed over the worlds [s], results, start states)."""
+    from formation_mj.runner import run_worlds
+
+    starts: list[np.ndarray] = []
+    physics = [0.0]
+
+    def on_start(plant: Any) -> None:
+        starts.append(physics_state(plant.model, plant.data))
+        advance = plant.advance
+
+        def timed(duration: float) -> None:
+            t0 = time.perf_counter()
+            advance(duration)
+            physics[0] += time.perf_counter() - t0
+
+        plant.advance = timed
+
+    results = run_worlds(scenarios, threads=threads, on_start=on_start)
+    failed = [r.reason for r in results if not r.ok]
+    if failed:
+        raise RuntimeError(f"bench worlds failed: {failed[0]}")
+    return sum(r.metrics["wall_time_s"] for r in results), physics[0], results, starts
+
+
+def measure_worlds(robot_type: str, worlds: int, *, control_hz: int, threads: int, duration: float,
+                   repeats: int, robots: int = ROBOTS) -> dict[str, Any]:
+    """One worlds row: medians over `repeats` interleaved batched and raw runs."""
+    period = 1.0 / control_hz
+    scenarios = world_scenarios(robot_type, robots, worlds, duration=duration, control_period=period)
+    full, physics, step, roll, floor = [], [], [], [], []
+    steps, chunk = round(duration / TIMESTEP), round(period / TIMESTEP)
+    for _ in range(repeats):
+        wall, phys, results, starts = _timed_batch(scenarios, threads)
+        full.append(wall)
+        physics.append(phys)
+        ctrls = [mean_controls(r) for r in results]
+        step.append(sum(raw_step(r.model, c, steps, chunk, s)[0] for r, c, s in zip(results, ctrls, starts, strict=True)))
+        roll.append(rollout_worlds([r.model for r in results], ctrls, starts, steps))
+        floor.append(sum(python_floor(r, recorded_controls(r), chunk, s) for r, s in zip(results, starts, strict=True)))
+    per_sim = lambda xs: statistics.median(xs) / duration  # noqa: E731
+    full_s, step_s, roll_s, floor_s = per_sim(full), per_sim(step), per_sim(roll), per_sim(floor)
+    raw_s = min(step_s, roll_s)
+    robot_steps = robots * worlds / TIMESTEP  # robot-steps per simulated second
+    return {
+        "robot_type": robot_type, "robots": robots, "worlds": worlds, "control_hz": control_hz, "threads": threads,
+        "raw_s_per_sim_s": raw_s, "full_s_per_sim_s": full_s, "overhead": full_s / raw_s,
+        "real_time_factor": worlds / full_s,
+        "raw_us_per_robot_step": raw_s / robot_steps * 1e6, "full_us_per_robot_step": full_s / robot_steps * 1e6,
+        "raw_step_s_per_sim_s": step_s, "raw_rollout_s_per_sim_s": roll_s,
+        "python_floor_s_per_sim_s": floor_s, "python_floor_overhead": floor_s / raw_s,
+        "full_over_python_floor": full_s / floor_s,
+        "loop_physics_s_per_sim_s": per_sim(physics),
+        "loop_python_s_per_sim_s": per_sim([f - p for f, p in zip(full, physics, strict=True)]),
+        "control_period_s": period, "fidelity": "fast", "repeats": repeats, "sim_s": duration,
+    }
+
+
+def measure_all_worlds(quick: bool, note: Any) -> list[dict[str, Any]]:
+    """Every worlds row of the plan: 5 diff-drive and 5 omni robots x W worlds at 100 Hz and
+    1 kHz control on one thread, and the thread scaling of one batch (1 and 2 threads)."""
+    counts = WORLDS_QUICK if quick else WORLDS_FULL
+    duration, repeats = (0.2, 1) if quick else (1.0, 3)
+    rows = []
+    for robot_type in ("diffdrive",) if quick else ("diffdrive", "omni"):
+        for hz in (100,) if quick else RATES_HZ:
+            for w in counts:
+                note(f"bench: {robot_type} x {ROBOTS}, {w} worlds, {hz} Hz")
+                rows.append(measure_worlds(robot_type, w, control_hz=hz, threads=1, duration=duration, repeats=repeats))
+    scaling = counts[-1] if quick else 16
+    note(f"bench: diffdrive x {ROBOTS}, {scaling} worlds, 100 Hz, 2 threads")
+    rows.append(measure_worlds("diffdrive", scaling, control_hz=100, threads=2, duration=duration, repeats=repeats))
+    return rows
+
+
+def _find(rows: list[dict[str, Any]], robot_type: str, worlds: int, hz: int, threads: int = 1) -> dict | None:
+    return next((r for r in rows if (r["robot_type"], r["worlds"], r["control_hz"], r["threads"]) ==
+                 (robot_type, worlds, hz, threads)), None)
+
+
+def worlds_targets(rows: list[dict[str, Any]], machine_efficiency: float) -> list[tuple[str, float, float | None, bool]]:
+    """(target, limit, measured, at_least) of the batched-worlds targets measured in `rows`."""
+    dd, dd_k, omni = _find(rows, "diffdrive", 16, 100), _find(rows, "diffdrive", 16, 1000), _find(rows, "omni", 16, 100)
+    out = [("overhead, 5 diff-drive robots x 16 worlds, 100 Hz", 1.10, dd and dd["overhead"], False),
+           ("overhead, 5 diff-drive robots x 16 worlds, 1 kHz", 1.5, dd_k and dd_k["overhead"], False),
+           ("full / Python floor, 5 diff-drive robots x 16 worlds, 1 kHz", 1.2,
+            dd_k and dd_k["full_over_python_floor"], False),
+           ("overhead, 5 omni robots x 16 worlds, 100 Hz", 1.10, omni and omni["overhead"], False)]
+    two = next((r for r in rows if r["threads"] == 2), None)
+    one = two and _find(rows, "diffdrive", two["worlds"], 100)
+    if one and two:
+        p = one["loop_python_s_per_sim_s"] / one["full_s_per_sim_s"]  # the serial (Python) share
+        bound = min(2.0 * machine_efficiency, 1.0 / (p + (1.0 - p) / 2.0))
+        speedup = one["full_s_per_sim_s"] / two["full_s_per_sim_s"]
+        two.update(serial_share=p, attainable_speedup=bound, speedup=speedup)
+        out.append((f"2-thread speed-up / attainable {bound:.2f} (p = {p:.2f}), {two['worlds']} worlds", 0.9,
+                    speedup / bound, True))
+    return out
+
+
+def format_worlds(rows: list[dict[str, Any]]) -> list[str]:
+    """The worlds rows of the printed table."""
+    lines = [f"{'worlds':24s} {'W':>4s} {'Hz':>5s} {'thr':>3s} {'raw':>7s} {'floor':>7s} {'full':>7s} {'python':>7s} "
+             f"{'overhead':>8s} {'/floor':>7s} {'x real':>7s} {'full us':>7s}"]
+    for r in rows:
+        lines.append(f"{r['robot_type'] + ' x ' + str(r['robots']):24s} {r['worlds']:4d} {r['control_hz']:5d} "
+                     f"{r['threads']:3d} {r['raw_s_per_sim_s']:7.3f} {r['python_floor_s_per_sim_s']:7.3f} "
+                     f"{r['full_s_per_sim_s']:7.3f} {r['loop_python_s_per_sim_s']:7.3f} {r['overhead']:8.2f} "
+                     f"{r['full_over_python_floor']:7.2f} {r['real_time_factor']:7.2f} {r['full_us_per_robot_step']:7.1f}")
+    return lines

@@ -1,0 +1,52 @@
+"""`formation-mj bench`'s worlds rows: the raw floor of W worlds steps the same physics as each
+world alone, and the rows carry the documented fields (no timing assertions)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from formation_mj.batch import bench, bench_worlds
+from formation_mj.runner import prepare
+
+
+def test_rollout_of_worlds_steps_each_world_as_mj_step_does() -> None:
+    scenarios = bench_worlds.world_scenarios("diffdrive", 3, 3, duration=1.0, control_period=0.01)
+    models = [prepare(sc).model for sc in scenarios]
+    ctrls = [np.full(m.nu, v) for m, v in zip(models, (1.0, 2.0, -1.5), strict=True)]
+    starts = [bench.physics_state(m, bench._start(m, None)) for m in models]
+    steps = 430
+    assert bench_worlds.rollout_worlds(models, ctrls, starts, steps, chunk=200) > 0
+    # the same chunked rollout, its final states read back, against mj_step world by world
+    from mujoco import rollout
+
+    init = np.array(starts)
+    state = np.empty((3, steps, init.shape[1]))
+    rollout.rollout(models, bench._start(models[0], None), init, np.array(ctrls).reshape(3, 1, -1), nstep=steps,
+                    state=state)
+    for j, m in enumerate(models):
+        _, alone = bench.raw_step(m, ctrls[j], steps, chunk=10, initial=starts[j])
+        np.testing.assert_allclose(state[j, -1], alone, atol=1e-9)
+
+
+def test_worlds_rows_have_the_fields_of_cases() -> None:
+    row = bench_worlds.measure_worlds("diffdrive", 2, control_hz=100, threads=1, duration=0.1, repeats=1, robots=2)
+    assert (row["worlds"], row["control_hz"], row["threads"], row["robots"]) == (2, 100, 1, 2)
+    for key in ("raw_s_per_sim_s", "full_s_per_sim_s", "overhead", "python_floor_s_per_sim_s",
+                "raw_step_s_per_sim_s", "raw_rollout_s_per_sim_s", "loop_physics_s_per_sim_s"):
+        assert math.isfinite(row[key]) and row[key] > 0, key
+    assert row["raw_s_per_sim_s"] == min(row["raw_step_s_per_sim_s"], row["raw_rollout_s_per_sim_s"])
+    assert row["overhead"] == pytest.approx(row["full_s_per_sim_s"] / row["raw_s_per_sim_s"])
+    assert row["full_over_python_floor"] == pytest.approx(row["full_s_per_sim_s"] / row["python_floor_s_per_sim_s"])
+
+
+def test_thread_target_uses_the_attainable_speed_up() -> None:
+    one = {"robot_type": "diffdrive", "worlds": 16, "control_hz": 100, "threads": 1, "full_s_per_sim_s": 1.0,
+           "loop_python_s_per_sim_s": 0.5, "overhead": 1.3, "full_over_python_floor": 1.1}
+    two = {**one, "threads": 2, "full_s_per_sim_s": 0.8}
+    [target] = [t for t in bench_worlds.worlds_targets([one, two], machine_efficiency=1.0) if "thread" in t[0]]
+    bound = 1.0 / (0.5 + 0.25)  # Amdahl with p = 0.5: 1.33, below 2 x machine efficiency
+    assert two["attainable_speedup"] == pytest.approx(bound)
+    assert target[2] == pytest.approx(1.25 / bound) and target[3]  # measured / attainable, "at least"
