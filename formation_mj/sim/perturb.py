@@ -49,6 +49,7 @@ class PhysicsEffects:
         self._bodies = [subtree_bodies(m, b) for b in self.chassis]
         self._dist_robots = [np.array(select(d.robots, self.names, self.roles), int) for d in options.disturbances]
         self._inertia_z = np.array([p.inertia_z for p in plant.params])
+        self._masses: np.ndarray | None = None  # each robot's true mass, until uncertainty redraws it
 
     def _geoms_of(self, actuators: np.ndarray) -> list[int]:
         m = self.plant.model
@@ -72,6 +73,7 @@ class PhysicsEffects:
                 m.dof_damping[dofs] += loss.damping
 
     def _draw_and_apply(self) -> None:
+        self._masses = None
         u = self.options.uncertainty
         m = self.plant.model
         idx = select(u.robots, self.names, self.roles)
@@ -103,8 +105,13 @@ class PhysicsEffects:
             m.actuator_biasprm[a, 2] = self._bias0[a, 2] * fk * fk / fr
             m.actuator_forcerange[a] = self._force0[a] * fk
 
-    def true_mass(self, i: int) -> float:
-        return float(sum(self.plant.model.body_mass[b] for b in self._bodies[i]))
+    def masses(self) -> np.ndarray:
+        """(R,) each robot's true mass [kg], its whole subtree: summed again only after the
+        uncertainty redraws the masses."""
+        if self._masses is None:
+            m = self.plant.model
+            self._masses = np.array([float(sum(m.body_mass[b] for b in bodies)) for bodies in self._bodies])
+        return self._masses
 
     # -- every control step --------------------------------------------------------------------
     def before_step(self, t: float) -> None:
@@ -135,7 +142,7 @@ class PhysicsEffects:
             if dist.kind == "sine":
                 s = np.sin(2 * np.pi * dist.freq_hz * t + dist.phase)
                 ax, ay, ath = np.asarray(dist.accel) * s
-                mass = np.array([self.true_mass(i) for i in idx])
+                mass = self.masses()[idx]
                 xfrc[idx, 0] += mass * ax
                 xfrc[idx, 1] += mass * ay
                 xfrc[idx, 5] += self._inertia_z[idx] * ath
