@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from formation_mj.control.base import BatchObservation, Observation, ReferenceSample, RobotState
+from formation_mj.scenario.schema import VIRTUAL_LEADER
 from formation_mj.sim.groups import Group
 from formation_mj.sim.states import Others, StateList, StateMap, leader_state_from_reference, state_row
 
@@ -28,7 +29,7 @@ def control_group(loop: Loop, g: Group, k: int, t: float, states: StateList, ref
         obs = BatchObservation(t, states.rows[idx], leader_rows(loop, g, states, refs, t, received),
                                loop.slots[idx], per_robot=per_robot)
     else:
-        obs = BatchObservation(t, states.rows[idx], reference=loop.reference_of(idx[0], refs), per_robot=per_robot)
+        obs = BatchObservation(t, states.rows[idx], reference=reference_of(loop, idx[0], refs), per_robot=per_robot)
     if k == 0:
         law.reset(obs)
     values = np.asarray(law.step(obs), float)
@@ -51,11 +52,11 @@ def observations(loop: Loop, g: Group, t: float, states: StateList, refs: list[R
         if j not in neighbours:
             neighbours[j] = StateMap(w.index, states)
         rb = loop.robots[i]
-        ref = loop.reference_of(i, refs)
+        ref = reference_of(loop, i, refs)
         # views without the robot itself, built in O(1) per robot (100-robot scenes)
         out.append(Observation(
             t=t, own=states[i], goal=rb.slot if rb.follows is not None else ref,
-            leader=loop.leader_state(i, states, refs, t, received),
+            leader=leader_state(loop, i, states, refs, t, received),
             neighbours=Others(neighbours[j], rb.name), neighbour_slots=Others(w.slot_map, rb.name),
             obstacles=w.obstacles, reference=w.reference if rb.follows is None else None,
         ))
@@ -69,10 +70,28 @@ def leader_rows(loop: Loop, g: Group, states: StateList, refs: list[ReferenceSam
     if received is None and g.leaders.min() >= 0:
         return rows
     for j in np.nonzero(g.leaders < 0)[0]:
-        rows[j] = state_row(leader_state_from_reference(loop.reference_of(g.robots[j], refs), t))
+        rows[j] = state_row(leader_state_from_reference(reference_of(loop, g.robots[j], refs), t))
     if received is not None:
         for j in np.nonzero(g.leaders >= 0)[0]:
             got = received.get(int(g.robots[j]))
             if got is not None:
                 rows[j] = state_row(got)
     return rows
+
+
+def leader_state(loop: Loop, i: int, states: StateList, refs: list[ReferenceSample | None], t: float,
+                 received: dict[int, RobotState] | None) -> RobotState | None:
+    """The state robot row i follows, as it has it (its radio's copy where it has a radio)."""
+    rb = loop.robots[i]
+    if rb.follows is None:
+        return None
+    if rb.follows == VIRTUAL_LEADER:
+        return leader_state_from_reference(reference_of(loop, i, refs), t)
+    if received is not None and i in received:
+        return received[i]
+    return states[loop.worlds[loop.world_of[i]].index[rb.follows]]
+
+
+def reference_of(loop: Loop, i: int, refs: list[ReferenceSample | None]) -> ReferenceSample | None:
+    """The reference sample robot row i's world follows."""
+    return refs[loop.ref_of[loop.world_of[i]]]

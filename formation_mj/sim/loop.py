@@ -21,12 +21,11 @@ import numpy as np
 from formation_mj import trajectory as layout
 from formation_mj.control.base import Command, LawFault, ReferenceSample, RobotState
 from formation_mj.control.reference import Reference
-from formation_mj.scenario.schema import VIRTUAL_LEADER
 from formation_mj.sim.control import control_group
 from formation_mj.sim.groups import DriveFailed, Group, attach_drive, build_groups, drive_mujoco
 from formation_mj.sim.perturb import cut_motors
 from formation_mj.sim.recording import allocate, formation_errors, record_nominal_body, record_state
-from formation_mj.sim.states import StateList, leader_state_from_reference
+from formation_mj.sim.states import StateList
 from formation_mj.sim.world import World, WorldStates
 
 
@@ -82,7 +81,7 @@ class Loop:
         self._references()
         leaders = [i for w in self.worlds for i in w.leader_rows()]
         # robots that see the reference are grouped per distinct reference; the others across worlds
-        sees = [self._ref_of[self.world_of[i]] if rb.follows is None else -1 for i, rb in enumerate(self.robots)]
+        sees = [self.ref_of[self.world_of[i]] if rb.follows is None else -1 for i, rb in enumerate(self.robots)]
         self.groups = build_groups(self.robots, leaders, sees, self.n_steps)
         self.rerun_alone = False  # a law raised without naming its robot: the runner runs each world alone
         for g in self.groups if self.mujoco else ():
@@ -90,14 +89,16 @@ class Loop:
             attach_drive(g, self.robots, [w.plant for w in worlds],
                          [i - w.offset for i, w in zip(g.robots, worlds, strict=True)])
         # the nominal plants take a `Command` per robot: its group and row there
-        self._command_rows = [(g, j) for i, g, j in sorted((i, g, j) for g in self.groups
-                                                           for j, i in enumerate(g.robots))]
+        self._command_rows: list[tuple[Group, int]] = [None] * len(self.robots)  # type: ignore[list-item]
+        for g in self.groups:
+            for j, i in enumerate(g.robots):
+                self._command_rows[i] = (g, j)
 
     def _references(self) -> None:
         """The distinct references of the worlds (equal scenario reference tables and leader start
         share one), each sampled at every control instant in one evaluation where it can be."""
         keys: dict[tuple, int] = {}
-        self._ref_of = []
+        self.ref_of = []
         self._refs: list[Reference | None] = []
         for w in self.worlds:
             sc = w.scenario
@@ -105,7 +106,7 @@ class Loop:
             if key not in keys:
                 keys[key] = len(self._refs)
                 self._refs.append(w.reference)
-            self._ref_of.append(keys[key])
+            self.ref_of.append(keys[key])
         times = np.arange(self.n_steps + 1) * self.control_period
         self._tables = []
         for ref in self._refs:
@@ -157,7 +158,10 @@ class Loop:
             try:
                 refs = [self._reference_at(j, k, t) for j in range(len(self._refs))]
             except Exception as exc:  # a plugin's reference: fail the run, not the batch
-                raise RunFailed(f"the reference raised {type(exc).__name__} at step {k} (t = {t:.3f} s): {exc}") from None
+                reason = f"the reference raised {type(exc).__name__} at step {k} (t = {t:.3f} s): {exc}"
+                if len(self._refs) > 1:  # not every world's: each runs again alone and finds out
+                    raise WorldFault(-1, reason) from None
+                raise RunFailed(reason) from None
             received = self._receive(t, states)
             self._control(k, t, states, refs, received)
             self._record(arrays, k, truth, rates, steer, refs)
@@ -262,22 +266,6 @@ class Loop:
             return f"{where} raised {type(exc).__name__} at step {k} (t = {t:.3f} s): {exc}"
         return f"{where} at step {k} (t = {t:.3f} s) returned {fault.returned}"
 
-    def leader_state(self, i: int, states: StateList, refs: list[ReferenceSample | None], t: float,
-                     received: dict[int, RobotState] | None) -> RobotState | None:
-        """The state robot row i follows, as it has it."""
-        rb = self.robots[i]
-        if rb.follows is None:
-            return None
-        w = self.worlds[self.world_of[i]]
-        if rb.follows == VIRTUAL_LEADER:
-            return leader_state_from_reference(self.reference_of(i, refs), t)
-        if received is not None and i in received:
-            return received[i]
-        return states[w.index[rb.follows]]
-
-    def reference_of(self, i: int, refs: list[ReferenceSample | None]) -> ReferenceSample | None:
-        return refs[self._ref_of[self.world_of[i]]]
-
     # -- record --------------------------------------------------------------------------------
     def _record(self, arrays: dict, k: int, truth: np.ndarray, rates: np.ndarray, steer: np.ndarray,
                 refs: list[ReferenceSample | None]) -> None:
@@ -313,8 +301,8 @@ class Loop:
                     a = a[:, :, :wheels]
             own[key] = a.copy()
         own["robot_contacts"], own["obstacle_contacts"] = self._contacts[:, j, 0].copy(), self._contacts[:, j, 1].copy()
-        if len(self._refs) > 1 and self._ref_of[j] != 0:
-            own["reference"] = self._reference_column(self._ref_of[j])
+        if len(self._refs) > 1 and self.ref_of[j] != 0:
+            own["reference"] = self._reference_column(self.ref_of[j])
         for start, slots in w.slot_log:
             own["l_d"][start:], own["psi_d"][start:] = slots[:, 0], slots[:, 1]
         for g in self.groups:

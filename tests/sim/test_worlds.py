@@ -142,3 +142,15 @@ def test_a_world_whose_law_fails_stops_alone():
     assert alone[2].status == "failed" and "planned failure" in alone[2].reason and "step 30" in alone[2].reason
     for b, a in zip(batched, alone, strict=True):
         assert_same_run(b, a)
+
+
+def test_worlds_with_different_references_share_a_batch():
+    """Each world's leader follows its own reference (here: its own speed and start heading)."""
+    data = _shipped("triangle_line", 0.5)
+    scenarios = [_varied(data, j) for j in range(3)]
+    scenarios[1]["reference"] = {**scenarios[1]["reference"], "speed": 0.05}
+    parsed = [parse_scenario(s, name="t") for s in scenarios]
+    batched = run_worlds(parsed)
+    assert not np.array_equal(batched[0].trajectory["reference"], batched[1].trajectory["reference"])
+    for sc, res in zip(parsed, batched, strict=True):
+        assert_same_run(res, run(sc))
