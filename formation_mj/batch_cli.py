@@ -19,6 +19,7 @@ if TYPE_CHECKING:
     from formation_mj.batch.plan import Plan
 
 from formation_mj import cli_args
+from formation_mj.batch import WORLDS
 from formation_mj.cli_args import add_command, add_controller, add_plugin, add_scenarios
 from formation_mj.exit_codes import EXIT_BAD_INPUT, EXIT_COLLISION, EXIT_RUN_FAILED
 from formation_mj.paths import DEFAULT_ROOT, check_output_dir, safe_join, sanitise_name
@@ -67,8 +68,19 @@ def _figure_formats(text: str) -> tuple[str, ...]:
         raise ScenarioError(str(exc), "--figure-format") from None
 
 
-def _jobs(value: int | None) -> int:
-    return value if value is not None else max(1, os.cpu_count() or 1)
+def _jobs(args: argparse.Namespace) -> int:
+    """--jobs, or as many workers as the cores hold at --threads each; jobs x threads must fit the
+    cores of this machine (not checked for a remote --scheduler: its workers run elsewhere).
+
+    Raises:
+        ScenarioError: jobs x threads is more than the cores.
+    """
+    cores = max(1, os.cpu_count() or 1)
+    jobs = args.jobs if args.jobs is not None else max(1, cores // args.threads)
+    if jobs * args.threads > cores and not args.scheduler:
+        raise ScenarioError(f"{jobs} jobs x {args.threads} threads needs {jobs * args.threads} cores and this machine "
+                            f"has {cores}: expected jobs x threads <= {cores}", "--jobs" if args.jobs else "--threads")
+    return jobs
 
 
 def _finish(plan: Plan, result: BatchResult, out: Path, fail_on_collision: bool) -> int:
@@ -101,6 +113,7 @@ def _run(kind: str, args: argparse.Namespace) -> int:
             return EXIT_BAD_INPUT
     if _dask_missing(args.engine):
         return EXIT_BAD_INPUT
+    jobs = _jobs(args)
     video = {}
     if args.video_dir:
         from formation_mj.video_cli import video_spec
@@ -110,7 +123,8 @@ def _run(kind: str, args: argparse.Namespace) -> int:
     controllers = parse_controllers(args.controller)
     if args.out:
         check_output_dir(args.out, "--out")
-    common = dict(seeds=args.seeds, controllers=controllers, jobs=_jobs(args.jobs), duration=args.duration,
+    common = dict(seeds=args.seeds, controllers=controllers, jobs=jobs, worlds=args.worlds, threads=args.threads,
+                  duration=args.duration,
                   figure_formats=_figure_formats(args.figure_format),
                   plant=args.plant, plugins=args.plugin or (), rerun_dir=_rerun_dir(args.rerun_dir),
                   engine=args.engine, scheduler=args.scheduler, force=args.force,
@@ -146,7 +160,14 @@ def _common(p: argparse.ArgumentParser) -> None:
     add_controller(p, "--controllers", single=False)
     p.add_argument("--seeds", type=cli_args.positive_int, default=1, metavar="N",
                    help="runs per combination; run i uses the scenario seed + i")
-    p.add_argument("--jobs", type=cli_args.positive_int, metavar="N", help="parallel workers, >= 1 (default: the number of CPUs)")
+    p.add_argument("--jobs", type=cli_args.positive_int, metavar="N",
+                   help="parallel workers, >= 1; jobs x threads must not exceed the CPU cores "
+                        "(default: cores // threads, at least 1)")
+    p.add_argument("--worlds", type=cli_args.positive_int, default=WORLDS, metavar="N",
+                   help=f"runs a worker steps side by side as the worlds of one loop (default {WORLDS}; "
+                        "1: one run at a time); every run's results are the same for any N")
+    p.add_argument("--threads", type=cli_args.positive_int, default=1, metavar="T",
+                   help="physics threads per worker (default 1); jobs x threads must not exceed the CPU cores")
     p.add_argument("--duration", type=cli_args.duration, metavar="S",
                    help="simulated seconds of every run (default: each scenario's)")
     p.add_argument("--plant", choices=("mujoco", "nominal"), help="physics or the papers' nominal model")

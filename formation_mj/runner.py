@@ -188,7 +188,7 @@ def run(
     Raises:
         ScenarioError: the scenario is malformed (the run does not start).
     """
-    sc = _with_overrides(as_scenario(scenario), plant, seed, duration)
+    sc = with_overrides(as_scenario(scenario), plant, seed, duration)
     _check_budget(sc, rerun is not None)
     res = _run_batch([sc], progress=progress, on_start=on_start)[0]
     if out is not None:
@@ -215,7 +215,7 @@ def run_worlds(scenarios: Sequence[Scenario | str | Path], *, plant: str | None 
     Raises:
         ScenarioError: a scenario is malformed (nothing runs).
     """
-    scs = [_with_overrides(as_scenario(s), plant, None, duration) for s in scenarios]
+    scs = [with_overrides(as_scenario(s), plant, None, duration) for s in scenarios]
     for sc in scs:
         _check_budget(sc, False)
     batches: dict[tuple, list[int]] = {}
@@ -276,7 +276,7 @@ def _result(sc: Scenario, out: LoopResult, robots: list[Robot], prep: Prepared, 
                      prep.model, prep.params, effective=effective_toml(sc))
 
 
-def _with_overrides(sc: Scenario, plant: str | None, seed: int | None, duration: float | None) -> Scenario:
+def with_overrides(sc: Scenario, plant: str | None, seed: int | None, duration: float | None) -> Scenario:
     """The scenario with `run`'s plant, seed and duration overrides applied (None: the scenario's own)."""
     changes: dict[str, Any] = {}
     if plant is not None:

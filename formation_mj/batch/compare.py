@@ -7,6 +7,7 @@ import sys
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
+from formation_mj.batch import WORLDS
 from formation_mj.batch.engine import make_engine
 from formation_mj.batch.execute import BatchResult, run_batch
 from formation_mj.batch.plan import Plan, plan_runs
@@ -15,14 +16,17 @@ from formation_mj.batch.report import write_reports
 
 def run_plan(plan: Plan, out: str | Path, *, title: str, engine: str = "local", jobs: int = 1,
              scheduler: str | None = None, force: bool = False, progress: bool | None = None,
-             echo: Callable[[str], None] = print, figure_formats: Sequence[str] = ("png",)) -> BatchResult:
+             echo: Callable[[str], None] = print, figure_formats: Sequence[str] = ("png",), worlds: int = WORLDS,
+             threads: int = 1) -> BatchResult:
     """Run a planned batch (resuming what `out` already holds) and write its reports, the figures
-    in each of `figure_formats` (png, pdf, svg)."""
+    in each of `figure_formats` (png, pdf, svg); `worlds` runs per chunk of a worker (the worlds of
+    one loop: results do not depend on it), `threads` physics threads per chunk."""
     for file in plan.seedless:
         print(f"warning: {file}: its seeds cannot change anything (no start jitter, sensor noise, parameter "
               "uncertainty or radio jitter/loss): every seed repeats the same run", file=sys.stderr)
     with make_engine(engine, jobs, scheduler) as eng:
-        result = run_batch(plan.specs, out, eng, provenance=plan.provenance, force=force, progress=progress, echo=echo)
+        result = run_batch(plan.specs, out, eng, provenance=plan.provenance, force=force, progress=progress, echo=echo,
+                           worlds=worlds, threads=threads)
     write_reports(plan, result, out, title, formats=figure_formats)
     return result
 
@@ -32,7 +36,8 @@ def compare(files: Sequence[str], out: str | Path, *, controllers: Mapping[str, 
             plugins: Sequence[str] = (), rerun_dir: str | None = None, engine: str = "local",
             video_dir: str | None = None, video_spec: tuple[str, int, int, int] = ("top", 640, 480, 30),
             scheduler: str | None = None, force: bool = False, progress: bool | None = None,
-            echo: Callable[[str], None] = print, figure_formats: Sequence[str] = ("png",)) -> tuple[Plan, BatchResult]:
+            echo: Callable[[str], None] = print, figure_formats: Sequence[str] = ("png",), worlds: int = WORLDS,
+            threads: int = 1) -> tuple[Plan, BatchResult]:
     """Compare laws on scenarios: every (scenario, leader law, follower law, seed) is one run.
 
     Args:
@@ -48,6 +53,9 @@ def compare(files: Sequence[str], out: str | Path, *, controllers: Mapping[str, 
         engine, scheduler: `local` or `dask` (and a scheduler address).
         force: recompute runs even where results exist.
         figure_formats: figure files written, any of png (200 dpi), pdf, svg.
+        worlds: runs a worker steps side by side as the worlds of one loop (1: one run at a
+            time); every run's results are the same whatever the value.
+        threads: physics threads per worker (`jobs x threads` should not exceed the cores).
 
     Raises:
         ScenarioError: bad input (nothing has run).
@@ -56,5 +64,6 @@ def compare(files: Sequence[str], out: str | Path, *, controllers: Mapping[str, 
     plan = plan_runs(files, controllers=controllers, seeds=seeds, plant=plant, duration=duration, plugins=plugins,
                      rerun_dir=rerun_dir, video_dir=video_dir, video_spec=video_spec)
     result = run_plan(plan, out, title="formation-mj compare", engine=engine, jobs=jobs, scheduler=scheduler,
-                      force=force, progress=progress, echo=echo, figure_formats=figure_formats)
+                      force=force, progress=progress, echo=echo, figure_formats=figure_formats, worlds=worlds,
+                      threads=threads)
     return plan, result

@@ -2,16 +2,19 @@
 rebuilds its models from the scenario text) or a Dask cluster, behind one interface.
 
     with make_engine("local", jobs=4) as engine:
-        for outcome in engine.run(specs):
+        for outcome in engine.run(specs, worlds=16, threads=1):
             ...
 
-A worker that dies (a segfault, SIGKILL, out of memory) costs only its current run: that run comes
+Specs go to workers in chunks (`chunks`): consecutive specs of one scenario text, plant and
+duration, run by the worker as the worlds of one loop (`worker.execute_batch`). A worker that
+dies (a segfault, SIGKILL, out of memory) costs only its current chunk: each of its runs comes
 back as a `lost` outcome naming the cause, and a fresh worker takes its place.
 """
 
 from __future__ import annotations
 
 import contextlib
+import math
 import multiprocessing as mp
 import os
 import signal
@@ -22,7 +25,7 @@ from multiprocessing.connection import Connection, wait
 from typing import Any
 
 from formation_mj.batch.specs import RunSpec
-from formation_mj.batch.worker import Outcome, execute, lost
+from formation_mj.batch.worker import Outcome, execute_batch, lost
 
 OnStart = Callable[[RunSpec, int | None], None]
 DASK_HINT = "the dask engine needs dask.distributed: pip install formation-mj[dask]"
@@ -44,30 +47,54 @@ class Engine:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
-    def run(self, specs: Sequence[RunSpec], on_start: OnStart | None = None) -> Iterator[Outcome]:
-        """Yield one outcome per spec as runs finish; `on_start(spec, worker pid or None)` as each is sent."""
+    def run(self, specs: Sequence[RunSpec], on_start: OnStart | None = None, *, worlds: int = 1,
+            threads: int = 1) -> Iterator[Outcome]:
+        """Yield one outcome per spec as runs finish; `on_start(spec, worker pid or None)` as each is sent.
+        `worlds`: runs per chunk (the worlds of one loop); `threads`: physics threads per chunk."""
         raise NotImplementedError
 
     def close(self) -> None:
         """Release workers (idempotent)."""
 
 
+def chunks(specs: Sequence[RunSpec], worlds: int, jobs: int = 1) -> list[list[RunSpec]]:
+    """The specs in order, cut into chunks of consecutive specs that share scenario text, plant and
+    duration, at most `worlds` each and no larger than spreads them over `jobs` workers. A spec
+    that writes files (a rerun recording, a video) runs alone anyway: it is a chunk of its own."""
+    size = max(1, min(int(worlds), math.ceil(len(specs) / max(1, int(jobs)))))
+    out: list[list[RunSpec]] = []
+    for s in specs:
+        last = out[-1] if out else []
+        if last and len(last) < size and _one_loop(last[0], s):
+            last.append(s)
+        else:
+            out.append([s])
+    return out
+
+
+def _one_loop(a: RunSpec, b: RunSpec) -> bool:
+    """Whether two specs go into one chunk."""
+    alone = a.rerun or a.video or b.rerun or b.video
+    return not alone and (a.scenario_text, a.plant, a.duration) == (b.scenario_text, b.plant, b.duration)
+
+
 def _serve(conn: Connection) -> None:
-    """A local worker: run the specs that arrive on `conn` until None or the parent goes away."""
+    """A local worker: run the chunks `(specs, threads)` that arrive on `conn` until None or the
+    parent goes away; answer each with the list of its outcomes."""
     # Ctrl-C reaches the whole process group: the parent decides, the worker must not die mid-write.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     import formation_mj.runner  # noqa: F401  (import once, before the first run is timed)
 
     while True:
         try:
-            spec = conn.recv()
+            task = conn.recv()
         except (EOFError, OSError):
             return
-        if spec is None:
+        if task is None:
             return
-        outcome = execute(spec)
+        outcomes = execute_batch(*task)
         try:
-            conn.send(outcome)
+            conn.send(outcomes)
         except (BrokenPipeError, OSError):
             return
 
@@ -76,7 +103,7 @@ def _serve(conn: Connection) -> None:
 class _Worker:
     process: Any
     conn: Connection
-    spec: RunSpec | None = None
+    chunk: list[RunSpec] | None = None
 
 
 def _death(exitcode: int | None) -> str:
@@ -89,7 +116,7 @@ def _death(exitcode: int | None) -> str:
 
 
 class LocalEngine(Engine):
-    """`jobs` worker processes started with `spawn`, each running one spec at a time."""
+    """`jobs` worker processes started with `spawn`, each running one chunk at a time."""
 
     name = "local"
 
@@ -112,51 +139,54 @@ class LocalEngine(Engine):
         w.conn.close()
         w.process.join(timeout=1)
 
-    def run(self, specs: Sequence[RunSpec], on_start: OnStart | None = None) -> Iterator[Outcome]:
-        pending = deque(specs)
+    def run(self, specs: Sequence[RunSpec], on_start: OnStart | None = None, *, worlds: int = 1,
+            threads: int = 1) -> Iterator[Outcome]:
+        pending = deque(chunks(specs, worlds, self.jobs))
         while len(self._workers) < min(self.jobs, len(pending)):
             self._start()
 
         def feed(w: _Worker) -> None:
-            if pending and w.spec is None:
-                w.spec = pending.popleft()
-                # a worker that died idle: the wait below sees it gone and reports this run as lost
+            if pending and w.chunk is None:
+                w.chunk = pending.popleft()
+                # a worker that died idle: the wait below sees it gone and reports these runs as lost
                 with contextlib.suppress(BrokenPipeError, OSError):
-                    w.conn.send(w.spec)
+                    w.conn.send((w.chunk, threads))
                 if on_start is not None:
-                    on_start(w.spec, w.process.pid)
+                    for spec in w.chunk:
+                        on_start(spec, w.process.pid)
 
         for w in list(self._workers):
             feed(w)
-        while any(w.spec is not None for w in self._workers):
-            busy = [w for w in self._workers if w.spec is not None]
+        while any(w.chunk is not None for w in self._workers):
+            busy = [w for w in self._workers if w.chunk is not None]
             wait([w.conn for w in busy] + [w.process.sentinel for w in busy])
             for w in busy:
-                outcome, broken = None, False
+                outcomes, broken = None, False
                 if w.conn.poll():
                     try:
-                        outcome = w.conn.recv()
+                        outcomes = w.conn.recv()
                     except (EOFError, OSError):
                         broken = True
-                if outcome is not None:
-                    w.spec = None
+                if outcomes is not None:
+                    w.chunk = None
                     feed(w)
-                    yield outcome
+                    yield from outcomes
                 elif broken or not w.process.is_alive():
                     w.process.join(timeout=5)
-                    spec = w.spec
+                    chunk = w.chunk
                     self._retire(w)
                     if pending:
                         feed(self._start())
-                    yield lost(spec, f"worker process died ({_death(w.process.exitcode)}) during the run")
+                    why = f"worker process died ({_death(w.process.exitcode)}) during the run"
+                    yield from (lost(spec, why) for spec in chunk)
 
     def close(self) -> None:
         for w in self._workers:
-            if w.spec is None:
+            if w.chunk is None:
                 with contextlib.suppress(BrokenPipeError, OSError):
                     w.conn.send(None)
         for w in self._workers:
-            if w.spec is not None:  # interrupted mid-run: its result is not wanted any more
+            if w.chunk is not None:  # interrupted mid-run: its result is not wanted any more
                 w.process.terminate()
             w.process.join(timeout=5)
             if w.process.is_alive():
@@ -168,7 +198,8 @@ class LocalEngine(Engine):
 
 class DaskEngine(Engine):
     """`dask.distributed`: a LocalCluster of `jobs` single-threaded worker processes, or the
-    scheduler at `address`. Workers receive specs (scenario text included) and run `execute`."""
+    scheduler at `address`. Workers receive chunks of specs (scenario text included) and run
+    `execute_batch`."""
 
     name = "dask"
 
@@ -177,6 +208,7 @@ class DaskEngine(Engine):
             from dask.distributed import Client, LocalCluster
         except ImportError:
             raise EngineUnavailable(DASK_HINT) from None
+        self.jobs = max(1, int(jobs))
         self._cluster = None
         if address:
             try:
@@ -186,26 +218,31 @@ class DaskEngine(Engine):
                                         f"{SCHEDULER_TIMEOUT_S:g} s ({type(exc).__name__}): expected a running "
                                         f"scheduler's address, e.g. tcp://host:8786") from None
         else:
-            self._cluster = LocalCluster(n_workers=max(1, int(jobs)), threads_per_worker=1, processes=True,
+            self._cluster = LocalCluster(n_workers=self.jobs, threads_per_worker=1, processes=True,
                                          dashboard_address=None)
             self._client = Client(self._cluster)
 
-    def run(self, specs: Sequence[RunSpec], on_start: OnStart | None = None) -> Iterator[Outcome]:
+    def run(self, specs: Sequence[RunSpec], on_start: OnStart | None = None, *, worlds: int = 1,
+            threads: int = 1) -> Iterator[Outcome]:
         from dask.distributed import as_completed
 
         futures = {}
-        for s in specs:
-            fut = self._client.submit(execute, s, pure=False, key=f"formation-mj-{s.run_id}-{os.getpid()}-{s.index}")
-            futures[fut.key] = (fut, s)
+        for chunk in chunks(specs, worlds, self.jobs):
+            first = chunk[0]
+            fut = self._client.submit(execute_batch, chunk, threads, pure=False,
+                                      key=f"formation-mj-{first.run_id}-{os.getpid()}-{first.index}")
+            futures[fut.key] = (fut, chunk)
             if on_start is not None:
-                on_start(s, None)
+                for s in chunk:
+                    on_start(s, None)
         try:
             for fut in as_completed([f for f, _ in futures.values()]):
-                spec = futures[fut.key][1]
+                chunk = futures[fut.key][1]
                 try:
-                    yield fut.result()
-                except Exception as exc:  # KilledWorker and friends: the run is lost, the batch goes on
-                    yield lost(spec, f"dask lost the run: {type(exc).__name__}: {exc}")
+                    outcomes = fut.result()
+                except Exception as exc:  # KilledWorker and friends: the chunk is lost, the batch goes on
+                    outcomes = [lost(s, f"dask lost the run: {type(exc).__name__}: {exc}") for s in chunk]
+                yield from outcomes
         finally:
             for fut, _ in futures.values():
                 if not fut.done():

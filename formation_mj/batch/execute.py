@@ -1,8 +1,9 @@
 """Run a batch of specs on an engine into a results folder, resumably.
 
 Finished runs (same resume key in their `row.json`) are skipped; every other run goes to the
-engine; each outcome is saved as it arrives; the tables are rewritten as runs finish (at most
-every `TABLE_INTERVAL_S`) and once more at the end, also when interrupted (Ctrl-C, SIGTERM).
+engine (in chunks of up to `worlds` runs, the worlds of one loop); each outcome is saved as it
+arrives; the tables are rewritten as runs finish (at most every `TABLE_INTERVAL_S`) and once more
+at the end, also when interrupted (Ctrl-C, SIGTERM).
 """
 
 from __future__ import annotations
@@ -71,7 +72,7 @@ class _Log:
 
 def run_batch(specs: Sequence[RunSpec], out: str | Path, engine: Engine, *, provenance: Mapping[str, str],
               force: bool = False, progress: bool | None = None, echo: Callable[[str], None] | None = None,
-              stream: TextIO | None = None) -> BatchResult:
+              stream: TextIO | None = None, worlds: int = 1, threads: int = 1) -> BatchResult:
     """Run every spec not already finished in `out`; save each as it finishes.
 
     Args:
@@ -83,6 +84,7 @@ def run_batch(specs: Sequence[RunSpec], out: str | Path, engine: Engine, *, prov
         progress: True: a bar on `stream`; False: nothing; None: a bar on a terminal, else a line
             every few seconds (runs done, ETA).
         echo: where to print one-line messages (default: print to stdout).
+        worlds, threads: runs per chunk, the worlds of one loop (results do not depend on it); its physics threads.
 
     Raises:
         KeyboardInterrupt: interrupted; everything finished so far is saved and in the tables.
@@ -101,7 +103,8 @@ def run_batch(specs: Sequence[RunSpec], out: str | Path, engine: Engine, *, prov
     try:
         with sigterm_as_interrupt():
             store.write_tables(records)
-            for outcome in engine.run(todo, on_start=lambda s, pid: log("start", s, f"pid={pid}")):
+            for outcome in engine.run(todo, on_start=lambda s, pid: log("start", s, f"pid={pid}"), worlds=worlds,
+                                      threads=threads):
                 k = by_index[outcome.index]
                 records[k] = store.save(specs[k], outcome, provenance)
                 log("done", specs[k], f"{outcome.status}{' lost' if outcome.lost else ''}")

@@ -7,6 +7,7 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from formation_mj.batch import WORLDS
 from formation_mj.batch.compare import run_plan
 from formation_mj.batch.execute import BatchResult
 from formation_mj.batch.plan import Plan, plan_runs
@@ -17,7 +18,8 @@ def sweep(file: str, out: str | Path, *, params: Sequence[tuple[str, Sequence[An
           plant: str | None = None, plugins: Sequence[str] = (), rerun_dir: str | None = None,
           video_dir: str | None = None, video_spec: tuple[str, int, int, int] = ("top", 640, 480, 30),
           engine: str = "local", scheduler: str | None = None, force: bool = False, progress: bool | None = None,
-          echo: Callable[[str], None] = print, figure_formats: Sequence[str] = ("png",)) -> tuple[Plan, BatchResult]:
+          echo: Callable[[str], None] = print, figure_formats: Sequence[str] = ("png",), worlds: int = WORLDS,
+          threads: int = 1) -> tuple[Plan, BatchResult]:
     """Run the Cartesian product of the parameter values, `seeds` runs each.
 
     Args:
@@ -34,5 +36,5 @@ def sweep(file: str, out: str | Path, *, params: Sequence[tuple[str, Sequence[An
     plan = plan_runs([file], controllers=controllers, params=params, seeds=seeds, plant=plant, duration=duration,
                      plugins=plugins, rerun_dir=rerun_dir, video_dir=video_dir, video_spec=video_spec)
     result = run_plan(plan, out, title="formation-mj sweep", engine=engine, jobs=jobs, scheduler=scheduler, force=force,
-                      progress=progress, echo=echo, figure_formats=figure_formats)
+                      progress=progress, echo=echo, figure_formats=figure_formats, worlds=worlds, threads=threads)
     return plan, result

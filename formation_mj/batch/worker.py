@@ -1,16 +1,22 @@
-"""What a worker does with one run spec: load the plugins, rebuild the scenario from its text,
-call `runner.run`. Runs in a worker process (local engine) or on a Dask worker."""
+"""What a worker does with a chunk of run specs: load the plugins, rebuild each scenario from its
+text, run them as the worlds of one loop (`runner.run_worlds`). Runs in a worker process (local
+engine) or on a Dask worker."""
 
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from formation_mj.batch.specs import RunSpec, scenario_of
 from formation_mj.scenario.errors import ScenarioError
+
+if TYPE_CHECKING:
+    from formation_mj.runner import RunResult
+    from formation_mj.scenario.schema import Scenario
 
 
 @dataclass
@@ -22,7 +28,8 @@ class Outcome:
         metrics: the metrics.json content (empty when the worker died).
         trajectory: the trajectory arrays (empty when the worker died).
         scenario_toml: the effective scenario as TOML (`scenario.toml` of the run folder).
-        total_wall_s: worker time for the whole run, scenario rebuild and compile included.
+        total_wall_s: worker time for the whole run, scenario rebuild and compile included (its
+            share of its chunk's time when runs went as worlds of one loop).
         lost: True when the worker died or the engine lost the run: the row is kept, but a rerun
             of the batch computes it again (a crash is not a property of the run).
     """
@@ -42,23 +49,93 @@ def lost(spec: RunSpec, reason: str) -> Outcome:
 
 
 def execute(spec: RunSpec) -> Outcome:
-    """Run one spec. Never raises for a problem of the run itself: that is a failed outcome."""
+    """Run one spec (a chunk of one). Never raises for a problem of the run itself: that is a failed outcome."""
+    return execute_batch([spec])[0]
+
+
+def execute_batch(specs: Sequence[RunSpec], threads: int = 1) -> list[Outcome]:
+    """Run a chunk of specs as the worlds of one loop (`runner.run_worlds`), one outcome per spec
+    in the order given; each is the outcome the spec gets alone, timing aside.
+
+    A spec whose scenario is bad input fails alone; specs that write files (a rerun recording, a
+    video) run alone through `run`; if the batched call itself raises (a bug), every spec of it
+    runs alone, so a bug costs only the runs it is in. `threads`: physics threads of the loop.
+    Each outcome's `total_wall_s` is its share of the chunk's wall time. Never raises for a
+    problem of a run: that is a failed outcome.
+    """
+    start = time.perf_counter()
+    outcomes: dict[int, Outcome] = {}
+    try:
+        _load_plugins(specs)
+    except Exception as exc:  # every spec of the chunk needs these laws
+        outcomes = {k: _failure(s, exc) for k, s in enumerate(specs)}
+    else:
+        scenarios: dict[int, Scenario] = {}
+        for k, spec in enumerate(specs):
+            try:
+                scenarios[k] = _scenario(spec)
+            except Exception as exc:  # this spec's input (or a bug building it): its own failure
+                outcomes[k] = _failure(spec, exc)
+        batched = [k for k in scenarios if not (specs[k].rerun or specs[k].video)]
+        outcomes.update(_run_worlds([specs[k] for k in batched], [scenarios[k] for k in batched], batched, threads))
+        for k in scenarios.keys() - set(batched):
+            outcomes[k] = _run_alone(specs[k], scenarios[k])
+    share = (time.perf_counter() - start) / max(1, len(specs))  # each run's share of the chunk's time
+    out = [outcomes[k] for k in range(len(specs))]
+    for o in out:
+        o.total_wall_s = share
+    return out
+
+
+def _load_plugins(specs: Sequence[RunSpec]) -> None:
+    """Installed laws and the union of the specs' plugin files, loaded once per chunk."""
     from formation_mj.plugins import load_entry_points, load_plugins
+
+    load_entry_points()  # once per worker process, as the CLI does
+    plugins = list(dict.fromkeys(p for s in specs for p in s.plugins))
+    if plugins:
+        load_plugins(plugins)
+
+
+def _scenario(spec: RunSpec) -> Scenario:
+    """The spec's scenario with its plant, seed and duration applied."""
+    from formation_mj.runner import with_overrides
+
+    return with_overrides(scenario_of(spec), spec.plant, spec.seed, spec.duration)
+
+
+def _run_worlds(specs: Sequence[RunSpec], scenarios: Sequence[Scenario], keys: Sequence[int],
+                threads: int) -> dict[int, Outcome]:
+    """One `run_worlds` call for the specs; each alone if that call raises."""
+    from formation_mj.runner import run_worlds
+
+    if not specs:
+        return {}
+    try:
+        results = run_worlds(scenarios, threads=threads)
+    except Exception:  # a bug (or bad input) somewhere in the chunk: find whose, run by run
+        return {k: _run_alone(s, sc) for k, s, sc in zip(keys, specs, scenarios, strict=True)}
+    return {k: _outcome(s, res) for k, s, res in zip(keys, specs, results, strict=True)}
+
+
+def _run_alone(spec: RunSpec, sc: Scenario) -> Outcome:
+    """One spec through `run` (it writes its rerun recording and video)."""
+    from formation_mj.record.video import VideoSpec
     from formation_mj.runner import run
 
-    start = time.perf_counter()
     try:
-        load_entry_points()  # once per worker process, as the CLI does
-        if spec.plugins:
-            load_plugins(spec.plugins)
-        sc = scenario_of(spec)
-        from formation_mj.record.video import VideoSpec
-
-        res = run(sc, plant=spec.plant, seed=spec.seed, duration=spec.duration, rerun=spec.rerun, video=spec.video,
-                  video_spec=VideoSpec(*spec.video_spec))
-    except ScenarioError as exc:
-        return Outcome(spec.index, "failed", f"bad input: {exc}", total_wall_s=time.perf_counter() - start)
+        res = run(sc, rerun=spec.rerun, video=spec.video, video_spec=VideoSpec(*spec.video_spec))
     except Exception as exc:  # a bug anywhere in one run must not stop the batch
-        return Outcome(spec.index, "failed", f"{type(exc).__name__}: {exc}", total_wall_s=time.perf_counter() - start)
-    return Outcome(spec.index, res.status, res.reason, res.metrics, res.trajectory, time.perf_counter() - start,
-                   scenario_toml=res.effective)
+        return _failure(spec, exc)
+    return _outcome(spec, res)
+
+
+def _outcome(spec: RunSpec, res: RunResult) -> Outcome:
+    return Outcome(spec.index, res.status, res.reason, res.metrics, res.trajectory, scenario_toml=res.effective)
+
+
+def _failure(spec: RunSpec, exc: Exception) -> Outcome:
+    """A run that did not start: bad input, or a bug named by its exception."""
+    if isinstance(exc, ScenarioError):
+        return Outcome(spec.index, "failed", f"bad input: {exc}")
+    return Outcome(spec.index, "failed", f"{type(exc).__name__}: {exc}")

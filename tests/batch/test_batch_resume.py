@@ -1,5 +1,6 @@
-"""An interrupted compare keeps every finished run and the same command resumes it: start 8 runs,
-SIGKILL a busy worker, SIGTERM the batch, rerun; nothing finished is computed again."""
+"""An interrupted compare keeps every finished run and the same command resumes it: start 8 runs
+(in chunks of 2 worlds), SIGKILL a busy worker (its chunk is lost), SIGTERM the batch, rerun;
+nothing finished is computed again."""
 
 import contextlib
 import csv
@@ -17,7 +18,7 @@ RUNS = 8
 
 def _command(out: Path) -> list[str]:
     return [sys.executable, "-m", "formation_mj.cli", "compare", SCENARIO, "--seeds", str(RUNS), "--jobs", "2",
-            "--duration", "1.0", "--out", str(out), "--quiet"]
+            "--worlds", "2", "--duration", "1.0", "--out", str(out), "--quiet"]
 
 
 def _records(out: Path) -> dict[Path, dict]:
