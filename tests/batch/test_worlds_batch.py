@@ -1,7 +1,8 @@
 """Batches as worlds (`--worlds N`): a compare run 4 worlds to a loop gives the results of one run
 at a time, byte for byte and array for array; a resumed batch computes only the missing runs and
-matches; a bad-input spec fails alone in its chunk; chunks keep one scenario text, plant and
-duration; `--jobs x --threads` beyond the cores is bad input."""
+matches; a bad-input spec fails alone in its chunk, and a batched loop that raises costs no run;
+chunks keep one scenario text, plant and duration; `--jobs x --threads` beyond the cores is bad
+input."""
 
 import argparse
 import csv
@@ -101,6 +102,18 @@ def test_a_bad_input_spec_fails_alone_in_its_chunk(batches):
         assert_same_trajectories(outcomes[k].trajectory,
                                  read_npz(batches["one"] / "runs" / specs[k].run_id / "trajectory.npz"))
     assert all(o.total_wall_s > 0 for o in outcomes)
+
+
+def test_a_batched_loop_that_raises_runs_each_spec_alone(batches, monkeypatch):
+    def broken(*args, **kwargs):
+        raise RuntimeError("a bug in the batched loop")
+
+    monkeypatch.setattr("formation_mj.runner.run_worlds", broken)
+    specs = plan_runs([str(batches["scenario"])], controllers={"follower": ["apf"]}, seeds=2, duration=1.0).specs
+    outcomes = execute_batch(specs)
+    for spec, o in zip(specs, outcomes, strict=True):  # run alone: still the runs of the compare
+        assert o.status == "ok", o.reason
+        assert_same_trajectories(o.trajectory, read_npz(batches["one"] / "runs" / spec.run_id / "trajectory.npz"))
 
 
 def test_chunks_keep_one_scenario_plant_and_duration_and_spread_over_the_jobs():
