@@ -147,9 +147,18 @@ def full_run(scenario: dict[str, Any]) -> FullRun:
 
     start: list[np.ndarray] = []
     physics = [0.0]
+    res = run(parse_scenario(scenario, name=scenario["name"]), on_start=timing_hook(start, physics))
+    if not res.ok:
+        raise RuntimeError(f"bench scenario {scenario['name']} failed: {res.reason}")
+    return FullRun(float(res.metrics["wall_time_s"]), physics[0], res, start[0])
+
+
+def timing_hook(starts: list[np.ndarray], physics: list[float]) -> Callable[[Any], None]:
+    """An `on_start` hook: keeps each plant's start state in `starts` and adds the wall time of
+    its `advance` calls (mj_step) to physics[0]: two clock reads per control step, ~0.2 us."""
 
     def on_start(plant: Any) -> None:
-        start.append(physics_state(plant.model, plant.data))
+        starts.append(physics_state(plant.model, plant.data))
         advance = plant.advance
 
         def timed(duration: float) -> None:
@@ -159,10 +168,7 @@ def full_run(scenario: dict[str, Any]) -> FullRun:
 
         plant.advance = timed
 
-    res = run(parse_scenario(scenario, name=scenario["name"]), on_start=on_start)
-    if not res.ok:
-        raise RuntimeError(f"bench scenario {scenario['name']} failed: {res.reason}")
-    return FullRun(float(res.metrics["wall_time_s"]), physics[0], res, start[0])
+    return on_start
 
 
 def _actuators(res: Any) -> list[np.ndarray]:

@@ -22,10 +22,10 @@ from formation_mj.batch.bench import (
     TIMESTEP,
     formation_scenario,
     mean_controls,
-    physics_state,
     python_floor,
     raw_step,
     recorded_controls,
+    timing_hook,
 )
 
 ROBOTS = 5
@@ -76,19 +76,7 @@ def _timed_batch(scenarios: list, threads: int) -> tuple[float, float, list, lis
 
     starts: list[np.ndarray] = []
     physics = [0.0]
-
-    def on_start(plant: Any) -> None:
-        starts.append(physics_state(plant.model, plant.data))
-        advance = plant.advance
-
-        def timed(duration: float) -> None:
-            t0 = time.perf_counter()
-            advance(duration)
-            physics[0] += time.perf_counter() - t0
-
-        plant.advance = timed
-
-    results = run_worlds(scenarios, threads=threads, on_start=on_start)
+    results = run_worlds(scenarios, threads=threads, on_start=timing_hook(starts, physics))
     failed = [r.reason for r in results if not r.ok]
     if failed:
         raise RuntimeError(f"bench worlds failed: {failed[0]}")
