@@ -262,11 +262,8 @@ def python_floor(res: Any, ctrl: np.ndarray, chunk: int, initial: np.ndarray | N
 
 def raw_rollout(model: mujoco.MjModel, ctrl: np.ndarray, steps: int, chunk: int = 500,
                 initial: np.ndarray | None = None) -> tuple[float, np.ndarray]:
-    """`mujoco.rollout` on the calling thread with fixed controls over `steps` physics steps.
-
-    Rolled out in chunks into preallocated outputs: one rollout of a long run would hold every
-    state in memory (100 robots x 20 000 steps is several hundred MB). Each chunk starts from
-    the last state of the one before.
+    """`mujoco.rollout` on the calling thread with fixed controls over `steps` physics steps
+    (`rollout_worlds` of one world).
 
     Args:
         initial: the full physics state to start from (default: the model's initial state).
@@ -274,24 +271,42 @@ def raw_rollout(model: mujoco.MjModel, ctrl: np.ndarray, steps: int, chunk: int 
     Returns:
         (wall seconds, the final full physics state (time first)).
     """
+    wall, final = rollout_worlds([model], [ctrl], [physics_state(model, _start(model, initial))], steps, chunk)
+    return wall, final[0]
+
+
+def rollout_worlds(models: Sequence[mujoco.MjModel], ctrls: Sequence[np.ndarray], initial: Sequence[np.ndarray],
+                   steps: int, chunk: int = 500) -> tuple[float, np.ndarray]:
+    """One single-thread `mujoco.rollout` of W worlds (their own models, fixed controls) over
+    `steps` physics steps.
+
+    Rolled out in chunks into preallocated outputs: one rollout of a long run would hold every
+    state in memory (100 robots x 20 000 steps is several hundred MB). Each chunk starts from
+    the last state of the one before.
+
+    Returns:
+        (wall seconds, the (W, nstate) final full physics states (time first)).
+    """
     from mujoco import rollout
 
-    data = _start(model, initial)
-    init = physics_state(model, data).reshape(1, -1)
+    init = np.array(initial, float)
+    data = mujoco.MjData(models[0])
     chunk = min(chunk, steps)
-    state = np.empty((1, chunk, init.shape[1]))
-    sensordata = np.empty((1, chunk, model.nsensordata))
-    control = np.asarray(ctrl, float).reshape(1, 1, -1)
+    state = np.empty((len(models), chunk, init.shape[1]))
+    sensordata = np.empty((len(models), chunk, models[0].nsensordata))
+    control = np.array(ctrls, float).reshape(len(models), 1, -1)
     with rollout.Rollout(nthread=0) as pool:
         start = time.perf_counter()
         done = 0
         while done < steps:
             n = min(chunk, steps - done)
-            pool.rollout(model, data, init, control, nstep=n, state=state[:, :n], sensordata=sensordata[:, :n])
-            init[0] = state[0, n - 1]
+            if n < state.shape[1]:  # the outputs must be contiguous: rollout fills a copy of a strided view
+                state, sensordata = state[:, :n].copy(), sensordata[:, :n].copy()
+            pool.rollout(list(models), data, init, control, nstep=n, state=state, sensordata=sensordata)
+            init[:] = state[:, n - 1]
             done += n
         wall = time.perf_counter() - start
-    return wall, init[0].copy()
+    return wall, init
 
 
 def measure_case(robot_type: str, robots: int, *, duration: float, repeats: int, control_period: float = CONTROL_PERIOD,

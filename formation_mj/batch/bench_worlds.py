@@ -12,10 +12,8 @@ from __future__ import annotations
 
 import copy
 import statistics
-import time
 from typing import Any
 
-import mujoco
 import numpy as np
 
 from formation_mj.batch.bench import (
@@ -25,6 +23,7 @@ from formation_mj.batch.bench import (
     python_floor,
     raw_step,
     recorded_controls,
+    rollout_worlds,
     timing_hook,
 )
 
@@ -45,29 +44,6 @@ def world_scenarios(robot_type: str, robots: int, worlds: int, *, duration: floa
         data["start_jitter"] = {"position_m": 0.002, "heading_deg": 0.5, "robots": "followers"}
         out.append(parse_scenario(data, name=base["name"]))
     return out
-
-
-def rollout_worlds(models: list[mujoco.MjModel], ctrls: list[np.ndarray], initial: list[np.ndarray], steps: int,
-                   chunk: int = 500) -> float:
-    """Wall seconds of one single-thread `mujoco.rollout` of all worlds (their own models, fixed
-    controls) over `steps` physics steps, in chunks into preallocated outputs."""
-    from mujoco import rollout
-
-    init = np.array(initial)
-    data = mujoco.MjData(models[0])
-    n = min(chunk, steps)
-    state = np.empty((len(models), n, init.shape[1]))
-    sensordata = np.empty((len(models), n, models[0].nsensordata))
-    control = np.array(ctrls).reshape(len(models), 1, -1)
-    with rollout.Rollout(nthread=0) as pool:
-        start = time.perf_counter()
-        done = 0
-        while done < steps:
-            k = min(n, steps - done)
-            pool.rollout(models, data, init, control, nstep=k, state=state[:, :k], sensordata=sensordata[:, :k])
-            init[:] = state[:, k - 1]
-            done += k
-        return time.perf_counter() - start
 
 
 def _timed_batch(scenarios: list, threads: int) -> tuple[float, float, list, list[np.ndarray]]:
@@ -96,7 +72,7 @@ def measure_worlds(robot_type: str, worlds: int, *, control_hz: int, threads: in
         physics.append(phys)
         ctrls = [mean_controls(r) for r in results]
         step.append(sum(raw_step(r.model, c, steps, chunk, s)[0] for r, c, s in zip(results, ctrls, starts, strict=True)))
-        roll.append(rollout_worlds([r.model for r in results], ctrls, starts, steps))
+        roll.append(rollout_worlds([r.model for r in results], ctrls, starts, steps)[0])
         floor.append(sum(python_floor(r, recorded_controls(r), chunk, s) for r, s in zip(results, starts, strict=True)))
     per_sim = lambda xs: statistics.median(xs) / duration  # noqa: E731
     full_s, step_s, roll_s, floor_s = per_sim(full), per_sim(step), per_sim(roll), per_sim(floor)

@@ -18,17 +18,12 @@ def test_rollout_of_worlds_steps_each_world_as_mj_step_does() -> None:
     ctrls = [np.full(m.nu, v) for m, v in zip(models, (1.0, 2.0, -1.5), strict=True)]
     starts = [bench.physics_state(m, bench._start(m, None)) for m in models]
     steps = 430
-    assert bench_worlds.rollout_worlds(models, ctrls, starts, steps, chunk=200) > 0
-    # the same chunked rollout, its final states read back, against mj_step world by world
-    from mujoco import rollout
-
-    init = np.array(starts)
-    state = np.empty((3, steps, init.shape[1]))
-    rollout.rollout(models, bench._start(models[0], None), init, np.array(ctrls).reshape(3, 1, -1), nstep=steps,
-                    state=state)
+    wall, final = bench.rollout_worlds(models, ctrls, starts, steps, chunk=200)  # the last chunk is partial
+    assert wall > 0
     for j, m in enumerate(models):
         _, alone = bench.raw_step(m, ctrls[j], steps, chunk=10, initial=starts[j])
-        np.testing.assert_allclose(state[j, -1], alone, atol=1e-9)
+        assert abs(alone[1] - starts[j][1]) > 1e-3  # it moved
+        np.testing.assert_allclose(final[j], alone, atol=1e-9)
 
 
 def test_worlds_rows_have_the_fields_of_cases() -> None:
