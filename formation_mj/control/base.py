@@ -406,7 +406,11 @@ class Controller:
         return Command(one.kind, one.step(_one_row(obs))[0])
 
     def applied(self, command: Command) -> None:
-        """Told the command actually applied after input limits (observers use it)."""
+        """Told the command actually applied after input limits (observers use it); an array-form
+        law's batch of one is told it as its one row."""
+        one = self.__dict__.get("_one")
+        if one is not None:
+            one.applied(np.asarray(command.values, float)[None])
 
     def diagnostics(self) -> dict[str, float]:
         """Current values of `signals` (empty by default; a batch of one's, for an array-form law)."""
@@ -416,8 +420,8 @@ class Controller:
     @classmethod
     def batch(cls, laws: Sequence[Controller]) -> BatchLaw | None:
         """A `BatchLaw` running `laws` (instances of `cls`) on arrays, or None (the default): then
-        the loop runs each law's `step` through `StepLaws`. Laws that need `applied`, neighbours or
-        obstacles keep None.
+        the loop runs each law's `step` through `StepLaws`. Laws that need neighbours or obstacles
+        keep None (an observer fed the applied input has `BatchLaw.applied`).
         """
         return None
 

@@ -65,11 +65,14 @@ def _wrap1(a: float) -> float:
 
 
 def l_psi_rates(lp: LPsi, v_i: float, w_i: float, v_j: float, w_j: float, d: float) -> tuple[float, float]:
-    """(l_dot, psi_dot) from the l-psi kinematics (docs/models.md §1.2)."""
+    """(l_dot, psi_dot) from the l-psi kinematics (docs/models.md §1.2); floats for one pair, (n,) arrays
+    where `lp` and the velocities are arrays of n pairs."""
     l, psi, g = lp
     l_dot = v_j * np.cos(g) - v_i * np.cos(psi) + d * w_j * np.sin(g)
     psi_dot = (v_i * np.sin(psi) - v_j * np.sin(g) + d * w_j * np.cos(g)) / l - w_i
-    return float(l_dot), float(psi_dot)
+    if np.ndim(l_dot) == 0:
+        return float(l_dot), float(psi_dot)
+    return l_dot, psi_dot
 
 
 def leader_frame_offset(leader_pose: np.ndarray, follower_pose: np.ndarray, d: float) -> np.ndarray:

@@ -21,12 +21,13 @@ LPSI_SMC_GAIN_RANGES: dict[str, GainRange] = {
 }
 
 
-def switch(s: np.ndarray | float, boundary_layer: float = 0.0) -> np.ndarray:
+def switch(s: np.ndarray | float, boundary_layer: float | np.ndarray = 0.0) -> np.ndarray:
     """sgn(s) when `boundary_layer` == 0 (the papers' form), else sat(s / boundary_layer).
 
     Args:
         s: sliding surface value(s), any shape.
-        boundary_layer: width phi >= 0 of the layer |s| <= phi where the output is s / phi.
+        boundary_layer: width phi >= 0 of the layer |s| <= phi where the output is s / phi; a float,
+            or an array that broadcasts against `s` (one width per robot row, e.g. (n, 1)).
 
     Returns:
         An array of the shape of `s` with values in [-1, 1]; exactly 0 where s == 0.
@@ -34,9 +35,13 @@ def switch(s: np.ndarray | float, boundary_layer: float = 0.0) -> np.ndarray:
     Raises:
         ValueError: if `boundary_layer` is negative.
     """
-    if boundary_layer < 0.0:
+    phi = np.asarray(boundary_layer, dtype=float)
+    if np.any(phi < 0.0):
         raise ValueError(f"boundary_layer must be >= 0, not {boundary_layer}")
     s = np.asarray(s, dtype=float)
-    if boundary_layer == 0.0:
+    if not phi.any():
         return np.sign(s)
-    return np.clip(s / boundary_layer, -1.0, 1.0)
+    if phi.all():
+        return np.clip(s / phi, -1.0, 1.0)
+    # rows with and without a layer: each row gets its own form
+    return np.where(phi == 0.0, np.sign(s), np.clip(s / np.where(phi == 0.0, 1.0, phi), -1.0, 1.0))

@@ -311,8 +311,11 @@ def test_defoort_reports_its_variant() -> None:
     """The default variant is the fallback (docs/seed002.md §5); the `variant` signal says which ran."""
     cls = get_controller("defoort_2smc")
     assert cls.defaults["variant"] == "fallback" and "fallback" in cls.description
+    obs = Observation(0.0, at_rest(TASK1_POSES[1]), TASK1_SLOTS[0], leader=at_rest(TASK1_POSES[0]))
     for variant, flag in (("literal", 0.0), ("fallback", 1.0)):
         law = cls(make_diffdrive("f", d=D), {"variant": variant}, control_period=DT)
+        law.reset(obs)
+        law.step(obs)
         assert law.diagnostics()["variant"] == flag
 
 

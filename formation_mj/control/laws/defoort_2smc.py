@@ -5,23 +5,26 @@ Reconstruction; the original was not available. variant "literal": twisting on s
 "fallback": twisting on sigma = J e + K e_dot applied to the input rate, u_dot = (K G)^-1 nu,
 integrated in the box |a| <= a_max, |beta| <= b_max. Default: fallback; both converge on the
 nominal unsaturated task 1, only the fallback also under the paper's input limits (docs/seed002.md §5).
+One implementation on arrays serves every robot of the law at once, each row its own variant
+(`batch`); one robot alone runs it as a batch of one (`Controller.step`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any, ClassVar
 
 import numpy as np
 
-from formation_mj.control.base import Command, Controller, Observation
+from formation_mj.control.base import BatchLaw, BatchObservation, Controller
 from formation_mj.control.gains import GainRange, choice, flag, non_negative, positive
 from formation_mj.control.lpsi_dynamics import (
-    channel_gain,
+    channel_gains,
     drift,
     formation_error,
     input_matrix_inverse,
     leader_matrix,
+    matvec,
 )
 from formation_mj.control.registry import register_controller
 from formation_mj.control.switching import switch
@@ -31,14 +34,15 @@ VARIANTS = ("literal", "fallback")
 
 
 def twisting(
-    sigma: np.ndarray, sigma_prev: np.ndarray, alpha_max: float, alpha_min: float, boundary_layer: float = 0.0
+    sigma: np.ndarray, sigma_prev: np.ndarray, alpha_max: float | np.ndarray, alpha_min: float | np.ndarray,
+    boundary_layer: float | np.ndarray = 0.0,
 ) -> np.ndarray:
     """Sampled twisting (Levant 1993), per channel: -alpha_max sgn(sigma) while |sigma| grows, else -alpha_min sgn.
 
     Args:
         sigma, sigma_prev: the sliding variable now and one sample earlier.
-        alpha_max, alpha_min: the twisting gains, alpha_max > alpha_min > 0.
-        boundary_layer: 0 for sgn, > 0 for sat(sigma / boundary_layer).
+        alpha_max, alpha_min: the twisting gains, alpha_max > alpha_min > 0 (floats, or per row (n, 1)).
+        boundary_layer: 0 for sgn, > 0 for sat(sigma / boundary_layer) (a float, or per row (n, 1)).
     """
     growing = sigma * (sigma - sigma_prev) > 0.0
     return -np.where(growing, alpha_max, alpha_min) * switch(sigma, boundary_layer)
@@ -83,45 +87,71 @@ class Defoort2SMC(Controller):
         g = self.gains
         if g["variant"] not in VARIANTS:
             raise ValueError(f"defoort_2smc: variant must be one of {VARIANTS}, not {g['variant']!r}")
-        self._fallback = g["variant"] == "fallback"
-        self._alpha = tuple(float(a) for a in g["fallback_gains" if self._fallback else "literal_gains"])
-        if not self._alpha[0] > self._alpha[1] > 0.0:
-            raise ValueError(f"defoort_2smc: twisting gains need alpha_M > alpha_m > 0, got {self._alpha}")
-        self._J, self._K = channel_gain(g["J"]), channel_gain(g["K"])
-        self._box = np.array([g["a_max"], g["b_max"]], float)
-        self._sigma = np.full(2, np.nan)
+        alpha = self.twisting_gains
+        if not alpha[0] > alpha[1] > 0.0:
+            raise ValueError(f"defoort_2smc: twisting gains need alpha_M > alpha_m > 0, got {alpha}")
+
+    @property
+    def twisting_gains(self) -> tuple[float, float]:
+        """(alpha_M, alpha_m) of the variant run."""
+        fallback = self.gains["variant"] == "fallback"
+        return tuple(float(a) for a in self.gains["fallback_gains" if fallback else "literal_gains"])
+
+    @classmethod
+    def batch(cls, laws: Sequence[Defoort2SMC]) -> BatchLaw:
+        return _DefoortBatch(laws)
+
+
+class _DefoortBatch(BatchLaw):
+    """The law for n robots, each row its own variant (fallback, literal, literal lumped)."""
+
+    kind, width = "acceleration", 2
+
+    def __init__(self, laws: Sequence[Defoort2SMC]):
+        n = len(laws)
+        self.d = np.array([law.params.lookahead for law in laws], float)
+        self.period = np.array([[law.control_period] for law in laws])
+        self.fallback = np.array([law.gains["variant"] == "fallback" for law in laws])
+        self.lumped = np.array([bool(law.gains["lumped"]) for law in laws]) & ~self.fallback
+        self.alpha = np.array([law.twisting_gains for law in laws])  # (n, 2) alpha_M, alpha_m
+        self.J, self.K = channel_gains(laws, "J"), channel_gains(laws, "K")
+        self.box = np.array([[law.gains["a_max"], law.gains["b_max"]] for law in laws], float)
+        self.boundary_layer = np.array([[law.gains["boundary_layer"]] for law in laws], float)
+        self.sigma = np.full((n, 2), np.nan)
         self._sigma_prev: np.ndarray | None = None
-        self._u = np.zeros(2)
+        self._u = np.zeros((n, 2))
 
-    def reset(self, obs: Observation) -> None:
+    def reset(self, obs: BatchObservation) -> None:
         self._sigma_prev = None
-        self._u = np.zeros(2)  # seed 002's robots start at rest
+        self._u = np.zeros_like(self._u)  # seed 002's robots start at rest
 
-    def step(self, obs: Observation) -> Command:
-        d = self.params.lookahead
-        fe = formation_error(obs, d)
-        G_inv = input_matrix_inverse(fe.state, d)
-        sigma = self._J * fe.e + self._K * fe.e_dot if self._fallback else fe.e
+    def step(self, obs: BatchObservation) -> np.ndarray:
+        fe = formation_error(obs, self.d)
+        G_inv = input_matrix_inverse(fe.state, self.d)
+        fb = self.fallback[:, None]
+        sigma = np.where(fb, self.J * fe.e + self.K * fe.e_dot, fe.e)
         prev = sigma if self._sigma_prev is None else self._sigma_prev
-        nu = twisting(sigma, prev, *self._alpha, self.gains["boundary_layer"])
-        self._sigma_prev = self._sigma = sigma
-        if self._fallback:
-            u_dot = G_inv @ (nu / self._K)
+        nu = twisting(sigma, prev, self.alpha[:, :1], self.alpha[:, 1:], self.boundary_layer)
+        self._sigma_prev = self.sigma = sigma
+        u = np.empty_like(nu)
+        if self.fallback.any():
+            u_dot = matvec(G_inv, nu / self.K)
             # Anti-windup: the integrator never leaves the input box.
-            u = np.clip(self._u + self.control_period * u_dot, -self._box, self._box)
-        elif self.gains["lumped"]:
-            u = G_inv @ nu
-        else:
+            u = np.where(fb, np.clip(self._u + self.period * u_dot, -self.box, self.box), u)
+        if self.lumped.any():
+            u = np.where(self.lumped[:, None], matvec(G_inv, nu), u)
+        model_based = ~(self.fallback | self.lumped)
+        if model_based.any():
             lead, own = obs.leader, obs.own
-            model = drift(fe.state, lead.u, lead.omega, own.u, own.omega, d)
-            model = model + leader_matrix(fe.state) @ np.array([lead.a, lead.alpha])
-            u = G_inv @ (nu - model)
+            model = drift(fe.state, lead[:, 3], lead[:, 5], own[:, 3], own[:, 5], self.d)
+            model = model + matvec(leader_matrix(fe.state), np.ascontiguousarray(lead[:, 6:8]))
+            u = np.where(model_based[:, None], matvec(G_inv, nu - model), u)
         self._u = u
-        return Command("acceleration", u)
+        return u
 
-    def applied(self, command: Command) -> None:
+    def applied(self, values: np.ndarray) -> None:
         # The fallback integrates from the input actually applied (anti-windup under tighter limits).
-        self._u = np.asarray(command.values, float)
+        self._u = np.array(values, float)
 
-    def diagnostics(self) -> dict[str, float]:
-        return {"s1": float(self._sigma[0]), "s2": float(self._sigma[1]), "variant": float(self._fallback)}
+    def diagnostics(self) -> dict[str, np.ndarray]:
+        return {"s1": self.sigma[:, 0], "s2": self.sigma[:, 1], "variant": self.fallback.astype(float)}

@@ -4,24 +4,27 @@ d_hat from the NDOB of eq. 12 on the state space of eq. 8; s = J e + K e_dot + d
 u = (K G)^-1 [-kappa sgn(s) - eta s - J e_dot - K d_hat] (eq. 17), so that
 s_dot = -kappa sgn(s) - eta s + (K + H)(d - d_hat). Gain surface = "corrected" drops d_hat from s
 (on s = 0 the paper's surface holds e at -J^-1 d_hat; docs/seed002.md §4).
+One implementation on arrays serves every robot of the law at once (`batch`, one NDOB per row);
+one robot alone runs it as a batch of one (`Controller.step`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any, ClassVar
 
 import numpy as np
 
-from formation_mj.control.base import Command, Controller, Observation
+from formation_mj.control.base import BatchLaw, BatchObservation, Controller
 from formation_mj.control.gains import GainRange, choice, free, non_negative
 from formation_mj.control.geometry import wrap
 from formation_mj.control.lpsi_dynamics import (
     FormationError,
-    channel_gain,
+    channel_gains,
     formation_error,
     input_matrix,
     input_matrix_inverse,
+    matvec,
 )
 from formation_mj.control.ndob import LPSI_A, SEED002_GAIN, lpsi_input_matrix, lpsi_observer
 from formation_mj.control.registry import register_controller
@@ -62,67 +65,74 @@ class NdobSMC(Controller):
 
     def __init__(self, params: RobotParams, gains: Mapping[str, Any] | None = None, *, control_period: float):
         super().__init__(params, gains, control_period=control_period)
-        g = self.gains
-        if g["surface"] not in SURFACES:
-            raise ValueError(f"ndob_smc: surface must be one of {SURFACES}, not {g['surface']!r}")
-        self._J, self._K = channel_gain(g["J"]), channel_gain(g["K"])
-        self._kappa, self._eta = channel_gain(g["kappa"]), channel_gain(g["eta"])
-        self.observer = lpsi_observer(np.asarray(g["L"], float))
-        self._s = np.full(2, np.nan)
-        self._d_hat = np.zeros(2)
+        if self.gains["surface"] not in SURFACES:
+            raise ValueError(f"ndob_smc: surface must be one of {SURFACES}, not {self.gains['surface']!r}")
+        lpsi_observer(np.asarray(self.gains["L"], float))  # raises for a gain whose estimate error grows
+
+    @classmethod
+    def batch(cls, laws: Sequence[NdobSMC]) -> BatchLaw:
+        return _NdobBatch(laws)
+
+
+class _NdobBatch(BatchLaw):
+    """The law for n robots: one NDOB per row, the surfaces and commands row by row."""
+
+    kind, width = "acceleration", 2
+
+    def __init__(self, laws: Sequence[NdobSMC]):
+        n = len(laws)
+        self.d = np.array([law.params.lookahead for law in laws], float)
+        self.period = np.array([law.control_period for law in laws])
+        self.J, self.K, self.kappa, self.eta = (channel_gains(laws, k) for k in ("J", "K", "kappa", "eta"))
+        self.paper = np.array([[law.gains["surface"] == "paper"] for law in laws])
+        self.boundary_layer = np.array([[law.gains["boundary_layer"]] for law in laws], float)
+        self.observer = lpsi_observer(np.array([np.asarray(law.gains["L"], float) for law in laws]))
+        self.s = np.full((n, 2), np.nan)
+        self.d_hat = np.zeros((n, 2))
         self._pending: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self._ready = False
         self._t = 0.0
-        self._psi = 0.0
-        self._psi_unwrapped = 0.0
+        self._psi = self._psi_unwrapped = np.zeros(n)
 
-    def reset(self, obs: Observation) -> None:
-        fe = formation_error(obs, self.params.lookahead)
+    def reset(self, obs: BatchObservation) -> None:
+        fe = formation_error(obs, self.d)
         self._psi = self._psi_unwrapped = fe.state.psi
         self.observer.reset(self._state_vector(fe))
         self._pending = None
         self._t = obs.t
         self._ready = True
 
-    def step(self, obs: Observation) -> Command:
+    def step(self, obs: BatchObservation) -> np.ndarray:
         if not self._ready:
             self.reset(obs)
-        d = self.params.lookahead
-        fe = formation_error(obs, d)
+        fe = formation_error(obs, self.d)
         # The observer integrates psi, so it gets psi unwrapped across the +-pi cut.
-        self._psi_unwrapped += float(wrap(fe.state.psi - self._psi))
+        self._psi_unwrapped = self._psi_unwrapped + wrap(fe.state.psi - self._psi)
         self._psi = fe.state.psi
         x = self._state_vector(fe)
         if self._pending is not None:
             x0, b1, u0 = self._pending
-            dt = obs.t - self._t if obs.t > self._t else self.control_period
-            self.observer.update(x0, LPSI_A @ x0, b1 @ u0, dt)
+            dt = obs.t - self._t if obs.t > self._t else self.period
+            self.observer.update(x0, matvec(LPSI_A, x0), matvec(b1, u0), dt)
         self._t = obs.t
         d_hat = self.observer.estimate(x)
-        s = self._J * fe.e + self._K * fe.e_dot
-        if self.gains["surface"] == "paper":
-            s = s + d_hat
-        G = input_matrix(fe.state, d)
-        rhs = (-self._kappa * switch(s, self.gains["boundary_layer"]) - self._eta * s - self._J * fe.e_dot) / self._K
-        u = input_matrix_inverse(fe.state, d) @ (rhs - d_hat)
-        self._s, self._d_hat = s, d_hat
-        self._pending = (x, lpsi_input_matrix(G), u)
-        return Command("acceleration", u)
+        s = self.J * fe.e + self.K * fe.e_dot
+        s = np.where(self.paper, s + d_hat, s)
+        rhs = (-self.kappa * switch(s, self.boundary_layer) - self.eta * s - self.J * fe.e_dot) / self.K
+        u = matvec(input_matrix_inverse(fe.state, self.d), rhs - d_hat)
+        self.s, self.d_hat = s, d_hat
+        self._pending = (x, lpsi_input_matrix(input_matrix(fe.state, self.d)), u)
+        return u
 
-    def applied(self, command: Command) -> None:
+    def applied(self, values: np.ndarray) -> None:
         # The plant integrates the clipped input, so the observer must too.
         if self._pending is not None:
             x, b1, _ = self._pending
-            self._pending = (x, b1, np.asarray(command.values, float))
+            self._pending = (x, b1, np.array(values, float))
 
-    def diagnostics(self) -> dict[str, float]:
-        return {
-            "s1": float(self._s[0]),
-            "s2": float(self._s[1]),
-            "dhat1": float(self._d_hat[0]),
-            "dhat2": float(self._d_hat[1]),
-        }
+    def diagnostics(self) -> dict[str, np.ndarray]:
+        return {"s1": self.s[:, 0], "s2": self.s[:, 1], "dhat1": self.d_hat[:, 0], "dhat2": self.d_hat[:, 1]}
 
     def _state_vector(self, fe: FormationError) -> np.ndarray:
         st = fe.state
-        return np.array([st.l, st.l_dot, self._psi_unwrapped, st.psi_dot])
+        return np.column_stack([st.l, st.l_dot, self._psi_unwrapped, st.psi_dot])

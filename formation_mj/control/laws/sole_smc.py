@@ -2,21 +2,22 @@
 
 s~ = J~ e + K~ e_dot,  u = (K~ G)^-1 [-kappa~ sgn(s~) - eta~ s~ - J~ e_dot], so that
 s~_dot = -kappa~ sgn(s~) - eta~ s~ + K~ d with d the lumped term of eq. 7 (docs/seed002.md §3).
+One implementation on arrays serves every robot of the law at once (`batch`);
+one robot alone runs it as a batch of one (`Controller.step`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Sequence
 from typing import Any, ClassVar
 
 import numpy as np
 
-from formation_mj.control.base import Command, Controller, Observation
+from formation_mj.control.base import BatchLaw, BatchObservation, Controller
 from formation_mj.control.gains import GainRange, non_negative
-from formation_mj.control.lpsi_dynamics import channel_gain, formation_error, input_matrix_inverse
+from formation_mj.control.lpsi_dynamics import channel_gains, formation_error, input_matrix_inverse, matvec
 from formation_mj.control.registry import register_controller
 from formation_mj.control.switching import LPSI_SMC_GAIN_RANGES, switch
-from formation_mj.params import RobotParams
 
 
 @register_controller()
@@ -41,20 +42,25 @@ class SoleSMC(Controller):
     }
     signals = ("s1", "s2")
 
-    def __init__(self, params: RobotParams, gains: Mapping[str, Any] | None = None, *, control_period: float):
-        super().__init__(params, gains, control_period=control_period)
-        self._J, self._K = channel_gain(self.gains["J"]), channel_gain(self.gains["K"])
-        self._kappa, self._eta = channel_gain(self.gains["kappa"]), channel_gain(self.gains["eta"])
+    @classmethod
+    def batch(cls, laws: Sequence[SoleSMC]) -> BatchLaw:
+        return _SoleBatch(laws)
 
-    def step(self, obs: Observation) -> Command:
-        d = self.params.lookahead
-        fe = formation_error(obs, d)
-        s = self._J * fe.e + self._K * fe.e_dot
-        self._s = s
-        rhs = -self._kappa * switch(s, self.gains["boundary_layer"]) - self._eta * s - self._J * fe.e_dot
-        u = input_matrix_inverse(fe.state, d) @ (rhs / self._K)
-        return Command("acceleration", u)
 
-    def diagnostics(self) -> dict[str, float]:
-        s = getattr(self, "_s", (np.nan, np.nan))
-        return {"s1": float(s[0]), "s2": float(s[1])}
+class _SoleBatch(BatchLaw):
+    kind, width = "acceleration", 2
+
+    def __init__(self, laws: Sequence[SoleSMC]):
+        self.d = np.array([law.params.lookahead for law in laws], float)
+        self.J, self.K, self.kappa, self.eta = (channel_gains(laws, k) for k in ("J", "K", "kappa", "eta"))
+        self.boundary_layer = np.array([[law.gains["boundary_layer"]] for law in laws], float)
+        self.s = np.full((len(laws), 2), np.nan)
+
+    def step(self, obs: BatchObservation) -> np.ndarray:
+        fe = formation_error(obs, self.d)
+        s = self.s = self.J * fe.e + self.K * fe.e_dot
+        rhs = -self.kappa * switch(s, self.boundary_layer) - self.eta * s - self.J * fe.e_dot
+        return matvec(input_matrix_inverse(fe.state, self.d), rhs / self.K)
+
+    def diagnostics(self) -> dict[str, np.ndarray]:
+        return {"s1": self.s[:, 0], "s2": self.s[:, 1]}
