@@ -65,11 +65,17 @@ def scenario_for(claim: Claim, laws: Mapping[str, str], seed_offset: int):
         raise ScenarioError(f"{claim.id}: {exc.message} (with the claim's `vary`)", exc.key, str(path)) from None
 
 
-def _run_job(claim: Claim, laws: Mapping[str, str], plant: str, duration: float | None, seed_offset: int) -> Run:
-    from formation_mj.runner import run
+Job = tuple[Claim, Mapping[str, str], str, int]  # claim, laws, plant, seed offset
+WORLDS = 16  # runs stepped side by side in one loop (`runner.run_worlds`)
 
-    res = run(scenario_for(claim, laws, seed_offset), plant=plant, duration=duration)
-    return Run(res.ok, res.reason, res.trajectory, res.metrics)
+
+def _run_jobs(jobs: Sequence[Job], duration: float | None) -> list[Run]:
+    """Runs of one plant as the worlds of one loop; each is the run alone, bit for bit."""
+    from formation_mj.runner import run_worlds
+
+    results = run_worlds([scenario_for(claim, laws, k) for claim, laws, _, k in jobs], plant=jobs[0][2],
+                         duration=duration)
+    return [Run(res.ok, res.reason, res.trajectory, res.metrics) for res in results]
 
 
 class Runner:
@@ -93,30 +99,47 @@ class Runner:
             d = self.duration(claim)
             self.progress(f"{claim.scenario} {dict(laws)} {plant} seed+{seed_offset}" + (f" {d:g} s" if d else ""))
 
-    def prefetch(self, jobs: Sequence[tuple[Claim, Mapping[str, str], str, int]]) -> None:
-        """Run what `jobs` (claim, laws, plant, seed offset) need and the cache lacks, in parallel."""
-        todo = {}
+    def prefetch(self, jobs: Sequence[Job]) -> None:
+        """Run what `jobs` need and the cache lacks: chunks of runs of one plant and duration as
+        batched worlds, the chunks spread over `jobs` worker processes."""
+        todo: dict[tuple, Job] = {}
         for job in jobs:
             todo.setdefault(self.key(*job), job)
         todo = {k: j for k, j in todo.items() if k not in self.cache}
-        if self.jobs <= 1 or len(todo) <= 1:
+        chunks = self._chunks(list(todo.items()))
+        for claim, laws, plant, k in todo.values():
+            self._say(claim, laws, plant, k)
+        if self.jobs <= 1 or len(chunks) <= 1:
+            for chunk in chunks:
+                self._store(chunk, _run_jobs([j for _, j in chunk], self.duration(chunk[0][1][0])))
             return
         from concurrent.futures import ProcessPoolExecutor
         from multiprocessing import get_context
 
         with ProcessPoolExecutor(max_workers=self.jobs, mp_context=get_context("spawn")) as pool:
-            futures = {}
-            for key, (claim, laws, plant, k) in todo.items():
-                self._say(claim, laws, plant, k)
-                futures[key] = pool.submit(_run_job, claim, laws, plant, self.duration(claim), k)
-            for key, future in futures.items():
-                self.cache[key] = future.result()
+            futures = [(chunk, pool.submit(_run_jobs, [j for _, j in chunk], self.duration(chunk[0][1][0])))
+                       for chunk in chunks]
+            for chunk, future in futures:
+                self._store(chunk, future.result())
+
+    def _chunks(self, items: list[tuple[tuple, Job]]) -> list[list[tuple[tuple, Job]]]:
+        """Runs of one plant and duration, at most `WORLDS` a chunk and small enough that every
+        worker gets one."""
+        groups: dict[tuple, list[tuple[tuple, Job]]] = {}
+        for key, job in items:
+            groups.setdefault((job[2], self.duration(job[0])), []).append((key, job))
+        size = max(1, min(WORLDS, -(-len(items) // max(1, self.jobs))))
+        return [g[i:i + size] for g in groups.values() for i in range(0, len(g), size)]
+
+    def _store(self, chunk: Sequence[tuple[tuple, Job]], runs: Sequence[Run]) -> None:
+        for (key, _), run in zip(chunk, runs, strict=True):
+            self.cache[key] = run
 
     def __call__(self, claim: Claim, laws: Mapping[str, str], plant: str, seed_offset: int) -> Run:
         key = self.key(claim, laws, plant, seed_offset)
         if key not in self.cache:
             self._say(claim, laws, plant, seed_offset)
-            self.cache[key] = _run_job(claim, laws, plant, self.duration(claim), seed_offset)
+            self.cache[key] = _run_jobs([(claim, laws, plant, seed_offset)], self.duration(claim))[0]
         return self.cache[key]
 
 
