@@ -72,13 +72,17 @@ def l_psi_rates(lp: LPsi, v_i: float, w_i: float, v_j: float, w_j: float, d: flo
     return float(l_dot), float(psi_dot)
 
 
-def leader_frame_offset(leader_pose: np.ndarray, follower_pose: np.ndarray, d: float) -> np.ndarray:
-    """(l_X, l_Y): the follower's look-ahead point in the leader frame (docs/models.md §1.1)."""
-    xi, yi, ti = leader_pose
-    xj, yj, tj = follower_pose
+def leader_frame_offset(leader_pose: np.ndarray, follower_pose: np.ndarray, d: float | np.ndarray) -> np.ndarray:
+    """(l_X, l_Y): the follower's look-ahead point in the leader frame (docs/models.md §1.1).
+
+    Poses (x, y, theta) of shape (3,), or (n, 3) rows with d of shape () or (n,): then (n, 2).
+    """
+    leader_pose, follower_pose = np.asarray(leader_pose), np.asarray(follower_pose)
+    xi, yi, ti = (leader_pose[..., k] for k in range(3))
+    xj, yj, tj = (follower_pose[..., k] for k in range(3))
     px, py = xj + d * np.cos(tj) - xi, yj + d * np.sin(tj) - yi
     c, s = np.cos(ti), np.sin(ti)
-    return np.array([c * px + s * py, -s * px + c * py])
+    return np.stack([c * px + s * py, -s * px + c * py], axis=-1)
 
 
 def slot_position(leader_pose: np.ndarray, l_d: float, psi_d: float) -> np.ndarray:

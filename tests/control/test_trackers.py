@@ -134,9 +134,9 @@ def first_command(name: str, x: float, y: float, theta: float = 0.0) -> tuple[Co
     law = get_controller(name)(make_diffdrive(d=0.06), control_period=1e-3)
     obs = Observation(0.0, RobotState(x, y, theta, u=V_D), LINE)
     law.reset(obs)
-    xi0 = getattr(law, "xi", 0.0)
+    xi0 = law.diagnostics().get("xi", 0.0)
     cmd = law.step(obs)
-    return cmd, (getattr(law, "xi", 0.0) - xi0) / law.control_period
+    return cmd, (law.diagnostics().get("xi", 0.0) - xi0) / law.control_period
 
 
 @pytest.mark.parametrize("where", DISPLACED)
@@ -159,7 +159,7 @@ def test_displaced_tracker_is_pushed_back(name: str, where: str) -> None:
 
 @pytest.mark.parametrize("x, theta", [(0.05, 0.0), (-0.05, 0.0), (0.0, 0.3), (0.0, -0.3)])
 def test_static_law_regulates_x_and_theta(x: float, theta: float) -> None:
-    v, w = static_fl(LINE, RobotState(x, 0.0, theta), {"k_x": 2.0, "k_theta": 2.0})
+    v, w = static_fl(LINE, x, theta, 2.0, 2.0)
     # x_dot = v cos(theta) = x_dot_d - k_x (x - x_d) and theta_dot = w = -k_theta (theta - theta_d): both errors shrink.
     assert v * np.cos(theta) - V_D == pytest.approx(-2.0 * x)
     assert w == pytest.approx(-2.0 * theta)
@@ -220,11 +220,12 @@ def test_dsfl_transfer_is_bumpless_and_fades_linearly() -> None:
         obs = Observation(0.01 * k, own, ReferenceSample(np.zeros(2), np.array([v_d, 0.0]), np.zeros(2), 0.0, v_d, 0.0))
         if k == 0:
             law.reset(obs)
-        xi_before = law.xi
+        xi_before = law.diagnostics()["xi"]
         cmds.append(law.step(obs).values)
-        modes.append(law.mode)
-        laws.append(static_fl(obs.goal, own, g) if law.mode == STATIC else None)
-        if law.mode == DYNAMIC:
+        mode = law.diagnostics()["mode"]
+        modes.append(mode)
+        laws.append(np.array(static_fl(obs.goal, own.x, own.theta, g["k_x"], g["k_theta"])) if mode == STATIC else None)
+        if mode == DYNAMIC:
             assert cmds[-1][0] == xi_before  # v = xi in the dynamic mode
     cmds, modes = np.array(cmds), np.array(modes)
     # Entry on the first slow sample; return once xi (= the commanded v, one sample old) exceeds xi_on.

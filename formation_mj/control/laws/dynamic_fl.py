@@ -3,45 +3,55 @@
 Outputs (x, y); controller state xi (the paper's varsigma) is the forward speed: xi_dot = u1 cos th + u2 sin th,
 v = xi, w = (u2 cos th - u1 sin th)/xi, so (x_ddot, y_ddot) = (u1, u2) (docs/models.md §1.3c). The
 paper's eq. 13 signs are replaced by the stable form derived in docs/trackers.md.
+One implementation on arrays serves every robot tracking the reference (`batch`);
+one robot alone runs it as a batch of one (`Controller.step`).
 """
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Mapping, Sequence
 from typing import Any, ClassVar
 
 import numpy as np
 
-from formation_mj.control.base import Command, Controller, Observation, ReferenceSample, RobotState
+from formation_mj.control.base import BatchLaw, BatchObservation, Controller, ReferenceSample
 from formation_mj.control.gains import GainRange, positive
 from formation_mj.control.registry import register_controller
 from formation_mj.kinds import CAR_LIKE, OMNIDIRECTIONAL, UNICYCLE
 
 
-def dfl_inputs(ref: ReferenceSample, own: RobotState, xi: float, gains: dict[str, Any]) -> np.ndarray:
+def gain_rows(laws: Sequence[Controller], names: Iterable[str]) -> dict[str, np.ndarray]:
+    """Each gain of `names` as an (n,) array over the laws, row j the gain of laws[j]."""
+    return {k: np.array([law.gains[k] for law in laws], float) for k in names}
+
+
+def dfl_inputs(ref: ReferenceSample, x: np.ndarray, y: np.ndarray, c: np.ndarray, s: np.ndarray, xi: np.ndarray,
+               gains: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray]:
     """(u1, u2): the commanded output accelerations p_ddot_d + k_p (p_d - p) + k_d (p_dot_d - xi e(theta)).
 
-    The velocity term uses xi e(theta), the controller's own speed, as the paper does (no velocity sensing).
+    c, s are cos and sin of the heading; arrays (n,) or floats alike, gains too. The velocity term
+    uses xi e(theta), the controller's own speed, as the paper does (no velocity sensing).
     """
-    c, s = np.cos(own.theta), np.sin(own.theta)
-    u1 = ref.ddp[0] + gains["k_p1"] * (ref.p[0] - own.x) + gains["k_d1"] * (ref.dp[0] - xi * c)
-    u2 = ref.ddp[1] + gains["k_p2"] * (ref.p[1] - own.y) + gains["k_d2"] * (ref.dp[1] - xi * s)
-    return np.array([u1, u2])
+    u1 = ref.ddp[0] + gains["k_p1"] * (ref.p[0] - x) + gains["k_d1"] * (ref.dp[0] - xi * c)
+    u2 = ref.ddp[1] + gains["k_p2"] * (ref.p[1] - y) + gains["k_d2"] * (ref.dp[1] - xi * s)
+    return u1, u2
 
 
-def dfl_command(u: np.ndarray, theta: float, xi: float, xi_min: float) -> tuple[float, float]:
+def dfl_command(u1: np.ndarray, u2: np.ndarray, c: np.ndarray, s: np.ndarray, xi: np.ndarray,
+                xi_min: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(xi_dot, w) realising p_ddot = u: the inverse of [[cos, -xi sin], [sin, xi cos]].
 
     The division uses xi floored in magnitude at `xi_min` with its sign kept: a guard against 0/0
     at rest, not part of the paper; it bounds, but does not remove, the spike of w as xi -> 0.
     """
-    c, s = np.cos(theta), np.sin(theta)
-    xi_safe = np.copysign(max(abs(xi), xi_min), xi)
-    return float(u[0] * c + u[1] * s), float((u[1] * c - u[0] * s) / xi_safe)
+    xi_safe = np.copysign(np.maximum(np.abs(xi), xi_min), xi)
+    return u1 * c + u2 * s, (u2 * c - u1 * s) / xi_safe
 
 
-def initial_speed(obs: Observation) -> float:
-    """xi(0): the measured forward speed when the robot moves, else the reference speed v_d(0)."""
-    return float(obs.own.u) if obs.own.u != 0.0 else float(obs.goal.v)
+def initial_speed(own: np.ndarray, ref: ReferenceSample) -> np.ndarray:
+    """xi(0) of (n, 8) state rows: the measured forward speed when the robot moves, else v_d(0)."""
+    u = own[:, 3]
+    return np.where(u != 0.0, u, ref.v)
 
 
 @register_controller()
@@ -61,20 +71,31 @@ class DynamicFL(Controller):
     }
     signals = ("xi", "e_x", "e_y")
 
-    def reset(self, obs: Observation) -> None:
-        self.xi = initial_speed(obs)
-        self._e = (0.0, 0.0)
+    @classmethod
+    def batch(cls, laws: Sequence[DynamicFL]) -> BatchLaw:
+        return _DynamicFLBatch(laws)
 
-    def step(self, obs: Observation) -> Command:
-        ref, own = obs.goal, obs.own
-        self._e = (float(ref.p[0] - own.x), float(ref.p[1] - own.y))
-        u = dfl_inputs(ref, own, self.xi, self.gains)
-        xi_dot, w = dfl_command(u, own.theta, self.xi, self.gains["xi_min"])
-        v = self.xi
+
+class _DynamicFLBatch(BatchLaw):
+    def __init__(self, laws: Sequence[DynamicFL]):
+        self.gains = gain_rows(laws, DynamicFL.defaults)
+        self.dt = np.array([law.control_period for law in laws])
+        self.xi = np.full(len(laws), np.nan)
+        self.e = (self.xi, self.xi)
+
+    def reset(self, obs: BatchObservation) -> None:
+        self.xi = initial_speed(obs.own, obs.reference)
+        self.e = (np.zeros(len(self.xi)), np.zeros(len(self.xi)))
+
+    def step(self, obs: BatchObservation) -> np.ndarray:
+        ref, own, xi = obs.reference, obs.own, self.xi
+        x, y, c, s = own[:, 0], own[:, 1], np.cos(own[:, 2]), np.sin(own[:, 2])
+        self.e = (ref.p[0] - x, ref.p[1] - y)
+        u1, u2 = dfl_inputs(ref, x, y, c, s, xi, self.gains)
+        xi_dot, w = dfl_command(u1, u2, c, s, xi, self.gains["xi_min"])
         # Explicit Euler over the control period: the command sent now uses xi(t), the next one xi(t + dt).
-        self.xi += self.control_period * xi_dot
-        return Command("velocity", np.array([v, w]))
+        self.xi = xi + self.dt * xi_dot
+        return np.column_stack([xi, w])
 
-    def diagnostics(self) -> dict[str, float]:
-        e = getattr(self, "_e", (np.nan, np.nan))
-        return {"xi": getattr(self, "xi", np.nan), "e_x": e[0], "e_y": e[1]}
+    def diagnostics(self) -> dict[str, np.ndarray]:
+        return {"xi": self.xi, "e_x": self.e[0], "e_y": self.e[1]}

@@ -3,33 +3,38 @@
 The switching thresholds, the forced-dynamic band |cos th| < 0.2 and the bumpless transfer (xi re-initialised
 to the commanded speed, plus a linearly decaying command offset) are testbed choices (docs/models.md §1.3e);
 see docs/trackers.md for why the transfer is continuous.
+One implementation on arrays serves every robot tracking the reference (`batch`), each row with its
+own mode; one robot alone runs it as a batch of one (`Controller.step`).
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any, ClassVar
 
 import numpy as np
 
-from formation_mj.control.base import Command, Controller, Observation, ReferenceSample, RobotState
+from formation_mj.control.base import BatchLaw, BatchObservation, Controller, ReferenceSample
 from formation_mj.control.gains import GainRange, between, non_negative, positive
 from formation_mj.control.geometry import wrap
-from formation_mj.control.laws.dynamic_fl import DynamicFL, dfl_command, dfl_inputs, initial_speed
+from formation_mj.control.laws.dynamic_fl import DynamicFL, dfl_command, dfl_inputs, gain_rows, initial_speed
 from formation_mj.control.registry import register_controller
 from formation_mj.kinds import CAR_LIKE, OMNIDIRECTIONAL, UNICYCLE
 
 DYNAMIC, STATIC = 1.0, 0.0
 
 
-def static_fl(ref: ReferenceSample, own: RobotState, gains: dict[str, Any]) -> np.ndarray:
+def static_fl(ref: ReferenceSample, x: np.ndarray, theta: np.ndarray, k_x: np.ndarray, k_theta: np.ndarray
+              ) -> tuple[np.ndarray, np.ndarray]:
     """(v, w) of seed 004 eq. 14-16 on the outputs (x, theta): x_dot = x_dot_d - k_x (x - x_d), theta_dot likewise.
 
-    Singular at cos(theta) = 0; y is not an output, so a lateral offset is only corrected through theta_d.
-    The paper's "theta_d_dot - k_theta e_x" is read as e_theta (docs/models.md §1.3d).
+    Arrays (n,) or floats alike. Singular at cos(theta) = 0; y is not an output, so a lateral offset
+    is only corrected through theta_d. The paper's "theta_d_dot - k_theta e_x" is read as e_theta
+    (docs/models.md §1.3d).
     """
-    v = (ref.dp[0] - gains["k_x"] * (own.x - ref.p[0])) / np.cos(own.theta)
-    w = ref.omega - gains["k_theta"] * wrap(own.theta - ref.theta)
-    return np.array([v, w])
+    v = (ref.dp[0] - k_x * (x - ref.p[0])) / np.cos(theta)
+    w = ref.omega - k_theta * wrap(theta - ref.theta)
+    return v, w
 
 
 @register_controller()
@@ -61,49 +66,64 @@ class DynamicStaticFL(Controller):
     }
     signals = ("xi", "mode", "e_x", "e_y")
 
-    def reset(self, obs: Observation) -> None:
-        self.xi = initial_speed(obs)
-        self.mode = DYNAMIC
-        self._last: np.ndarray | None = None
-        self._offset = np.zeros(2)
-        self._t_switch = -np.inf
-        self._e = (0.0, 0.0)
+    @classmethod
+    def batch(cls, laws: Sequence[DynamicStaticFL]) -> BatchLaw:
+        return _DynamicStaticFLBatch(laws)
 
-    def step(self, obs: Observation) -> Command:
-        ref, own, g = obs.goal, obs.own, self.gains
-        self._e = (float(ref.p[0] - own.x), float(ref.p[1] - own.y))
-        mode = self._next_mode(ref, own)
-        xi_dot = 0.0
-        if mode == DYNAMIC:
-            xi_dot, w = dfl_command(dfl_inputs(ref, own, self.xi, g), own.theta, self.xi, g["xi_min"])
-            law = np.array([self.xi, w])
-        else:
-            law = static_fl(ref, own, g)
-        if mode != self.mode and self._last is not None:
+
+class _DynamicStaticFLBatch(BatchLaw):
+    def __init__(self, laws: Sequence[DynamicStaticFL]):
+        self.gains = gain_rows(laws, DynamicStaticFL.defaults)
+        self.dt = np.array([law.control_period for law in laws])
+        n = len(laws)
+        self.xi = self.mode = np.full(n, np.nan)
+        self.e = (self.xi, self.xi)
+        self.last: np.ndarray | None = None  # (n, 2) the commands sent at the previous step
+        self.offset, self.t_switch = np.zeros((n, 2)), np.full(n, -np.inf)
+
+    def reset(self, obs: BatchObservation) -> None:
+        n = len(obs.own)
+        self.xi = initial_speed(obs.own, obs.reference)
+        self.mode = np.full(n, DYNAMIC)
+        self.last, self.offset, self.t_switch = None, np.zeros((n, 2)), np.full(n, -np.inf)
+        self.e = (np.zeros(n), np.zeros(n))
+
+    def step(self, obs: BatchObservation) -> np.ndarray:
+        ref, own, g, xi = obs.reference, obs.own, self.gains, self.xi
+        x, y, theta = own[:, 0], own[:, 1], own[:, 2]
+        c, s = np.cos(theta), np.sin(theta)
+        self.e = (ref.p[0] - x, ref.p[1] - y)
+        mode = self._next_mode(ref, c)
+        dynamic = mode == DYNAMIC
+        xi_dot, w = dfl_command(*dfl_inputs(ref, x, y, c, s, xi, g), c, s, xi, g["xi_min"])
+        with np.errstate(divide="ignore", invalid="ignore"):  # rows at cos(theta) = 0 run the dynamic law
+            static = static_fl(ref, x, theta, g["k_x"], g["k_theta"])
+        law = np.where(dynamic[:, None], np.column_stack([xi, w]), np.column_stack(static))
+        if self.last is not None:
             # Bumpless transfer: start from the last command sent and let the difference decay to zero.
-            self._offset = self._last - law
-            self._t_switch = obs.t
+            switched = mode != self.mode
+            self.offset = np.where(switched[:, None], self.last - law, self.offset)
+            self.t_switch = np.where(switched, obs.t, self.t_switch)
         self.mode = mode
-        fade = max(0.0, 1.0 - (obs.t - self._t_switch) / g["blend_time"]) if g["blend_time"] > 0 else 0.0
-        cmd = law + fade * self._offset
-        if mode == DYNAMIC:
-            self.xi += self.control_period * xi_dot
-        else:
-            # xi follows the speed actually commanded, so a return to DFL starts with v = xi, no jump.
-            self.xi = float(cmd[0])
-        self._last = cmd
-        return Command("velocity", cmd)
+        cmd = law + self._fade(obs.t)[:, None] * self.offset
+        # xi follows the speed actually commanded in the static mode, so a return to DFL starts with v = xi.
+        self.xi = np.where(dynamic, xi + self.dt * xi_dot, cmd[:, 0])
+        self.last = cmd
+        return cmd
 
-    def _next_mode(self, ref: ReferenceSample, own: RobotState) -> float:
-        g = self.gains
-        if abs(np.cos(own.theta)) < g["cos_min"]:
-            return DYNAMIC
-        if self.mode == DYNAMIC:
-            slow = abs(self.xi) < g["xi_off"] or abs(ref.v) < g["v_sw"]
-            return STATIC if slow else DYNAMIC
-        fast = abs(self.xi) > g["xi_on"] and abs(ref.v) >= g["v_sw"]
-        return DYNAMIC if fast else STATIC
+    def _next_mode(self, ref: ReferenceSample, cos_theta: np.ndarray) -> np.ndarray:
+        g, speed = self.gains, np.abs(self.xi)
+        slow = (speed < g["xi_off"]) | (abs(ref.v) < g["v_sw"])
+        fast = (speed > g["xi_on"]) & (abs(ref.v) >= g["v_sw"])
+        kept = np.where(self.mode == DYNAMIC, np.where(slow, STATIC, DYNAMIC), np.where(fast, DYNAMIC, STATIC))
+        return np.where(np.abs(cos_theta) < g["cos_min"], DYNAMIC, kept)
 
-    def diagnostics(self) -> dict[str, float]:
-        e = getattr(self, "_e", (np.nan, np.nan))
-        return {"xi": getattr(self, "xi", np.nan), "mode": getattr(self, "mode", np.nan), "e_x": e[0], "e_y": e[1]}
+    def _fade(self, t: float) -> np.ndarray:
+        """max(0, 1 - (t - t_switch) / blend_time), 0 without a blend time: the offset's weight."""
+        blend = self.gains["blend_time"]
+        fading = blend > 0.0
+        left = 1.0 - (t - self.t_switch) / np.where(fading, blend, 1.0)
+        return np.where(fading & (left > 0.0), left, 0.0)
+
+    def diagnostics(self) -> dict[str, np.ndarray]:
+        return {"xi": self.xi, "mode": self.mode, "e_x": self.e[0], "e_y": self.e[1]}

@@ -14,21 +14,16 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from formation_mj.control.base import BatchLaw, BatchObservation, Controller, Observation, ReferenceSample
+from formation_mj.control.base import BatchLaw, BatchObservation, Controller, ReferenceSample
 from formation_mj.control.gains import positive
 from formation_mj.control.geometry import wrap
 from formation_mj.control.registry import register_controller
 from formation_mj.kinds import CAR_LIKE, OMNIDIRECTIONAL, UNICYCLE
 
 
-def tracking_error(obs: Observation) -> tuple[float, float, float]:
-    """(e1, e2, e3): reference pose error in the robot frame, e = R(theta)^T (p_r - p)."""
-    e1, e2, e3 = pose_error(obs.goal, obs.own.x, obs.own.y, obs.own.theta)
-    return e1, e2, float(e3)
-
-
 def pose_error(ref: ReferenceSample, x: float | np.ndarray, y: float | np.ndarray, theta: float | np.ndarray) -> tuple:
-    """`tracking_error` of poses given as floats or as arrays."""
+    """(e1, e2, e3): reference pose error in the robot frame, e = R(theta)^T (p_r - p), of poses given
+    as floats or as arrays."""
     dx, dy = ref.p[0] - x, ref.p[1] - y
     c, s = np.cos(theta), np.sin(theta)
     return c * dx + s * dy, -s * dx + c * dy, wrap(ref.theta - theta)

@@ -2,28 +2,32 @@
 
 v = v_d cos e3 + k1 e1, w = w_d + k2 v_d sinc(e3) e2 + k3 e3 with k1 = k3 = 2 zeta sqrt(w_d^2 + b v_d^2),
 k2 = b (docs/models.md §1.3b); derivation and linearised poles in docs/trackers.md.
+One implementation on arrays serves every robot tracking the reference (`batch`);
+one robot alone runs it as a batch of one (`Controller.step`).
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any, ClassVar
 
 import numpy as np
 
-from formation_mj.control.base import Command, Controller, Observation
+from formation_mj.control.base import BatchLaw, BatchObservation, Controller
 from formation_mj.control.gains import GainRange, positive
-from formation_mj.control.laws.kanayama import tracking_error
+from formation_mj.control.laws.kanayama import pose_error
 from formation_mj.control.registry import register_controller
 from formation_mj.kinds import CAR_LIKE, OMNIDIRECTIONAL, UNICYCLE
 
 
-def nti_gains(zeta: float, b: float, v_d: float, w_d: float) -> tuple[float, float, float]:
+def nti_gains(zeta: float | np.ndarray, b: float | np.ndarray, v_d: float, w_d: float) -> tuple:
     """(k1, k2, k3) of seed 004 eq. 21-22: the linearised loop has poles -2 zeta a, -zeta a (1 +- j sqrt(1/zeta^2 - 1)).
 
-    Here a = sqrt(w_d^2 + b v_d^2), the natural frequency of the linearised error dynamics.
+    Here a = sqrt(w_d^2 + b v_d^2), the natural frequency of the linearised error dynamics; zeta and b
+    are floats or (n,) arrays of gains, v_d and w_d the reference's.
     """
     k13 = 2.0 * zeta * np.sqrt(w_d**2 + b * v_d**2)
-    return float(k13), float(b), float(k13)
+    return k13, b, k13
 
 
 @register_controller()
@@ -41,16 +45,25 @@ class SamsonNTI(Controller):
     signals = ("e1", "e2", "e3")
     signal_units: ClassVar[dict[str, str]] = {"e1": "m", "e2": "m", "e3": "rad"}  # tracking error, robot frame
 
-    def step(self, obs: Observation) -> Command:
-        e1, e2, e3 = tracking_error(obs)
-        self._e = (e1, e2, e3)
-        ref = obs.goal
-        k1, k2, k3 = nti_gains(self.gains["zeta"], self.gains["b"], ref.v, ref.omega)
+    @classmethod
+    def batch(cls, laws: Sequence[SamsonNTI]) -> BatchLaw:
+        return _SamsonNTIBatch(laws)
+
+
+class _SamsonNTIBatch(BatchLaw):
+    def __init__(self, laws: Sequence[SamsonNTI]):
+        self.zeta, self.b = (np.array([law.gains[k] for law in laws], float) for k in ("zeta", "b"))
+        self.e = (np.zeros(len(laws)),) * 3
+
+    def step(self, obs: BatchObservation) -> np.ndarray:
+        ref, own = obs.reference, obs.own
+        e1, e2, e3 = pose_error(ref, own[:, 0], own[:, 1], own[:, 2])
+        self.e = (e1, e2, e3)
+        k1, k2, k3 = nti_gains(self.zeta, self.b, ref.v, ref.omega)
         v = ref.v * np.cos(e3) + k1 * e1
         # np.sinc is the normalised sinc sin(pi x)/(pi x); the paper's is sin(x)/x.
         w = ref.omega + k2 * ref.v * np.sinc(e3 / np.pi) * e2 + k3 * e3
-        return Command("velocity", np.array([v, w]))
+        return np.column_stack([v, w])
 
-    def diagnostics(self) -> dict[str, float]:
-        e1, e2, e3 = getattr(self, "_e", (0.0, 0.0, 0.0))
-        return {"e1": e1, "e2": e2, "e3": e3}
+    def diagnostics(self) -> dict[str, np.ndarray]:
+        return dict(zip(("e1", "e2", "e3"), self.e, strict=True))
