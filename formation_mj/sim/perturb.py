@@ -50,6 +50,7 @@ class PhysicsEffects:
         self._dist_robots = [np.array(select(d.robots, self.names, self.roles), int) for d in options.disturbances]
         self._inertia_z = np.array([p.inertia_z for p in plant.params])
         self._masses: np.ndarray | None = None  # each robot's true mass, until uncertainty redraws it
+        self._scale_cache: tuple[np.ndarray, list[np.ndarray]] | None = None
 
     def _geoms_of(self, actuators: np.ndarray) -> list[int]:
         m = self.plant.model
@@ -137,18 +138,32 @@ class PhysicsEffects:
             m.dof_frictionloss[dof] = STUCK_FRICTION_FACTOR * limit
 
     def _apply_disturbances(self, t: float) -> None:
-        xfrc = np.zeros((len(self.names), 6))
-        for dist, idx in zip(self.options.disturbances, self._dist_robots, strict=True):
+        """The forces and torques of every disturbance at t, as the chassis' xfrc_applied: one
+        (R, 3) term per disturbance on (F_x, F_y, M_z), added in the scenario's order."""
+        force = np.zeros((len(self.names), 3))
+        for dist, scale in zip(self.options.disturbances, self._scales(), strict=True):
             if dist.kind == "sine":
-                s = np.sin(2 * np.pi * dist.freq_hz * t + dist.phase)
-                ax, ay, ath = np.asarray(dist.accel) * s
-                mass = self.masses()[idx]
-                xfrc[idx, 0] += mass * ax
-                xfrc[idx, 1] += mass * ay
-                xfrc[idx, 5] += self._inertia_z[idx] * ath
+                # mass x (a sin(.)), as the robot's true mass times the disturbing acceleration
+                force += scale * (np.asarray(dist.accel) * np.sin(2 * np.pi * dist.freq_hz * t + dist.phase))
             elif dist.t_start <= t < dist.t_end:
-                xfrc[idx] += (dist.force[0], dist.force[1], 0, 0, 0, dist.torque)
+                force += scale * (dist.force[0], dist.force[1], dist.torque)
+        xfrc = np.zeros((len(self.names), 6))
+        xfrc[:, [0, 1, 5]] = force
         self.plant.data.xfrc_applied[self.chassis] = xfrc
+
+    def _scales(self) -> list[np.ndarray]:
+        """Per disturbance, (R, 3): (m, m, I_z) of the robots it acts on for a sine (an
+        acceleration), 1 for a force; 0 for the others. Built again when the masses change."""
+        masses = self.masses()
+        if self._scale_cache is None or self._scale_cache[0] is not masses:
+            scales = []
+            for dist, idx in zip(self.options.disturbances, self._dist_robots, strict=True):
+                scale = np.zeros((len(self.names), 3))
+                scale[idx] = np.column_stack([masses[idx], masses[idx], self._inertia_z[idx]]) \
+                    if dist.kind == "sine" else 1.0
+                scales.append(scale)
+            self._scale_cache = (masses, scales)
+        return self._scale_cache[1]
 
 
 def cut_motors(plant: MujocoPlant, robot: int) -> None:
