@@ -443,7 +443,8 @@ def _one_row(obs: Observation) -> BatchObservation:
     """`obs` as the `BatchObservation` of a group of one robot."""
     row = lambda s: np.array([[s.x, s.y, s.theta, s.u, s.w, s.omega, s.a, s.alpha]])  # noqa: E731 (STATE_COLUMNS)
     goal = obs.goal
+    one = lambda: (obs,)  # noqa: E731 (the robot's own `Observation`, as the loop's `per_robot`)
     if isinstance(goal, FormationSlot):
         return BatchObservation(obs.t, row(obs.own), row(obs.leader),
-                                np.array([[goal.l_d, goal.psi_d, goal.dl_d, goal.dpsi_d]]))
-    return BatchObservation(obs.t, row(obs.own), reference=goal)
+                                np.array([[goal.l_d, goal.psi_d, goal.dl_d, goal.dpsi_d]]), per_robot=one)
+    return BatchObservation(obs.t, row(obs.own), reference=goal, per_robot=one)

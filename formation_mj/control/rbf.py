@@ -5,6 +5,7 @@ b_ij = exp(-(U_i - a_ij)^2 / (2 lambda^2)) (the seed lost the minus sign and the
 sigma_i = C_i^T B_i, and the adaptive law dC_i/dt = varsigma B_i |U_i|, which can only grow.
 Two additions, both off by default or documented in docs/seed000.md §2.3: a projection
 0 <= c_ij <= c_max that bounds the weights, and an optional leakage -varsigma_l C_i.
+On arrays: one row of networks per robot, every operation row by row.
 """
 
 from __future__ import annotations
@@ -15,53 +16,61 @@ import numpy as np
 
 
 class RBFSwitchingGain:
-    """Per-channel Gaussian RBF networks whose output is the switching gain sigma.
+    """Per-robot, per-channel Gaussian RBF networks whose output is the switching gain sigma.
 
-    Args:
+    Args (one entry per robot row; the rows share the number of nodes):
         n_channels: number of sliding variables.
-        centres: (n_nodes,) node centres a_ij, shared by the channels.
-        width: expansion constant lambda > 0.
-        rate: adaptation rate varsigma > 0.
-        initial_weight: C_i(0), every weight.
-        weight_bound: c_max, the projection bound of every weight (np.inf for none).
-        leakage: varsigma_l >= 0 of the optional leakage term.
+        centres: (n, n_nodes) node centres a_ij, shared by a robot's channels.
+        width: (n,) expansion constants lambda > 0.
+        rate: (n,) adaptation rates varsigma > 0.
+        initial_weight: (n,) C_i(0), every weight of the row.
+        weight_bound: (n,) c_max, the projection bound of the row's weights (np.inf for none).
+        leakage: (n,) varsigma_l >= 0 of the optional leakage term.
     """
 
     def __init__(
         self,
         n_channels: int,
-        centres: Sequence[float],
-        width: float,
-        rate: float,
-        initial_weight: float,
-        weight_bound: float = np.inf,
-        leakage: float = 0.0,
+        centres: Sequence[Sequence[float]],
+        width: Sequence[float],
+        rate: Sequence[float],
+        initial_weight: Sequence[float],
+        weight_bound: Sequence[float],
+        leakage: Sequence[float],
     ):
-        if width <= 0.0 or rate <= 0.0 or leakage < 0.0:
+        width, rate, leakage = (np.asarray(x, float) for x in (width, rate, leakage))
+        if np.any(width <= 0.0) or np.any(rate <= 0.0) or np.any(leakage < 0.0):
             raise ValueError(f"need width > 0, rate > 0, leakage >= 0; got {width}, {rate}, {leakage}")
-        self.centres = np.asarray(centres, float)
-        self.width = float(width)
-        self.rate = float(rate)
-        self.weight_bound = float(weight_bound)
-        self.leakage = float(leakage)
-        self.weights = np.full((n_channels, len(self.centres)), float(initial_weight))
+        self.centres = np.asarray(centres, float)[:, None, :]
+        # 2 lambda^2 with a float's ** (libm's pow), as one robot's network computed it
+        self._two_width_sq = np.array([2.0 * float(w) ** 2 for w in width])[:, None, None]
+        self.rate = rate[:, None, None]
+        self.weight_bound = np.asarray(weight_bound, float)[:, None, None]
+        self.leakage = leakage[:, None, None]
+        n, nodes = self.centres.shape[0], self.centres.shape[2]
+        self.weights = np.repeat(np.asarray(initial_weight, float)[:, None, None], n_channels * nodes, axis=2)
+        self.weights = self.weights.reshape(n, n_channels, nodes)
 
     def basis(self, surface: np.ndarray) -> np.ndarray:
-        """B: (n_channels, n_nodes) Gaussian activations of the sliding variables (n_channels,)."""
-        u = np.asarray(surface, float)[:, None]
-        return np.exp(-((u - self.centres) ** 2) / (2.0 * self.width**2))
+        """B: (n, n_channels, n_nodes) Gaussian activations of the sliding variables (n, n_channels)."""
+        u = np.asarray(surface, float)[:, :, None]
+        return np.exp(-((u - self.centres) ** 2) / self._two_width_sq)
 
     def gain(self, surface: np.ndarray) -> np.ndarray:
-        """sigma: (n_channels,) switching gains C_i^T B_i."""
-        return np.einsum("ij,ij->i", self.weights, self.basis(surface))
+        """sigma: (n, n_channels) switching gains C_i^T B_i."""
+        return np.einsum("kij,kij->ki", self.weights, self.basis(surface))
 
-    def update(self, surface: np.ndarray, dt: float) -> None:
-        """One explicit-Euler step of dC_i/dt = varsigma B_i |U_i| - leakage C_i, then the projection."""
-        u = np.abs(np.asarray(surface, float))[:, None]
-        self.weights += dt * (self.rate * self.basis(surface) * u - self.leakage * self.weights)
+    def update(self, surface: np.ndarray, dt: np.ndarray) -> None:
+        """One explicit-Euler step of dC_i/dt = varsigma B_i |U_i| - leakage C_i over each row's dt (n,),
+        then the projection."""
+        u = np.abs(np.asarray(surface, float))[:, :, None]
+        step = np.asarray(dt, float)[:, None, None]
+        self.weights += step * (self.rate * self.basis(surface) * u - self.leakage * self.weights)
         np.clip(self.weights, 0.0, self.weight_bound, out=self.weights)
 
     @property
-    def weight_norm(self) -> float:
-        """Frobenius norm of all weights."""
-        return float(np.linalg.norm(self.weights))
+    def weight_norm(self) -> np.ndarray:
+        """(n,) Frobenius norms of each row's weights."""
+        flat = np.ascontiguousarray(self.weights.reshape(len(self.weights), -1))
+        # a stacked 1 x m @ m x 1 product: the sum of one robot's np.linalg.norm (a plain sum is not)
+        return np.sqrt((flat[:, None, :] @ flat[:, :, None])[:, 0, 0])

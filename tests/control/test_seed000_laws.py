@@ -310,9 +310,9 @@ def test_rbf_weights_stay_bounded_over_60_s():
     norm = np.array([d[0]["weight_norm"] for d in run["diag"]])
     creep = norm[-1] - norm[late][0]
     # Each weight gains at most varsigma * 1.2 sigma_max dt per second (B <= 1); the norm sqrt(n) times that.
-    bound = law.gains["rate"] * 1.2 * float(sigma.max()) * dt * 30.0 * np.sqrt(law.rbf.weights.size)
+    bound = law.gains["rate"] * 1.2 * float(sigma.max()) * dt * 30.0 * np.sqrt(law.rbf_weights.size)
     assert 0.0 <= creep < bound
-    assert np.all(np.isfinite(law.rbf.weights)) and law.rbf.weights.max() < law.gains["weight_bound"]
+    assert np.all(np.isfinite(law.rbf_weights)) and law.rbf_weights.max() < law.gains["weight_bound"]
     err = np.linalg.norm(slot_errors(run, [law], [WEDGE["f1"]])[:, 0], axis=1)
     assert err[late].max() < 1e-3
 

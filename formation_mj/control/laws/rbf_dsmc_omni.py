@@ -8,17 +8,25 @@ sigma comes from the RBF networks of eqs. 21-24; e' = e - R(theta_q)^T grad f is
 modified error (eq. 9) while an obstacle is within its detection radius. Ours in Variant A: the speed
 asked of P is capped at v_max, and the PI integral is held while |U| is beyond the RBF nodes
 (u_hold), so sigma cannot vanish for good. Derivations: docs/seed000.md §2.
+One implementation on arrays serves every follower of the law at once (`batch`, one RBF network
+per row); one robot alone runs it as a batch of one (`Controller.step`). Obstacles are the scene's,
+fixed for a run: the block takes them from its robots' first `Observation`s (`per_robot` at reset).
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
-from formation_mj.control.base import Command, Controller, FormationSlot, Observation, Obstacle, RobotState
+from formation_mj.control.base import BatchLaw, BatchObservation, Controller, FormationSlot, Obstacle
 from formation_mj.control.gains import any_number, choice, non_negative, positive
 from formation_mj.control.geometry import leader_frame_offset, rot, wrap
+from formation_mj.control.laws.gao_smc import input_matrix, slot_offset_derivatives, switch_rows
+from formation_mj.control.lpsi_dynamics import matvec
 from formation_mj.control.obstacles import (
     OBSTACLE_GAIN_RANGES,
+    AvoidanceDisc,
     avoidance_discs,
     check_radii,
     in_band,
@@ -27,68 +35,69 @@ from formation_mj.control.obstacles import (
 )
 from formation_mj.control.rbf import RBFSwitchingGain
 from formation_mj.control.registry import register_controller
-from formation_mj.control.switching import switch
 from formation_mj.kinds import OMNIDIRECTIONAL, UNICYCLE
 
 
 def offset_derivatives(slot: FormationSlot) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """l* = l_d e(psi_d) and its first two time derivatives for constant rates dl_d, dpsi_d."""
-    e = np.array([np.cos(slot.psi_d), np.sin(slot.psi_d)])
-    e_perp = np.array([-e[1], e[0]])
-    dl, dpsi = slot.dl_d, slot.dpsi_d
-    first = dl * e + slot.l_d * dpsi * e_perp
-    second = 2.0 * dl * dpsi * e_perp - slot.l_d * dpsi**2 * e
-    return slot.offset, first, second
+    """l* = l_d e(psi_d) and its first two time derivatives for constant rates dl_d, dpsi_d: one
+    slot as one row of `slot_offset_derivatives`."""
+    rows = slot_offset_derivatives(np.array([[slot.l_d, slot.psi_d, slot.dl_d, slot.dpsi_d]], float))
+    return rows[0][0], rows[1][0], rows[2][0]
+
+
+def _matrices(a11: np.ndarray, a12: np.ndarray, a21: np.ndarray, a22: np.ndarray) -> np.ndarray:
+    """(n, 2, 2) C-ordered rows [[a11, a12], [a21, a22]]: `matvec` then takes one robot's 2 x 2 path."""
+    return np.stack([np.column_stack([a11, a12]), np.column_stack([a21, a22])], axis=1)
 
 
 class OffsetModel:
-    """The error model de = Q e + Z mu + Psi of docs/models.md §1.1 at one instant, omni-generalised.
+    """The error model de = Q e + Z mu + Psi of docs/models.md §1.1 at one instant, omni-generalised,
+    for n robot rows: `leader`, `own` (n, 8) state rows (`STATE_COLUMNS`), `slots` (n, 4), `d` (n,).
 
     Psi = (u_q - omega_q l*_Y + dl*_X, w_q + omega_q l*_X + dl*_Y) + w_k (sin beta, -cos beta):
     the leader's and the follower's lateral velocities w_q, w_k (zero for unicycles) enter as
     known terms, which follows from differentiating l = R(theta_q)^T (P_k - p_q) exactly.
     """
 
-    def __init__(self, leader: RobotState, own: RobotState, slot: FormationSlot, d: float):
+    def __init__(self, leader: np.ndarray, own: np.ndarray, slots: np.ndarray, d: np.ndarray):
         self.d = d
         self.leader, self.own = leader, own
-        self.l_star, self.dl_star, self.ddl_star = offset_derivatives(slot)
-        lead_pose = np.array([leader.x, leader.y, leader.theta])
-        own_pose = np.array([own.x, own.y, own.theta])
-        self.e = self.l_star - leader_frame_offset(lead_pose, own_pose, d)
-        self.beta = float(wrap(own.theta - leader.theta))
+        self.l_star, self.dl_star, self.ddl_star = slot_offset_derivatives(slots)
+        self.e = self.l_star - leader_frame_offset(leader[:, :3], own[:, :3], d)
+        self.beta = wrap(own[:, 2] - leader[:, 2])
         cb, sb = np.cos(self.beta), np.sin(self.beta)
-        wq = leader.omega
-        self.Q = np.array([[0.0, wq], [-wq, 0.0]])
-        self.Z = np.array([[-cb, d * sb], [-sb, -d * cb]])
-        self.Z_inv = np.array([[-cb, -sb], [sb / d, -cb / d]])
+        wq = leader[:, 5]
+        zero = np.zeros_like(wq)
+        self.Q = _matrices(zero, wq, -wq, zero)
+        self.Z, self.Z_inv = input_matrix(self.beta, d)
         ls, dls = self.l_star, self.dl_star
-        self.Psi = np.array([leader.u - wq * ls[1] + dls[0], leader.w + wq * ls[0] + dls[1]]) + own.w * np.array(
-            [sb, -cb]
-        )
+        psi = np.column_stack([leader[:, 3] - wq * ls[:, 1] + dls[:, 0], leader[:, 4] + wq * ls[:, 0] + dls[:, 1]])
+        self.Psi = psi + own[:, 4:5] * np.column_stack([sb, -cb])
 
     def e_dot(self, mu: np.ndarray) -> np.ndarray:
-        """de/dt for follower velocities mu = (v_k, omega_k)."""
-        return self.Q @ self.e + self.Z @ mu + self.Psi
+        """de/dt (n, 2) for follower velocities mu = (v_k, omega_k), (n, 2)."""
+        return matvec(self.Q, self.e) + matvec(self.Z, mu) + self.Psi
 
-    def drift(self, mu: np.ndarray, kappa: float) -> np.ndarray:
+    def drift(self, mu: np.ndarray, kappa: np.ndarray) -> np.ndarray:
         """h = d/dt(de + kappa e) - Z dmu (seed 001's drift, docs/models.md §3.3, omni terms included).
 
         h = dQ e + Q de + dZ mu + dPsi + kappa de; the leader's lateral acceleration and the
         derivative of the follower's lateral-slip term are not measured and are left to sigma.
         """
-        lead = self.leader
+        lead, d = self.leader, self.d
         de = self.e_dot(mu)
-        dbeta = mu[1] - lead.omega
+        dbeta = mu[:, 1] - lead[:, 5]
         cb, sb = np.cos(self.beta), np.sin(self.beta)
-        dQ = np.array([[0.0, lead.alpha], [-lead.alpha, 0.0]])
-        dZ = dbeta * np.array([[sb, self.d * cb], [-cb, self.d * sb]])
+        alpha, omega = lead[:, 7], lead[:, 5]
+        zero = np.zeros_like(alpha)
+        dQ = _matrices(zero, alpha, -alpha, zero)
+        dZ = dbeta[:, None, None] * _matrices(sb, d * cb, -cb, d * sb)
         ls, dls, ddls = self.l_star, self.dl_star, self.ddl_star
-        dPsi = np.array([
-            lead.a - lead.alpha * ls[1] - lead.omega * dls[1] + ddls[0],
-            lead.alpha * ls[0] + lead.omega * dls[0] + ddls[1],
+        dPsi = np.column_stack([
+            lead[:, 6] - alpha * ls[:, 1] - omega * dls[:, 1] + ddls[:, 0],
+            alpha * ls[:, 0] + omega * dls[:, 0] + ddls[:, 1],
         ])
-        return dQ @ self.e + self.Q @ de + dZ @ mu + dPsi + kappa * de
+        return matvec(dQ, self.e) + matvec(self.Q, de) + matvec(dZ, mu) + dPsi + kappa * de
 
 
 @register_controller()
@@ -140,114 +149,152 @@ class RBFDSMCOmni(Controller):
         """r_c >= obstacle radius + body radius and r_b > r_c for every obstacle (`check_radii`)."""
         check_radii(obstacles, self.params, self.gains)
 
-    def reset(self, obs: Observation) -> None:
-        g = self.gains
-        if g["variant"] not in ("A", "B"):
-            raise ValueError(f"{self.name}: variant must be 'A' or 'B', not {g['variant']!r}")
+    @classmethod
+    def batch(cls, laws: Sequence[RBFDSMCOmni]) -> BatchLaw | None:
+        """The block's law on arrays; None (each robot alone) for robots of different variants or
+        node counts, which one block cannot mix (one command kind, one network shape)."""
+        if len({law.gains["variant"] for law in laws}) > 1 or len({len(law.gains["centres"]) for law in laws}) > 1:
+            return None
+        return _RBFDSMCBatch(laws)
+
+    @property
+    def rbf_weights(self) -> np.ndarray:
+        """(2, n_nodes) this robot's RBF weights C_i (the robot run alone, as a batch of one)."""
+        return self._batch_of_one().rbf.weights[0]
+
+
+class _RBFDSMCBatch(BatchLaw):
+    """The law for n followers of one variant: one RBF network, PI integral and filter per row."""
+
+    width = 2
+
+    def __init__(self, laws: Sequence[RBFDSMCOmni]):
+        variant = laws[0].gains["variant"]
+        if variant not in ("A", "B"):
+            raise ValueError(f"{laws[0].name}: variant must be 'A' or 'B', not {variant!r}")
+        self.variant_a = variant == "A"
+        self.kind = "wrench" if self.variant_a else "velocity"
+        self.laws = list(laws)
+        gain = lambda key: np.array([float(law.gains[key]) for law in laws])  # noqa: E731
+        self.d = np.array([law.params.lookahead for law in laws], float)
+        self.period = np.array([law.control_period for law in laws])
+        self.k_e, self.kappa, self.v_max = gain("k_e")[:, None], gain("kappa")[:, None], gain("v_max")
+        self.boundary_layer = gain("boundary_layer")
+        # each robot's scalars as its own law computed them (Python floats, then stacked)
+        self.filter = np.array([law.control_period / (law.gains["tau_f"] + law.control_period) for law in laws])
+        self.u_hold = np.array([_u_hold(law.gains) for law in laws])[:, None]
+        self.m_bar = np.array([[law.params.mass_effective, law.params.inertia_effective] for law in laws])
+        self.holonomic = np.array([law.params.holonomic for law in laws])
+        self.md = np.array([law.params.mass * law.params.com_offset for law in laws])
+        self.phi = [(float(law.gains["phi_x"]), float(law.gains["phi_y"])) for law in laws]
+        self._ready = False
+
+    def reset(self, obs: BatchObservation) -> None:
+        n, laws = len(obs.own), self.laws
         self.rbf = RBFSwitchingGain(
-            2, g["centres"], g["width"], g["rate"], g["initial_weight"], g["weight_bound"], g["leakage"]
+            2, [law.gains["centres"] for law in laws], *(
+                [law.gains[k] for law in laws] for k in ("width", "rate", "initial_weight", "weight_bound", "leakage")
+            ),
         )
-        self._obstacles: tuple = ()
-        self._discs: tuple = ()
-        self._integral = np.zeros(2)
-        self._mu_c_prev: np.ndarray | None = None
-        self._dmu_c = np.zeros(2)
-        self._mu = np.array([obs.own.u, obs.own.omega])
-        self._obstacle_term: tuple[np.ndarray, np.ndarray] | None = None
-        self._m_bar = np.array([self.params.mass_effective, self.params.inertia_effective])
-        hold = g["u_hold"]
-        self._u_hold = float(np.max(np.abs(g["centres"])) + 2.0 * g["width"]) if hold is None else float(hold)
-        self._diag: dict[str, float] = {}
+        self.integral = np.zeros((n, 2))
+        self.mu_c_prev: np.ndarray | None = None
+        self.dmu_c = np.zeros((n, 2))
+        self.mu = np.column_stack([obs.own[:, 3], obs.own[:, 5]])
+        seen = obs.per_robot() if obs.per_robot is not None else [None] * n
+        self.discs: list[tuple[AvoidanceDisc, ...]] = [
+            () if o is None else avoidance_discs(o.obstacles, law.params, law.gains, extra=law.params.lookahead)
+            for law, o in zip(laws, seen, strict=True)
+        ]
+        self._ready = True
 
-    def _modified_error(self, obs: Observation, model: OffsetModel) -> tuple[np.ndarray, bool]:
-        """e' = e - R_q^T grad f at P (radii enlarged by d so the centre keeps r_c), and in-band.
-
-        Also keeps R_q^T H for Variant B, which needs d/dt(R_q^T grad f) = -omega_q S R_q^T grad f
-        + R_q^T H dP/dt.
-        """
-        self._obstacle_term = None
-        if obs.obstacles is not self._obstacles:
-            self._obstacles = obs.obstacles
-            self._discs = avoidance_discs(obs.obstacles, self.params, self.gains, extra=self.params.lookahead)
-        if not self._discs:
-            return model.e, False
-        phi = (float(self.gains["phi_x"]), float(self.gains["phi_y"]))
-        big_p = obs.own.lookahead_point(self.params.lookahead)
-        if not in_band(big_p, self._discs, phi):
-            return model.e, False
-        grad, _ = total_gradient(big_p, self._discs, phi)
-        r_t = rot(model.leader.theta).T
-        term = r_t @ grad
-        self._obstacle_term = (term, r_t @ total_hessian(big_p, self._discs, phi))
-        return model.e - term, True
-
-    def step(self, obs: Observation) -> Command:
-        if not hasattr(self, "rbf"):
+    def step(self, obs: BatchObservation) -> np.ndarray:
+        if not self._ready:
             self.reset(obs)
-        if obs.leader is None:
-            raise ValueError(f"{self.name}: a follower needs the leader's state")
-        model = OffsetModel(obs.leader, obs.own, obs.goal, self.params.lookahead)
-        e_mod, banded = self._modified_error(obs, model)
-        if self.gains["variant"] == "A":
-            surface, cmd = self._variant_a(obs, model, e_mod)
-        else:
-            surface, cmd = self._variant_b(model, e_mod)
-        sigma = self._sigma
-        self._diag = {
-            "U1": surface[0], "U2": surface[1], "sigma1": sigma[0], "sigma2": sigma[1],
-            "weight_norm": self.rbf.weight_norm, "e1": model.e[0], "e2": model.e[1], "in_band": float(banded),
-        }
-        return cmd
+        model = OffsetModel(obs.leader, obs.own, obs.slots, self.d)
+        e_mod = self._modified_error(obs.own, model)
+        surface, values = self._variant_a(obs.own, model, e_mod) if self.variant_a else self._variant_b(model, e_mod)
+        self.surface, self.e = surface, model.e
+        return values
+
+    def diagnostics(self) -> dict[str, np.ndarray]:
+        u, sigma, e = self.surface, self.sigma, self.e
+        return {"U1": u[:, 0], "U2": u[:, 1], "sigma1": sigma[:, 0], "sigma2": sigma[:, 1],
+                "weight_norm": self.rbf.weight_norm, "e1": e[:, 0], "e2": e[:, 1], "in_band": self.banded.astype(float)}
+
+    def _modified_error(self, own: np.ndarray, model: OffsetModel) -> np.ndarray:
+        """e' = e - R_q^T grad f at P (radii enlarged by d so the centre keeps r_c), row by row for
+        the rows near an obstacle, which also keep R_q^T grad f and R_q^T H for Variant B (it needs
+        d/dt(R_q^T grad f) = -omega_q S R_q^T grad f + R_q^T H dP/dt)."""
+        e_mod = model.e
+        self.banded = np.zeros(len(own), bool)
+        self.terms: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        for j, discs in enumerate(self.discs):
+            if not discs:
+                continue
+            d, phi = self.d[j], self.phi[j]
+            big_p = np.array([own[j, 0] + d * np.cos(own[j, 2]), own[j, 1] + d * np.sin(own[j, 2])])
+            if not in_band(big_p, discs, phi):
+                continue
+            grad, _ = total_gradient(big_p, discs, phi)
+            r_t = rot(model.leader[j, 2]).T
+            term = r_t @ grad
+            self.terms[j] = (term, r_t @ total_hessian(big_p, discs, phi))
+            e_mod = e_mod.copy() if e_mod is model.e else e_mod
+            e_mod[j] = model.e[j] - term
+            self.banded[j] = True
+        return e_mod
 
     def _switching(self, surface: np.ndarray) -> np.ndarray:
         """sigma (.) switch(U), then one adaptation step of the weights."""
-        self._sigma = self.rbf.gain(surface)
-        out = self._sigma * switch(surface, float(self.gains["boundary_layer"]))
-        self.rbf.update(surface, self.control_period)
+        self.sigma = self.rbf.gain(surface)
+        out = self.sigma * switch_rows(surface, self.boundary_layer)
+        self.rbf.update(surface, self.period)
         return out
 
-    def _variant_a(self, obs: Observation, model: OffsetModel, e_mod: np.ndarray) -> tuple[np.ndarray, Command]:
-        g, own, p = self.gains, obs.own, self.params
+    def _variant_a(self, own: np.ndarray, model: OffsetModel, e_mod: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        dt = self.period[:, None]
         # Z mu_c = -R_q^T dP/dt: |Z mu_c| is the speed asked of the look-ahead point. Capping it
         # (direction kept) bounds e_c near the steep barrier of eq. 7, so the PI surface cannot
         # wind up beyond the RBF nodes, where sigma would vanish (docs/seed000.md §2.5).
-        z = -model.Q @ model.e - model.Psi - g["k_e"] * e_mod
-        speed = float(np.linalg.norm(z))
-        if speed > g["v_max"]:
-            z *= g["v_max"] / speed
-        mu_c = model.Z_inv @ z
+        z = matvec(-model.Q, model.e) - model.Psi - self.k_e * e_mod
+        speed = np.linalg.norm(z, axis=1)
+        over = speed > self.v_max
+        z = np.where(over[:, None], z * (self.v_max / np.where(over, speed, 1.0))[:, None], z)
+        mu_c = matvec(model.Z_inv, z)
         # Filtered backward difference of mu_c: no leader acceleration is needed.
-        raw = np.zeros(2) if self._mu_c_prev is None else (mu_c - self._mu_c_prev) / self.control_period
-        self._dmu_c += self.control_period / (g["tau_f"] + self.control_period) * (raw - self._dmu_c)
-        self._mu_c_prev = mu_c
-        e_c = mu_c - np.array([own.u, own.omega])
-        surface = e_c + g["kappa"] * self._integral
+        raw = np.zeros_like(mu_c) if self.mu_c_prev is None else (mu_c - self.mu_c_prev) / dt
+        self.dmu_c = self.dmu_c + self.filter[:, None] * (raw - self.dmu_c)
+        self.mu_c_prev = mu_c
+        e_c = mu_c - np.column_stack([own[:, 3], own[:, 5]])
+        surface = e_c + self.kappa * self.integral
         # Conditional integration: beyond the node span the RBF activations vanish and sigma with
         # them, so a wound-up surface would stay there; holding the integral lets kappa e_c bring
         # U back, where sigma works again (docs/seed000.md §2.3).
-        self._integral += np.where(np.abs(surface) <= self._u_hold, e_c, 0.0) * self.control_period
-        accel = self._dmu_c + g["kappa"] * e_c + self._switching(surface)
-        if p.holonomic:
-            n_bar = np.array([-self._m_bar[0] * own.omega * own.w, 0.0])
-        else:
-            md = p.mass * p.com_offset
-            n_bar = np.array([-md * own.omega**2, md * own.u * own.omega])
-        wrench = self._m_bar * accel + n_bar
-        return surface, Command("wrench", wrench)
+        self.integral = self.integral + np.where(np.abs(surface) <= self.u_hold, e_c, 0.0) * dt
+        accel = self.dmu_c + self.kappa * e_c + self._switching(surface)
+        u, w, omega = own[:, 3], own[:, 4], own[:, 5]
+        # omega**2 with an exponent array: libm's pow, as a float's `**` (`arr ** 2` is arr * arr)
+        omega_sq = np.power(omega, np.full_like(omega, 2.0))
+        n_bar = np.where(self.holonomic[:, None],
+                         np.column_stack([-self.m_bar[:, 0] * omega * w, np.zeros_like(w)]),
+                         np.column_stack([-self.md * omega_sq, self.md * u * omega]))
+        return surface, self.m_bar * accel + n_bar
 
-    def _variant_b(self, model: OffsetModel, e_mod: np.ndarray) -> tuple[np.ndarray, Command]:
-        kappa = self.gains["kappa"]
-        surface = model.e_dot(self._mu) + kappa * e_mod
-        drift = model.drift(self._mu, kappa)
-        if self._obstacle_term is not None:
-            term, r_h = self._obstacle_term
-            own, th = model.own, model.own.theta
-            p_dot = rot(th) @ np.array([self._mu[0], own.w + self.params.lookahead * self._mu[1]])
-            term_dot = -model.leader.omega * np.array([-term[1], term[0]]) + r_h @ p_dot
-            drift = drift - kappa * term_dot
-        dmu = model.Z_inv @ (-drift - self._switching(surface))
-        self._mu = self._mu + dmu * self.control_period
-        return surface, Command("velocity", self._mu.copy())
+    def _variant_b(self, model: OffsetModel, e_mod: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        kappa, mu = self.kappa, self.mu
+        surface = model.e_dot(mu) + kappa * e_mod
+        drift = model.drift(mu, kappa)
+        for j, (term, r_h) in self.terms.items():
+            own = model.own[j]
+            p_dot = rot(own[2]) @ np.array([mu[j, 0], own[4] + self.d[j] * mu[j, 1]])
+            term_dot = -model.leader[j, 5] * np.array([-term[1], term[0]]) + r_h @ p_dot
+            drift[j] = drift[j] - kappa[j, 0] * term_dot
+        dmu = matvec(model.Z_inv, -drift - self._switching(surface))
+        self.mu = mu + dmu * self.period[:, None]
+        return surface, self.mu.copy()
 
-    def diagnostics(self) -> dict[str, float]:
-        return dict(getattr(self, "_diag", {}))
+
+def _u_hold(gains: dict) -> float:
+    """|U| beyond which the PI integral is held: the node span plus two widths, unless set."""
+    hold = gains["u_hold"]
+    return float(np.max(np.abs(gains["centres"])) + 2.0 * gains["width"]) if hold is None else float(hold)
