@@ -113,10 +113,10 @@ class Drive:
         self.mass_eff = np.array([x.mass_effective for x in p])
         self.inertia_eff = np.array([x.inertia_effective for x in p])
         self.md = np.array([x.mass * x.com_offset for x in p])
-        # the wrench components the robots exert, (F_u, F_w, M) or a unicycle's (F, M), and their
-        # (n, W, 3 or 2) allocation: the minimum-norm inverse of those rows of the wheel map
-        self._exerted = slice(None) if self.holonomic else slice(None, None, 2)
-        self.allocation = np.stack([np.linalg.pinv(x.wheel_matrix[self._exerted]) for x in p])
+        # the (n, W, 3 or 2) allocation of the wrench components the robots exert, (F_u, F_w, M)
+        # or a unicycle's (F, M): the minimum-norm inverse of those rows of the wheel map
+        exerted = slice(None) if self.holonomic else slice(None, None, 2)
+        self.allocation = np.stack([np.linalg.pinv(x.wheel_matrix[exerted]) for x in p])
         self.rolling = np.stack([x.wheel_matrix.T for x in p])  # (n, W, 3): wheel rate of (u, w, omega)
         # traction control: slip damping per wheel [N m s/rad] and dead band [rad/s]
         self.slip_gain = _column([x.wheel_spin_inertia * min(y.k_slip, 1.0 / control_period) for x, y in zip(p, g, strict=True)])
@@ -176,7 +176,7 @@ class Drive:
             wrench = self._wrench(values, vel)
         else:
             raise CommandRejected(0, f"a {self.params[0].robot_type} robot cannot take a {kind!r} command")
-        tau = (self.allocation @ wrench[:, self._exerted, None])[:, :, 0]
+        tau = (self.allocation @ wrench[:, :, None])[:, :, 0]
         return tau - self.slip_gain * excess
 
     def motor_voltages(self, torques: np.ndarray, rates: np.ndarray) -> np.ndarray:
@@ -217,17 +217,15 @@ class Drive:
     def _follow(self, target: np.ndarray, rate: np.ndarray, vel: np.ndarray, active: np.ndarray | None = None) -> np.ndarray:
         """Accelerations that make the velocities follow `target` (body-frame rate `rate`): P + I.
         The integral runs on the `active` rows (all by default)."""
-        n, width = target.shape
-        err, rate3 = np.zeros((n, 3)), np.zeros((n, 3))
-        cols = [0, 2] if width == 2 else [0, 1, 2]
-        err[:, cols] = target - vel[:, cols]
-        rate3[:, cols] = rate
+        width = target.shape[1]
+        cols = slice(None, None, 2) if width == 2 else slice(None)  # (u, omega) or (u, w, omega)
+        err = target - vel[:, cols]
         # anti-windup: hold the integral while a motor is at its limit or a wheel has lost grip
         hold = self.saturated | self.slipping if active is None else ~active | self.saturated | self.slipping
-        self._integral += err * (~hold * self.control_period)[:, None]
-        acc = rate3 + self.k_p * err + self.k_i * self._integral
+        self._integral[:, cols] += err * (~hold * self.control_period)[:, None]
+        acc = rate + self.k_p[:, cols] * err + self.k_i * self._integral[:, cols]
         if width == 2:
-            return acc[:, ::2]
+            return acc
         # body-frame rates of (u, w) -> inertial acceleration components (rotating frame)
         u, w, om = vel.T
         return np.column_stack([acc[:, 0] - om * w, acc[:, 1] + om * u, acc[:, 2]])
@@ -254,16 +252,18 @@ class Drive:
         return np.where(self.track[:, None], self._follow(target, rate, vel, self.track), values)
 
     def _acceleration_wrench(self, acc: np.ndarray, vel: np.ndarray) -> np.ndarray:
-        u, om = vel[:, 0], vel[:, 2]
         if acc.shape[1] == 3:
             return np.column_stack([self.mass_eff * acc[:, 0], self.mass_eff * acc[:, 1], self.inertia_eff * acc[:, 2]])
-        return self._wrench(np.column_stack([self.mass_eff * acc[:, 0] - self.md * (om * om),
-                                             self.inertia_eff * acc[:, 1] + self.md * u * om]), vel)
+        u, om = vel[:, 0], vel[:, 2]
+        wrench = np.empty((len(acc), 2))
+        wrench[:, 0] = self.mass_eff * acc[:, 0] - self.md * (om * om)
+        wrench[:, 1] = self.inertia_eff * acc[:, 1] + self.md * u * om
+        return self._wrench(wrench, vel)
 
     def _wrench(self, values: np.ndarray, vel: np.ndarray) -> np.ndarray:
-        """(n, 3) (F_u, F_w, M): a 2-wide wrench gets a holonomic robot's lateral hold."""
-        if values.shape[1] == 3:
+        """The wrench components the robots exert: a unicycle's (F, M), a holonomic robot's
+        (F_u, F_w, M), where a 2-wide wrench gets the lateral hold."""
+        if values.shape[1] == 3 or not self.holonomic:
             return values
         u, w, om = vel.T
-        f_w = self.mass_eff * (om * u - self.k_lateral * w) if self.holonomic else np.zeros(len(values))
-        return np.column_stack([values[:, 0], f_w, values[:, 1]])
+        return np.column_stack([values[:, 0], self.mass_eff * (om * u - self.k_lateral * w), values[:, 1]])

@@ -1,5 +1,6 @@
-"""The loop's groups of robots: which robots run one `BatchLaw` and share one `Drive` (`Group`),
-and the drive layer's pass that turns their commands into motor voltages each control step."""
+"""The loop's groups of robots: which robots run one `BatchLaw` (`Group`), which share one `Drive`
+(`Bank`: groups of one drive class, wheel count and holonomy whose commands have one kind), and
+the drive layer's pass that turns their commands into motor voltages each control step."""
 
 from __future__ import annotations
 
@@ -43,7 +44,7 @@ class Robot:
 
 @dataclass
 class Group:
-    """Robots whose laws run as one `BatchLaw` and, on MuJoCo, whose drives are one `Drive`."""
+    """Robots whose laws run as one `BatchLaw`."""
 
     robots: np.ndarray  # (n,) robot indices, ascending
     law: BatchLaw
@@ -54,10 +55,6 @@ class Group:
     diag: dict[str, np.ndarray] = field(default_factory=dict)  # signal -> (n_steps + 1, n)
     command: np.ndarray | None = None  # (n, width) after limits, this step
     kind: str = ""  # of `command`
-    drive: Drive | None = None  # the robots' drives as one (MuJoCo)
-    # (plant, the group's rows on it, their (m, W) wheel actuator ids, steering servo ids or None):
-    # where the voltages and angles go, one entry per world (MuJoCo)
-    outputs: list[tuple[MujocoPlant, slice, np.ndarray, np.ndarray | None]] = field(default_factory=list)
     _bounds: dict[tuple[str, int], np.ndarray | None] = field(default_factory=dict)
 
     def bounds(self, kind: str, width: int) -> np.ndarray | None:
@@ -113,36 +110,66 @@ def build_groups(robots: Sequence[Robot], leaders: Sequence[int], sees: Sequence
     return groups
 
 
-def attach_drive(g: Group, robots: Sequence[Robot], plants: Sequence[MujocoPlant], local: Sequence[int]) -> None:
-    """The group's drives as one `Drive`, and per world the actuators its voltages and angles go to;
-    `plants` and `local` are each row's plant and its index there."""
-    drives = [robots[i].drive for i in g.robots]
-    g.drive = type(drives[0]).stack(drives)
-    start = 0
-    for end in [*np.flatnonzero([a is not b for a, b in itertools.pairwise(plants)]) + 1, len(plants)]:
-        plant, mine = plants[start], list(local[start:end])
-        steer = np.array([plant.index[i].steer_actuator for i in mine]) if g.drive.steer_command is not None else None
-        g.outputs.append((plant, slice(start, end), plant.wheel_actuators[mine, :g.drive.n_wheels], steer))
-        start = end
+@dataclass
+class Bank:
+    """Groups whose drives are one `Drive` (MuJoCo): one drive class, wheel count and holonomy,
+    and laws of one fixed command kind and width (a `StepLaws` group, which learns its kind as it
+    runs, is a bank of its own)."""
+
+    groups: list[Group]
+    robots: np.ndarray  # the groups' rows, group after group
+    drive: Drive
+    # (plant, the bank's rows on it, their (m, W) wheel actuator ids, steering servo ids or None):
+    # where the voltages and angles go, one entry per run of rows of one world
+    outputs: list[tuple[MujocoPlant, slice, np.ndarray, np.ndarray | None]] = field(default_factory=list)
+
+    def command(self) -> np.ndarray:
+        return self.groups[0].command if len(self.groups) == 1 else np.concatenate([g.command for g in self.groups])
 
 
-def drive_mujoco(groups: Sequence[Group], robots: Sequence[Robot], arrays: dict, k: int, states: StateList) -> None:
+def build_banks(groups: Sequence[Group], robots: Sequence[Robot], plant_of: Sequence[MujocoPlant],
+                local: Sequence[int]) -> list[Bank]:
+    """The groups' drives banked as one `Drive` per drive class, wheel count, holonomy and command;
+    `plant_of` and `local` give each row's plant and its index there."""
+    keys: dict[tuple, list[Group]] = {}
+    for g in groups:
+        first = robots[g.robots[0]]
+        fixed = (g.law.kind, g.law.width) if g.kind else (id(g),)  # `StepLaws` has no kind before it runs
+        keys.setdefault((type(first.drive), first.params.n_wheels, first.params.holonomic, *fixed), []).append(g)
+    banks = []
+    for members in keys.values():
+        rows = np.concatenate([g.robots for g in members])
+        drives = [robots[i].drive for i in rows]
+        bank = Bank(members, rows, type(drives[0]).stack(drives))
+        plants = [plant_of[i] for i in rows]
+        start = 0
+        for end in [*np.flatnonzero([a is not b for a, b in itertools.pairwise(plants)]) + 1, len(plants)]:
+            plant, mine = plants[start], [local[i] for i in rows[start:end]]
+            steer = np.array([plant.index[i].steer_actuator for i in mine]) if bank.drive.steer_command is not None \
+                else None
+            bank.outputs.append((plant, slice(start, end), plant.wheel_actuators[mine, :bank.drive.n_wheels], steer))
+            start = end
+        banks.append(bank)
+    return banks
+
+
+def drive_mujoco(banks: Sequence[Bank], robots: Sequence[Robot], arrays: dict, k: int, states: StateList) -> None:
     """Wheel torques and voltages of every robot for this step's commands, into the plants' controls.
 
     Raises:
         DriveFailed: a robot's drive cannot take its command.
     """
-    for g in groups:
-        idx, drive = g.robots, g.drive
+    for b in banks:
+        idx, drive = b.robots, b.drive
         w = drive.n_wheels
         rates = states.rates[idx, :w]
         try:
-            tau = drive.wheel_torques(g.kind, g.command, states.rows[idx], rates, states.steer[idx])
+            tau = drive.wheel_torques(b.groups[0].kind, b.command(), states.rows[idx], rates, states.steer[idx])
         except CommandRejected as exc:
             raise DriveFailed(int(idx[exc.row]), f"robot {robots[idx[exc.row]].name!r}: {exc}") from None
         volts = drive.motor_voltages(tau, rates)
         steer = drive.steer_command
-        for plant, rows, actuators, servos in g.outputs:
+        for plant, rows, actuators, servos in b.outputs:
             plant.data.ctrl[actuators] = volts[rows]
             if servos is not None:  # car-like robots: the servos' angle commands (NaN: hold the last)
                 send = ~np.isnan(steer[rows])

@@ -22,7 +22,7 @@ from formation_mj import trajectory as layout
 from formation_mj.control.base import Command, LawFault, ReferenceSample, RobotState
 from formation_mj.control.reference import Reference
 from formation_mj.sim.control import control_group
-from formation_mj.sim.groups import DriveFailed, Group, attach_drive, build_groups, drive_mujoco
+from formation_mj.sim.groups import DriveFailed, Group, build_banks, build_groups, drive_mujoco
 from formation_mj.sim.perturb import cut_motors
 from formation_mj.sim.recording import allocate, formation_errors, record_nominal_body, record_state
 from formation_mj.sim.states import StateList
@@ -84,10 +84,9 @@ class Loop:
         sees = [self.ref_of[self.world_of[i]] if rb.follows is None else -1 for i, rb in enumerate(self.robots)]
         self.groups = build_groups(self.robots, leaders, sees, self.n_steps)
         self.rerun_alone = False  # a law raised without naming its robot: the runner runs each world alone
-        for g in self.groups if self.mujoco else ():
-            worlds = [self.worlds[j] for j in self.world_of[g.robots]]
-            attach_drive(g, self.robots, [w.plant for w in worlds],
-                         [i - w.offset for i, w in zip(g.robots, worlds, strict=True)])
+        worlds = [self.worlds[j] for j in self.world_of]
+        self.banks = build_banks(self.groups, self.robots, [w.plant for w in worlds],
+                                 [i - w.offset for i, w in enumerate(worlds)]) if self.mujoco else []
         # the nominal plants take a `Command` per robot: its group and row there
         self._command_rows: list[tuple[Group, int]] = [None] * len(self.robots)  # type: ignore[list-item]
         for g in self.groups:
@@ -209,7 +208,7 @@ class Loop:
         live = [w for w in self.worlds if w.alive]
         if self.mujoco:
             try:
-                drive_mujoco(self.groups, self.robots, arrays, k, states)
+                drive_mujoco(self.banks, self.robots, arrays, k, states)
             except DriveFailed as exc:
                 raise WorldFault(int(self.world_of[exc.row]), str(exc)) from None
             for w in live:

@@ -97,7 +97,7 @@ def run_loop(prepared, law: Controller, duration: float) -> tuple[dict, np.ndarr
     measured, commanded = [], []
 
     def sample(_t: float) -> None:
-        drive = loop.groups[0].drive  # the loop's drive of the robot's group
+        drive = loop.banks[0].drive  # the loop's drive of the robot's group
         measured.append(plant.states()[0].steer)
         commanded.append(np.nan if drive.steer_angle is None else drive.steer_angle)
 
