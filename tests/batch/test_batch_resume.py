@@ -13,12 +13,12 @@ import time
 from pathlib import Path
 
 SCENARIO = str(Path(__file__).resolve().parents[2] / "scenarios" / "triangle_line.toml")
-RUNS = 8
+RUNS = 12  # enough that the batch is still running when the test interrupts it
 
 
 def _command(out: Path) -> list[str]:
     return [sys.executable, "-m", "formation_mj.cli", "compare", SCENARIO, "--seeds", str(RUNS), "--jobs", "2",
-            "--worlds", "2", "--duration", "1.0", "--out", str(out), "--quiet"]
+            "--worlds", "2", "--duration", "2.0", "--out", str(out), "--quiet"]
 
 
 def _records(out: Path) -> dict[Path, dict]:
