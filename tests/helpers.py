@@ -7,7 +7,15 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from formation_mj.control.base import Controller, FormationSlot, Observation, ReferenceSample, RobotState
+from formation_mj.control.base import (
+    BatchLaw,
+    BatchObservation,
+    Controller,
+    FormationSlot,
+    Observation,
+    ReferenceSample,
+    RobotState,
+)
 from formation_mj.kinds import OMNIDIRECTIONAL, UNICYCLE
 from formation_mj.params import MotorParams, RobotParams
 from formation_mj.sim.nominal import NominalPlant
@@ -84,3 +92,17 @@ def run_nominal(
         if k < n:
             plant.advance(cmds, control_period)
     return {"t": np.array(t_log), "pose": np.array(pose_log), "vel": np.array(vel_log), "diag": diag_log}
+
+
+def run_block(law: BatchLaw, seq: Sequence[BatchObservation], box: np.ndarray) -> np.ndarray:
+    """(steps, n, width + signals): an array law's commands and diagnostics over `seq`, the
+    commands clipped to +-`box` fed back by `applied` (as the loop's input limits do)."""
+    out = []
+    for k, obs in enumerate(seq):
+        if k == 0:
+            law.reset(obs)
+        u = np.asarray(law.step(obs), float)
+        law.applied(np.clip(u, -box, box))
+        diag = law.diagnostics()
+        out.append(np.column_stack([u, *(diag[s] for s in sorted(diag))]))
+    return np.array(out)

@@ -14,10 +14,9 @@ import dataclasses
 
 import numpy as np
 import pytest
-from helpers import make_diffdrive, make_omni
+from helpers import make_diffdrive, make_omni, run_block
 
 from formation_mj.control.base import (
-    BatchLaw,
     BatchObservation,
     Command,
     Controller,
@@ -85,19 +84,6 @@ def block_observations(seq: list, rows: list[int], obstacles: list[tuple] = OBST
     return out
 
 
-def run_block(law: BatchLaw, seq: list[BatchObservation]) -> np.ndarray:
-    """(steps, n, 2 + signals): commands and diagnostics, the clipped commands fed back by `applied`."""
-    out = []
-    for k, obs in enumerate(seq):
-        if k == 0:
-            law.reset(obs)
-        u = np.asarray(law.step(obs), float)
-        law.applied(np.clip(u, -BOX, BOX))
-        diag = law.diagnostics()
-        out.append(np.column_stack([u, *(diag[s] for s in sorted(diag))]))
-    return np.array(out)
-
-
 @pytest.mark.parametrize("variant", list(BLOCKS))
 def test_block_of_three_equals_three_alone(variant: str) -> None:
     """Three robots with different gains, types, obstacles and states in one block give each robot's
@@ -105,14 +91,14 @@ def test_block_of_three_equals_three_alone(variant: str) -> None:
     laws = make_laws(variant)
     cls = type(laws[0])
     seq = observations(3, 60, seed=ord(variant))
-    block = run_block(cls.batch(laws), block_observations(seq, [0, 1, 2]))
+    block = run_block(cls.batch(laws), block_observations(seq, [0, 1, 2]), BOX)
     assert np.isfinite(block).all()
     assert np.any(np.abs(block[:, :, :2]) > BOX)  # the limits bind
     in_band = sorted(laws[0].signals).index("in_band") + 2
     assert block[:, 1, in_band].any() and not block[:, [0, 2], in_band].any()  # the post's term is exercised
     for j, law in enumerate(laws):
         twin = cls(law.params, law.gains, control_period=DT)
-        alone = run_block(cls.batch([twin]), block_observations(seq, [j]))
+        alone = run_block(cls.batch([twin]), block_observations(seq, [j]), BOX)
         np.testing.assert_array_equal(block[:, j], alone[:, 0])
 
 
@@ -121,7 +107,7 @@ def test_one_robot_step_is_its_batch_of_one(variant: str) -> None:
     """`Controller.step` and `diagnostics` of one robot run its batch of one (obstacles included): no second path."""
     law, twin = make_laws(variant)[1], make_laws(variant)[1]
     seq = observations(1, 30, seed=3)
-    alone = run_block(type(twin).batch([twin]), block_observations(seq, [0], [POST]))
+    alone = run_block(type(twin).batch([twin]), block_observations(seq, [0], [POST]), BOX)
     for k, (t, own, lead, slots) in enumerate(seq):
         obs = observation(t, own[0], lead[0], slots[0], POST)
         if k == 0:

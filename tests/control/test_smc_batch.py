@@ -8,10 +8,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from helpers import make_diffdrive
+from helpers import make_diffdrive, run_block
 
 from formation_mj.control.base import (
-    BatchLaw,
     BatchObservation,
     Command,
     Controller,
@@ -53,19 +52,6 @@ def observations(n: int, steps: int, seed: int) -> list[BatchObservation]:
     return out
 
 
-def run_block(law: BatchLaw, seq: list[BatchObservation]) -> np.ndarray:
-    """(steps, n, 2 + signals): commands and diagnostics, the clipped commands fed back by `applied`."""
-    rows = []
-    for k, obs in enumerate(seq):
-        if k == 0:
-            law.reset(obs)
-        u = np.asarray(law.step(obs), float)
-        law.applied(np.clip(u, -BOX, BOX))
-        diag = law.diagnostics()
-        rows.append(np.column_stack([u, *(diag[s] for s in sorted(diag))]))
-    return np.array(rows)
-
-
 def make_laws(name: str) -> list[Controller]:
     cls = get_controller(name)
     return [cls(make_diffdrive(f"f{j}", d=0.05 + 0.01 * j), gains, control_period=DT)
@@ -78,12 +64,12 @@ def test_block_of_three_equals_three_alone(name: str) -> None:
     laws = make_laws(name)
     cls = type(laws[0])
     seq = observations(len(laws), 50, seed=len(name))
-    block = run_block(cls.batch(laws), seq)
+    block = run_block(cls.batch(laws), seq, BOX)
     assert np.isfinite(block[:, :, :2]).all()
     assert np.any(np.abs(block[:, :, :2]) > BOX)  # the limits bind, so `applied` matters
     for j, law in enumerate(laws):
         alone = run_block(cls.batch([law]), [BatchObservation(o.t, o.own[j:j + 1], o.leader[j:j + 1],
-                                                              o.slots[j:j + 1]) for o in seq])
+                                                              o.slots[j:j + 1]) for o in seq], BOX)
         np.testing.assert_array_equal(block[:, j], alone[:, 0])
 
 
@@ -92,7 +78,7 @@ def test_one_robot_step_is_its_batch_of_one(name: str) -> None:
     """`Controller.step`, `applied` and `diagnostics` of one robot run its batch of one: no second path."""
     law, twin = make_laws(name)[1], make_laws(name)[1]
     seq = observations(1, 20, seed=3)
-    alone = run_block(type(twin).batch([twin]), seq)
+    alone = run_block(type(twin).batch([twin]), seq, BOX)
     for k, o in enumerate(seq):
         obs = Observation(o.t, RobotState(*o.own[0]), FormationSlot("l", *o.slots[0]), leader=RobotState(*o.leader[0]))
         if k == 0:
