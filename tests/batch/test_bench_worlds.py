@@ -45,3 +45,16 @@ def test_thread_target_uses_the_attainable_speed_up() -> None:
     bound = 1.0 / (0.5 + 0.25)  # Amdahl with p = 0.5: 1.33, below 2 x machine efficiency
     assert two["attainable_speedup"] == pytest.approx(bound)
     assert target[2] == pytest.approx(1.25 / bound) and target[3]  # measured / attainable, "at least"
+
+
+def test_worlds_targets_can_fail() -> None:
+    """A batch as slow as its raw floor x 2 and a thread that gains nothing miss their targets."""
+    one = {"robot_type": "diffdrive", "worlds": 16, "control_hz": 100, "threads": 1, "full_s_per_sim_s": 1.0,
+           "loop_python_s_per_sim_s": 0.5, "overhead": 2.0, "full_over_python_floor": 1.1}
+    two = {**one, "threads": 2}  # the same time on two threads: speed-up 1
+    targets = {name: (limit, value, at_least) for name, limit, value, at_least in
+               bench_worlds.worlds_targets([one, two], machine_efficiency=1.0)}
+    overhead = targets["overhead, 5 diff-drive robots x 16 worlds, 100 Hz"]
+    assert overhead[1] > overhead[0]  # 2.0 > 1.10: missed
+    [thread] = [v for k, v in targets.items() if "thread" in k]
+    assert thread[2] and thread[1] < thread[0]  # 1 / 1.33 = 0.75 < 0.9: missed
