@@ -76,9 +76,10 @@ class CommandRejected(ValueError):
         self.row = row
 
 
-def _column(values: Sequence[float]) -> np.ndarray:
-    """(n, 1): one number per robot, broadcast over its wheels or channels."""
-    return np.array(values, float)[:, None]
+def _column(values: Sequence[float], width: int) -> np.ndarray:
+    """(n, width): one number per robot, repeated over its wheels or channels (full arrays: numpy
+    multiplies equal shapes about twice as fast as it broadcasts a column, and this is per step)."""
+    return np.repeat(np.array(values, float)[:, None], width, axis=1)
 
 
 class Drive:
@@ -107,7 +108,7 @@ class Drive:
         self.control_period = control_period
         p, g = self.params, self.gains
         self.k_p = np.array([[x.k_v, x.k_v, x.k_omega] for x in g], float)  # (n, 3) on (u, w, omega)
-        self.k_i = _column([x.k_i for x in g])
+        self.k_i = _column([x.k_i for x in g], 3)
         self.k_lateral = np.array([x.k_lateral for x in g], float)
         self.track = np.array([x.acceleration == "track" for x in g])
         self.mass_eff = np.array([x.mass_effective for x in p])
@@ -119,13 +120,15 @@ class Drive:
         self.allocation = np.stack([np.linalg.pinv(x.wheel_matrix[exerted]) for x in p])
         self.rolling = np.stack([x.wheel_matrix.T for x in p])  # (n, W, 3): wheel rate of (u, w, omega)
         # traction control: slip damping per wheel [N m s/rad] and dead band [rad/s]
-        self.slip_gain = _column([x.wheel_spin_inertia * min(y.k_slip, 1.0 / control_period) for x, y in zip(p, g, strict=True)])
-        self.slip_band = _column([y.slip_deadband / x.wheel_radius for x, y in zip(p, g, strict=True)])
+        w = self.n_wheels
+        self.slip_gain = _column([x.wheel_spin_inertia * min(y.k_slip, 1.0 / control_period)
+                                  for x, y in zip(p, g, strict=True)], w)
+        self.slip_band = _column([y.slip_deadband / x.wheel_radius for x, y in zip(p, g, strict=True)], w)
         self._traction = self.slip_gain[:, 0] > 0.0
         motors = [x.motor for x in p]
-        self._motor = (_column([m.k_wheel for m in motors]), _column([m.resistance for m in motors]),
-                       _column([m.v_max for m in motors]))
-        self._torque_limit = _column([m.torque_limit for m in motors])
+        self._motor = (_column([m.k_wheel for m in motors], w), _column([m.resistance for m in motors], w),
+                       _column([m.v_max for m in motors], w))
+        self._torque_limit = _column([m.torque_limit for m in motors], w)
         self.reset()
 
     @classmethod
@@ -223,7 +226,7 @@ class Drive:
         # anti-windup: hold the integral while a motor is at its limit or a wheel has lost grip
         hold = self.saturated | self.slipping if active is None else ~active | self.saturated | self.slipping
         self._integral[:, cols] += err * (~hold * self.control_period)[:, None]
-        acc = rate + self.k_p[:, cols] * err + self.k_i * self._integral[:, cols]
+        acc = rate + self.k_p[:, cols] * err + self.k_i[:, cols] * self._integral[:, cols]
         if width == 2:
             return acc
         # body-frame rates of (u, w) -> inertial acceleration components (rotating frame)

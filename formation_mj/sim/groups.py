@@ -20,6 +20,14 @@ from formation_mj.sim.mujoco_plant import MujocoPlant
 from formation_mj.sim.states import StateList
 
 
+def rows_of(idx: np.ndarray) -> slice | np.ndarray:
+    """`idx` as a slice where its rows are consecutive: a view instead of a gathered copy, and a
+    plain-slice write, in the per-step reads and records (about 4 us less each)."""
+    if len(idx) and (np.diff(idx) == 1).all():
+        return slice(int(idx[0]), int(idx[-1]) + 1)
+    return idx
+
+
 class DriveFailed(Exception):
     """A robot's drive layer rejected its command; the message names the robot, `row` is its row."""
 
@@ -55,15 +63,19 @@ class Group:
     diag: dict[str, np.ndarray] = field(default_factory=dict)  # signal -> (n_steps + 1, n)
     command: np.ndarray | None = None  # (n, width) after limits, this step
     kind: str = ""  # of `command`
-    _bounds: dict[tuple[str, int], np.ndarray | None] = field(default_factory=dict)
+    _bounds: dict[tuple[str, int], tuple[np.ndarray, np.ndarray] | None] = field(default_factory=dict)
 
-    def bounds(self, kind: str, width: int) -> np.ndarray | None:
-        """(n, width) command limits of the robots for this kind; None when none is finite."""
+    def __post_init__(self) -> None:
+        self.rows = rows_of(self.robots)
+
+    def bounds(self, kind: str, width: int) -> tuple[np.ndarray, np.ndarray] | None:
+        """(low, high), each (n, width), command limits of the robots for this kind; None when
+        none is finite."""
         key = (kind, width)
         if key not in self._bounds:
             inf = np.full(width, np.inf)
             b = np.array([b if (b := channel_bounds(kind, width, lim)) is not None else inf for lim in self.limits])
-            self._bounds[key] = b if np.isfinite(b).any() else None
+            self._bounds[key] = (-b, b) if np.isfinite(b).any() else None
         return self._bounds[key]
 
     def limit(self, values: np.ndarray, arrays: dict, k: int, robots: Sequence[Robot]) -> np.ndarray:
@@ -80,10 +92,10 @@ class Group:
                 robots[i].command_kind = kind
         bounds = self.bounds(kind, width)
         if bounds is not None:
-            clipped = np.clip(values, -bounds, bounds)
-            arrays["input_saturated"][k, idx] = np.any(clipped != values, axis=1)
+            clipped = np.minimum(np.maximum(values, bounds[0]), bounds[1])  # np.clip, without its overhead
+            arrays["input_saturated"][k, self.rows] = (clipped != values).any(axis=1)
             values = clipped
-        arrays["command"][k, idx, :width] = values
+        arrays["command"][k, self.rows, :width] = values
         return values
 
 
@@ -123,6 +135,9 @@ class Bank:
     # where the voltages and angles go, one entry per run of rows of one world
     outputs: list[tuple[MujocoPlant, slice, np.ndarray, np.ndarray | None]] = field(default_factory=list)
 
+    def __post_init__(self) -> None:
+        self.rows = rows_of(self.robots)
+
     def command(self) -> np.ndarray:
         return self.groups[0].command if len(self.groups) == 1 else np.concatenate([g.command for g in self.groups])
 
@@ -160,20 +175,20 @@ def drive_mujoco(banks: Sequence[Bank], robots: Sequence[Robot], arrays: dict, k
         DriveFailed: a robot's drive cannot take its command.
     """
     for b in banks:
-        idx, drive = b.robots, b.drive
+        idx, sel, drive = b.robots, b.rows, b.drive
         w = drive.n_wheels
-        rates = states.rates[idx, :w]
+        rates = states.rates[sel, :w]
         try:
-            tau = drive.wheel_torques(b.groups[0].kind, b.command(), states.rows[idx], rates, states.steer[idx])
+            tau = drive.wheel_torques(b.groups[0].kind, b.command(), states.rows[sel], rates, states.steer[sel])
         except CommandRejected as exc:
             raise DriveFailed(int(idx[exc.row]), f"robot {robots[idx[exc.row]].name!r}: {exc}") from None
         volts = drive.motor_voltages(tau, rates)
         steer = drive.steer_command
         for plant, rows, actuators, servos in b.outputs:
-            plant.data.ctrl[actuators] = volts[rows]
+            plant.ctrl[actuators] = volts[rows]
             if servos is not None:  # car-like robots: the servos' angle commands (NaN: hold the last)
                 send = ~np.isnan(steer[rows])
-                plant.data.ctrl[servos[send]] = steer[rows][send]
-        arrays["torque_request"][k, idx, :w] = tau
-        arrays["voltage"][k, idx, :w] = volts
-        arrays["motor_saturated"][k, idx] = drive.saturated
+                plant.ctrl[servos[send]] = steer[rows][send]
+        arrays["torque_request"][k, sel, :w] = tau
+        arrays["voltage"][k, sel, :w] = volts
+        arrays["motor_saturated"][k, sel] = drive.saturated

@@ -123,6 +123,9 @@ class Loop:
         for w in self.worlds:
             if w.effects is not None:
                 w.effects.start()
+        # one pool for the run: starting threads every control step would cost more than it saves
+        self._lanes = min(self.threads, len(self.worlds)) if self.mujoco else 1
+        self._pool = ThreadPoolExecutor(self._lanes) if self._lanes > 1 else None
         try:
             self._steps(arrays)
         except _AllStopped:
@@ -138,6 +141,9 @@ class Loop:
                     w.fail(str(fault))
                 elif w.alive:
                     w.fail("", status="interrupted")
+        finally:
+            if self._pool is not None:
+                self._pool.shutdown()
         return [self._result(j, w) for j, w in enumerate(self.worlds)]
 
     def _steps(self, arrays: dict) -> None:
@@ -233,13 +239,14 @@ class Loop:
 
     def _physics(self, live: Sequence[World]) -> None:
         """mj_step over one control period in every live world; on threads the bindings release
-        the GIL, and the worlds share nothing, so the result does not depend on the threads."""
-        if self.threads == 1 or len(live) == 1:
+        the GIL, and the worlds share nothing, so the result does not depend on the threads. Each
+        thread steps one share of the worlds in turn: one task per thread and step."""
+        if self._pool is None or len(live) == 1:
             for w in live:
                 w.plant.advance(self.control_period)
             return
-        with ThreadPoolExecutor(min(self.threads, len(live))) as pool:
-            list(pool.map(lambda w: w.plant.advance(self.control_period), live))
+        shares = [live[i::self._lanes] for i in range(min(self._lanes, len(live)))]
+        list(self._pool.map(lambda share: [w.plant.advance(self.control_period) for w in share], shares))
 
     # -- control -------------------------------------------------------------------------------
     def _control(self, k: int, t: float, states: StateList, refs: list[ReferenceSample | None],

@@ -115,8 +115,12 @@ class MujocoPlant:
         self._gather = np.array([[*range(ix.pos.start, ix.pos.stop), *range(ix.quat.start, ix.quat.stop),
                                   ix.vel.start, ix.vel.start + 1, ix.gyro.start + 2, *rows, max(ix.steer_pos, 0)]
                                  for ix, rows in zip(self.index, wheel_rows, strict=True)])
-        self._pose_gather = self._gather[:, :7].copy()
+        self._check_gather = self._gather[:, [0, 1, 4, 5]].copy()
         self._warnings = self.data.warning.number  # a view: the counts as MuJoCo updates them
+        # views of the data's buffers, which never move: each attribute read of `MjData` builds a
+        # new array object, and the loop reads these every control step
+        self.ctrl, self._sensordata = self.data.ctrl, self.data.sensordata
+        self._qpos, self._qvel, self._force = self.data.qpos, self.data.qvel, self.data.actuator_force
         self._has_steer = np.array([ix.steer_pos >= 0 for ix in self.index])
         self._w_max = w_max
         # qpos of each driven wheel's hinge, in the wheel order of the rates (padding reads qpos[0])
@@ -136,7 +140,7 @@ class MujocoPlant:
             (R, 6) rows (x, y, theta, u, w, omega); (R, W_max) wheel rates, NaN past a robot's
             wheels; (R,) steering angles (0 for robots without steering).
         """
-        g = self.data.sensordata[self._gather]
+        g = self._sensordata[self._gather]
         q = self.quat = g[:, 3:7]
         self.pos3 = g[:, :3]
         rows = np.empty((len(g), 6))
@@ -156,7 +160,7 @@ class MujocoPlant:
 
     def wheel_angles(self) -> np.ndarray:
         """(R, W_max) driven-wheel joint angles [rad] (NaN padding): the wheels as simulated."""
-        angles = self.data.qpos[self._wheel_qpos]
+        angles = self._qpos[self._wheel_qpos]
         angles[self.wheel_pad] = np.nan
         return angles
 
@@ -188,7 +192,7 @@ class MujocoPlant:
 
     def all_delivered_torques(self) -> np.ndarray:
         """(R, W_max) `delivered_torques` of every robot, NaN past a robot's wheels."""
-        return self.data.actuator_force[self.wheel_actuators] * self._gears
+        return self._force[self.wheel_actuators] * self._gears
 
     def chassis_contacts(self) -> np.ndarray:
         """(m, 3) rows (body a, body b, penetration depth [m]), a < b, one per pair of footprint
@@ -214,18 +218,19 @@ class MujocoPlant:
     def problem(self, arena_half_size: tuple[float, float]) -> str | None:
         """Why the run must stop (NaN, MuJoCo warning, tipped over, left the arena), else None."""
         d = self.data
-        if not math.isfinite(float(d.qpos.sum() + d.qvel.sum())):
+        if not math.isfinite(float(self._qpos.sum() + self._qvel.sum())):
             return "NaN or Inf in the simulation state"
         counts = self._warnings
         if counts.any():
             w = int(counts.nonzero()[0][0])
             return f"MuJoCo warning {mujoco.mjtWarning(w).name} at t = {d.time:.3f} s"
-        g = d.sensordata[self._pose_gather]
-        up = 1.0 - 2.0 * (g[:, 4] ** 2 + g[:, 5] ** 2)  # world-z component of each body z axis
+        g = self._sensordata[self._check_gather]  # x, y, q_x, q_y of each chassis
+        up = 1.0 - 2.0 * (g[:, 2] ** 2 + g[:, 3] ** 2)  # world-z component of each body z axis
         tipped = up < COS_TIPPED
-        out = (np.abs(g[:, 0]) > arena_half_size[0]) | (np.abs(g[:, 1]) > arena_half_size[1])
+        out = np.abs(g[:, :2]) > arena_half_size  # (R, 2); whole-array reductions are the cheap ones
         if not (tipped.any() or out.any()):
             return None
+        out = out.any(axis=1)
         if tipped.any():
             return f"robot {self.index[int(np.argmax(tipped))].name!r} tipped over at t = {d.time:.3f} s"
         return f"robot {self.index[int(np.argmax(out))].name!r} left the arena at t = {d.time:.3f} s"

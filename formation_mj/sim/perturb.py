@@ -51,6 +51,10 @@ class PhysicsEffects:
         self._inertia_z = np.array([p.inertia_z for p in plant.params])
         self._masses: np.ndarray | None = None  # each robot's true mass, until uncertainty redraws it
         self._scale_cache: tuple[np.ndarray, list[np.ndarray]] | None = None
+        # (R, 3) addresses of each chassis' (F_x, F_y, M_z) in the flat `xfrc_applied`, the only
+        # components a disturbance sets (the others stay 0): one write per step
+        self._xfrc = plant.data.xfrc_applied.reshape(-1)
+        self._xfrc_at = self.chassis[:, None] * 6 + np.array([0, 1, 5])
 
     def _geoms_of(self, actuators: np.ndarray) -> list[int]:
         m = self.plant.model
@@ -147,9 +151,7 @@ class PhysicsEffects:
                 force += scale * (np.asarray(dist.accel) * np.sin(2 * np.pi * dist.freq_hz * t + dist.phase))
             elif dist.t_start <= t < dist.t_end:
                 force += scale * (dist.force[0], dist.force[1], dist.torque)
-        xfrc = np.zeros((len(self.names), 6))
-        xfrc[:, [0, 1, 5]] = force
-        self.plant.data.xfrc_applied[self.chassis] = xfrc
+        self._xfrc[self._xfrc_at] = force
 
     def _scales(self) -> list[np.ndarray]:
         """Per disturbance, (R, 3): (m, m, I_z) of the robots it acts on for a sine (an
