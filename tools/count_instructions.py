@@ -1,0 +1,68 @@
+"""Instructions per control step of `formation-mj bench` cases, counted by valgrind's callgrind.
+
+Wall-clock timings of small scenes move by 15-50 % on a shared VM; instruction counts do not.
+Each case runs twice under `valgrind --tool=callgrind` (a short and a long run, in fresh
+processes with PYTHONHASHSEED=0), and the difference of the two counts over the difference of
+their control steps is the cost of one control step, physics included, without the imports and
+the scene building that both runs share. To compare two commits, run this in a checkout of each
+(docs/performance.md "A run alone, against the parent"):
+
+    python tools/count_instructions.py                       # the default cases
+    python tools/count_instructions.py diffdrive:5:0.001      # robot type : robots : control period
+
+Needs valgrind on PATH; each case takes about a minute (valgrind runs Python about 50x slower).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import shutil
+import subprocess
+import sys
+
+CASES = ("diffdrive:3:0.01", "diffdrive:5:0.01", "diffdrive:20:0.01", "omni:3:0.01", "omni:5:0.01",
+         "diffdrive:5:0.001", "omni:5:0.001")
+SHORT, LONG = 5, 45  # control steps of the two runs
+
+RUN_ONE = """
+import sys
+from formation_mj.batch import bench
+from formation_mj.runner import run
+from formation_mj.scenario.schema import parse_scenario
+rt, n, period, steps = sys.argv[1], int(sys.argv[2]), float(sys.argv[3]), int(sys.argv[4])
+data = bench.formation_scenario(rt, n, duration=steps * period, control_period=period)
+res = run(parse_scenario(data, name=data["name"]))
+assert res.ok, res.reason
+"""
+
+
+def count(case: str, steps: int) -> int:
+    """Instructions callgrind counted for one run of `case` over `steps` control steps."""
+    rt, n, period = case.split(":")
+    env = {**os.environ, "PYTHONHASHSEED": "0"}
+    out = subprocess.run(["valgrind", "--tool=callgrind", "--callgrind-out-file=/dev/null", sys.executable,
+                          "-c", RUN_ONE, rt, n, period, str(steps)], capture_output=True, text=True, env=env)
+    found = re.search(r"Collected : (\d+)", out.stderr)
+    if out.returncode != 0 or found is None:
+        raise SystemExit(f"count_instructions: {case} failed under valgrind:\n{out.stderr[-2000:]}")
+    return int(found.group(1))
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("cases", nargs="*", default=list(CASES), help="robot type:robots:control period")
+    args = parser.parse_args()
+    if shutil.which("valgrind") is None:
+        print("count_instructions: valgrind is not on PATH", file=sys.stderr)
+        return 2
+    print("| case | million instructions per control step |\n|---|---:|")
+    for case in args.cases:
+        per_step = (count(case, LONG) - count(case, SHORT)) / (LONG - SHORT)
+        print(f"| {case} | {per_step / 1e6:.3f} |", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
