@@ -2,12 +2,15 @@
 
 Wall-clock timings of small scenes move by 15-50 % on a shared VM; instruction counts do not.
 Each case runs twice under `valgrind --tool=callgrind` (a short and a long run, in fresh
-processes with PYTHONHASHSEED=0), and the difference of the two counts over the difference of
+processes with PYTHONHASHSEED=0 and one OpenBLAS thread: the idle BLAS threads spin for a while,
+which made the counts of one command differ by millions from run to run; with one thread two runs
+differ by about a hundred instructions), and the difference of the two counts over the difference of
 their control steps is the cost of one control step, physics included, without the imports and
 the scene building that both runs share. To compare two commits, run this in a checkout of each
-(docs/performance.md "A run alone, against the parent"):
+(docs/performance.md "A run alone, against the parent"), with this file and the checkout's code:
 
     python tools/count_instructions.py                       # the default cases
+    cd ../parent && PYTHONPATH=$PWD python ../main/tools/count_instructions.py
     python tools/count_instructions.py diffdrive:5:0.001      # robot type : robots : control period
 
 Needs valgrind on PATH; each case takes about a minute (valgrind runs Python about 50x slower).
@@ -41,7 +44,7 @@ assert res.ok, res.reason
 def count(case: str, steps: int) -> int:
     """Instructions callgrind counted for one run of `case` over `steps` control steps."""
     rt, n, period = case.split(":")
-    env = {**os.environ, "PYTHONHASHSEED": "0"}
+    env = {**os.environ, "PYTHONHASHSEED": "0", "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
     out = subprocess.run(["valgrind", "--tool=callgrind", "--callgrind-out-file=/dev/null", sys.executable,
                           "-c", RUN_ONE, rt, n, period, str(steps)], capture_output=True, text=True, env=env)
     found = re.search(r"Collected : (\d+)", out.stderr)
