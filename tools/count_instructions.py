@@ -12,6 +12,7 @@ the scene building that both runs share. To compare two commits, run this in a c
     python tools/count_instructions.py                       # the default cases
     cd ../parent && PYTHONPATH=$PWD python ../main/tools/count_instructions.py
     python tools/count_instructions.py diffdrive:5:0.001      # robot type : robots : control period
+    python tools/count_instructions.py scenarios/seed000_sine.toml:follower=apf   # a scenario [: role=law,...]
 
 Needs valgrind on PATH; each case takes about a minute (valgrind runs Python about 50x slower).
 """
@@ -31,22 +32,31 @@ SHORT, LONG = 5, 45  # control steps of the two runs
 
 RUN_ONE = """
 import sys
+from pathlib import Path
 from formation_mj.batch import bench
+from formation_mj.batch.specs import build_scenario
 from formation_mj.runner import run
 from formation_mj.scenario.schema import parse_scenario
-rt, n, period, steps = sys.argv[1], int(sys.argv[2]), float(sys.argv[3]), int(sys.argv[4])
-data = bench.formation_scenario(rt, n, duration=steps * period, control_period=period)
-res = run(parse_scenario(data, name=data["name"]))
+steps = int(sys.argv[-1])
+if sys.argv[1].endswith(".toml"):  # a scenario file, with role=law overrides
+    file, laws = sys.argv[1], dict(a.split("=") for a in sys.argv[2].split(",") if a)
+    sc = build_scenario(file, Path(file).read_text(), laws)
+    res = run(sc, duration=steps * sc.control_period)
+else:
+    rt, n, period = sys.argv[1], int(sys.argv[2]), float(sys.argv[3])
+    data = bench.formation_scenario(rt, n, duration=steps * period, control_period=period)
+    res = run(parse_scenario(data, name=data["name"]))
 assert res.ok, res.reason
 """
 
 
 def count(case: str, steps: int) -> int:
     """Instructions callgrind counted for one run of `case` over `steps` control steps."""
-    rt, n, period = case.split(":")
+    file, _, laws = case.partition(":")
+    fields = [file, laws] if file.endswith(".toml") else case.split(":")
     env = {**os.environ, "PYTHONHASHSEED": "0", "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
     out = subprocess.run(["valgrind", "--tool=callgrind", "--callgrind-out-file=/dev/null", sys.executable,
-                          "-c", RUN_ONE, rt, n, period, str(steps)], capture_output=True, text=True, env=env)
+                          "-c", RUN_ONE, *fields, str(steps)], capture_output=True, text=True, env=env)
     found = re.search(r"Collected : (\d+)", out.stderr)
     if out.returncode != 0 or found is None:
         raise SystemExit(f"count_instructions: {case} failed under valgrind:\n{out.stderr[-2000:]}")
@@ -55,7 +65,8 @@ def count(case: str, steps: int) -> int:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("cases", nargs="*", default=list(CASES), help="robot type:robots:control period")
+    parser.add_argument("cases", nargs="*", default=list(CASES),
+                        help="robot type:robots:control period, or a scenario file[:role=law,...]")
     args = parser.parse_args()
     if shutil.which("valgrind") is None:
         print("count_instructions: valgrind is not on PATH", file=sys.stderr)

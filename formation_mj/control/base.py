@@ -182,6 +182,12 @@ class BatchObservation:
         leader: (n, 8) the followed robots' states as received; None for a group of leaders.
         slots: (n, 4) formation slots (l_d, psi_d, dl_d, dpsi_d); None for a group of leaders.
         reference: the leader reference at t; None for followers.
+        steer: (n,) steering angles [rad] (car-like robots; 0 for the others); None where not given.
+        neighbours: (n, m, 8) the other robots of each row's world as measured, in the world's robot
+            order without the row's own; only for a law with `uses_neighbours` (else None).
+        neighbour_slots: (n, m, 4) their formation slots (NaN for a robot without one), likewise.
+        per_robot: each robot's `Observation`, built on call (laws read what stays fixed for a run
+            there at reset: obstacles, neighbour names, the `Reference`).
     """
 
     t: float
@@ -189,7 +195,10 @@ class BatchObservation:
     leader: np.ndarray | None = None
     slots: np.ndarray | None = None
     reference: ReferenceSample | None = None
-    per_robot: Callable[[], Sequence[Observation]] | None = None  # each robot's `Observation`, built on call
+    steer: np.ndarray | None = None
+    neighbours: np.ndarray | None = None
+    neighbour_slots: np.ndarray | None = None
+    per_robot: Callable[[], Sequence[Observation]] | None = None
 
 
 class BatchLaw:
@@ -197,11 +206,13 @@ class BatchLaw:
 
     `kind` and `width` name the command each step returns: (n, width) values of that kind (the
     generic `StepLaws` learns them from its robots' commands). Diagnostics are (n,) arrays of
-    the law's `signals`.
+    the law's `signals`. A law with `uses_neighbours` is given the other robots' states and slots
+    (`BatchObservation.neighbours`); the others are not, which saves the gather every step.
     """
 
     kind: str = "velocity"
     width: int = 2
+    uses_neighbours: bool = False
 
     def reset(self, obs: BatchObservation) -> None:
         """Initialise from the first observation."""
@@ -420,8 +431,9 @@ class Controller:
     @classmethod
     def batch(cls, laws: Sequence[Controller]) -> BatchLaw | None:
         """A `BatchLaw` running `laws` (instances of `cls`) on arrays, or None (the default): then
-        the loop runs each law's `step` through `StepLaws`. Laws that need neighbours or obstacles
-        keep None (an observer fed the applied input has `BatchLaw.applied`).
+        the loop runs each law's `step` through `StepLaws`. What stays fixed for a run (obstacles,
+        neighbour names, the `Reference`) the batch reads from `per_robot` at reset; an observer fed
+        the applied input has `BatchLaw.applied`.
         """
         return None
 
@@ -444,7 +456,13 @@ def _one_row(obs: Observation) -> BatchObservation:
     row = lambda s: np.array([[s.x, s.y, s.theta, s.u, s.w, s.omega, s.a, s.alpha]])  # noqa: E731 (STATE_COLUMNS)
     goal = obs.goal
     one = lambda: (obs,)  # noqa: E731 (the robot's own `Observation`, as the loop's `per_robot`)
+    steer = np.array([obs.own.steer])
+    names = list(obs.neighbours)
+    slot = lambda s: [np.nan] * 4 if s is None else [s.l_d, s.psi_d, s.dl_d, s.dpsi_d]  # noqa: E731
+    others = dict(neighbours=np.array([[row(obs.neighbours[n])[0] for n in names]]).reshape(1, len(names), 8),
+                  neighbour_slots=np.array([[slot(obs.neighbour_slots.get(n)) for n in names]]).reshape(1, len(names), 4))
     if isinstance(goal, FormationSlot):
         return BatchObservation(obs.t, row(obs.own), row(obs.leader),
-                                np.array([[goal.l_d, goal.psi_d, goal.dl_d, goal.dpsi_d]]), per_robot=one)
-    return BatchObservation(obs.t, row(obs.own), reference=goal, per_robot=one)
+                                np.array([[goal.l_d, goal.psi_d, goal.dl_d, goal.dpsi_d]]), steer=steer, per_robot=one,
+                                **others)
+    return BatchObservation(obs.t, row(obs.own), reference=goal, steer=steer, per_robot=one, **others)

@@ -24,6 +24,42 @@ def rot(theta: float) -> np.ndarray:
     return np.array([[c, -s], [s, c]])
 
 
+def rotations(theta: float | np.ndarray) -> np.ndarray:
+    """R(theta): (2, 2) for a float, (n, 2, 2) C-ordered for (n,) angles. `matvec(rotations(th), v)`
+    is, row for row and to the last bit, `rot(th_j) @ v_j`, and `matvec(rotations(th).transpose(0, 2, 1), v)`
+    is `rot(th_j).T @ v_j` (hand-written sums of products are not: the 2-D product may fuse them)."""
+    c, s = np.cos(theta), np.sin(theta)
+    r = np.empty((*np.shape(c), 2, 2))
+    r[..., 0, 0], r[..., 0, 1], r[..., 1, 0], r[..., 1, 1] = c, -s, s, c
+    return r
+
+
+def pair(a: float | np.ndarray, b: float | np.ndarray) -> np.ndarray:
+    """(a, b) as a (2,) vector, or as (n, 2) rows of (n,) a and b (one of them may be a float), as
+    `np.stack(..., -1)` gives them, in fewer calls."""
+    out = np.empty((*np.shape(a if np.ndim(a) >= np.ndim(b) else b), 2))
+    out[..., 0], out[..., 1] = a, b
+    return out
+
+
+def pow2(x: float | np.ndarray) -> np.ndarray:
+    """x² by the C library's pow, as a Python float's `x ** 2` gives it: numpy's `arr ** 2`, and
+    `np.power` of a 0-d array or with a scalar exponent, square instead (x * x), which rounds
+    apart now and then."""
+    if np.ndim(x) == 0:
+        return np.float64(x) ** 2
+    return np.power(x, np.full_like(x, 2.0))
+
+
+def matvec(A: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """A x row by row: A (..., m, k) (or one (m, k) for all rows), x (..., k) -> (..., m).
+
+    Each row is the same BLAS product as the 2-D `A @ x` of one robot, to the last bit (a
+    hand-written sum of products is not: BLAS may fuse them).
+    """
+    return (A @ x[..., None])[..., 0]
+
+
 class LPsi(NamedTuple):
     l: float
     psi: float

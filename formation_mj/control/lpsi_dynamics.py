@@ -63,15 +63,6 @@ class FormationError(NamedTuple):
     e_dot: np.ndarray
 
 
-def matvec(A: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """A x row by row: A (..., m, k) (or one (m, k) for all rows), x (..., k) -> (..., m).
-
-    Each row is the same BLAS product as the 2-D `A @ x` of one robot, to the last bit (a
-    hand-written sum of products is not: BLAS may fuse them).
-    """
-    return (A @ x[..., None])[..., 0]
-
-
 def lpsi_rows(leader: np.ndarray, own: np.ndarray, d: float | np.ndarray) -> LPsiState:
     """l, psi, gamma and their measured rates of n pairs from (n, 8) state rows (`STATE_COLUMNS`).
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from formation_mj.control.lpsi_dynamics import matvec
+from formation_mj.control.geometry import matvec
 
 # Seed 002 eq. 8: two double integrators (l and psi); d enters the accelerations.
 LPSI_A = np.array([[0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0], [0.0, 0.0, 0.0, 0.0]])

@@ -213,9 +213,9 @@ def modified_error(
     return np.asarray(position[:2], float) - np.asarray(reference[:2], float) + grad, hit
 
 
-def desired_heading(e_mod: np.ndarray) -> float:
-    """Eq. 10: beta_w = atan2(-E'_y, -E'_x), the direction that reduces E'."""
-    return float(np.arctan2(-e_mod[1], -e_mod[0]))
+def desired_heading(e_mod: np.ndarray) -> float | np.ndarray:
+    """Eq. 10: beta_w = atan2(-E'_y, -E'_x), the direction that reduces E', of one E' (2,) or of (n, 2) rows."""
+    return np.arctan2(-e_mod[..., 1], -e_mod[..., 0])
 
 
 def in_band(position: np.ndarray, discs: Sequence[AvoidanceDisc], phi: tuple[float, float] = (1.0, 1.0)) -> bool:

@@ -6,17 +6,47 @@ p_b = (L + ρ cos φ, ρ sin φ). For a unicycle (type (2,0)) ḣ = Φ(θ) ν wi
 Φ = R(θ) P, P = [[1, -p_by], [0, p_bx]], det Φ = p_bx. With the nominal rigid-body model of
 `formation_mj.sim.nominal` (M_ν ν̇ = B τ + q(ν)) this gives G_h = Φ M_ν⁻¹ B and the known part of
 the drift f_h = Φ̇ ν + Φ M_ν⁻¹ q(ν).
+
+The maps the seed 003 laws use (`h`, `jacobian`, `velocity`, `decoupling_matrix`, the car-like
+`drift`) take one robot (a (2,) point, float angles) or the rows of a block of robots: `stacked`
+objects, (n, 3) poses, (n,) angles. Row j is then, to the last bit, robot j's own numbers: every
+product is the 2-D one of a robot, stacked (`matvec`, `@` on (n, 2, 2)), never a hand-written sum.
 """
 
 from __future__ import annotations
 
+import copy
+from collections.abc import Sequence
+from typing import TypeVar
+
 import numpy as np
 
-from formation_mj.control.geometry import rot
+from formation_mj.control.geometry import matvec, pair, pow2, rot, rotations
 from formation_mj.params import RobotParams
 
 # J = R(π/2): d/dθ R(θ) = R(θ) J.
 J = np.array([[0.0, -1.0], [1.0, 0.0]])
+
+T = TypeVar("T")
+
+
+def solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a⁻¹ b of one (2, 2) matrix and (2,) vector, or row by row of (n, 2, 2) and (n, 2) (LAPACK's gesv each)."""
+    return np.linalg.solve(a, b[..., None])[..., 0]
+
+
+def stacked(parts: Sequence[T]) -> T:
+    """One object of the class of `parts` (one robot each) whose every attribute is theirs stacked
+    along a new first axis: floats to (n,), (2,) vectors to (n, 2), (2, 2) matrices to (n, 2, 2)."""
+    out = copy.copy(parts[0])
+    for key in vars(out):
+        setattr(out, key, np.stack([np.asarray(getattr(p, key), float) for p in parts]))
+    return out
+
+
+def _col(x: float | np.ndarray) -> np.ndarray:
+    """A float, or (n,) values one per row, against (..., 2) vectors."""
+    return np.asarray(x, float)[..., None]
 
 
 def reference_point(lookahead: float, rho: float, phi: float) -> np.ndarray:
@@ -46,21 +76,21 @@ class DiffDriveOutput:
         self._P_inv = np.array([[1.0, py / px], [0.0, 1.0 / px]])
 
     def h(self, pose: np.ndarray) -> np.ndarray:
-        """h of pose (x, y, θ), shape (2,)."""
-        x, y, th = pose
-        return np.array([x, y]) + rot(th) @ self.p_b
+        """h of pose (x, y, θ), shape (2,) (rows: (n, 3) poses, (n, 2))."""
+        pose = np.asarray(pose, float)
+        return pose[..., :2] + matvec(rotations(pose[..., 2]), self.p_b)
 
-    def jacobian(self, theta: float) -> np.ndarray:
+    def jacobian(self, theta: float | np.ndarray) -> np.ndarray:
         """Φ(θ), (2, 2): ḣ = Φ (v, ω)."""
-        return rot(theta) @ self.P
+        return rotations(theta) @ self.P
 
-    def jacobian_rate(self, theta: float, omega: float) -> np.ndarray:
+    def jacobian_rate(self, theta: float | np.ndarray, omega: float | np.ndarray) -> np.ndarray:
         """Φ̇ = ω R(θ) J P, (2, 2)."""
-        return omega * rot(theta) @ J @ self.P
+        return _col(omega)[..., None] * rotations(theta) @ J @ self.P
 
-    def velocity(self, theta: float, h_dot: np.ndarray) -> np.ndarray:
+    def velocity(self, theta: float | np.ndarray, h_dot: np.ndarray) -> np.ndarray:
         """ν = (v, ω) = Φ⁻¹ ḣ, shape (2,)."""
-        return self._P_inv @ (rot(theta).T @ h_dot)
+        return matvec(self._P_inv, matvec(np.swapaxes(rotations(theta), -1, -2), h_dot))
 
 
 class OmniOutput:
@@ -117,40 +147,42 @@ class CarLikeOutput:
         self.p_b = np.asarray(p_b, float).reshape(2)
         self.wheelbase = float(wheelbase)
         self.steer_arm = float(steer_arm)
-        if self.wheelbase <= 0.0 or self.steer_arm == 0.0:
+        if self.wheelbase <= 0.0 or self.steer_arm == 0.0:  # one robot's (rows are `stacked` after)
             raise ValueError("seed 003 car-like output needs wheelbase > 0 and steer_arm != 0")
 
-    def h(self, pose: np.ndarray, steer: float) -> np.ndarray:
-        """h of pose (x, y, θ) and steering angle β_s, shape (2,)."""
-        x, y, th = pose
+    def h(self, pose: np.ndarray, steer: float | np.ndarray) -> np.ndarray:
+        """h of pose (x, y, θ) and steering angle β_s, shape (2,) (rows: (n, 3) poses, (n,) angles)."""
+        pose = np.asarray(pose, float)
+        th = pose[..., 2]
         a = th + steer
-        return np.array([x, y]) + rot(th) @ self.p_b + self.steer_arm * np.array([np.cos(a), np.sin(a)])
+        return pose[..., :2] + matvec(rotations(th), self.p_b) + _col(self.steer_arm) * pair(np.cos(a), np.sin(a))
 
-    def jacobian(self, theta: float, steer: float) -> np.ndarray:
+    def jacobian(self, theta: float | np.ndarray, steer: float | np.ndarray) -> np.ndarray:
         """Φ(θ, β_s), (2, 2): ḣ = Φ (v, ω_s); det Φ = l_s[cos β + tan β (p_bx sin β - p_by cos β)/L_w]."""
         a = theta + steer
-        e_perp = np.array([-np.sin(a), np.cos(a)])
+        e_perp = pair(-np.sin(a), np.cos(a))
         yaw_gain = np.tan(steer) / self.wheelbase
-        yaw_velocity = rot(theta) @ J @ self.p_b + self.steer_arm * e_perp
-        col_v = np.array([np.cos(theta), np.sin(theta)]) + yaw_gain * yaw_velocity
-        return np.column_stack([col_v, self.steer_arm * e_perp])
+        yaw_velocity = matvec(rotations(theta) @ J, self.p_b) + _col(self.steer_arm) * e_perp
+        col_v = pair(np.cos(theta), np.sin(theta)) + _col(yaw_gain) * yaw_velocity
+        return np.stack([col_v, _col(self.steer_arm) * e_perp], axis=-1)
 
-    def jacobian_rate(self, theta: float, steer: float, v: float, steer_rate: float) -> np.ndarray:
+    def jacobian_rate(self, theta: float | np.ndarray, steer: float | np.ndarray, v: float | np.ndarray,
+                      steer_rate: float | np.ndarray) -> np.ndarray:
         """Φ̇ along the motion (θ̇ = v tan β_s / L_w, β̇_s = ω_s), (2, 2)."""
         a = theta + steer
-        e_a, e_perp = np.array([np.cos(a), np.sin(a)]), np.array([-np.sin(a), np.cos(a)])
+        e_a, e_perp = pair(np.cos(a), np.sin(a)), pair(-np.sin(a), np.cos(a))
         yaw = v * np.tan(steer) / self.wheelbase
         a_dot = yaw + steer_rate
-        k, k_dot = np.tan(steer) / self.wheelbase, steer_rate / (self.wheelbase * np.cos(steer) ** 2)
-        r = rot(theta)
-        d_col_v = (yaw * np.array([-np.sin(theta), np.cos(theta)])
-                   + k_dot * (r @ J @ self.p_b + self.steer_arm * e_perp)
-                   - k * (yaw * (r @ self.p_b) + self.steer_arm * a_dot * e_a))
-        return np.column_stack([d_col_v, -self.steer_arm * a_dot * e_a])
+        k, k_dot = np.tan(steer) / self.wheelbase, steer_rate / (self.wheelbase * pow2(np.cos(steer)))
+        r, arm = rotations(theta), _col(self.steer_arm)
+        d_col_v = (_col(yaw) * pair(-np.sin(theta), np.cos(theta))
+                   + _col(k_dot) * (matvec(r @ J, self.p_b) + arm * e_perp)
+                   - _col(k) * (_col(yaw) * matvec(r, self.p_b) + _col(self.steer_arm * a_dot) * e_a))
+        return np.stack([d_col_v, _col(-self.steer_arm * a_dot) * e_a], axis=-1)
 
-    def velocity(self, theta: float, steer: float, h_dot: np.ndarray) -> np.ndarray:
+    def velocity(self, theta: float | np.ndarray, steer: float | np.ndarray, h_dot: np.ndarray) -> np.ndarray:
         """η = (v, ω_s) = Φ⁻¹ ḣ, shape (2,)."""
-        return np.linalg.solve(self.jacobian(theta, steer), h_dot)
+        return solve(self.jacobian(theta, steer), h_dot)
 
 
 class UnicycleDynamics:
@@ -175,7 +207,7 @@ class UnicycleDynamics:
         v, om = nu
         return np.array([self.md * om * om, -self.md * v * om])
 
-    def decoupling_matrix(self, output: DiffDriveOutput, theta: float) -> np.ndarray:
+    def decoupling_matrix(self, output: DiffDriveOutput, theta: float | np.ndarray) -> np.ndarray:
         """G_h = Φ M_ν⁻¹ B, (2, 2): ḧ = f_h + G_h τ."""
         return output.jacobian(theta) @ self.M_inv @ self.B
 
@@ -202,10 +234,10 @@ class CarLikeDynamics:
             raise ValueError(f"car-like dynamics need a carlike robot, {params.name} is {params.robot_type}")
         self.B = np.diag([1.0 / (params.wheel_radius * params.mass_effective), 1.0])
 
-    def decoupling_matrix(self, output: CarLikeOutput, theta: float, steer: float) -> np.ndarray:
+    def decoupling_matrix(self, output: CarLikeOutput, theta: float | np.ndarray, steer: float | np.ndarray) -> np.ndarray:
         """G_h = Φ B, (2, 2)."""
         return output.jacobian(theta, steer) @ self.B
 
-    def drift(self, output: CarLikeOutput, theta: float, steer: float, eta: np.ndarray) -> np.ndarray:
+    def drift(self, output: CarLikeOutput, theta: float | np.ndarray, steer: float | np.ndarray, eta: np.ndarray) -> np.ndarray:
         """Nominal f_h = Φ̇ η, shape (2,)."""
-        return output.jacobian_rate(theta, steer, eta[0], eta[1]) @ eta
+        return matvec(output.jacobian_rate(theta, steer, eta[..., 0], eta[..., 1]), eta)

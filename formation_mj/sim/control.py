@@ -25,11 +25,13 @@ def control_group(loop: Loop, g: Group, k: int, t: float, states: StateList, ref
     """
     idx, law = g.robots, g.law
     per_robot = lambda: observations(loop, g, t, states, refs, received, neighbours)  # noqa: E731
+    others = {} if g.others is None else {"neighbours": states.rows[g.others], "neighbour_slots": loop.slots[g.others]}
     if g.followers:
         obs = BatchObservation(t, states.rows[idx], leader_rows(loop, g, states, refs, t, received),
-                               loop.slots[idx], per_robot=per_robot)
+                               loop.slots[idx], steer=states.steer[g.rows], per_robot=per_robot, **others)
     else:
-        obs = BatchObservation(t, states.rows[idx], reference=reference_of(loop, idx[0], refs), per_robot=per_robot)
+        obs = BatchObservation(t, states.rows[idx], reference=reference_of(loop, idx[0], refs),
+                               steer=states.steer[g.rows], per_robot=per_robot, **others)
     if k == 0:
         law.reset(obs)
     values = np.asarray(law.step(obs), float)

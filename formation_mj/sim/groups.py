@@ -62,6 +62,7 @@ class Group:
     limits: list[Limits]
     diag: dict[str, np.ndarray] = field(default_factory=dict)  # signal -> (n_steps + 1, n)
     command: np.ndarray | None = None  # (n, width) after limits, this step
+    others: np.ndarray | None = None  # (n, m) rows of the other robots of each row's world (`uses_neighbours`)
     kind: str = ""  # of `command`
     _bounds: dict[tuple[str, int], tuple[np.ndarray, np.ndarray] | None] = field(default_factory=dict)
 
@@ -99,13 +100,16 @@ class Group:
         return values
 
 
-def build_groups(robots: Sequence[Robot], leaders: Sequence[int], sees: Sequence[int], n_steps: int) -> list[Group]:
-    """Robots of one law class, role, wheel count, drive class and holonomy, each group one
-    `BatchLaw` (and, on MuJoCo, one `Drive`). `leaders`: the row each robot follows (-1: the
-    reference, or none); `sees`: the reference a robot's law gets (-1: none), one group per reference."""
+def build_groups(robots: Sequence[Robot], leaders: Sequence[int], sees: Sequence[int], teams: Sequence[range],
+                 n_steps: int) -> list[Group]:
+    """Robots of one law class, role, wheel count, drive class, holonomy and team size, each group
+    one `BatchLaw` (and, on MuJoCo, one `Drive`). `leaders`: the row each robot follows (-1: the
+    reference, or none); `sees`: the reference a robot's law gets (-1: none), one group per
+    reference; `teams`: the rows of each robot's world (a law's neighbours are the others there)."""
     keys: dict[tuple, list[int]] = {}
     for i, rb in enumerate(robots):
-        key = (type(rb.law), rb.follows is not None, rb.params.n_wheels, type(rb.drive), rb.params.holonomic, sees[i])
+        key = (type(rb.law), rb.follows is not None, rb.params.n_wheels, type(rb.drive), rb.params.holonomic, sees[i],
+               len(teams[i]))
         keys.setdefault(key, []).append(i)
     groups = []
     for (_cls, followers, *_drive), members in keys.items():
@@ -114,6 +118,8 @@ def build_groups(robots: Sequence[Robot], leaders: Sequence[int], sees: Sequence
         group = Group(np.array(members), law, rbs[0].law.name, followers,
                       np.array([leaders[i] if followers else -1 for i in members]), [rb.limits for rb in rbs],
                       kind=law.kind)
+        if law.uses_neighbours:
+            group.others = np.array([[r for r in teams[i] if r != i] for i in members], int).reshape(len(members), -1)
         for s in rbs[0].law.signals:
             group.diag[s] = np.full((n_steps + 1, len(members)), np.nan)
         for rb in rbs:

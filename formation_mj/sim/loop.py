@@ -82,7 +82,8 @@ class Loop:
         leaders = [i for w in self.worlds for i in w.leader_rows()]
         # robots that see the reference are grouped per distinct reference; the others across worlds
         sees = [self.ref_of[self.world_of[i]] if rb.follows is None else -1 for i, rb in enumerate(self.robots)]
-        self.groups = build_groups(self.robots, leaders, sees, self.n_steps)
+        teams = [range(w.offset, w.offset + len(w.robots)) for w in self.worlds for _ in w.robots]
+        self.groups = build_groups(self.robots, leaders, sees, teams, self.n_steps)
         self.rerun_alone = False  # a law raised without naming its robot: the runner runs each world alone
         worlds = [self.worlds[j] for j in self.world_of]
         self.banks = build_banks(self.groups, self.robots, [w.plant for w in worlds],

@@ -3,9 +3,7 @@ robot alone (its batch of one, which is also what `Controller.step` runs).
 
 The loop runs every robot of one law (across worlds, too) as one `BatchLaw`; a robot's numbers must
 not depend on the others in its block, whatever their gains, robot types, obstacles and states.
-omni_planner stays on `step`: it runs its own reference clock (the reference freeze samples the
-`Reference` at that clock) and plans around the obstacles every step, neither of which a
-`BatchObservation` carries.
+The other seed-000 laws are tested likewise in test_seed000_batch.py.
 """
 
 from __future__ import annotations

@@ -20,7 +20,7 @@ from test_obstacles import line_reference, sine_reference
 
 from formation_mj.control.base import Command, FormationSlot, Observation, Obstacle, ReferenceSample, RobotState
 from formation_mj.control.geometry import rot, slot_position
-from formation_mj.control.laws.apf import point_velocity_command, slot_state
+from formation_mj.control.laws.apf import point_velocity_commands, slot_states
 from formation_mj.control.obstacles import collision_radius
 from formation_mj.control.registry import all_controllers, get_controller
 from formation_mj.kinds import OMNIDIRECTIONAL, UNICYCLE
@@ -277,8 +277,11 @@ def test_rbf_gain_grows_past_an_injected_disturbance():
 
     # Start on the slot and moving with it, so sigma is at rest before the disturbance.
     pose = pose_at_slot(leader(0.0), WEDGE["f1"], 0.2)
-    _, slot_velocity = slot_state(leader(0.0), WEDGE["f1"])
-    start = point_velocity_command(params, RobotState(*pose), slot_velocity, 0.0).values
+    lead, slot = leader(0.0), WEDGE["f1"]
+    _, slot_velocity = slot_states(np.array([[lead.x, lead.y, lead.theta, lead.u, lead.w, lead.omega, 0.0, 0.0]]),
+                                   np.array([[slot.l_d, slot.psi_d, slot.dl_d, slot.dpsi_d]]))
+    own = np.array([[*pose, 0.0, 0.0, 0.0, 0.0, 0.0]])
+    start = point_velocity_commands(np.array([params.lookahead]), params.holonomic, own, slot_velocity, np.zeros(1))[0]
     run = run_followers([law], np.array([pose]), [WEDGE["f1"]], 6.0, dt, leader, disturbance=disturbance,
                         velocities=np.array([[start[0], 0.0, start[1]]]))
     t = run["t"]

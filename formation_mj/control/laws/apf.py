@@ -3,68 +3,89 @@
 The look-ahead point P is attracted to its slot with slot-velocity feed-forward and repelled
 from obstacles and other robots by the Khatib term k_rep (1/rho - 1/rho_0) rho^-2 grad rho.
 Also holds the helpers shared by the holonomic baselines: the slot's position and velocity
-from the received leader state, and the map of a desired P velocity onto a body command.
+from the received leader state, and the map of a desired P velocity onto a body command. One
+implementation on arrays serves every follower of the law at once (`batch`); a robot's own
+`step` is its batch of one.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
-from formation_mj.control.base import Command, Controller, FormationSlot, Observation, Obstacle, RobotState
+from formation_mj.control.base import BatchLaw, BatchObservation, Controller, Obstacle
 from formation_mj.control.gains import non_negative, positive
-from formation_mj.control.geometry import rot, wrap
+from formation_mj.control.geometry import matvec, pair, pow2, rotations, wrap
 from formation_mj.control.obstacles import obstacle_radius
 from formation_mj.control.registry import register_controller
 from formation_mj.kinds import OMNIDIRECTIONAL, UNICYCLE
-from formation_mj.params import RobotParams
 
 
-def slot_state(leader: RobotState, slot: FormationSlot) -> tuple[np.ndarray, np.ndarray]:
-    """The slot s = p_q + R(theta_q) l* and its world velocity from the leader's measured state.
+def norms(v: np.ndarray) -> np.ndarray:
+    """|v| of (..., 2) rows, as `np.linalg.norm` of each row."""
+    return np.sqrt(v[..., 0] * v[..., 0] + v[..., 1] * v[..., 1])
+
+
+def offsets(slots: np.ndarray) -> np.ndarray:
+    """l* = l_d e(psi_d) of (..., 4) slot rows (l_d, psi_d, dl_d, dpsi_d): (..., 2)."""
+    return pair(slots[..., 0] * np.cos(slots[..., 1]), slots[..., 0] * np.sin(slots[..., 1]))
+
+
+def lookahead_points(rows: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """P = p + d e(theta) of (..., 8) state rows, d of shape () or broadcasting to (...,): (..., 2)."""
+    return pair(rows[..., 0] + d * np.cos(rows[..., 2]), rows[..., 1] + d * np.sin(rows[..., 2]))
+
+
+def slot_states(leader: np.ndarray, slots: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The slots s = p_q + R(theta_q) l* and their world velocities, (n, 2) each, from (n, 8) leader
+    rows and (n, 4) slots.
 
     ds/dt = R_q (u_q, w_q) + omega_q R_q (-l*_Y, l*_X) + R_q dl*/dt, with the leader's lateral
     velocity w_q kept so an omni leader's sideways motion is fed forward too.
     """
-    r = rot(leader.theta)
-    off = slot.offset
-    e, e_perp = np.array([np.cos(slot.psi_d), np.sin(slot.psi_d)]), np.array([-np.sin(slot.psi_d), np.cos(slot.psi_d)])
-    d_off = slot.dl_d * e + slot.l_d * slot.dpsi_d * e_perp
-    s = leader.position + r @ off
-    ds = r @ (np.array([leader.u, leader.w]) + leader.omega * np.array([-off[1], off[0]]) + d_off)
-    return s, ds
+    r = rotations(leader[:, 2])
+    off = offsets(slots)
+    c, s = np.cos(slots[:, 1]), np.sin(slots[:, 1])
+    d_off = slots[:, 2:3] * pair(c, s) + (slots[:, 0] * slots[:, 3])[:, None] * pair(-s, c)
+    turn = leader[:, 5:6] * pair(-off[:, 1], off[:, 0])
+    return leader[:, :2] + matvec(r, off), matvec(r, leader[:, 3:5] + turn + d_off)
 
 
-def heading_hold(own: RobotState, leader: RobotState, k_gamma: float) -> float:
-    """gamma_dot = omega_q + k_gamma wrap(theta_q - theta): follow the leader's heading."""
-    return float(leader.omega + k_gamma * wrap(leader.theta - own.theta))
+def heading_hold(own: np.ndarray, leader: np.ndarray, k_gamma: np.ndarray) -> np.ndarray:
+    """gamma_dot = omega_q + k_gamma wrap(theta_q - theta) of each row: follow the leader's heading."""
+    return leader[:, 5] + k_gamma * wrap(leader[:, 2] - own[:, 2])
 
 
-def point_velocity_command(params: RobotParams, own: RobotState, velocity: np.ndarray, yaw_rate: float) -> Command:
-    """Body command that gives the look-ahead point P = p + d e(theta) the world velocity `velocity`.
+def point_velocity_commands(d: np.ndarray, holonomic: bool, own: np.ndarray, velocity: np.ndarray,
+                            yaw_rate: np.ndarray) -> np.ndarray:
+    """Body commands that give each look-ahead point P = p + d e(theta) the world velocity `velocity` (n, 2).
 
     Omni: the yaw rate is `yaw_rate` and the centre moves at V - d omega e_perp(theta), returned
     as (u, w, omega) in the body frame. Unicycle types: v = e(theta).V, omega = e_perp(theta).V / d
     (`yaw_rate` unused: the P-point map fixes the heading).
     """
-    d, th = params.lookahead, own.theta
-    e, e_perp = np.array([np.cos(th), np.sin(th)]), np.array([-np.sin(th), np.cos(th)])
-    if params.holonomic:
-        body = rot(th).T @ (np.asarray(velocity, float) - d * yaw_rate * e_perp)
-        return Command("velocity", np.array([body[0], body[1], yaw_rate]))
-    return Command("velocity", np.array([e @ velocity, e_perp @ velocity / d]))
+    th = own[:, 2]
+    c, s = np.cos(th), np.sin(th)
+    if holonomic:
+        body = matvec(rotations(th).transpose(0, 2, 1), velocity - (d * yaw_rate)[:, None] * pair(-s, c))
+        return np.concatenate([body, yaw_rate[:, None]], axis=1)
+    return pair(c * velocity[:, 0] + s * velocity[:, 1], (-s * velocity[:, 0] + c * velocity[:, 1]) / d)
 
 
-def repulsion(position: np.ndarray, center: np.ndarray, clearance: float, k_rep: float, rho0: float,
-              rho_min: float) -> np.ndarray:
-    """Khatib's repulsion k_rep (1/rho - 1/rho_0) rho^-2 grad rho for rho < rho_0, else 0."""
-    if clearance >= rho0:
-        return np.zeros(2)
-    rel = np.asarray(position, float) - center
-    norm = float(np.linalg.norm(rel))
-    if norm == 0.0:
-        return np.zeros(2)
-    rho = max(clearance, rho_min)
-    return k_rep * (1.0 / rho - 1.0 / rho0) / rho**2 * rel / norm
+def repulsion(position: np.ndarray, center: np.ndarray, clearance: np.ndarray, k_rep: np.ndarray, rho0: np.ndarray,
+              rho_min: np.ndarray, acts: np.ndarray | bool = True) -> np.ndarray:
+    """Khatib's repulsion k_rep (1/rho - 1/rho_0) rho^-2 grad rho for rho < rho_0, else 0, of (n, 2)
+    positions from (n, 2) centres at (n,) clearances (rows where `acts` is False: 0)."""
+    rel = position - center
+    norm = norms(rel)
+    on = (clearance < rho0) & (norm != 0.0) & acts
+    if not on.any():
+        return np.zeros_like(position)
+    rho = np.maximum(clearance, rho_min)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        push = (k_rep * (1.0 / rho - 1.0 / rho0) / pow2(rho))[:, None] * rel / norm[:, None]
+    return np.where(on[:, None], push, 0.0)
 
 
 @register_controller()
@@ -107,29 +128,61 @@ class APF(Controller):
                     f"(body radius {self.params.body_radius:.3f} m) could touch it"
                 )
 
-    def step(self, obs: Observation) -> Command:
-        own, lead, g = obs.own, obs.leader, self.gains
-        if lead is None:
-            raise ValueError(f"{self.name}: a follower needs the leader's state")
-        p, big_p = own.position, own.lookahead_point(self.params.lookahead)
-        s, ds = slot_state(lead, obs.goal)
-        rep = np.zeros(2)
-        for o in obs.obstacles:
-            c = np.asarray(o.center, float)[:2]
-            gap = float(np.linalg.norm(p - c)) - obstacle_radius(o) - self.params.body_radius
-            rep += repulsion(p, c, gap, g["k_rep"], g["rho0"], g["rho_min"])
-        others = dict(obs.neighbours)
-        if obs.goal.leader not in others:
-            others[obs.goal.leader] = lead
-        for name, st in others.items():
-            if name == self.params.name:
-                continue
-            # Neighbours are taken to be the same size as this robot.
-            gap = float(np.linalg.norm(p - st.position)) - 2.0 * self.params.body_radius
-            rep += repulsion(p, st.position, gap, g["k_rep"], g["rho0_robot"], g["rho_min"])
-        self._diag = {"error": float(np.linalg.norm(big_p - s)), "repulsion": float(np.linalg.norm(rep))}
-        velocity = ds - g["k_att"] * (big_p - s) + rep
-        return point_velocity_command(self.params, own, velocity, heading_hold(own, lead, g["k_gamma"]))
+    @classmethod
+    def batch(cls, laws: Sequence[APF]) -> BatchLaw | None:
+        # one command width per block: omni and unicycle robots never share a group (holonomy keys it)
+        return _APFBatch(laws) if len({law.params.holonomic for law in laws}) == 1 else None
 
-    def diagnostics(self) -> dict[str, float]:
-        return getattr(self, "_diag", {"error": np.nan, "repulsion": np.nan})
+
+class _APFBatch(BatchLaw):
+    """Every APF follower of a block at once; row j is laws[j]'s robot. The obstacles and which rows'
+    leader is the reference (then a repulsor of its own) are fixed for a run: read at reset."""
+
+    uses_neighbours = True
+
+    def __init__(self, laws: Sequence[APF]):
+        gain = lambda k: np.array([law.gains[k] for law in laws], float)  # noqa: E731
+        self.k_att, self.k_rep, self.rho0, self.rho0_robot, self.rho_min, self.k_gamma = (
+            gain(k) for k in ("k_att", "k_rep", "rho0", "rho0_robot", "rho_min", "k_gamma"))
+        self.d = np.array([law.params.lookahead for law in laws], float)
+        self.body = np.array([law.params.body_radius for law in laws], float)
+        self.holonomic = laws[0].params.holonomic
+        self.width = 3 if self.holonomic else 2
+        self._ready = False
+
+    def reset(self, obs: BatchObservation) -> None:
+        seen = obs.per_robot()
+        most = max((len(o.obstacles) for o in seen), default=0)
+        n = len(seen)
+        # obstacles padded to the most any row sees; `seen_obstacle` says which are real
+        self.centres, self.radii = np.zeros((n, most, 2)), np.zeros((n, most))
+        self.seen_obstacle = np.zeros((n, most), bool)
+        for j, o in enumerate(seen):
+            for k, ob in enumerate(o.obstacles):
+                self.centres[j, k], self.radii[j, k] = np.asarray(ob.center, float)[:2], obstacle_radius(ob)
+                self.seen_obstacle[j, k] = True
+        # a leader that is not one of the robots (the reference) repels as one, after them
+        self.leader_apart = np.array([o.goal.leader not in o.neighbours for o in seen])
+        self._ready = True
+
+    def step(self, obs: BatchObservation) -> np.ndarray:
+        if not self._ready:
+            self.reset(obs)
+        own, lead = obs.own, obs.leader
+        p, big_p = own[:, :2], lookahead_points(own, self.d)
+        s, ds = slot_states(lead, obs.slots)
+        rep = np.zeros_like(p)
+        for k in range(self.centres.shape[1]):
+            c = self.centres[:, k]
+            gap = norms(p - c) - self.radii[:, k] - self.body
+            rep += repulsion(p, c, gap, self.k_rep, self.rho0, self.rho_min, self.seen_obstacle[:, k])
+        others = [obs.neighbours[:, m, :2] for m in range(obs.neighbours.shape[1])]
+        for q, acts in [*((q, True) for q in others), (lead[:, :2], self.leader_apart)]:
+            # neighbours are taken to be the same size as this robot
+            rep += repulsion(p, q, norms(p - q) - 2.0 * self.body, self.k_rep, self.rho0_robot, self.rho_min, acts)
+        self.error, self.repulsion = norms(big_p - s), norms(rep)
+        velocity = ds - self.k_att[:, None] * (big_p - s) + rep
+        return point_velocity_commands(self.d, self.holonomic, own, velocity, heading_hold(own, lead, self.k_gamma))
+
+    def diagnostics(self) -> dict[str, np.ndarray]:
+        return {"error": self.error, "repulsion": self.repulsion}

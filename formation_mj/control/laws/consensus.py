@@ -11,12 +11,21 @@ rbf_dsmc_omni so the centre keeps r_c; |V| <= v_max.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
-from formation_mj.control.base import Command, Controller, Observation, Obstacle
+from formation_mj.control.base import BatchLaw, BatchObservation, Controller, LawFault, Observation, Obstacle
 from formation_mj.control.gains import flag, free, non_negative, positive
-from formation_mj.control.geometry import rot
-from formation_mj.control.laws.apf import heading_hold, point_velocity_command, slot_state
+from formation_mj.control.geometry import matvec, rotations
+from formation_mj.control.laws.apf import (
+    heading_hold,
+    lookahead_points,
+    norms,
+    offsets,
+    point_velocity_commands,
+    slot_states,
+)
 from formation_mj.control.obstacles import OBSTACLE_GAIN_RANGES, avoidance_discs, check_radii, in_band, total_gradient
 from formation_mj.control.registry import register_controller
 from formation_mj.kinds import OMNIDIRECTIONAL, UNICYCLE
@@ -49,49 +58,91 @@ class Consensus(Controller):
         if self.gains["avoid"]:
             check_radii(obstacles, self.params, self.gains)
 
-    def _obstacle_gradient(self, obs: Observation, big_p: np.ndarray) -> tuple[np.ndarray, bool]:
-        """grad f at P summed over the obstacles, and whether P is in a band (zero, False with avoid = false)."""
-        if not self.gains["avoid"] or not obs.obstacles:
-            return np.zeros(2), False
-        if obs.obstacles is not getattr(self, "_obstacles", None):
-            self._obstacles = obs.obstacles
-            self._discs = avoidance_discs(obs.obstacles, self.params, self.gains, extra=self.params.lookahead)
-        phi = (float(self.gains["phi_x"]), float(self.gains["phi_y"]))
-        return total_gradient(big_p, self._discs, phi)[0], in_band(big_p, self._discs, phi)
-
     def listens_to(self, obs: Observation) -> list[str]:
-        """The neighbour names j with a_kj = 1."""
+        """The neighbour names j with a_kj = 1, in the order their terms are summed."""
         if self.gains["neighbours"] is not None:
             return [n for n in self.gains["neighbours"] if n != self.params.name]
         return sorted(
             n for n, s in obs.neighbour_slots.items() if s.leader == obs.goal.leader and n != self.params.name
         )
 
-    def step(self, obs: Observation) -> Command:
-        own, lead, g = obs.own, obs.leader, self.gains
-        if lead is None:
-            raise ValueError(f"{self.name}: a follower needs the leader's state")
-        d = self.params.lookahead
-        r = rot(lead.theta)
-        s, ds = slot_state(lead, obs.goal)
-        own_term = own.lookahead_point(d) - r @ obs.goal.offset
-        disagreement = np.zeros(2)
-        for name in self.listens_to(obs):
-            if name not in obs.neighbours or name not in obs.neighbour_slots:
-                raise KeyError(f"{self.name} on {self.params.name}: no state or slot for neighbour {name!r}")
-            # Neighbours are taken to have this robot's look-ahead distance (a homogeneous team).
-            other = obs.neighbours[name].lookahead_point(d) - r @ obs.neighbour_slots[name].offset
-            disagreement += own_term - other
-        pin = g["pinned"] * (own_term - lead.position)
-        big_p = own.lookahead_point(d)
-        grad, banded = self._obstacle_gradient(obs, big_p)
-        self._diag = {"error": float(np.linalg.norm(big_p - s)),
-                      "disagreement": float(np.linalg.norm(disagreement)), "in_band": float(banded)}
-        velocity = ds - g["k_c"] * (disagreement + pin + grad)
-        speed = float(np.linalg.norm(velocity))
-        if speed > g["v_max"]:
-            velocity *= g["v_max"] / speed
-        return point_velocity_command(self.params, own, velocity, heading_hold(own, lead, g["k_gamma"]))
+    @classmethod
+    def batch(cls, laws: Sequence[Consensus]) -> BatchLaw | None:
+        # one command width per block: omni and unicycle robots never share a group (holonomy keys it)
+        return _ConsensusBatch(laws) if len({law.params.holonomic for law in laws}) == 1 else None
 
-    def diagnostics(self) -> dict[str, float]:
-        return getattr(self, "_diag", {"error": np.nan, "disagreement": np.nan, "in_band": np.nan})
+
+class _ConsensusBatch(BatchLaw):
+    """Every consensus follower of a block at once; row j is laws[j]'s robot. The graph (whom each
+    row listens to) and the obstacles are fixed for a run: read at reset."""
+
+    uses_neighbours = True
+
+    def __init__(self, laws: Sequence[Consensus]):
+        self.laws = list(laws)
+        gain = lambda k: np.array([law.gains[k] for law in laws], float)  # noqa: E731
+        self.k_c, self.pinned, self.k_gamma, self.v_max = (gain(k) for k in ("k_c", "pinned", "k_gamma", "v_max"))
+        self.d = np.array([law.params.lookahead for law in laws], float)
+        self.holonomic = laws[0].params.holonomic
+        self.width = 3 if self.holonomic else 2
+        self._ready = False
+
+    def reset(self, obs: BatchObservation) -> None:
+        seen = obs.per_robot()
+        listened = [self._columns(j, law, o) for j, (law, o) in enumerate(zip(self.laws, seen, strict=True))]
+        most = max(map(len, listened), default=0)
+        # listen[j, q]: the neighbour column of row j's q-th term (-1: row j has fewer terms)
+        self.listen = np.array([cols + [-1] * (most - len(cols)) for cols in listened], int).reshape(len(seen), most)
+        self.discs = [avoidance_discs(o.obstacles, law.params, law.gains, extra=law.params.lookahead)
+                      if law.gains["avoid"] else () for law, o in zip(self.laws, seen, strict=True)]
+        self._ready = True
+
+    @staticmethod
+    def _columns(j: int, law: Consensus, o: Observation) -> list[int]:
+        """Row j's neighbours as columns of `BatchObservation.neighbours` (the world's order without it)."""
+        column = {name: c for c, name in enumerate(o.neighbours)}
+        out = []
+        for name in law.listens_to(o):
+            if name not in column or name not in o.neighbour_slots:
+                raise LawFault(j, KeyError(f"{law.name} on {law.params.name}: no state or slot for neighbour {name!r}"))
+            out.append(column[name])
+        return out
+
+    def step(self, obs: BatchObservation) -> np.ndarray:
+        if not self._ready:
+            self.reset(obs)
+        own, lead, n = obs.own, obs.leader, len(obs.own)
+        r = rotations(lead[:, 2])
+        s, ds = slot_states(lead, obs.slots)
+        big_p = lookahead_points(own, self.d)
+        own_term = big_p - matvec(r, offsets(obs.slots))
+        disagreement = np.zeros((n, 2))
+        rows = np.arange(n)
+        for q in range(self.listen.shape[1]):
+            col = self.listen[:, q]
+            # neighbours are taken to have this robot's look-ahead distance (a homogeneous team)
+            other = lookahead_points(obs.neighbours[rows, col], self.d) - matvec(r, offsets(obs.neighbour_slots[rows, col]))
+            disagreement += np.where((col >= 0)[:, None], own_term - other, 0.0)
+        pin = self.pinned[:, None] * (own_term - lead[:, :2])
+        grad = self._obstacle_gradient(big_p)
+        self.error, self.disagreement = norms(big_p - s), norms(disagreement)
+        velocity = ds - self.k_c[:, None] * (disagreement + pin + grad)
+        speed = norms(velocity)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            velocity = np.where((speed > self.v_max)[:, None], velocity * (self.v_max / speed)[:, None], velocity)
+        return point_velocity_commands(self.d, self.holonomic, own, velocity, heading_hold(own, lead, self.k_gamma))
+
+    def _obstacle_gradient(self, big_p: np.ndarray) -> np.ndarray:
+        """grad f at P summed over the obstacles, row by row for the rows in a band (planner mode)."""
+        grad = np.zeros_like(big_p)
+        self.banded = np.zeros(len(big_p), bool)
+        for j, discs in enumerate(self.discs):
+            if not discs:
+                continue
+            phi = (float(self.laws[j].gains["phi_x"]), float(self.laws[j].gains["phi_y"]))
+            if in_band(big_p[j], discs, phi):
+                grad[j], self.banded[j] = total_gradient(big_p[j], discs, phi)[0], True
+        return grad
+
+    def diagnostics(self) -> dict[str, np.ndarray]:
+        return {"error": self.error, "disagreement": self.disagreement, "in_band": self.banded.astype(float)}

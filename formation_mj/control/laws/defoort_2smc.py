@@ -18,13 +18,13 @@ import numpy as np
 
 from formation_mj.control.base import BatchLaw, BatchObservation, Controller
 from formation_mj.control.gains import GainRange, choice, flag, non_negative, positive
+from formation_mj.control.geometry import matvec
 from formation_mj.control.lpsi_dynamics import (
     channel_gains,
     drift,
     formation_error,
     input_matrix_inverse,
     leader_matrix,
-    matvec,
 )
 from formation_mj.control.registry import register_controller
 from formation_mj.control.switching import switch

@@ -16,7 +16,7 @@ import numpy as np
 
 from formation_mj.control.base import BatchLaw, BatchObservation, Controller
 from formation_mj.control.gains import GainRange, non_negative, positive
-from formation_mj.control.geometry import leader_frame_offset, wrap
+from formation_mj.control.geometry import leader_frame_offset, pow2, wrap
 from formation_mj.control.registry import register_controller
 from formation_mj.control.switching import switch
 from formation_mj.kinds import CAR_LIKE, UNICYCLE
@@ -28,8 +28,7 @@ def slot_offset_derivatives(slots: np.ndarray) -> tuple[np.ndarray, np.ndarray, 
     l_d, psi_d, dl, dpsi = slots.T
     c, s = np.cos(psi_d), np.sin(psi_d)
     e, e_perp = np.column_stack([c, s]), np.column_stack([-s, c])
-    # dpsi ** 2 with an exponent array: libm's pow per element, as a float's `**` (`arr ** 2` is arr * arr)
-    dpsi_sq = np.power(dpsi, np.full_like(dpsi, 2.0))
+    dpsi_sq = pow2(dpsi)  # as a float's dpsi ** 2
     return (
         l_d[:, None] * e,
         dl[:, None] * e + (l_d * dpsi)[:, None] * e_perp,

@@ -4,23 +4,30 @@ observer and a feed-forward RBF approximator of reference signals; poses only.
 Reconstruction (docs/models.md §5.4, docs/seed003.md §5), on the same output h (the look-ahead
 point) and slot point h_d as `shojaei_nn_of`: z1 = h - h_d, α1 = ḣ_d - K1 z1, z2 = ĥ̇ - α1,
 τ = sat(Ĝ_h⁻¹[-z1 - K2 z2 + α̇1 - R(θ) Ŵᵀ S(Z_d)], τ_max), Ŵ̇ = Γ(S (R(θ)ᵀ z2)ᵀ - σ_w Ŵ).
+One implementation on arrays serves every robot of the law at once (`batch`: one observer and
+network per row, each with its own sub-steps and network size); one robot alone runs it as a batch
+of one (`Controller.step`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-from typing import Any
+from collections.abc import Sequence
 
 import numpy as np
 
-from formation_mj.control.base import Command, Observation
+from formation_mj.control.base import BatchLaw, BatchObservation
 from formation_mj.control.gains import between, flag, non_negative, positive
-from formation_mj.control.geometry import rot
-from formation_mj.control.laws.shojaei_nn_of import OutputFeedbackBase, slot_reference
-from formation_mj.control.nn import velocity_network
+from formation_mj.control.geometry import matvec, rotations
+from formation_mj.control.laws.shojaei_nn_of import (
+    OutputFeedbackBase,
+    block_channel,
+    gain_rows,
+    slot_references,
+    steer_rows,
+)
+from formation_mj.control.nn import VelocityNetworks
 from formation_mj.control.observers import HighGainObserver
 from formation_mj.control.registry import register_controller
-from formation_mj.params import RobotParams
 
 
 @register_controller()
@@ -62,52 +69,61 @@ class HGONNBackstepping(OutputFeedbackBase):
     }
     signals = ("e1", "e2", "hdot_hat1", "hdot_hat2", "W_norm")
 
-    def __init__(self, params: RobotParams, gains: Mapping[str, Any] | None = None, *, control_period: float):
-        super().__init__(params, gains, control_period=control_period)
-        g = self.gains
-        self.nn = velocity_network(g)
-        self.observer = HighGainObserver(g["hgo_eps"], g["hgo_lambda1"], g["hgo_substep"])
-        self._z1 = np.zeros(2)
+    @classmethod
+    def batch(cls, laws: Sequence[HGONNBackstepping]) -> BatchLaw:
+        return _HGOBatch(laws)
+
+
+class _HGOBatch(BatchLaw):
+    """The law for n robots: one high-gain observer and network per row."""
+
+    width = 2
+
+    def __init__(self, laws: Sequence[HGONNBackstepping]):
+        self.channel = block_channel(laws)
+        self.kind = self.channel.kind
+        self.K1, self.K2 = (g[:, None] for g in gain_rows(laws, "K1", "K2"))
+        self.gamma_W, self.sigma_W = gain_rows(laws, "gamma_W", "sigma_W")
+        self.init_from_output = np.array([bool(law.gains["init_from_output"]) for law in laws])
+        self.period = np.array([law.control_period for law in laws])
+        self.nn = VelocityNetworks([law.gains for law in laws])
+        self.observer = HighGainObserver(*gain_rows(laws, "hgo_eps", "hgo_lambda1", "hgo_substep"))
+        self._z1 = np.zeros((len(laws), 2))
         self._started = False
 
-    def reset(self, obs: Observation) -> None:
-        h0 = self.channel.h(obs.own)
+    def reset(self, obs: BatchObservation) -> None:
+        h0 = self.channel.point(obs.own[:, :3], steer_rows(obs))
         # π₁(0) = h(0) removes the peaking caused by the initial output error alone; False keeps π(0) = 0.
-        self.observer.reset(h0 if self.gains["init_from_output"] else np.zeros(2))
-        self.nn.W[:] = 0.0
+        self.observer.reset(np.where(self.init_from_output[:, None], h0, 0.0))
+        self.nn.reset()
         self._started = False
 
-    def step(self, obs: Observation) -> Command:
-        g, own = self.gains, obs.own
-        h = self.channel.h(own)
+    def step(self, obs: BatchObservation) -> np.ndarray:
+        ch, own, steer = self.channel, obs.own, steer_rows(obs)
+        theta = own[:, 2]
+        h = ch.point(own[:, :3], steer)
         # Digital implementation: the newest sample is held over the last period, then used.
         if self._started:
-            self.observer.step(h, self.control_period)
+            self.observer.step(h, self.period[:, None])
         self._started = True
         h_dot_hat = self.observer.h_dot
 
-        h_d, hd_dot, hd_ddot = slot_reference(obs.leader, obs.goal)
+        h_d, hd_dot, hd_ddot = slot_references(obs.leader, obs.slots)
         z1 = h - h_d
-        alpha1 = hd_dot - g["K1"] * z1
+        alpha1 = hd_dot - self.K1 * z1
         z2 = h_dot_hat - alpha1
-        alpha1_dot = hd_ddot - g["K1"] * (h_dot_hat - hd_dot)
+        alpha1_dot = hd_ddot - self.K1 * (h_dot_hat - hd_dot)
 
         # Feed-forward approximator: reference signals only (the virtual leader's v, ω), body frame.
-        S = self.nn.features(np.array([obs.leader.v, obs.leader.omega]))
-        R = rot(own.theta)
-        h_acc = -z1 - g["K2"] * z2 + alpha1_dot - R @ self.nn.output(S)
-        u, _ = self.channel.limit(own, self.channel.solve(own, h_acc), self.control_period)
-        self.nn.update_sigma(S, R.T @ z2, g["gamma_W"], g["sigma_W"], self.control_period)
+        S = self.nn.features(obs.leader[:, [3, 5]])
+        R = rotations(theta)
+        h_acc = -z1 - self.K2 * z2 + alpha1_dot - matvec(R, self.nn.output(S))
+        _, _, values = ch.limit(steer, ch.solve(theta, steer, h_acc), self.period)
+        self.nn.update_sigma(S, matvec(np.swapaxes(R, -1, -2), z2), self.gamma_W, self.sigma_W, self.period)
 
         self._z1 = z1
-        return self.channel.command(u)
+        return values
 
-    def diagnostics(self) -> dict[str, float]:
-        hd = self.observer.h_dot
-        return {
-            "e1": float(self._z1[0]),
-            "e2": float(self._z1[1]),
-            "hdot_hat1": float(hd[0]),
-            "hdot_hat2": float(hd[1]),
-            "W_norm": self.nn.norm,
-        }
+    def diagnostics(self) -> dict[str, np.ndarray]:
+        z1, hd = self._z1, self.observer.h_dot
+        return {"e1": z1[:, 0], "e2": z1[:, 1], "hdot_hat1": hd[:, 0], "hdot_hat2": hd[:, 1], "W_norm": self.nn.norm}

@@ -17,14 +17,13 @@ import numpy as np
 
 from formation_mj.control.base import BatchLaw, BatchObservation, Controller
 from formation_mj.control.gains import GainRange, choice, free, non_negative
-from formation_mj.control.geometry import wrap
+from formation_mj.control.geometry import matvec, wrap
 from formation_mj.control.lpsi_dynamics import (
     FormationError,
     channel_gains,
     formation_error,
     input_matrix,
     input_matrix_inverse,
-    matvec,
 )
 from formation_mj.control.ndob import LPSI_A, SEED002_GAIN, lpsi_input_matrix, lpsi_observer
 from formation_mj.control.registry import register_controller

@@ -3,15 +3,23 @@ reference freeze, driven by the implementable motion law of docs/models.md §2.2
 v_cmd = s_ref dp_w - k_p E' (|v_cmd| <= v_max, s_ref = 0 while frozen), gamma_dot = s_ref omega_w
 + k_gamma wrap(gamma_d - gamma). While frozen, v_cmd = -k_p grad(|E|^2/2 + f): a descent of a
 potential that is infinite on r_c (docs/seed000.md §1.3).
+
+One implementation on arrays serves every leader of the law at once (`batch`; one per world of a
+batch). Each row's planner state stays its own and is updated row by row: its reference clock
+(the freeze, which samples the row's `Reference` at that clock), the obstacle function at its
+position and the heading-rate estimate; the command is computed on arrays.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
-from formation_mj.control.base import Command, Controller, Observation, Obstacle
+from formation_mj.control.base import BatchLaw, BatchObservation, Controller, Obstacle
 from formation_mj.control.gains import flag, non_negative, positive
-from formation_mj.control.geometry import rot, wrap
+from formation_mj.control.geometry import matvec, rotations, wrap
+from formation_mj.control.laws.apf import norms
 from formation_mj.control.obstacles import (
     OBSTACLE_GAIN_RANGES,
     HeadingRateEstimator,
@@ -23,6 +31,8 @@ from formation_mj.control.obstacles import (
 )
 from formation_mj.control.registry import register_controller
 from formation_mj.kinds import OMNIDIRECTIONAL
+
+TURN = np.array([-1.0, 1.0])  # (y, x) * TURN = (-y, x), the +90 deg rotation S, exactly
 
 
 @register_controller()
@@ -66,50 +76,70 @@ class OmniPlanner(Controller):
         """r_c >= obstacle radius + body radius and r_b > r_c for every obstacle (`check_radii`)."""
         check_radii(obstacles, self.params, self.gains)
 
-    def reset(self, obs: Observation) -> None:
-        g = self.gains
-        self._phi = (float(g["phi_x"]), float(g["phi_y"]))
-        self._obstacles = obs.obstacles
-        self._discs = avoidance_discs(obs.obstacles, self.params, g)
-        self._freeze = ReferenceFreeze(
-            self._discs, self._phi, tau0=obs.t, skip_occluded=bool(g["skip_occluded"]),
-            exit_margin=g["exit_margin"], horizon=g["horizon"], search_step=g["search_step"],
-        )
-        self._rate = HeadingRateEstimator(g["rate_window"])
-        self._diag: dict[str, float] = {}
+    @classmethod
+    def batch(cls, laws: Sequence[OmniPlanner]) -> BatchLaw:
+        return _OmniPlannerBatch(laws)
 
-    def step(self, obs: Observation) -> Command:
-        if not hasattr(self, "_freeze"):
+
+class _OmniPlannerBatch(BatchLaw):
+    """Every omni_planner leader of a block; row j is laws[j]'s robot."""
+
+    kind, width = "velocity", 3
+
+    def __init__(self, laws: Sequence[OmniPlanner]):
+        self.laws = list(laws)
+        gain = lambda k: np.array([law.gains[k] for law in laws], float)  # noqa: E731
+        self.k_p, self.v_max, self.k_gamma, self.k_t = (gain(k) for k in ("k_p", "v_max", "k_gamma", "k_t"))
+        self.k_p, self.k_t = self.k_p[:, None], self.k_t[:, None]
+        self.phi = [(float(law.gains["phi_x"]), float(law.gains["phi_y"])) for law in laws]
+        self.freeze: list[ReferenceFreeze] = []
+
+    def reset(self, obs: BatchObservation) -> None:
+        """Each row's discs, reference clock (started at t) and rate estimate; the obstacles and the
+        `Reference` are the robots' own, fixed for a run."""
+        seen = obs.per_robot()
+        self.references = [o.reference for o in seen]
+        self.freeze, self.rate = [], []
+        for law, o, phi in zip(self.laws, seen, self.phi, strict=True):
+            g = law.gains
+            self.freeze.append(ReferenceFreeze(
+                avoidance_discs(o.obstacles, law.params, g), phi, tau0=obs.t, skip_occluded=bool(g["skip_occluded"]),
+                exit_margin=g["exit_margin"], horizon=g["horizon"], search_step=g["search_step"],
+            ))
+            self.rate.append(HeadingRateEstimator(g["rate_window"]))
+
+    def step(self, obs: BatchObservation) -> np.ndarray:
+        if not self.freeze:
             self.reset(obs)
-        g, own = self.gains, obs.own
-        if obs.obstacles is not self._obstacles:
-            self._obstacles = obs.obstacles
-            self._discs = self._freeze.discs = avoidance_discs(obs.obstacles, self.params, g)
-        p = own.position
-        reference = obs.reference
-        tau = self._freeze.update(p, self.control_period, reference)
-        # Without a reference function there is no clock to stop: the sample in `goal` is used.
-        ref = reference(tau) if reference is not None else obs.goal
-        frozen = self._freeze.frozen
-        s_ref = 0.0 if frozen else 1.0
-        e_mod, hit = modified_error(p, ref.p, self._discs, self._phi)
-        grad = e_mod - (p - ref.p)
+        own = obs.own
+        p = own[:, :2]
+        rows = []  # each row's (tau, frozen, collision, E', reference sample)
+        for j, (freeze, reference, law) in enumerate(zip(self.freeze, self.references, self.laws, strict=True)):
+            tau = freeze.update(p[j], law.control_period, reference)
+            # Without a reference function there is no clock to stop: the sample at t is used.
+            ref = reference(tau) if reference is not None else obs.reference
+            e_mod, hit = modified_error(p[j], ref.p, freeze.discs, self.phi[j])
+            rows.append((tau, freeze.frozen, hit, e_mod, ref))
+        tau, frozen, hit, e_mod = (np.array(column) for column in list(zip(*rows, strict=True))[:4])
+        refs = [r[4] for r in rows]
+        ref_p, ref_dp = np.array([r.p[:2] for r in refs], float), np.array([r.dp[:2] for r in refs], float)
+        s_ref = 1.0 - frozen
+        error = p - ref_p
+        grad = e_mod - error
         # Optional circulation k_t S grad f (S: +90 deg): removes the saddle of a head-on approach.
-        v = s_ref * np.asarray(ref.dp, float) - g["k_p"] * e_mod - g["k_t"] * np.array([-grad[1], grad[0]])
-        speed = float(np.linalg.norm(v))
-        if speed > g["v_max"]:
-            v *= g["v_max"] / speed
-        omega = s_ref * ref.omega + g["k_gamma"] * float(wrap(ref.theta - own.theta))
-        body = rot(own.theta).T @ v
-        self._diag = {
-            "tau": tau,
-            "frozen": float(frozen),
-            "collision": float(hit),
-            "error": float(np.linalg.norm(p - ref.p)),
+        v = s_ref[:, None] * ref_dp - self.k_p * e_mod - self.k_t * (grad[:, ::-1] * TURN)
+        speed = norms(v)
+        fast = speed > self.v_max
+        if fast.any():
+            v = np.where(fast[:, None], v * (self.v_max / np.where(fast, speed, 1.0))[:, None], v)
+        omega = s_ref * np.array([r.omega for r in refs]) + self.k_gamma * wrap(np.array([r.theta for r in refs]) - own[:, 2])
+        body = matvec(rotations(own[:, 2]).transpose(0, 2, 1), v)
+        self.signals = {
+            "tau": tau, "frozen": frozen.astype(float), "collision": hit.astype(float), "error": norms(error),
             "beta_w": desired_heading(e_mod),
-            "beta_w_rate": self._rate.update(obs.t, e_mod),
+            "beta_w_rate": np.array([r.update(obs.t, e_mod[j]) for j, r in enumerate(self.rate)]),
         }
-        return Command("velocity", np.array([body[0], body[1], omega]))
+        return np.concatenate([body, omega[:, None]], axis=1)
 
-    def diagnostics(self) -> dict[str, float]:
-        return dict(getattr(self, "_diag", {}))
+    def diagnostics(self) -> dict[str, np.ndarray]:
+        return self.signals

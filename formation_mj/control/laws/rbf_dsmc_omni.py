@@ -21,9 +21,8 @@ import numpy as np
 
 from formation_mj.control.base import BatchLaw, BatchObservation, Controller, FormationSlot, Obstacle
 from formation_mj.control.gains import any_number, choice, non_negative, positive
-from formation_mj.control.geometry import leader_frame_offset, rot, wrap
+from formation_mj.control.geometry import leader_frame_offset, matvec, rot, wrap
 from formation_mj.control.laws.gao_smc import input_matrix, slot_offset_derivatives, switch_rows
-from formation_mj.control.lpsi_dynamics import matvec
 from formation_mj.control.obstacles import (
     OBSTACLE_GAIN_RANGES,
     AvoidanceDisc,

@@ -8,20 +8,24 @@ which equals P at β_s = 0 (docs/models.md §5.2, last bullet). h_d = p_L + l_d 
 l-ψ slot, rigid in the leader frame, so the loop's recorded position error is the law's own.
 Per control period, with r̂ = (ẑ - ḣ_d) + Λ Tanh(e):
 u = sat(Ĝ_h⁻¹[ḧ_d - Λ Cosh⁻²(e)(ẑ - ḣ_d) - f̂ - K Tanh(r̂) - â ⊙ Tanh(r̂/ε)]).
+One implementation on arrays serves every robot of the law at once (`batch`: one observer, network
+and â per row, the rows of one network size in one array pass); one robot alone runs it as a batch
+of one (`Controller.step`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import copy
+from collections.abc import Mapping, Sequence
 from typing import Any, NamedTuple
 
 import numpy as np
 
-from formation_mj.control.base import Command, Controller, FormationSlot, Observation, RobotState
+from formation_mj.control.base import BatchLaw, BatchObservation, Controller, FormationSlot, RobotState
 from formation_mj.control.gains import between, flag, positive
-from formation_mj.control.geometry import rot
-from formation_mj.control.laws.rbf_dsmc_omni import offset_derivatives
-from formation_mj.control.nn import update_box, velocity_network
+from formation_mj.control.geometry import matvec, pair, rotations
+from formation_mj.control.laws.gao_smc import slot_offset_derivatives
+from formation_mj.control.nn import VelocityNetworks, update_box
 from formation_mj.control.observers import SaturatedVelocityObserver
 from formation_mj.control.output import (
     CarLikeDynamics,
@@ -30,28 +34,39 @@ from formation_mj.control.output import (
     J,
     UnicycleDynamics,
     reference_point,
+    solve,
+    stacked,
 )
 from formation_mj.control.registry import register_controller
 from formation_mj.kinds import CAR_LIKE, UNICYCLE
 from formation_mj.params import RobotParams
 
 
-def slot_reference(leader: RobotState, slot: FormationSlot) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(h_d, ḣ_d, ḧ_d) of the slot point h_d = p_L + R(θ_L) l*, l* = l_d e(ψ_d), from the leader's state.
+def slot_references(leader: np.ndarray, slots: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(h_d, ḣ_d, ḧ_d), each (n, 2), of the slot points h_d = p_L + R(θ_L) l*, l* = l_d e(ψ_d), from the
+    leaders' state rows (n, 8) (`STATE_COLUMNS`) and the slot rows (n, 4) (l_d, ψ_d, l̇_d, ψ̇_d).
 
     With V = (u, w) the leader's body velocity and (a, 0) its body acceleration (w held constant):
     ḣ_d = R(V + ω J l* + l̇*),  ḧ_d = R((a, 0) + ω J V + α J l* - ω² l* + 2 ω J l̇* + l̈*).
     l_d = 0 gives the virtual leader's own point: v e(θ), a e(θ) + v ω e⊥(θ).
     """
-    off, d_off, dd_off = offset_derivatives(slot)
-    r = rot(leader.theta)
-    vel = np.array([leader.u, leader.w])
-    om = leader.omega
-    h_d = leader.position + r @ off
-    hd_dot = r @ (vel + om * (J @ off) + d_off)
-    hd_ddot = r @ (np.array([leader.a, 0.0]) + om * (J @ vel) + leader.alpha * (J @ off) - om * om * off
-                   + 2.0 * om * (J @ d_off) + dd_off)
+    off, d_off, dd_off = slot_offset_derivatives(slots)
+    r = rotations(leader[:, 2])
+    vel = np.ascontiguousarray(leader[:, 3:5])
+    om, alpha = leader[:, 5:6], leader[:, 7:8]
+    acc = pair(leader[:, 6], 0.0)
+    j_off = matvec(J, off)
+    h_d = leader[:, :2] + matvec(r, off)
+    hd_dot = matvec(r, vel + om * j_off + d_off)
+    hd_ddot = matvec(r, acc + om * matvec(J, vel) + alpha * j_off - om * om * off + 2.0 * om * matvec(J, d_off) + dd_off)
     return h_d, hd_dot, hd_ddot
+
+
+def slot_reference(leader: RobotState, slot: FormationSlot) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(h_d, ḣ_d, ḧ_d), each (2,), of one robot's slot point: its row of `slot_references`."""
+    row = np.array([[leader.x, leader.y, leader.theta, leader.u, leader.w, leader.omega, leader.a, leader.alpha]])
+    h_d, hd_dot, hd_ddot = slot_references(row, np.array([[slot.l_d, slot.psi_d, slot.dl_d, slot.dpsi_d]]))
+    return h_d[0], hd_dot[0], hd_ddot[0]
 
 
 def effective_torque_limit(params: RobotParams, tau_max: float) -> float:
@@ -60,7 +75,13 @@ def effective_torque_limit(params: RobotParams, tau_max: float) -> float:
 
 
 class UnicycleChannel:
-    """Type (2,0): h = P (p_b = (d, 0)), inputs u = wheel torques (left, right)."""
+    """Type (2,0): h = P (p_b = (d, 0)), inputs u = wheel torques (left, right).
+
+    Built for one robot; `stack` makes the channel of a block's rows, on which every other method
+    works: (n, 3) poses, (n,) headings θ and steering angles β_s (unused here), (n, 2) vectors.
+    """
+
+    kind = "wheel_torque"
 
     def __init__(self, params: RobotParams, tau_max: float):
         if params.lookahead <= 0.0:
@@ -69,43 +90,54 @@ class UnicycleChannel:
         self.dynamics = UnicycleDynamics(params)
         self.tau_max = tau_max
 
-    def reset(self, own: RobotState) -> None:
+    @classmethod
+    def stack(cls, channels: Sequence[UnicycleChannel]) -> UnicycleChannel:
+        """The channel of the robots of `channels`, row j robot j."""
+        out = copy.copy(channels[0])
+        out.output, out.dynamics = stacked([c.output for c in channels]), stacked([c.dynamics for c in channels])
+        out.tau_max = np.array([c.tau_max for c in channels], float)
+        return out
+
+    def reset(self) -> None:
         """No internal state."""
 
     def h(self, own: RobotState) -> np.ndarray:
-        return self.output.h(np.array([own.x, own.y, own.theta]))
+        """h of one robot (a channel built for one)."""
+        return self.point(np.array([own.x, own.y, own.theta]), own.steer)
 
-    def velocities(self, own: RobotState, h_dot: np.ndarray) -> np.ndarray:
+    def point(self, pose: np.ndarray, steer: np.ndarray) -> np.ndarray:
+        return self.output.h(pose)
+
+    def velocities(self, theta: np.ndarray, steer: np.ndarray, h_dot: np.ndarray) -> np.ndarray:
         """ν = (v, ω) = Φ⁻¹ ḣ: also the NN input (docs/seed003.md §3)."""
-        return self.output.velocity(own.theta, h_dot)
+        return self.output.velocity(theta, h_dot)
 
-    def nn_input(self, own: RobotState, nu: np.ndarray) -> np.ndarray:
+    def nn_input(self, steer: np.ndarray, nu: np.ndarray) -> np.ndarray:
         return nu
 
-    def known_drift(self, own: RobotState, nu: np.ndarray) -> np.ndarray:
+    def known_drift(self, theta: np.ndarray, steer: np.ndarray, nu: np.ndarray) -> np.ndarray:
         """Nothing: the whole drift f_h is the NN's (docs/models.md's reading of eq. 12)."""
-        return np.zeros(2)
+        return np.zeros_like(nu)
 
-    def gain(self, own: RobotState) -> np.ndarray:
-        """Ĝ_h = Φ M_ν⁻¹ B."""
-        return self.dynamics.decoupling_matrix(self.output, own.theta)
+    def gain(self, theta: np.ndarray, steer: np.ndarray) -> np.ndarray:
+        """Ĝ_h = Φ M_ν⁻¹ B, (n, 2, 2)."""
+        return self.dynamics.decoupling_matrix(self.output, theta)
 
-    def solve(self, own: RobotState, h_acc: np.ndarray) -> np.ndarray:
+    def solve(self, theta: np.ndarray, steer: np.ndarray, h_acc: np.ndarray, gain: np.ndarray | None = None) -> np.ndarray:
         """τ = Ĝ_h⁻¹ ḧ_cmd = B⁻¹ M_ν Φ⁻¹ ḧ_cmd, wheel order of `RobotParams` (left, right)."""
-        nu_dot = self.output.velocity(own.theta, h_acc)
-        wrench = np.array([self.dynamics.m_e * nu_dot[0], self.dynamics.i_e * nu_dot[1]])
-        return np.linalg.solve(self.dynamics.B, wrench)
+        nu_dot = self.output.velocity(theta, h_acc)
+        wrench = pair(self.dynamics.m_e * nu_dot[..., 0], self.dynamics.i_e * nu_dot[..., 1])
+        return solve(self.dynamics.B, wrench)
 
-    def limit(self, own: RobotState, u: np.ndarray, dt: float) -> tuple[np.ndarray, bool]:
-        """(applied u, was anything cut)."""
-        clipped = np.clip(u, -self.tau_max, self.tau_max)
-        return clipped, bool(np.any(clipped != u))
+    def limit(self, steer: np.ndarray, u: np.ndarray, dt: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(applied u, was anything cut (n,), command values)."""
+        tau = self.tau_max[:, None]
+        clipped = np.clip(u, -tau, tau)
+        return clipped, np.any(clipped != u, axis=-1), clipped
 
-    def command(self, u: np.ndarray) -> Command:
-        return Command("wheel_torque", u)
-
-    def applied(self, command: Command) -> np.ndarray | None:
-        return np.asarray(command.values, float) if command.kind == "wheel_torque" else None
+    def applied_input(self, values: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """The input the observer sees: the torques applied after the loop's command limits."""
+        return np.array(values, float)
 
 
 class CarLikeChannel:
@@ -115,65 +147,76 @@ class CarLikeChannel:
     `drive_steer` command (dynamic extension, docs/seed003.md §8); ω_s is bounded by the robot's
     steering rate limit, the angle by its steering limit, T by 2 τ_max (two rear motors).
     0 < l_s <= d keeps p_bx = d - l_s >= 0, where det Φ = l_s (cos β_s + tan β_s sin β_s p_bx / L_w) > 0
-    for every steering angle.
+    for every steering angle. Built for one robot; `stack` makes the channel of a block's rows.
     """
+
+    kind = "drive_steer"
 
     def __init__(self, params: RobotParams, tau_max: float, steer_arm: float, steer_accel_max: float):
         if params.kind != CAR_LIKE:
             raise ValueError(f"robot {params.name!r} is not car-like")
         if not 0.0 < steer_arm <= params.lookahead + 1e-9:  # the compiled site position carries rounding
             raise ValueError(f"steer_arm must be in (0, lookahead = {params.lookahead:g}] m, got {steer_arm:g}")
-        self.params = params
         self.output = CarLikeOutput(reference_point(max(params.lookahead - steer_arm, 0.0), 0.0, 0.0),
                                     params.wheelbase, steer_arm)
         self.dynamics = CarLikeDynamics(params)
         self.tau_max = tau_max
         self.axle_max = params.n_wheels * tau_max
         self.accel_max = float(steer_accel_max)
+        self.wheelbase, self.rate_limit, self.steer_limit = params.wheelbase, params.steer_rate_limit, params.steer_limit
         self.rate = 0.0  # the steering-rate command in force (the extension's state)
-        self._next_rate = 0.0
 
-    def reset(self, own: RobotState) -> None:
-        self.rate = self._next_rate = 0.0
+    @classmethod
+    def stack(cls, channels: Sequence[CarLikeChannel]) -> CarLikeChannel:
+        """The channel of the robots of `channels`, row j robot j."""
+        out = copy.copy(channels[0])
+        out.output, out.dynamics = stacked([c.output for c in channels]), stacked([c.dynamics for c in channels])
+        for key in ("tau_max", "axle_max", "accel_max", "wheelbase", "rate_limit", "steer_limit", "rate"):
+            setattr(out, key, np.array([getattr(c, key) for c in channels], float))
+        return out
+
+    def reset(self) -> None:
+        self.rate = np.zeros_like(self.rate)
 
     def h(self, own: RobotState) -> np.ndarray:
-        return self.output.h(np.array([own.x, own.y, own.theta]), own.steer)
+        """h of one robot (a channel built for one)."""
+        return self.point(np.array([own.x, own.y, own.theta]), own.steer)
 
-    def velocities(self, own: RobotState, h_dot: np.ndarray) -> np.ndarray:
+    def point(self, pose: np.ndarray, steer: np.ndarray) -> np.ndarray:
+        return self.output.h(pose, steer)
+
+    def velocities(self, theta: np.ndarray, steer: np.ndarray, h_dot: np.ndarray) -> np.ndarray:
         """η = (v, ω_s) = Φ⁻¹ ḣ."""
-        return self.output.velocity(own.theta, own.steer, h_dot)
+        return self.output.velocity(theta, steer, h_dot)
 
-    def nn_input(self, own: RobotState, eta: np.ndarray) -> np.ndarray:
+    def nn_input(self, steer: np.ndarray, eta: np.ndarray) -> np.ndarray:
         """(v̂, yaw rate v̂ tan β_s / L_w): the same body-velocity grid as the unicycle's."""
-        return np.array([eta[0], eta[0] * np.tan(own.steer) / self.params.wheelbase])
+        return pair(eta[..., 0], eta[..., 0] * np.tan(steer) / self.wheelbase)
 
-    def known_drift(self, own: RobotState, eta: np.ndarray) -> np.ndarray:
+    def known_drift(self, theta: np.ndarray, steer: np.ndarray, eta: np.ndarray) -> np.ndarray:
         """Φ̇ η̂ with the law's own ω_s: the steering kinematics are exact, the NN learns the rest [T]."""
-        return self.dynamics.drift(self.output, own.theta, own.steer, np.array([eta[0], self.rate]))
+        return self.dynamics.drift(self.output, theta, steer, pair(eta[..., 0], self.rate))
 
-    def gain(self, own: RobotState) -> np.ndarray:
-        return self.dynamics.decoupling_matrix(self.output, own.theta, own.steer)
+    def gain(self, theta: np.ndarray, steer: np.ndarray) -> np.ndarray:
+        return self.dynamics.decoupling_matrix(self.output, theta, steer)
 
-    def solve(self, own: RobotState, h_acc: np.ndarray) -> np.ndarray:
-        return np.linalg.solve(self.gain(own), h_acc)
+    def solve(self, theta: np.ndarray, steer: np.ndarray, h_acc: np.ndarray, gain: np.ndarray | None = None) -> np.ndarray:
+        """u = Ĝ_h⁻¹ ḧ_cmd (`gain`: Ĝ_h where already known)."""
+        return solve(self.gain(theta, steer) if gain is None else gain, h_acc)
 
-    def limit(self, own: RobotState, u: np.ndarray, dt: float) -> tuple[np.ndarray, bool]:
-        p = self.params
-        torque = float(np.clip(u[0], -self.axle_max, self.axle_max))
-        rate = self.rate + float(np.clip(u[1], -self.accel_max, self.accel_max)) * dt
-        rate = float(np.clip(rate, -p.steer_rate_limit, p.steer_rate_limit))
+    def limit(self, steer: np.ndarray, u: np.ndarray, dt: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(applied u, was anything cut (n,), command values (T, ω_s)); the new ω_s is in force from now."""
+        torque = np.clip(u[:, 0], -self.axle_max, self.axle_max)
+        rate = self.rate + np.clip(u[:, 1], -self.accel_max, self.accel_max) * dt
+        rate = np.clip(rate, -self.rate_limit, self.rate_limit)
         # no rate that would carry the wheel past its lock within the period
-        rate = float(np.clip(rate, (-p.steer_limit - own.steer) / dt, (p.steer_limit - own.steer) / dt))
-        applied = np.array([torque, (rate - self.rate) / dt])
-        self._next_rate = rate
-        return applied, bool(np.any(np.abs(applied - u) > 1e-12))
+        rate = np.clip(rate, (-self.steer_limit - steer) / dt, (self.steer_limit - steer) / dt)
+        applied = pair(torque, (rate - self.rate) / dt)
+        self.rate = rate
+        return applied, np.any(np.abs(applied - u) > 1e-12, axis=-1), pair(torque, rate)
 
-    def command(self, u: np.ndarray) -> Command:
-        self.rate = self._next_rate
-        return Command("drive_steer", np.array([u[0], self.rate]))
-
-    def applied(self, command: Command) -> np.ndarray | None:
-        return None  # command limits never cut drive_steer: the law's own u is the one applied
+    def applied_input(self, values: np.ndarray, u: np.ndarray) -> np.ndarray:
+        return u  # command limits never cut drive_steer: the law's own u is the one applied
 
 
 def make_channel(params: RobotParams, gains: Mapping[str, Any]) -> UnicycleChannel | CarLikeChannel:
@@ -202,8 +245,23 @@ class OutputFeedbackBase(Controller):
         self.tau_max = self.channel.tau_max
 
 
+def block_channel(laws: Sequence[OutputFeedbackBase]) -> UnicycleChannel | CarLikeChannel:
+    """The channel of a block's robots, which must be of one type: one command kind per block (the
+    loop's groups never mix them, car-like and diff-drive robots have other drives)."""
+    classes = {type(law.channel) for law in laws}
+    if len(classes) > 1:
+        names = ", ".join(f"{law.params.name} ({type(law.channel).__name__})" for law in laws)
+        raise ValueError(f"{laws[0].name}: one block cannot mix car-like and diff-drive robots: {names}")
+    return classes.pop().stack([law.channel for law in laws])
+
+
+def gain_rows(laws: Sequence[Controller], *keys: str) -> list[np.ndarray]:
+    """Each gain of `keys` as an (n,) array, row j robot j's."""
+    return [np.array([float(law.gains[k]) for law in laws]) for k in keys]
+
+
 class _ObserverInput(NamedTuple):
-    """What one explicit Euler step of the observer needs from the control step that precedes it."""
+    """What one explicit Euler step of the observer needs from the control step that precedes it, (n, ...) rows."""
 
     h: np.ndarray
     gain: np.ndarray
@@ -263,81 +321,100 @@ class ShojaeiNNOF(OutputFeedbackBase):
     }
     signals = ("e1", "e2", "zhat1", "zhat2", "W_norm", "a1", "a2")
 
-    def __init__(self, params: RobotParams, gains: Mapping[str, Any] | None = None, *, control_period: float):
-        super().__init__(params, gains, control_period=control_period)
-        g = self.gains
-        self.nn = velocity_network(g)
-        self.observer = SaturatedVelocityObserver(g["k_o1"], g["k_o2"], g["eps_o"])
-        self.a_hat = np.zeros(2)
-        self._e = np.zeros(2)
+    @classmethod
+    def batch(cls, laws: Sequence[ShojaeiNNOF]) -> BatchLaw:
+        return _ShojaeiBatch(laws)
+
+
+class _ShojaeiBatch(BatchLaw):
+    """The law for n robots of one type: one observer, network and â per row."""
+
+    width = 2
+
+    def __init__(self, laws: Sequence[ShojaeiNNOF]):
+        self.channel = block_channel(laws)
+        self.kind = self.channel.kind
+        self.Lambda, self.K, self.eps, self.gamma_a, self.a_max = (
+            g[:, None] for g in gain_rows(laws, "Lambda", "K", "eps", "gamma_a", "a_max"))
+        self.gamma_W, self.W_max = gain_rows(laws, "gamma_W", "W_max")
+        self.observer_nn = np.array([bool(law.gains["observer_nn"]) for law in laws])
+        self.freeze = np.array([bool(law.gains["freeze_on_saturation"]) for law in laws])
+        self.period = np.array([law.control_period for law in laws])
+        self.nn = VelocityNetworks([law.gains for law in laws])
+        self.observer = SaturatedVelocityObserver(*gain_rows(laws, "k_o1", "k_o2", "eps_o"))
+        n = len(laws)
+        self.a_hat = np.zeros((n, 2))
+        self._e = np.zeros((n, 2))
         self._pending: _ObserverInput | None = None
 
-    def reset(self, obs: Observation) -> None:
-        self.channel.reset(obs.own)
-        self.observer.reset(self.channel.h(obs.own))
-        self.nn.W[:] = 0.0
-        self.a_hat = np.zeros(2)
+    def reset(self, obs: BatchObservation) -> None:
+        self.channel.reset()
+        self.observer.reset(self.channel.point(obs.own[:, :3], steer_rows(obs)))
+        self.nn.reset()
+        self.a_hat = np.zeros_like(self.a_hat)
         self._pending = None
 
-    def step(self, obs: Observation) -> Command:
+    def step(self, obs: BatchObservation) -> np.ndarray:
         if self._pending is not None:
             self._propagate_observer()
-        g, ch, own = self.gains, self.channel, obs.own
-        h = ch.h(own)
-        h_d, hd_dot, hd_ddot = slot_reference(obs.leader, obs.goal)
+        ch, own, steer = self.channel, obs.own, steer_rows(obs)
+        theta = own[:, 2]
+        h = ch.point(own[:, :3], steer)
+        h_d, hd_dot, hd_ddot = slot_references(obs.leader, obs.slots)
         e = h - h_d
         z_hat = self.observer.z_hat
         e_dot = z_hat - hd_dot
-        r_hat = e_dot + g["Lambda"] * np.tanh(e)
+        r_hat = e_dot + self.Lambda * np.tanh(e)
 
         # NN input: estimated body velocities; the drift is R(θ) f_b(ν) (docs/seed003.md §3).
-        eta_hat = ch.velocities(own, z_hat)
-        phi = self.nn.features(ch.nn_input(own, eta_hat))
-        R = rot(own.theta)
-        f_nn = R @ self.nn.output(phi)
-        f_known = ch.known_drift(own, eta_hat)
+        eta_hat = ch.velocities(theta, steer, z_hat)
+        phi = self.nn.features(ch.nn_input(steer, eta_hat))
+        R = rotations(theta)
+        f_nn = matvec(R, self.nn.output(phi))
+        f_known = ch.known_drift(theta, steer, eta_hat)
 
         h_acc = (
             hd_ddot
-            - g["Lambda"] * (1.0 - np.tanh(e) ** 2) * e_dot
+            - self.Lambda * (1.0 - np.tanh(e) ** 2) * e_dot
             - f_nn
             - f_known
-            - g["K"] * np.tanh(r_hat)
-            - self.a_hat * np.tanh(r_hat / g["eps"])
+            - self.K * np.tanh(r_hat)
+            - self.a_hat * np.tanh(r_hat / self.eps)
         )
-        u_raw = ch.solve(own, h_acc)
-        u, cut = ch.limit(own, u_raw, self.control_period)
+        gain = ch.gain(theta, steer)
+        u, cut, values = ch.limit(steer, ch.solve(theta, steer, h_acc, gain), self.period)
 
         # Conditional integration: while an input saturates, r̂ cannot follow the commanded
         # dynamics and the updates would wind Ŵ up into a wrong, slowly unlearned drift (docs §4.3).
-        if not (g["freeze_on_saturation"] and cut):
-            self.nn.update_projection(phi, R.T @ r_hat, g["gamma_W"], g["W_max"], self.control_period)
-            self.a_hat = update_box(self.a_hat, g["gamma_a"] * r_hat * np.tanh(r_hat / g["eps"]), g["a_max"], self.control_period)
-
+        self._adapt(phi, R, r_hat, ~(self.freeze & cut))
         self._e = e
-        f_model = (f_nn if g["observer_nn"] else 0.0) + f_known
-        self._pending = _ObserverInput(h, ch.gain(own), f_model, u)
-        return ch.command(u)
+        f_model = np.where(self.observer_nn[:, None], f_nn, 0.0) + f_known
+        self._pending = _ObserverInput(h, gain, f_model, u)
+        return values
 
-    def applied(self, command: Command) -> None:
+    def _adapt(self, phi: list[np.ndarray], R: np.ndarray, r_hat: np.ndarray, rows: np.ndarray) -> None:
+        """One step of Ŵ (projection, eq. 19) and â (box, eq. 20) in the rows `rows`."""
+        dt = self.period[:, None]
+        self.nn.update_projection(phi, matvec(np.swapaxes(R, -1, -2), r_hat), self.gamma_W, self.W_max, self.period, rows)
+        a_hat = update_box(self.a_hat, self.gamma_a * r_hat * np.tanh(r_hat / self.eps), self.a_max, dt)
+        self.a_hat = a_hat if rows.all() else np.where(rows[:, None], a_hat, self.a_hat)
+
+    def applied(self, values: np.ndarray) -> None:
         # The observer must see the input actually applied after the loop's command limits.
-        u = self.channel.applied(command)
-        if self._pending is not None and u is not None:
-            self._pending = self._pending._replace(u=u)
+        if self._pending is not None:
+            self._pending = self._pending._replace(u=self.channel.applied_input(values, self._pending.u))
 
     def _propagate_observer(self) -> None:
         p = self._pending
-        self.observer.step(p.h, p.gain @ p.u + p.f_hat, self.control_period)
+        self.observer.step(p.h, matvec(p.gain, p.u) + p.f_hat, self.period[:, None])
         self._pending = None
 
-    def diagnostics(self) -> dict[str, float]:
-        z = self.observer.z_hat
-        return {
-            "e1": float(self._e[0]),
-            "e2": float(self._e[1]),
-            "zhat1": float(z[0]),
-            "zhat2": float(z[1]),
-            "W_norm": self.nn.norm,
-            "a1": float(self.a_hat[0]),
-            "a2": float(self.a_hat[1]),
-        }
+    def diagnostics(self) -> dict[str, np.ndarray]:
+        e, z, a = self._e, self.observer.z_hat, self.a_hat
+        return {"e1": e[:, 0], "e2": e[:, 1], "zhat1": z[:, 0], "zhat2": z[:, 1], "W_norm": self.nn.norm,
+                "a1": a[:, 0], "a2": a[:, 1]}
+
+
+def steer_rows(obs: BatchObservation) -> np.ndarray:
+    """The rows' steering angles (zeros where the observation carries none: no car-like robot)."""
+    return np.zeros(len(obs.own)) if obs.steer is None else np.asarray(obs.steer, float)

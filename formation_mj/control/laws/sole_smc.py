@@ -15,7 +15,8 @@ import numpy as np
 
 from formation_mj.control.base import BatchLaw, BatchObservation, Controller
 from formation_mj.control.gains import GainRange, non_negative
-from formation_mj.control.lpsi_dynamics import channel_gains, formation_error, input_matrix_inverse, matvec
+from formation_mj.control.geometry import matvec
+from formation_mj.control.lpsi_dynamics import channel_gains, formation_error, input_matrix_inverse
 from formation_mj.control.registry import register_controller
 from formation_mj.control.switching import LPSI_SMC_GAIN_RANGES, switch
 
