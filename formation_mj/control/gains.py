@@ -10,9 +10,14 @@ instability); a value of the wrong kind (a string for a number) is refused alway
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+if TYPE_CHECKING:  # control.base builds on GainRange
+    from formation_mj.control.base import Controller
 
 
 @dataclass(frozen=True)
@@ -139,3 +144,8 @@ def check_gains(law: str, ranges: Mapping[str, GainRange], gains: Mapping[str, A
                 on_error(GainError(key, f"{law}: {x:g} is outside {rng.describe()}, which its proof needs: {rng.why}",
                                    True))
                 break
+
+
+def gain_rows(laws: Sequence[Controller], *keys: str) -> list[np.ndarray]:
+    """Each gain of `keys` as an (n,) float array over a block's laws, row j the gain of laws[j]."""
+    return [np.array([float(law.gains[k]) for law in laws]) for k in keys]

@@ -15,7 +15,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from formation_mj.control.base import BatchLaw, BatchObservation, Controller, Obstacle
-from formation_mj.control.gains import non_negative, positive
+from formation_mj.control.gains import gain_rows, non_negative, positive
 from formation_mj.control.geometry import matvec, pair, pow2, rotations, wrap
 from formation_mj.control.obstacles import obstacle_radius
 from formation_mj.control.registry import register_controller
@@ -141,9 +141,8 @@ class _APFBatch(BatchLaw):
     uses_neighbours = True
 
     def __init__(self, laws: Sequence[APF]):
-        gain = lambda k: np.array([law.gains[k] for law in laws], float)  # noqa: E731
-        self.k_att, self.k_rep, self.rho0, self.rho0_robot, self.rho_min, self.k_gamma = (
-            gain(k) for k in ("k_att", "k_rep", "rho0", "rho0_robot", "rho_min", "k_gamma"))
+        self.k_att, self.k_rep, self.rho0, self.rho0_robot, self.rho_min, self.k_gamma = gain_rows(
+            laws, "k_att", "k_rep", "rho0", "rho0_robot", "rho_min", "k_gamma")
         self.d = np.array([law.params.lookahead for law in laws], float)
         self.body = np.array([law.params.body_radius for law in laws], float)
         self.holonomic = laws[0].params.holonomic

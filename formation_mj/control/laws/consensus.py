@@ -16,7 +16,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from formation_mj.control.base import BatchLaw, BatchObservation, Controller, LawFault, Observation, Obstacle
-from formation_mj.control.gains import flag, free, non_negative, positive
+from formation_mj.control.gains import flag, free, gain_rows, non_negative, positive
 from formation_mj.control.geometry import matvec, rotations
 from formation_mj.control.laws.apf import (
     heading_hold,
@@ -80,8 +80,7 @@ class _ConsensusBatch(BatchLaw):
 
     def __init__(self, laws: Sequence[Consensus]):
         self.laws = list(laws)
-        gain = lambda k: np.array([law.gains[k] for law in laws], float)  # noqa: E731
-        self.k_c, self.pinned, self.k_gamma, self.v_max = (gain(k) for k in ("k_c", "pinned", "k_gamma", "v_max"))
+        self.k_c, self.pinned, self.k_gamma, self.v_max = gain_rows(laws, "k_c", "pinned", "k_gamma", "v_max")
         self.d = np.array([law.params.lookahead for law in laws], float)
         self.holonomic = laws[0].params.holonomic
         self.width = 3 if self.holonomic else 2

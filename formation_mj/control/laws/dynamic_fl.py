@@ -9,20 +9,15 @@ one robot alone runs it as a batch of one (`Controller.step`).
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any, ClassVar
 
 import numpy as np
 
 from formation_mj.control.base import BatchLaw, BatchObservation, Controller, ReferenceSample
-from formation_mj.control.gains import GainRange, positive
+from formation_mj.control.gains import GainRange, gain_rows, positive
 from formation_mj.control.registry import register_controller
 from formation_mj.kinds import CAR_LIKE, OMNIDIRECTIONAL, UNICYCLE
-
-
-def gain_rows(laws: Sequence[Controller], names: Iterable[str]) -> dict[str, np.ndarray]:
-    """Each gain of `names` as an (n,) array over the laws, row j the gain of laws[j]."""
-    return {k: np.array([law.gains[k] for law in laws], float) for k in names}
 
 
 def dfl_inputs(ref: ReferenceSample, x: np.ndarray, y: np.ndarray, c: np.ndarray, s: np.ndarray, xi: np.ndarray,
@@ -78,7 +73,7 @@ class DynamicFL(Controller):
 
 class _DynamicFLBatch(BatchLaw):
     def __init__(self, laws: Sequence[DynamicFL]):
-        self.gains = gain_rows(laws, DynamicFL.defaults)
+        self.gains = dict(zip(DynamicFL.defaults, gain_rows(laws, *DynamicFL.defaults), strict=True))
         self.dt = np.array([law.control_period for law in laws])
         self.xi = np.full(len(laws), np.nan)
         self.e = (self.xi, self.xi)

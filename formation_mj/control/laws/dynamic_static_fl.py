@@ -15,9 +15,9 @@ from typing import Any, ClassVar
 import numpy as np
 
 from formation_mj.control.base import BatchLaw, BatchObservation, Controller, ReferenceSample
-from formation_mj.control.gains import GainRange, between, non_negative, positive
+from formation_mj.control.gains import GainRange, between, gain_rows, non_negative, positive
 from formation_mj.control.geometry import wrap
-from formation_mj.control.laws.dynamic_fl import DynamicFL, dfl_command, dfl_inputs, gain_rows, initial_speed
+from formation_mj.control.laws.dynamic_fl import DynamicFL, dfl_command, dfl_inputs, initial_speed
 from formation_mj.control.registry import register_controller
 from formation_mj.kinds import CAR_LIKE, OMNIDIRECTIONAL, UNICYCLE
 
@@ -73,7 +73,7 @@ class DynamicStaticFL(Controller):
 
 class _DynamicStaticFLBatch(BatchLaw):
     def __init__(self, laws: Sequence[DynamicStaticFL]):
-        self.gains = gain_rows(laws, DynamicStaticFL.defaults)
+        self.gains = dict(zip(DynamicStaticFL.defaults, gain_rows(laws, *DynamicStaticFL.defaults), strict=True))
         self.dt = np.array([law.control_period for law in laws])
         n = len(laws)
         self.xi = self.mode = np.full(n, np.nan)

@@ -16,12 +16,11 @@ from collections.abc import Sequence
 import numpy as np
 
 from formation_mj.control.base import BatchLaw, BatchObservation
-from formation_mj.control.gains import between, flag, non_negative, positive
+from formation_mj.control.gains import between, flag, gain_rows, non_negative, positive
 from formation_mj.control.geometry import matvec, rotations
 from formation_mj.control.laws.shojaei_nn_of import (
     OutputFeedbackBase,
     block_channel,
-    gain_rows,
     slot_references,
     steer_rows,
 )

@@ -15,7 +15,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from formation_mj.control.base import BatchLaw, BatchObservation, Controller, ReferenceSample
-from formation_mj.control.gains import positive
+from formation_mj.control.gains import gain_rows, positive
 from formation_mj.control.geometry import wrap
 from formation_mj.control.registry import register_controller
 from formation_mj.kinds import CAR_LIKE, OMNIDIRECTIONAL, UNICYCLE
@@ -52,8 +52,7 @@ class Kanayama(Controller):
 
 class _KanayamaBatch(BatchLaw):
     def __init__(self, laws: Sequence[Kanayama]):
-        self.k_x, self.k_y, self.k_theta = (np.array([law.gains[k] for law in laws], float)
-                                            for k in ("k_x", "k_y", "k_theta"))
+        self.k_x, self.k_y, self.k_theta = gain_rows(laws, "k_x", "k_y", "k_theta")
         self.e = (np.zeros(len(laws)),) * 3
 
     def step(self, obs: BatchObservation) -> np.ndarray:

@@ -17,7 +17,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from formation_mj.control.base import BatchLaw, BatchObservation, Controller, Obstacle
-from formation_mj.control.gains import flag, non_negative, positive
+from formation_mj.control.gains import flag, gain_rows, non_negative, positive
 from formation_mj.control.geometry import matvec, rotations, wrap
 from formation_mj.control.laws.apf import norms
 from formation_mj.control.obstacles import (
@@ -88,8 +88,7 @@ class _OmniPlannerBatch(BatchLaw):
 
     def __init__(self, laws: Sequence[OmniPlanner]):
         self.laws = list(laws)
-        gain = lambda k: np.array([law.gains[k] for law in laws], float)  # noqa: E731
-        self.k_p, self.v_max, self.k_gamma, self.k_t = (gain(k) for k in ("k_p", "v_max", "k_gamma", "k_t"))
+        self.k_p, self.v_max, self.k_gamma, self.k_t = gain_rows(laws, "k_p", "v_max", "k_gamma", "k_t")
         self.k_p, self.k_t = self.k_p[:, None], self.k_t[:, None]
         self.phi = [(float(law.gains["phi_x"]), float(law.gains["phi_y"])) for law in laws]
         self.freeze: list[ReferenceFreeze] = []

@@ -20,7 +20,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from formation_mj.control.base import BatchLaw, BatchObservation, Controller, FormationSlot, Obstacle
-from formation_mj.control.gains import any_number, choice, non_negative, positive
+from formation_mj.control.gains import any_number, choice, gain_rows, non_negative, positive
 from formation_mj.control.geometry import leader_frame_offset, matvec, rot, wrap
 from formation_mj.control.laws.gao_smc import input_matrix, slot_offset_derivatives, switch_rows
 from formation_mj.control.obstacles import (
@@ -174,11 +174,10 @@ class _RBFDSMCBatch(BatchLaw):
         self.variant_a = variant == "A"
         self.kind = "wrench" if self.variant_a else "velocity"
         self.laws = list(laws)
-        gain = lambda key: np.array([float(law.gains[key]) for law in laws])  # noqa: E731
         self.d = np.array([law.params.lookahead for law in laws], float)
         self.period = np.array([law.control_period for law in laws])
-        self.k_e, self.kappa, self.v_max = gain("k_e")[:, None], gain("kappa")[:, None], gain("v_max")
-        self.boundary_layer = gain("boundary_layer")
+        k_e, kappa, self.v_max, self.boundary_layer = gain_rows(laws, "k_e", "kappa", "v_max", "boundary_layer")
+        self.k_e, self.kappa = k_e[:, None], kappa[:, None]
         # each robot's scalars as its own law computed them (Python floats, then stacked)
         self.filter = np.array([law.control_period / (law.gains["tau_f"] + law.control_period) for law in laws])
         self.u_hold = np.array([_u_hold(law.gains) for law in laws])[:, None]

@@ -14,7 +14,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from formation_mj.control.base import BatchLaw, BatchObservation, Controller
-from formation_mj.control.gains import GainRange, positive
+from formation_mj.control.gains import GainRange, gain_rows, positive
 from formation_mj.control.laws.kanayama import pose_error
 from formation_mj.control.registry import register_controller
 from formation_mj.kinds import CAR_LIKE, OMNIDIRECTIONAL, UNICYCLE
@@ -52,7 +52,7 @@ class SamsonNTI(Controller):
 
 class _SamsonNTIBatch(BatchLaw):
     def __init__(self, laws: Sequence[SamsonNTI]):
-        self.zeta, self.b = (np.array([law.gains[k] for law in laws], float) for k in ("zeta", "b"))
+        self.zeta, self.b = gain_rows(laws, "zeta", "b")
         self.e = (np.zeros(len(laws)),) * 3
 
     def step(self, obs: BatchObservation) -> np.ndarray:

@@ -22,7 +22,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from formation_mj.control.base import BatchLaw, BatchObservation, Controller, FormationSlot, RobotState
-from formation_mj.control.gains import between, flag, positive
+from formation_mj.control.gains import between, flag, gain_rows, positive
 from formation_mj.control.geometry import matvec, pair, rotations
 from formation_mj.control.laws.gao_smc import slot_offset_derivatives
 from formation_mj.control.nn import VelocityNetworks, update_box
@@ -253,11 +253,6 @@ def block_channel(laws: Sequence[OutputFeedbackBase]) -> UnicycleChannel | CarLi
         names = ", ".join(f"{law.params.name} ({type(law.channel).__name__})" for law in laws)
         raise ValueError(f"{laws[0].name}: one block cannot mix car-like and diff-drive robots: {names}")
     return classes.pop().stack([law.channel for law in laws])
-
-
-def gain_rows(laws: Sequence[Controller], *keys: str) -> list[np.ndarray]:
-    """Each gain of `keys` as an (n,) array, row j robot j's."""
-    return [np.array([float(law.gains[k]) for law in laws]) for k in keys]
 
 
 class _ObserverInput(NamedTuple):
