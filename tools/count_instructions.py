@@ -12,6 +12,7 @@ the scene building that both runs share. To compare two commits, run this in a c
     python tools/count_instructions.py                       # the default cases
     cd ../parent && PYTHONPATH=$PWD python ../main/tools/count_instructions.py
     python tools/count_instructions.py diffdrive:5:0.001      # robot type : robots : control period
+    python tools/count_instructions.py diffdrive:5:0.01:16    # ... : worlds (bench's worlds rows)
     python tools/count_instructions.py scenarios/seed000_sine.toml:follower=apf   # a scenario [: role=law,...]
 
 Needs valgrind on PATH; each case takes about a minute (valgrind runs Python about 50x slower).
@@ -42,6 +43,12 @@ if sys.argv[1].endswith(".toml"):  # a scenario file, with role=law overrides
     file, laws = sys.argv[1], dict(a.split("=") for a in sys.argv[2].split(",") if a)
     sc = build_scenario(file, Path(file).read_text(), laws)
     res = run(sc, duration=steps * sc.control_period)
+elif len(sys.argv) > 5:  # W worlds of one formation stepped by one loop
+    from formation_mj.batch.bench_worlds import world_scenarios
+    from formation_mj.runner import run_worlds
+    rt, n, period, worlds = sys.argv[1], int(sys.argv[2]), float(sys.argv[3]), int(sys.argv[4])
+    res = min(run_worlds(world_scenarios(rt, n, worlds, duration=steps * period, control_period=period)),
+              key=lambda r: r.ok)
 else:
     rt, n, period = sys.argv[1], int(sys.argv[2]), float(sys.argv[3])
     data = bench.formation_scenario(rt, n, duration=steps * period, control_period=period)

@@ -241,22 +241,29 @@ def replay(model: mujoco.MjModel, ctrl: np.ndarray, chunk: int, initial: np.ndar
     return time.perf_counter() - start
 
 
-def python_floor(res: Any, ctrl: np.ndarray, chunk: int, initial: np.ndarray | None = None) -> float:
-    """Wall seconds of `replay` plus, per control step, what any controller in Python needs at
-    least: one read of every robot's state (`MujocoPlant.state_arrays`) and one write of the
-    controls. The loop's cost above this floor is what formation-mj's laws and drive layer add."""
+def python_floor(results: Sequence[Any], ctrls: Sequence[np.ndarray], chunk: int,
+                 initial: Sequence[np.ndarray | None]) -> float:
+    """Wall seconds of replaying W runs' voltages, world after world each control step, plus
+    what any controller in Python needs at least: one read of every robot's state of all worlds
+    (`MujocoWorlds.read` and `state_arrays`, as the loop reads them) and one control write per
+    world. The loop's cost above this floor is what formation-mj's laws and drive layer add."""
     from formation_mj.sim.mujoco_plant import MujocoPlant
+    from formation_mj.sim.mujoco_worlds import MujocoWorlds
 
-    plant = MujocoPlant(res.model, res.params)
-    if initial is not None:
-        mujoco.mj_setState(res.model, plant.data, initial, mujoco.mjtState.mjSTATE_FULLPHYSICS)
-    mujoco.mj_forward(res.model, plant.data)
-    data = plant.data
+    plants = [MujocoPlant(r.model, r.params) for r in results]
+    for p, start in zip(plants, initial, strict=True):
+        if start is not None:
+            mujoco.mj_setState(p.model, p.data, start, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+        mujoco.mj_forward(p.model, p.data)
+    worlds = MujocoWorlds(plants)
+    steppers = [(p.model, p.data, p.data.ctrl, c) for p, c in zip(plants, ctrls, strict=True)]
     start = time.perf_counter()
-    for row in ctrl:
-        plant.state_arrays()
-        data.ctrl[:] = row
-        mujoco.mj_step(res.model, data, nstep=chunk)
+    for k in range(len(ctrls[0])):
+        worlds.read()
+        worlds.state_arrays()
+        for model, data, ctrl, rows in steppers:
+            ctrl[:] = rows[k]
+            mujoco.mj_step(model, data, nstep=chunk)
     return time.perf_counter() - start
 
 
@@ -332,7 +339,7 @@ def measure_case(robot_type: str, robots: int, *, duration: float, repeats: int,
         roll.append(raw_rollout(model, ctrl, steps, initial=fr.initial)[0])
         recorded = recorded_controls(fr.result)
         rep.append(replay(model, recorded, chunk, fr.initial))
-        floor.append(python_floor(fr.result, recorded, chunk, fr.initial))
+        floor.append(python_floor([fr.result], [recorded], chunk, [fr.initial]))
     sim = duration
     per_sim = lambda xs: statistics.median(xs) / sim  # noqa: E731
     full_s, step_s, roll_s = per_sim(full), per_sim(step), per_sim(roll)

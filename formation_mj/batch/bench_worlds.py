@@ -3,8 +3,8 @@ loop (`runner.run_worlds`), against raw MuJoCo stepping of the same W models.
 
 The raw floor is the faster of `mj_step(nstep=k)` world after world and one `mujoco.rollout` over
 all W worlds (single thread), both from the states the loop started in and holding each run's
-mean voltages. The worlds' Python floor replays the runs' own voltages with one state read and
-one control write per world and control step (`bench.python_floor`, world after world). The
+mean voltages. The worlds' Python floor replays the runs' own voltages with one state read of all
+worlds and one control write per world and control step (`bench.python_floor`). The
 worlds differ in seed and a 2 mm / 0.5 deg start jitter of the followers.
 """
 
@@ -73,7 +73,7 @@ def measure_worlds(robot_type: str, worlds: int, *, control_hz: int, threads: in
         ctrls = [mean_controls(r) for r in results]
         step.append(sum(raw_step(r.model, c, steps, chunk, s)[0] for r, c, s in zip(results, ctrls, starts, strict=True)))
         roll.append(rollout_worlds([r.model for r in results], ctrls, starts, steps)[0])
-        floor.append(sum(python_floor(r, recorded_controls(r), chunk, s) for r, s in zip(results, starts, strict=True)))
+        floor.append(python_floor(results, [recorded_controls(r) for r in results], chunk, starts))
     per_sim = lambda xs: statistics.median(xs) / duration  # noqa: E731
     full_s, step_s, roll_s, floor_s = per_sim(full), per_sim(step), per_sim(roll), per_sim(floor)
     raw_s = min(step_s, roll_s)

@@ -23,6 +23,7 @@ from formation_mj.control.base import Command, LawFault, ReferenceSample, RobotS
 from formation_mj.control.reference import Reference
 from formation_mj.sim.control import control_group
 from formation_mj.sim.groups import DriveFailed, Group, build_banks, build_groups, drive_mujoco
+from formation_mj.sim.mujoco_worlds import MujocoWorlds
 from formation_mj.sim.perturb import cut_motors
 from formation_mj.sim.recording import allocate, formation_errors, record_nominal_body, record_state
 from formation_mj.sim.states import StateList
@@ -70,9 +71,14 @@ class Loop:
                     round((duration or w.scenario.duration) / self.control_period) != self.n_steps:
                 raise ValueError("the worlds of one batch need one plant, control period and duration")
         self.mujoco = self.worlds[0].mujoco
+        # the MuJoCo plants read and checked as one set of rows (sim/mujoco_worlds.py)
+        self.plants = MujocoWorlds([w.plant for w in self.worlds]) if self.mujoco else None
+        self._noisy = any(w.sensors for w in self.worlds)
+        self._sensed: tuple[np.ndarray, ...] = ()
         self.progress, self.threads = progress, max(1, threads)
         self.robots = [rb for w in self.worlds for rb in w.robots]
         self.world_of = np.concatenate([np.full(len(w.robots), j) for j, w in enumerate(self.worlds)])
+        self._arena = np.array([w.scenario.arena_half_size for w in self.worlds], float)[self.world_of]  # per row
         self._wheels = [r.params.n_wheels for r in self.robots]
         self.slots = np.full((len(self.robots), 4), np.nan)  # l_d, psi_d, dl_d, dpsi_d of each follower
         for i, rb in enumerate(self.robots):
@@ -124,6 +130,8 @@ class Loop:
         for w in self.worlds:
             if w.effects is not None:
                 w.effects.start()
+        if self.plants is not None:
+            self.plants.read()
         # one pool for the run: starting threads every control step would cost more than it saves
         self._lanes = min(self.threads, len(self.worlds)) if self.mujoco else 1
         self._pool = ThreadPoolExecutor(self._lanes) if self._lanes > 1 else None
@@ -180,13 +188,30 @@ class Loop:
     def _sense(self) -> tuple[np.ndarray, ...]:
         """(truth, rates, steer, measured) of every robot: the live worlds' plants now, a frozen
         world's last."""
+        if self.mujoco:
+            truth, rates, steer = self.plants.state_arrays()
+        else:
+            parts = [w.plant.state_arrays() for w in self.worlds]
+            truth, rates, steer = parts[0] if len(parts) == 1 else (np.concatenate(a) for a in zip(*parts, strict=True))
+        measured = truth
+        if self._noisy:
+            measured = truth.copy()
+            for w in self.worlds:
+                if w.alive and w.sensors:
+                    measured[w.rows] = w.sensors.measure(truth[w.rows])
+        sensed = truth, rates, steer, measured
         for w in self.worlds:
-            if w.alive:
-                truth, rates, steer = w.plant.state_arrays()
-                w.last = truth, rates, steer, (w.sensors.measure(truth) if w.sensors else truth)
-        if len(self.worlds) == 1:
-            return self.worlds[0].last
-        return tuple(np.concatenate(parts) for parts in zip(*(w.last for w in self.worlds), strict=True))
+            if not w.alive:  # frozen: the state it had when it stopped
+                for now, before in zip(sensed, self._sensed, strict=True):
+                    now[w.rows] = before[w.rows]
+        self._sensed = sensed
+        return sensed
+
+    def _live_rows(self) -> slice | np.ndarray:
+        """The rows of the live worlds (all rows while every world runs)."""
+        if all(w.alive for w in self.worlds):
+            return slice(None)
+        return np.concatenate([np.arange(w.rows.start, w.rows.stop) for w in self.worlds if w.alive])
 
     def _stamp(self) -> float:
         return next((w.plant.time for w in self.worlds if w.alive), 0.0)
@@ -224,10 +249,11 @@ class Loop:
                 if w.effects is not None:
                     w.effects.before_step(t)
             self._physics(live)
-            for w in live:
-                arrays["torque_delivered"][k, w.rows] = w.plant.all_delivered_torques()
-                problem = w.plant.problem(w.scenario.arena_half_size)
-                if problem:
+            self.plants.read()
+            rows = self._live_rows()
+            arrays["torque_delivered"][k, rows] = self.plants.delivered_torques()[rows]
+            for w, problem in zip(self.worlds, self.plants.problems(self._arena), strict=True):
+                if problem and w.alive:
                     w.fail(problem)
         else:
             for w in live:
@@ -277,21 +303,20 @@ class Loop:
     def _record(self, arrays: dict, k: int, truth: np.ndarray, rates: np.ndarray, steer: np.ndarray,
                 refs: list[ReferenceSample | None]) -> None:
         record_state(arrays, k, truth, rates, steer, refs[0])
-        for j, w in enumerate(self.worlds):
-            if not w.alive:
-                continue
-            w.recorded = k
-            if w.radio is not None and w.radio.fallback:
-                arrays["fallback_active"][k, [w.offset + i for i in w.radio.fallback]] = list(w.radio.fallback.values())
-            if not self.mujoco:
-                continue
-            arrays["wheel_angle"][k, w.rows] = w.plant.wheel_angles()
-            arrays["pos3"][k, w.rows], arrays["quat"][k, w.rows] = w.plant.pos3, w.plant.quat
-            touching = w.plant.chassis_contacts()
-            if len(touching):
-                robot_pair = np.count_nonzero(touching[:, 1] < len(w.robots))
-                self._contacts[k, j] = robot_pair, len(touching) - robot_pair
-                w.contact_events.append(np.column_stack([np.full(len(touching), k), touching]))
+        for w in self.worlds:
+            if w.alive:
+                w.recorded = k
+                if w.radio is not None and w.radio.fallback:
+                    arrays["fallback_active"][k, [w.offset + i for i in w.radio.fallback]] = list(w.radio.fallback.values())
+        if self.mujoco:
+            live, plants = self._live_rows(), self.plants
+            arrays["wheel_angle"][k, live] = plants.wheel_angles()[live]
+            arrays["pos3"][k, live], arrays["quat"][k, live] = plants.pos3[live], plants.quat[live]
+            for j, (w, touching) in enumerate(zip(self.worlds, plants.chassis_contacts(), strict=True)):
+                if len(touching) and w.alive:
+                    robot_pair = np.count_nonzero(touching[:, 1] < len(w.robots))
+                    self._contacts[k, j] = robot_pair, len(touching) - robot_pair
+                    w.contact_events.append(np.column_stack([np.full(len(touching), k), touching]))
         if not self.mujoco:
             record_nominal_body(arrays, k, truth, rates, self.control_period)
 

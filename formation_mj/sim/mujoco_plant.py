@@ -8,7 +8,6 @@ with `mujoco.mj_step(model, data, nstep=k)`.
 from __future__ import annotations
 
 import contextlib
-import math
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 
@@ -19,6 +18,7 @@ from formation_mj.control.base import RobotState
 from formation_mj.params import RobotParams
 from formation_mj.robots.params import wheel_actuators
 from formation_mj.safety import Bodies, bodies_of, geom_owners
+from formation_mj.sim.mujoco_worlds import MujocoWorlds
 
 
 @contextlib.contextmanager
@@ -85,10 +85,6 @@ def index_robot(model: mujoco.MjModel, name: str) -> RobotIndex:
     )
 
 
-NO_CONTACTS = np.zeros((0, 3))
-COS_TIPPED = float(np.cos(np.radians(45.0)))  # a chassis tilted more than 45 deg has tipped over
-
-
 class MujocoPlant:
     """Steps the composed scene; reads sensors; writes voltages."""
 
@@ -101,32 +97,12 @@ class MujocoPlant:
         # the body (robot or static geom, `formation_mj.safety.Bodies`) of each footprint geom, so
         # reading the touching pairs is one fancy index per step
         bodies = bodies if bodies is not None else bodies_of(model, self.params)
-        self._owner = geom_owners(model, bodies)
-        self._n_robots = bodies.n_robots
-        self._n_bodies = len(bodies.names)
-        # one sensordata gather per step: pos (3), quat (4), u, w, omega, the wheel rates (W_max), steer
-        w_max = max(len(ix.actuators) for ix in self.index)
-        self.wheel_pad = np.array([[j >= len(ix.actuators) for j in range(w_max)] for ix in self.index])
-        self._padded = bool(self.wheel_pad.any())
-        pad = lambda a, fill: np.array([np.pad(x, (0, w_max - len(x)), constant_values=fill) for x in a])  # noqa: E731
-        self.wheel_actuators = pad([ix.actuators for ix in self.index], 0)
-        self._gears = pad([ix.gears for ix in self.index], np.nan)
-        wheel_rows = pad([ix.wheel_vel for ix in self.index], 0)
-        self._gather = np.array([[*range(ix.pos.start, ix.pos.stop), *range(ix.quat.start, ix.quat.stop),
-                                  ix.vel.start, ix.vel.start + 1, ix.gyro.start + 2, *rows, max(ix.steer_pos, 0)]
-                                 for ix, rows in zip(self.index, wheel_rows, strict=True)])
-        self._check_gather = self._gather[:, [0, 1, 4, 5]].copy()
-        self._warnings = self.data.warning.number  # a view: the counts as MuJoCo updates them
-        # views of the data's buffers, which never move: each attribute read of `MjData` builds a
-        # new array object, and the loop reads these every control step
-        self.ctrl, self._sensordata = self.data.ctrl, self.data.sensordata
-        self._qpos, self._qvel, self._force = self.data.qpos, self.data.qvel, self.data.actuator_force
-        self._has_steer = np.array([ix.steer_pos >= 0 for ix in self.index])
-        self._w_max = w_max
-        # qpos of each driven wheel's hinge, in the wheel order of the rates (padding reads qpos[0])
-        self._wheel_qpos = pad([[model.jnt_qposadr[model.actuator_trnid[a, 0]] for a in ix.actuators]
-                                for ix in self.index], 0).astype(int)
-        self.pos3, self.quat = np.zeros((len(self.index), 3)), np.zeros((len(self.index), 4))
+        self.owner, self.n_robots, self.n_bodies = geom_owners(model, bodies), bodies.n_robots, len(bodies.names)
+        self.ctrl = self.data.ctrl  # a view: each attribute read of `MjData` builds a new array object
+        # the plant alone reads itself as the loop reads the plants of a batch: one implementation
+        self.reads = MujocoWorlds([self])
+        self.wheel_actuators = np.array([np.pad(ix.actuators, (0, self.reads.wheel_pad.shape[1] - len(ix.actuators)))
+                                         for ix in self.index])
         mujoco.mj_forward(model, self.data)
 
     @property
@@ -134,35 +110,22 @@ class MujocoPlant:
         return float(self.data.time)
 
     def state_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Every robot's state from the sensors in one gather; also sets `pos3` and `quat`.
+        """`MujocoWorlds.state_arrays` of this plant alone."""
+        return self.reads.state_arrays()
 
-        Returns:
-            (R, 6) rows (x, y, theta, u, w, omega); (R, W_max) wheel rates, NaN past a robot's
-            wheels; (R,) steering angles (0 for robots without steering).
-        """
-        g = self._sensordata[self._gather]
-        q = self.quat = g[:, 3:7]
-        self.pos3 = g[:, :3]
-        rows = np.empty((len(g), 6))
-        rows[:, :2] = g[:, :2]
-        rows[:, 2] = np.arctan2(2.0 * (q[:, 0] * q[:, 3] + q[:, 1] * q[:, 2]), 1.0 - 2.0 * (q[:, 2] ** 2 + q[:, 3] ** 2))
-        rows[:, 3:] = g[:, 7:10]
-        rates = g[:, 10:10 + self._w_max]
-        if self._padded:
-            rates[self.wheel_pad] = np.nan
-        return rows, rates, np.where(self._has_steer, g[:, -1], 0.0)
+    @property
+    def pos3(self) -> np.ndarray:
+        return self.reads.pos3
+
+    @property
+    def quat(self) -> np.ndarray:
+        return self.reads.quat
 
     def states(self) -> list[RobotState]:
         rows, rates, steer = self.state_arrays()
         t = self.time
         return [RobotState(*r.tolist(), wheel_rates=w[: len(ix.actuators)].copy(), steer=float(st), stamp=t)
                 for r, w, st, ix in zip(rows, rates, steer, self.index, strict=True)]
-
-    def wheel_angles(self) -> np.ndarray:
-        """(R, W_max) driven-wheel joint angles [rad] (NaN padding): the wheels as simulated."""
-        angles = self._qpos[self._wheel_qpos]
-        angles[self.wheel_pad] = np.nan
-        return angles
 
     def set_velocities(self, velocities: Sequence[tuple[float, float, float]]) -> None:
         """Initial body velocities (u, w, omega), with the wheels rolling to match."""
@@ -192,23 +155,11 @@ class MujocoPlant:
 
     def all_delivered_torques(self) -> np.ndarray:
         """(R, W_max) `delivered_torques` of every robot, NaN past a robot's wheels."""
-        return self._force[self.wheel_actuators] * self._gears
+        return self.reads.delivered_torques()
 
     def chassis_contacts(self) -> np.ndarray:
-        """(m, 3) rows (body a, body b, penetration depth [m]), a < b, one per pair of footprint
-        geoms' owners in contact now (depth of the pair's deepest contact, -dist)."""
-        d = self.data
-        if d.ncon == 0:
-            return NO_CONTACTS
-        owner = self._owner[d.contact.geom]
-        keep = (owner.min(axis=1) >= 0) & (owner.min(axis=1) < self._n_robots) & (owner[:, 0] != owner[:, 1])
-        if not keep.any():
-            return NO_CONTACTS
-        ab = np.sort(owner[keep], axis=1)
-        key, inverse = np.unique(ab[:, 0] * self._n_bodies + ab[:, 1], return_inverse=True)
-        depth = np.full(len(key), -np.inf)
-        np.maximum.at(depth, inverse, -d.contact.dist[keep])
-        return np.column_stack([key // self._n_bodies, key % self._n_bodies, depth])
+        """`MujocoWorlds.chassis_contacts` of this plant alone."""
+        return self.reads.chassis_contacts()[0]
 
     def advance(self, control_period: float) -> None:
         """Step the physics over one control period [s] (whole timesteps; the inputs set are held)."""
@@ -217,20 +168,4 @@ class MujocoPlant:
 
     def problem(self, arena_half_size: tuple[float, float]) -> str | None:
         """Why the run must stop (NaN, MuJoCo warning, tipped over, left the arena), else None."""
-        d = self.data
-        if not math.isfinite(float(self._qpos.sum() + self._qvel.sum())):
-            return "NaN or Inf in the simulation state"
-        counts = self._warnings
-        if counts.any():
-            w = int(counts.nonzero()[0][0])
-            return f"MuJoCo warning {mujoco.mjtWarning(w).name} at t = {d.time:.3f} s"
-        g = self._sensordata[self._check_gather]  # x, y, q_x, q_y of each chassis
-        up = 1.0 - 2.0 * (g[:, 2] ** 2 + g[:, 3] ** 2)  # world-z component of each body z axis
-        tipped = up < COS_TIPPED
-        out = np.abs(g[:, :2]) > arena_half_size  # (R, 2); whole-array reductions are the cheap ones
-        if not (tipped.any() or out.any()):
-            return None
-        out = out.any(axis=1)
-        if tipped.any():
-            return f"robot {self.index[int(np.argmax(tipped))].name!r} tipped over at t = {d.time:.3f} s"
-        return f"robot {self.index[int(np.argmax(out))].name!r} left the arena at t = {d.time:.3f} s"
+        return self.reads.problems(np.array([arena_half_size], float))[0]

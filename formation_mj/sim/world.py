@@ -63,7 +63,6 @@ class World:
         self.slot_log: list[tuple[int, np.ndarray]] = []
         self.contact_events: list[np.ndarray] = []
         self.status, self.reason, self.recorded, self.alive = "ok", "", -1, True
-        self.last: tuple[np.ndarray, ...] | None = None  # the last sensed (truth, rates, steer, measured)
         self._options()
 
     def leader_rows(self) -> list[int]:
