@@ -71,15 +71,19 @@ class MujocoWorlds:
         self._owner = np.concatenate([p.owner for p in self.plants])
         self._geom_starts = _offsets([p.model.ngeom for p in self.plants])
         self.pos3, self.quat = np.zeros((len(index), 3)), np.zeros((len(index), 4))
+        self._sd, self._q, self._v = self._sensordata[0], self._qpos[0], self._qvel[0]
+        self._f, self._w = self._force[0], self._warnings[0]
         self.read()
 
     def read(self) -> None:
         """Take every plant's buffers as they are now, one concatenation per kind: the loop calls
         this after each physics step, and the reads below use it until the next. A set of one
         plant reads its buffers in place (no copy), so a plant alone is always current."""
-        joined = lambda parts: parts[0] if len(parts) == 1 else np.concatenate(parts)  # noqa: E731
-        self._sd, self._q, self._v = joined(self._sensordata), joined(self._qpos), joined(self._qvel)
-        self._f, self._w = joined(self._force), joined(self._warnings)
+        if len(self.plants) == 1:  # set once in __init__: the buffers themselves
+            return
+        self._sd, self._q, self._v = (np.concatenate(self._sensordata), np.concatenate(self._qpos),
+                                      np.concatenate(self._qvel))
+        self._f, self._w = np.concatenate(self._force), np.concatenate(self._warnings)
 
     def state_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Every robot's state from the sensors in one gather; also sets `pos3` and `quat`.
