@@ -58,3 +58,26 @@ def test_worlds_targets_can_fail() -> None:
     assert overhead[1] > overhead[0]  # 2.0 > 1.10: missed
     [thread] = [v for k, v in targets.items() if "thread" in k]
     assert thread[2] and thread[1] < thread[0]  # 1 / 1.33 = 0.75 < 0.9: missed
+
+
+def test_a_shipped_scenario_with_seeds_is_a_worlds_row() -> None:
+    from formation_mj.resources import scenario_dir
+
+    path = scenario_dir() / "seed002_task1_string_circle.toml"
+    scenarios = bench_worlds.scenario_worlds(path, 3, duration=0.02)
+    assert [sc.seed for sc in scenarios] == [0, 1, 2] and {sc.duration for sc in scenarios} == {0.02}
+    row = bench_worlds.measure_scenario(path, 2, duration=0.02, repeats=1)
+    assert (row["scenario"], row["worlds"], row["control_hz"], row["threads"]) == \
+        ("seed002_task1_string_circle", 2, 1000, 1)
+    assert row["overhead"] == pytest.approx(row["full_s_per_sim_s"] / row["raw_s_per_sim_s"]) and row["overhead"] > 0
+    assert bench_worlds.format_worlds([row])[1].startswith("seed002_task1_string_cir")
+
+
+def test_scenario_targets_can_fail() -> None:
+    """The seed-002 batches are held to 1.5 x their raw floor: 2.0 misses, 1.4 meets it."""
+    rows = [{"scenario": name, "robot_type": "diffdrive", "worlds": 16, "control_hz": 1000, "threads": 1,
+             "overhead": value} for name, value in zip(bench_worlds.SCENARIOS, (2.0, 1.4), strict=True)]
+    found = {name: (limit, value) for name, limit, value, _ in bench_worlds.worlds_targets(rows, 1.0)}
+    missed, met = (found[f"overhead, {name} x 16 seeds"] for name in bench_worlds.SCENARIOS)
+    assert missed[1] > missed[0] == 1.5 and met[1] <= met[0]
+    assert found["overhead, 5 diff-drive robots x 16 worlds, 100 Hz"][1] is None  # a scenario row is not a formation row
