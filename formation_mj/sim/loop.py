@@ -24,7 +24,7 @@ from formation_mj.control.reference import Reference
 from formation_mj.sim.control import control_group
 from formation_mj.sim.groups import DriveFailed, Group, build_banks, build_groups, drive_mujoco
 from formation_mj.sim.mujoco_worlds import MujocoWorlds
-from formation_mj.sim.perturb import cut_motors
+from formation_mj.sim.perturb import Disturbances, cut_motors
 from formation_mj.sim.recording import allocate, formation_errors, record_nominal_body, record_state
 from formation_mj.sim.states import StateList
 from formation_mj.sim.world import World, WorldStates
@@ -74,6 +74,8 @@ class Loop:
         # the MuJoCo plants read and checked as one set of rows (sim/mujoco_worlds.py)
         self.plants = MujocoWorlds([w.plant for w in self.worlds]) if self.mujoco else None
         self._noisy = any(w.sensors for w in self.worlds)
+        effects = [w.effects for w in self.worlds if w.effects is not None]
+        self._disturbances = Disturbances(effects) if any(e.options.disturbances for e in effects) else None
         self._sensed: tuple[np.ndarray, ...] = ()
         self.progress, self.threads = progress, max(1, threads)
         self.robots = [rb for w in self.worlds for rb in w.robots]
@@ -248,6 +250,8 @@ class Loop:
                     cut_motors(w.plant, w.leader)
                 if w.effects is not None:
                     w.effects.before_step(t)
+            if self._disturbances is not None:
+                self._disturbances.apply(t)
             self._physics(live)
             self.plants.read()
             rows = self._live_rows()

@@ -120,13 +120,12 @@ class PhysicsEffects:
 
     # -- every control step --------------------------------------------------------------------
     def before_step(self, t: float) -> None:
+        """Redraws and faults due at t; the disturbances of all worlds are `Disturbances.apply`."""
         u = self.options.uncertainty
         if u is not None and u.resample == "step":
             self._draw_and_apply()
         while self._faults and self._faults[0].t <= t + 1e-12:
             self._apply_fault(self._faults.pop(0))
-        if self.options.disturbances:
-            self._apply_disturbances(t)
 
     def _apply_fault(self, fault) -> None:
         m = self.plant.model
@@ -141,18 +140,6 @@ class PhysicsEffects:
             limit = float(self._force0[a, 1] * m.actuator_gear[a, 0])
             m.dof_frictionloss[dof] = STUCK_FRICTION_FACTOR * limit
 
-    def _apply_disturbances(self, t: float) -> None:
-        """The forces and torques of every disturbance at t, as the chassis' xfrc_applied: one
-        (R, 3) term per disturbance on (F_x, F_y, M_z), added in the scenario's order."""
-        force = np.zeros((len(self.names), 3))
-        for dist, scale in zip(self.options.disturbances, self._scales(), strict=True):
-            if dist.kind == "sine":
-                # mass x (a sin(.)), as the robot's true mass times the disturbing acceleration
-                force += scale * (np.asarray(dist.accel) * np.sin(2 * np.pi * dist.freq_hz * t + dist.phase))
-            elif dist.t_start <= t < dist.t_end:
-                force += scale * (dist.force[0], dist.force[1], dist.torque)
-        self._xfrc[self._xfrc_at] = force
-
     def _scales(self) -> list[np.ndarray]:
         """Per disturbance, (R, 3): (m, m, I_z) of the robots it acts on for a sine (an
         acceleration), 1 for a force; 0 for the others. Built again when the masses change."""
@@ -166,6 +153,46 @@ class PhysicsEffects:
                 scales.append(scale)
             self._scale_cache = (masses, scales)
         return self._scale_cache[1]
+
+
+class Disturbances:
+    """The external loads of the worlds of a batch, computed once per control step for all worlds
+    with the same disturbance list (one scenario text) as (rows, 3) arrays on (F_x, F_y, M_z), and
+    written to each world's `xfrc_applied` (one write per world). Every operation is row by row, so
+    a world's loads are those it has alone (a batch of one)."""
+
+    def __init__(self, effects: Sequence[PhysicsEffects]):
+        groups: dict[tuple, list[PhysicsEffects]] = {}
+        for e in effects:
+            if e.options.disturbances:
+                groups.setdefault(e.options.disturbances, []).append(e)
+        self._groups = list(groups.items())
+        # per group: the members' scale lists it was stacked from (held, so `is` can tell a new one)
+        self._stacked: list[tuple[list[list[np.ndarray]], list[np.ndarray]]] = [([], []) for _ in self._groups]
+
+    def apply(self, t: float) -> None:
+        """Every disturbance at t, added in the scenario's order."""
+        for g, (dists, members) in enumerate(self._groups):
+            force = np.zeros((sum(len(e.names) for e in members), 3))
+            for dist, scale in zip(dists, self._scales(g, members), strict=True):
+                if dist.kind == "sine":
+                    # mass x (a sin(.)), as the robot's true mass times the disturbing acceleration
+                    force += scale * (np.asarray(dist.accel) * np.sin(2 * np.pi * dist.freq_hz * t + dist.phase))
+                elif dist.t_start <= t < dist.t_end:
+                    force += scale * (dist.force[0], dist.force[1], dist.torque)
+            start = 0
+            for e in members:
+                e._xfrc[e._xfrc_at] = force[start:start + len(e.names)]
+                start += len(e.names)
+
+    def _scales(self, g: int, members: Sequence[PhysicsEffects]) -> list[np.ndarray]:
+        """Per disturbance, the members' `_scales` stacked; stacked again only when one changed."""
+        own = [e._scales() for e in members]
+        were, stacked = self._stacked[g]
+        if len(were) != len(own) or any(a is not b for a, b in zip(were, own, strict=True)):
+            stacked = [np.concatenate(per_world) for per_world in zip(*own, strict=True)]
+            self._stacked[g] = (own, stacked)
+        return stacked
 
 
 def cut_motors(plant: MujocoPlant, robot: int) -> None:

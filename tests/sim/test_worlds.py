@@ -154,3 +154,24 @@ def test_worlds_with_different_references_share_a_batch():
     assert not np.array_equal(batched[0].trajectory["reference"], batched[1].trajectory["reference"])
     for sc, res in zip(parsed, batched, strict=True):
         assert_same_run(res, run(sc))
+
+
+def test_worlds_with_their_own_disturbances_are_runs_alone():
+    """The loads of a batch are computed once per disturbance list: worlds with two different
+    lists, masses redrawn every step (so the mass-scaled sine loads change every step) and one
+    world without loads each get the run they get alone."""
+    data = _shipped("seed002_task1_string_circle", 0.3)
+    scenarios = [copy.deepcopy(data) for _ in range(4)]
+    for j, s in enumerate(scenarios):
+        s["seed"] = j
+    scenarios[1]["uncertainty"]["resample"] = "step"
+    scenarios[2]["disturbances"] = {"force": [{"kind": "constant", "robots": "followers", "force": [3.0, -2.0],
+                                               "torque": 0.2, "t_start": 0.1, "t_end": 0.2}]}
+    del scenarios[3]["disturbances"]
+    parsed = [parse_scenario(s, name="t") for s in scenarios]
+    batched = run_worlds(parsed)
+    alone = [run(sc) for sc in parsed]
+    quiet = alone[3].trajectory["pose"][-1]
+    assert all(np.abs(a.trajectory["pose"][-1] - quiet).max() > 1e-4 for a in alone[:3])  # the loads acted
+    for b, a in zip(batched, alone, strict=True):
+        assert_same_run(b, a)
