@@ -167,30 +167,34 @@ class Disturbances:
             if e.options.disturbances:
                 groups.setdefault(e.options.disturbances, []).append(e)
         self._groups = list(groups.items())
+        # per group: each member's rows in the stacked (rows, 3) loads
+        self._rows = []
+        for members in groups.values():
+            ends = np.cumsum([len(e.names) for e in members]).tolist()
+            self._rows.append([slice(end - len(e.names), end) for e, end in zip(members, ends, strict=True)])
         # per group: the members' scale lists it was stacked from (held, so `is` can tell a new one)
         self._stacked: list[tuple[list[list[np.ndarray]], list[np.ndarray]]] = [([], []) for _ in self._groups]
 
     def apply(self, t: float) -> None:
         """Every disturbance at t, added in the scenario's order."""
         for g, (dists, members) in enumerate(self._groups):
-            force = np.zeros((sum(len(e.names) for e in members), 3))
+            rows = self._rows[g]
+            force = np.zeros((rows[-1].stop, 3))
             for dist, scale in zip(dists, self._scales(g, members), strict=True):
                 if dist.kind == "sine":
                     # mass x (a sin(.)), as the robot's true mass times the disturbing acceleration
                     force += scale * (np.asarray(dist.accel) * np.sin(2 * np.pi * dist.freq_hz * t + dist.phase))
                 elif dist.t_start <= t < dist.t_end:
                     force += scale * (dist.force[0], dist.force[1], dist.torque)
-            start = 0
-            for e in members:
-                e._xfrc[e._xfrc_at] = force[start:start + len(e.names)]
-                start += len(e.names)
+            for e, mine in zip(members, rows, strict=True):
+                e._xfrc[e._xfrc_at] = force[mine]
 
     def _scales(self, g: int, members: Sequence[PhysicsEffects]) -> list[np.ndarray]:
         """Per disturbance, the members' `_scales` stacked; stacked again only when one changed."""
         own = [e._scales() for e in members]
         were, stacked = self._stacked[g]
         if len(were) != len(own) or any(a is not b for a, b in zip(were, own, strict=True)):
-            stacked = [np.concatenate(per_world) for per_world in zip(*own, strict=True)]
+            stacked = own[0] if len(own) == 1 else [np.concatenate(per_world) for per_world in zip(*own, strict=True)]
             self._stacked[g] = (own, stacked)
         return stacked
 
