@@ -53,14 +53,14 @@ class MujocoWorlds:
         sens = _offsets([len(s) for s in self._sensordata])
         qpos, nu = _offsets([p.model.nq for p in self.plants]), _offsets([p.model.nu for p in self.plants])
         self._q_starts, self._v_starts = qpos, _offsets([p.model.nv for p in self.plants])
+        per_row = lambda starts: np.repeat(starts, [len(p.index) for p in self.plants])[:, None]  # noqa: E731
         # one gather of the concatenated sensordata: pos (3), quat (4), u, w, omega, wheel rates, steer
         self._gather = np.array([
             [*range(ix.pos.start, ix.pos.stop), *range(ix.quat.start, ix.quat.stop), ix.vel.start,
              ix.vel.start + 1, ix.gyro.start + 2, *np.pad(ix.wheel_vel, (0, w_max - len(ix.wheel_vel))),
-             max(ix.steer_pos, 0)] for ix in index]) + np.repeat(sens, [len(p.index) for p in self.plants])[:, None]
+             max(ix.steer_pos, 0)] for ix in index]) + per_row(sens)
         self._check_gather = self._gather[:, [0, 1, 4, 5]].copy()  # x, y, q_x, q_y of each chassis
         self._has_steer = np.array([ix.steer_pos >= 0 for ix in index])
-        per_row = lambda starts: np.repeat(starts, [len(p.index) for p in self.plants])[:, None]  # noqa: E731
         # qpos of each driven wheel's hinge, in the wheel order of the rates (padding reads qpos[0])
         self._wheel_qpos = pad([[p.model.jnt_qposadr[p.model.actuator_trnid[a, 0]] for a in ix.actuators]
                                 for p in self.plants for ix in p.index], 0).astype(int) + per_row(qpos)
