@@ -71,6 +71,7 @@ from formation_mj.scenario.errors import ScenarioError
 from formation_mj.scenario.fields import check_keys, get_angle, get_float, get_int, get_str, get_vector
 from formation_mj.scenario.profiles import REFERENCE_TYPES, PathReference, build_reference, register_reference
 from formation_mj.scenario.schema import Scenario
+from formation_mj.simulation import CommandError, Sample, Simulation
 
 if TYPE_CHECKING:
     from formation_mj.batch.compare import compare
@@ -91,6 +92,7 @@ __all__ = [
     "BatchLaw",
     "BatchObservation",
     "Command",
+    "CommandError",
     "Controller",
     "FormationSlot",
     "MotorParams",
@@ -104,8 +106,10 @@ __all__ = [
     "RobotState",
     "RobotType",
     "RunResult",
+    "Sample",
     "Scenario",
     "ScenarioError",
+    "Simulation",
     "all_controllers",
     "build_reference",
     "check_keys",

@@ -142,7 +142,7 @@ def cmd_list(args: argparse.Namespace) -> int:
         for name, preset in rt.presets.items():
             print(f"    {name:10s} {preset.description}")
     print("\nControllers:")
-    for role in ("leader", "follower"):
+    for role in ("leader", "follower", "any"):
         print(f"  {role}:")
         for name, law in all_controllers().items():
             if law.role == role:

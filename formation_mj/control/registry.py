@@ -31,7 +31,7 @@ def register_controller(name: str | None = None) -> Callable[[type[Controller]],
         existing = CONTROLLERS.get(key)
         if existing is not None and existing is not cls:
             raise ValueError(f"controller {key!r} is already registered ({existing.__module__})")
-        if cls.role not in ("leader", "follower"):
+        if cls.role not in ("leader", "follower", "any"):  # any: the external law, either role
             raise ValueError(f"{key!r}: role must be 'leader' or 'follower', not {cls.role!r}")
         CONTROLLERS.add(key, cls)
         cls.name = key

@@ -24,6 +24,7 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 from formation_mj.budget import check_robot_count, check_run
+from formation_mj.control.laws.external import EXTERNAL
 from formation_mj.control.reference import Reference
 from formation_mj.paths import check_name, sanitise_name
 from formation_mj.resources import scenario_path
@@ -138,7 +139,11 @@ class Scenario:
 
     @property
     def leader(self) -> RobotSpec | None:
-        return next((r for r in self.robots if r.follows is None), None)
+        """The robot that leads on the reference: the one without `follows` whose law is not
+        `external` (other robots without `follows` take the caller's commands), else the first
+        without `follows`."""
+        heads = [r for r in self.robots if r.follows is None]
+        return next((r for r in heads if r.controller != EXTERNAL), heads[0] if heads else None)
 
     def robot(self, name: str) -> RobotSpec:
         return next(r for r in self.robots if r.name == name)
@@ -220,12 +225,13 @@ def parse_toml(text: str, file: str) -> dict[str, Any]:
 
 
 def set_controllers(data: dict[str, Any], controllers: Mapping[str, str]) -> None:
-    """Replace the law of every robot of a role in a raw scenario mapping."""
+    """Replace the law of every robot of a role in a raw scenario mapping (robots driven by the
+    caller, `external`, keep theirs)."""
     for role in controllers:
         if role not in ("leader", "follower"):
             raise ScenarioError(f"unknown role {role!r}; expected leader or follower", "--controller")
     for robot in data.get("robots", []) if isinstance(data.get("robots"), list) else []:
-        if isinstance(robot, dict):
+        if isinstance(robot, dict) and robot.get("controller") != EXTERNAL:
             role = "follower" if "follows" in robot else "leader"
             if role in controllers:
                 robot["controller"] = controllers[role]
@@ -321,7 +327,7 @@ def _check_law(sc: Scenario, i: int, r: RobotSpec) -> None:
     """Robot i's law fits the robot (role, robot type), the scenario's control period, and every gain
     it is given is known and in range."""
     law = _law(r.controller, f"robots[{i}].controller")
-    if law.role != r.role:
+    if law.role not in (r.role, "any"):
         raise ScenarioError(f"{r.controller!r} is a {law.role} law but this robot is a {r.role}", f"robots[{i}].controller")
     kind = ROBOT_TYPES[r.robot_type].kind
     reason = law.unsupported(r.name, r.robot_type, kind) or law.period_unsupported(r.name, sc.control_period)
@@ -350,12 +356,14 @@ def _parse_times(data: Mapping[str, Any]) -> tuple[float, float, float, float]:
 
 
 def _check_relations(robots: list[RobotSpec], reference: Any) -> Mapping[str, Any] | None:
-    """Unique names, at most one leader, `follows` naming robots without cycles, and a `[reference]`
+    """Unique names, at most one leader on the reference, `follows` naming robots without cycles, and a `[reference]`
     table where a leader (or the virtual leader) needs one. Returns that table."""
     index = _unique([r.name for r in robots], "duplicate robot name", "robots[{}].name")
-    leaders = [i for i, r in enumerate(robots) if r.follows is None]
+    # robots without `follows` lead: one on the reference, any number on the caller's commands
+    leaders = [i for i, r in enumerate(robots) if r.follows is None and r.controller != EXTERNAL]
     if len(leaders) > 1:
-        raise ScenarioError("only one robot may lead (have no `follows`)", f"robots[{leaders[1]}].follows")
+        raise ScenarioError("only one robot may lead on the reference (have no `follows` and a law); "
+                            "expected `follows` or controller = \"external\"", f"robots[{leaders[1]}].follows")
     if reference is not None:
         require_table(reference, "reference")
     needs_reference = bool(leaders) or any(r.follows == VIRTUAL_LEADER for r in robots)

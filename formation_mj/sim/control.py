@@ -3,6 +3,8 @@ limits and the diagnostics; and each robot's `Observation` for laws that run rob
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -13,12 +15,29 @@ from formation_mj.sim.groups import Group
 from formation_mj.sim.states import Others, StateList, StateMap, leader_state_from_reference, state_row
 
 if TYPE_CHECKING:
-    from formation_mj.sim.loop import Loop
+    from formation_mj.sim.groups import Robot
+    from formation_mj.sim.world import World
 
 
-def control_group(loop: Loop, g: Group, k: int, t: float, states: StateList, refs: list[ReferenceSample | None],
-                  received: dict[int, RobotState] | None, neighbours: dict[int, StateMap]) -> None:
-    """The group's commands of step k, after its robots' input limits, into `g.command`.
+@dataclass
+class Rows:
+    """The batch's robot rows as the laws' step reads them: each row's robot and world, each world's
+    reference, the followers' slots (rows, 4) and the recorded arrays."""
+
+    robots: Sequence[Robot]
+    worlds: Sequence[World]
+    world_of: np.ndarray
+    ref_of: Sequence[int]
+    slots: np.ndarray
+    arrays: dict[str, np.ndarray]
+
+
+def control_group(loop: Rows, g: Group, k: int, t: float, states: StateList, refs: list[ReferenceSample | None],
+                  received: dict[int, RobotState] | None, neighbours: dict[int, StateMap],
+                  external: Mapping[int, np.ndarray] | None = None) -> None:
+    """The group's commands of step k, after its robots' input limits, into `g.command`. `external`:
+    commands by robot row that replace the law's for those rows (the law still runs, so its state
+    and diagnostics go on; it is told the applied command).
 
     Raises:
         LawFault: the law of one robot failed (its row); any other exception is the law's bug.
@@ -35,6 +54,8 @@ def control_group(loop: Loop, g: Group, k: int, t: float, states: StateList, ref
     if k == 0:
         law.reset(obs)
     values = np.asarray(law.step(obs), float)
+    if external:
+        values = _with_external(values, idx, external)
     values = g.limit(values, loop.arrays, k, loop.robots)
     law.applied(values)
     diag = law.diagnostics()
@@ -44,7 +65,18 @@ def control_group(loop: Loop, g: Group, k: int, t: float, states: StateList, ref
     g.command = values
 
 
-def observations(loop: Loop, g: Group, t: float, states: StateList, refs: list[ReferenceSample | None],
+def _with_external(values: np.ndarray, idx: np.ndarray, external: Mapping[int, np.ndarray]) -> np.ndarray:
+    """The law's block with the rows that have an external command replaced by it."""
+    mine = [(j, external[int(i)]) for j, i in enumerate(idx) if int(i) in external]
+    if not mine:
+        return values
+    values = values.copy()
+    for j, cmd in mine:
+        values[j] = cmd
+    return values
+
+
+def observations(loop: Rows, g: Group, t: float, states: StateList, refs: list[ReferenceSample | None],
                  received: dict[int, RobotState] | None, neighbours: dict[int, StateMap]) -> list[Observation]:
     """Each robot's `Observation`, for laws that run robot by robot (`StepLaws`)."""
     out = []
@@ -65,7 +97,7 @@ def observations(loop: Loop, g: Group, t: float, states: StateList, refs: list[R
     return out
 
 
-def leader_rows(loop: Loop, g: Group, states: StateList, refs: list[ReferenceSample | None], t: float,
+def leader_rows(loop: Rows, g: Group, states: StateList, refs: list[ReferenceSample | None], t: float,
                 received: dict[int, RobotState] | None) -> np.ndarray:
     """(n, 8) the followed robots' states as each follower of the group has them."""
     rows = states.rows[np.maximum(g.leaders, 0)]
@@ -81,7 +113,7 @@ def leader_rows(loop: Loop, g: Group, states: StateList, refs: list[ReferenceSam
     return rows
 
 
-def leader_state(loop: Loop, i: int, states: StateList, refs: list[ReferenceSample | None], t: float,
+def leader_state(loop: Rows, i: int, states: StateList, refs: list[ReferenceSample | None], t: float,
                  received: dict[int, RobotState] | None) -> RobotState | None:
     """The state robot row i follows, as it has it (its radio's copy where it has a radio)."""
     rb = loop.robots[i]
@@ -94,6 +126,6 @@ def leader_state(loop: Loop, i: int, states: StateList, refs: list[ReferenceSamp
     return states[loop.worlds[loop.world_of[i]].index[rb.follows]]
 
 
-def reference_of(loop: Loop, i: int, refs: list[ReferenceSample | None]) -> ReferenceSample | None:
+def reference_of(loop: Rows, i: int, refs: list[ReferenceSample | None]) -> ReferenceSample | None:
     """The reference sample robot row i's world follows."""
     return refs[loop.ref_of[loop.world_of[i]]]

@@ -12,7 +12,7 @@ runner to run the other worlds again (`interrupted`). The arrays up to the failu
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
@@ -21,7 +21,7 @@ import numpy as np
 from formation_mj import trajectory as layout
 from formation_mj.control.base import Command, LawFault, ReferenceSample, RobotState
 from formation_mj.control.reference import Reference
-from formation_mj.sim.control import control_group
+from formation_mj.sim.control import Rows, control_group
 from formation_mj.sim.groups import DriveFailed, Group, build_banks, build_groups, drive_mujoco
 from formation_mj.sim.mujoco_worlds import MujocoWorlds
 from formation_mj.sim.perturb import Disturbances, cut_motors
@@ -76,7 +76,7 @@ class Loop:
         self._noisy = any(w.sensors for w in self.worlds)
         effects = [w.effects for w in self.worlds if w.effects is not None]
         self._disturbances = Disturbances(effects) if any(e.options.disturbances for e in effects) else None
-        self._sensed: tuple[np.ndarray, ...] = ()
+        self.sensed: tuple[np.ndarray, ...] = ()
         self.progress, self.threads = progress, max(1, threads)
         self.robots = [rb for w in self.worlds for rb in w.robots]
         self.world_of = np.concatenate([np.full(len(w.robots), j) for j, w in enumerate(self.worlds)])
@@ -125,9 +125,15 @@ class Loop:
 
     # -- the loop ------------------------------------------------------------------------------
     def run(self) -> list[LoopResult]:
-        """One result per world, in order."""
-        arrays = self.arrays = layout.allocate(self.n_steps + 1, len(self.robots), max(self._wheels),
-                                               self.control_period)
+        """Every control step to the end; one result per world, in order."""
+        self.start()
+        while not self.done:
+            self.step()
+        return self.results()
+
+    def start(self) -> None:
+        """Before the first step: the arrays, the worlds' effects, the plants read at t = 0."""
+        self.arrays = layout.allocate(self.n_steps + 1, len(self.robots), max(self._wheels), self.control_period)
         self._contacts = np.zeros((self.n_steps + 1, len(self.worlds), 2), np.int64)  # robot, obstacle pairs
         for w in self.worlds:
             if w.effects is not None:
@@ -137,14 +143,23 @@ class Loop:
         # one pool for the run: starting threads every control step would cost more than it saves
         self._lanes = min(self.threads, len(self.worlds)) if self.mujoco else 1
         self._pool = ThreadPoolExecutor(self._lanes) if self._lanes > 1 else None
+        self._rows = Rows(self.robots, self.worlds, self.world_of, self.ref_of, self.slots, self.arrays)
+        self.k, self.done, self._prev = 0, False, None
+        self._sense_states()
+
+    def step(self, external: Mapping[int, np.ndarray] | None = None) -> None:
+        """Control step k: formation changes, reference, laws (or `external` commands, by robot row,
+        in place of the law's), record; then, before the last sample, drive and advance the plants
+        one control period and sense the next states. A failure ends the batch as `run` reports it."""
         try:
-            self._steps(arrays)
+            self._control_step(external)
         except _AllStopped:
-            pass
+            self._finish()
         except RunFailed as exc:
             for w in self.worlds:
                 if w.alive:
                     w.fail(str(exc))
+            self._finish()
         except WorldFault as fault:
             self.rerun_alone = fault.world < 0
             for j, w in enumerate(self.worlds):
@@ -152,40 +167,57 @@ class Loop:
                     w.fail(str(fault))
                 elif w.alive:
                     w.fail("", status="interrupted")
-        finally:
-            if self._pool is not None:
-                self._pool.shutdown()
+            self._finish()
+        except BaseException:
+            self._finish()
+            raise
+
+    def _finish(self) -> None:
+        self.done = True
+        if self._pool is not None:
+            self._pool.shutdown()
+            self._pool = None
+
+    def results(self) -> list[LoopResult]:
+        """One result per world, in order (the samples recorded so far)."""
         return [self._result(j, w) for j, w in enumerate(self.worlds)]
 
-    def _steps(self, arrays: dict) -> None:
-        """Every control step: sense, control, record, drive, advance the plants."""
-        period, prev = self.control_period, None
-        for k in range(self.n_steps + 1):
-            t = k * period
-            truth, rates, steer, measured = self._sense()
-            rows = np.empty((len(truth), 8))
-            rows[:, :6] = measured
-            # accelerations: backward differences of the measured u and omega (0 at the first step)
-            rows[:, 6:] = 0.0 if prev is None else (measured[:, 3:6:2] - prev[:, 3:6:2]) / period
-            prev = measured
-            states = StateList(rows, rates, steer, self._stamp(), self._wheels)
-            for w in self.worlds:
-                w.apply_changes(k, t, self.slots)
-            try:
-                refs = [self._reference_at(j, k, t) for j in range(len(self._refs))]
-            except Exception as exc:  # a plugin's reference: fail the run, not the batch
-                reason = f"the reference raised {type(exc).__name__} at step {k} (t = {t:.3f} s): {exc}"
-                if len(self._refs) > 1:  # not every world's: each runs again alone and finds out
-                    raise WorldFault(-1, reason) from None
-                raise RunFailed(reason) from None
-            received = self._receive(t, states)
-            self._control(k, t, states, refs, received)
-            self._record(arrays, k, truth, rates, steer, refs)
-            if k == self.n_steps:
-                break
-            self._advance(arrays, k, t, states)
-            if self.progress is not None:
-                self.progress(t + period)
+    def _control_step(self, external: Mapping[int, np.ndarray] | None) -> None:
+        k, period = self.k, self.control_period
+        t = k * period
+        truth, rates, steer, _ = self.sensed
+        states = self.states
+        try:
+            refs = [self.reference_at(j, k, t) for j in range(len(self._refs))]
+        except Exception as exc:  # a plugin's reference: fail the run, not the batch
+            reason = f"the reference raised {type(exc).__name__} at step {k} (t = {t:.3f} s): {exc}"
+            if len(self._refs) > 1:  # not every world's: each runs again alone and finds out
+                raise WorldFault(-1, reason) from None
+            raise RunFailed(reason) from None
+        received = self._receive(t, states)
+        self._control(k, t, states, refs, received, external)
+        self._record(self.arrays, k, truth, rates, steer, refs)
+        if k == self.n_steps:
+            self._finish()
+            return
+        self._advance(self.arrays, k, t, states)
+        self.k = k + 1
+        self._sense_states()
+        if self.progress is not None:
+            self.progress(t + period)
+
+    def _sense_states(self) -> None:
+        """The states the laws see at step k: measured rows with accelerations as backward
+        differences of the measured u and omega (0 at the first step)."""
+        truth, rates, steer, measured = self._sense()
+        rows = np.empty((len(truth), 8))
+        rows[:, :6] = measured
+        prev = self._prev
+        rows[:, 6:] = 0.0 if prev is None else (measured[:, 3:6:2] - prev[:, 3:6:2]) / self.control_period
+        self._prev = measured
+        self.states = StateList(rows, rates, steer, self._stamp(), self._wheels)
+        for w in self.worlds:  # the slots of step k, as the laws and the observations see them
+            w.apply_changes(self.k, self.k * self.control_period, self.slots)
 
     def _sense(self) -> tuple[np.ndarray, ...]:
         """(truth, rates, steer, measured) of every robot: the live worlds' plants now, a frozen
@@ -204,9 +236,9 @@ class Loop:
         sensed = truth, rates, steer, measured
         for w in self.worlds:
             if not w.alive:  # frozen: the state it had when it stopped
-                for now, before in zip(sensed, self._sensed, strict=True):
+                for now, before in zip(sensed, self.sensed, strict=True):
                     now[w.rows] = before[w.rows]
-        self._sensed = sensed
+        self.sensed = sensed
         return sensed
 
     def _live_rows(self) -> slice | np.ndarray:
@@ -229,7 +261,7 @@ class Loop:
                 received.update({w.offset + i: s for i, s in got.items()})
         return received
 
-    def _reference_at(self, j: int, k: int, t: float) -> ReferenceSample | None:
+    def reference_at(self, j: int, k: int, t: float) -> ReferenceSample | None:
         r, ref = self._tables[j], self._refs[j]
         if r is None:
             return ref(t) if ref is not None else None
@@ -281,12 +313,12 @@ class Loop:
 
     # -- control -------------------------------------------------------------------------------
     def _control(self, k: int, t: float, states: StateList, refs: list[ReferenceSample | None],
-                 received: dict[int, RobotState] | None) -> None:
-        """Every law's command after input limits, into each group's `command`."""
+                 received: dict[int, RobotState] | None, external: Mapping[int, np.ndarray] | None) -> None:
+        """Every law's command (or the external one) after input limits, into each group's `command`."""
         neighbours: dict[int, object] = {}  # per world, built once per step by the first group that asks
         for g in self.groups:
             try:
-                control_group(self, g, k, t, states, refs, received, neighbours)
+                control_group(self._rows, g, k, t, states, refs, received, neighbours, external)
             except LawFault as fault:
                 raise WorldFault(int(self.world_of[g.robots[fault.row]]), self._fault_message(g, fault, k, t)) from None
             except Exception as exc:  # a law's bug must fail this run, not the batch
@@ -316,13 +348,24 @@ class Loop:
             live, plants = self._live_rows(), self.plants
             arrays["wheel_angle"][k, live] = plants.wheel_angles()[live]
             arrays["pos3"][k, live], arrays["quat"][k, live] = plants.pos3[live], plants.quat[live]
-            for j, (w, touching) in enumerate(zip(self.worlds, plants.chassis_contacts(), strict=True)):
-                if len(touching) and w.alive:
-                    robot_pair = np.count_nonzero(touching[:, 1] < len(w.robots))
-                    self._contacts[k, j] = robot_pair, len(touching) - robot_pair
-                    w.contact_events.append(np.column_stack([np.full(len(touching), k), touching]))
+            counts, touching = self.contacts()
+            self._contacts[k] = counts
+            for w, pairs in zip(self.worlds, touching, strict=True):
+                if len(pairs) and w.alive:
+                    w.contact_events.append(np.column_stack([np.full(len(pairs), k), pairs]))
         if not self.mujoco:
             record_nominal_body(arrays, k, truth, rates, self.control_period)
+
+    def contacts(self) -> tuple[np.ndarray, list[np.ndarray]]:
+        """MuJoCo: (W, 2) robot-robot and robot-static pairs touching now in each live world, and each
+        world's touching pairs (body a, body b, depth)."""
+        touching = self.plants.chassis_contacts()
+        counts = np.zeros((len(self.worlds), 2), np.int64)
+        for j, (w, pairs) in enumerate(zip(self.worlds, touching, strict=True)):
+            if len(pairs) and w.alive:
+                robot_pair = np.count_nonzero(pairs[:, 1] < len(w.robots))
+                counts[j] = robot_pair, len(pairs) - robot_pair
+        return counts, touching
 
     def _result(self, j: int, w: World) -> LoopResult:
         """World j's arrays: its rows, its wheels, cut after its last recorded step when it failed."""
@@ -359,7 +402,7 @@ class Loop:
         """The (n, 3) reference record of distinct reference j."""
         out = np.full((self.n_steps + 1, 3), np.nan)
         for k in range(self.n_steps + 1):
-            r = self._reference_at(j, k, k * self.control_period)
+            r = self.reference_at(j, k, k * self.control_period)
             if r is not None:
                 out[k] = (r.p[0], r.p[1], r.theta)
         return out

@@ -57,7 +57,8 @@ class World:
         self.names = [r.name for r in self.robots]
         self.local = {n: i for i, n in enumerate(self.names)}  # name -> its index in this world
         self.index = {n: offset + i for i, n in enumerate(self.names)}  # name -> its row in the batch
-        self.leader = next((i for i, r in enumerate(self.robots) if r.follows is None), None)
+        lead = scenario.leader  # the robot on the reference (robots without `follows` may be external)
+        self.leader = self.local[lead.name] if lead is not None else None
         self.changes = list(scenario.formation_changes)
         self.slot_map = {rb.name: rb.slot for rb in self.robots if rb.slot is not None}
         self.slot_log: list[tuple[int, np.ndarray]] = []
