@@ -85,9 +85,9 @@ def robot_metrics(traj: Mapping[str, np.ndarray], i: int, role: str, metrics_fro
         out["position_error_rms_m"] = rms(pe[window])
         out["position_error_final_m"] = float(pe[-1]) if pe.size else float("nan")
         out["settling_time_s"] = settling_time(t, pe)
-    else:
-        out["tracking_error_rms_m"] = rms(traj["tracking_error"][window])
-        te = traj["tracking_error"]
+    else:  # the distance from the reference this leader tracks (NaN for a leader on the caller's commands)
+        te = np.hypot(*(traj["pose"][:, i, :2] - traj["robot_reference"][:, i, :2]).T)
+        out["tracking_error_rms_m"] = rms(te[window])
         out["tracking_error_final_m"] = float(te[-1]) if te.size else float("nan")
     n = max(len(t) - 1, 1)  # the last sample has no applied step
     out["motor_saturation_fraction"] = float(np.sum(traj["motor_saturated"][:-1, i]) / n) if len(t) > 1 else 0.0

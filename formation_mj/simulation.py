@@ -329,7 +329,7 @@ class Simulation:
         values["min_clearance_m"] = np.full(W, np.nan)
         for j, w in enumerate(loop.worlds):
             n, rows = len(w.robots), w.rows
-            ref = loop.reference_at(loop.ref_of[j], min(k, loop.n_steps), k * period)
+            ref = loop.refs.at(loop.refs.of_world[j], min(k, loop.n_steps))
             own = {"pose": truth[None, rows, :3], "reference": np.full((1, 3), np.nan),
                    "l_d": loop.slots[None, rows, 0], "psi_d": loop.slots[None, rows, 1]}
             if ref is not None:

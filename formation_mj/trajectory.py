@@ -50,6 +50,8 @@ SAMPLES: tuple[Key, ...] = (
     _k("wheel_rate", "n R W", "float64", "rad/s", "wheel spin rate"),
     _k("wheel_angle", "n R W", "float64", "rad", "wheel spin angle (nominal plant: integrated rate)"),
     _k("reference", "n 3", "float64", "m, m, rad", "the leader's reference (x, y, theta); NaN without one"),
+    _k("robot_reference", "n R 3", "float64", "m, m, rad",
+       "the reference each leader with a law tracks (its own `reference`, else the scenario's); NaN for the others"),
     _k("l", "n R", "float64", "m", "follower's distance l to its leader's look-ahead point"),
     _k("psi", "n R", "float64", "rad", "follower's bearing psi from its leader"),
     _k("l_d", "n R", "float64", "m", "desired l of the follower's slot"),

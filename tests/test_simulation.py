@@ -238,3 +238,48 @@ def test_step_before_reset_and_after_the_end() -> None:
 def test_worlds_that_cannot_share_a_loop() -> None:
     with pytest.raises(ValueError, match="one plant, control period and duration"):
         Simulation(["triangle_line", "seed002_task1_string_circle"])
+
+
+def _two_leaders() -> dict:
+    """triangle_line with a second leader on a reference of its own, 1 m to the left, and f2
+    following it."""
+    data = _data()
+    second = dict(data["robots"][0], name="leader2", pose=[0.0, 1.05, 0.0],
+                  reference={"type": "line", "start": [0.0, 1.0], "heading": 0.0, "speed": 0.1})
+    data["robots"].insert(1, second)
+    data["robots"][3]["follows"] = "leader2"
+    data["robots"][3]["pose"] = [-0.25, 0.88, -0.35]
+    return data
+
+
+@pytest.mark.parametrize("plant", PLANTS)
+def test_two_leaders_on_their_own_references(plant: str, tmp_path) -> None:
+    """Each leader tracks its own line (the second 1 m to the left), each follower holds its slot
+    behind its own leader; the run records each leader's reference and writes a recording."""
+    sc = parse_scenario(_two_leaders(), name="two_leaders")
+    res = run(sc, plant=plant, duration=12.0, rerun=tmp_path / "two.rrd")
+    assert res.ok, res.reason
+    traj = res.trajectory
+    ref = traj["robot_reference"]
+    assert np.allclose(ref[:, 1, 1], 1.0) and np.allclose(ref[:, 0, 1], 0.0)  # each leader its own line
+    assert np.array_equal(ref[:, 0], traj["reference"])  # the first leader is on the scenario's [reference]
+    assert np.isnan(ref[:, 2:]).all()  # followers track no reference
+    for name in ("leader", "leader2"):
+        assert res.metrics["robots"][name]["tracking_error_final_m"] < 5e-3
+    for name in ("f1", "f2"):
+        assert res.metrics["robots"][name]["position_error_final_m"] < 5e-3
+    assert (tmp_path / "two.rrd").stat().st_size > 0
+    assert not res.metrics["collision"]
+
+
+def test_two_leaders_on_the_scenario_reference_are_refused() -> None:
+    from formation_mj.scenario.errors import ScenarioError
+
+    data = _two_leaders()
+    del data["robots"][1]["reference"]
+    with pytest.raises(ScenarioError, match=r"robots\[1\].follows.*only one robot may lead on the scenario's"):
+        parse_scenario(data, name="bad")
+    data = _two_leaders()
+    data["robots"][2]["reference"] = data["robots"][1]["reference"]
+    with pytest.raises(ScenarioError, match=r"robots\[2\].reference.*only a leader"):
+        parse_scenario(data, name="bad")

@@ -77,6 +77,7 @@ class RobotSpec:
     limits: Limits = Limits()
     drive: Mapping[str, Any] = field(default_factory=dict)
     velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)  # initial (u, w, omega), body frame
+    reference: Mapping[str, Any] | None = None  # a leader's own reference table (else the scenario's)
 
     @property
     def role(self) -> str:
@@ -133,17 +134,20 @@ class Scenario:
     text: str = ""
     # the `[reference]` table built, once, by `validate` (what the loop and the laws get)
     leader_reference: Reference | None = field(default=None, compare=False, repr=False)
+    # each leader's own `reference` table built by `validate`, by robot name
+    robot_references: Mapping[str, Reference] = field(default_factory=dict, compare=False, repr=False)
     # the validated TOML data (after `--controller` and sweep overrides): what `effective_data`
     # starts from, so the effective scenario.toml keeps the author's own keys (degrees, offsets)
     data: Mapping[str, Any] = field(default_factory=dict, compare=False, repr=False)
 
     @property
     def leader(self) -> RobotSpec | None:
-        """The robot that leads on the reference: the one without `follows` whose law is not
-        `external` (other robots without `follows` take the caller's commands), else the first
-        without `follows`."""
+        """The robot that leads: the one on the scenario's `[reference]` (no `follows`, a law that is
+        not `external`, no reference of its own), else the first with a law and no `follows`, else
+        the first without `follows`. Its reference is the run's `reference`."""
         heads = [r for r in self.robots if r.follows is None]
-        return next((r for r in heads if r.controller != EXTERNAL), heads[0] if heads else None)
+        laws = [r for r in heads if r.controller != EXTERNAL]
+        return next((r for r in laws if r.reference is None), next(iter(laws + heads), None))
 
     def robot(self, name: str) -> RobotSpec:
         return next(r for r in self.robots if r.name == name)
@@ -169,7 +173,7 @@ TOP_KEYS = [
 ]
 ROBOT_KEYS = [
     "name", "type", "preset", "fidelity", "pose", "pose_deg", "controller", "follows", "l_d", *angle_keys("psi_d"),
-    "offset", "gains", "limits", "drive", "velocity",
+    "offset", "gains", "limits", "drive", "velocity", "reference",
 ]
 
 
@@ -306,11 +310,13 @@ def validate(sc: Scenario) -> Scenario:
     if sc.reference is not None:
         start = sc.leader.pose if sc.leader is not None else (0.0, 0.0, 0.0)
         built = build_reference(sc.reference, path="reference", start_pose=start, duration=sc.duration)
+    own = {r.name: build_reference(r.reference, path=f"robots[{i}].reference", start_pose=r.pose, duration=sc.duration)
+           for i, r in enumerate(sc.robots) if r.reference is not None}
     for i, r in enumerate(sc.robots):
         _check_law(sc, i, r)
     for law in sc.controllers:
         _law(law, join("controllers", law))
-    return replace(sc, leader_reference=built)
+    return replace(sc, leader_reference=built, robot_references=own)
 
 
 def _law(name: str, key: str) -> Any:
@@ -359,11 +365,16 @@ def _check_relations(robots: list[RobotSpec], reference: Any) -> Mapping[str, An
     """Unique names, at most one leader on the reference, `follows` naming robots without cycles, and a `[reference]`
     table where a leader (or the virtual leader) needs one. Returns that table."""
     index = _unique([r.name for r in robots], "duplicate robot name", "robots[{}].name")
-    # robots without `follows` lead: one on the reference, any number on the caller's commands
-    leaders = [i for i, r in enumerate(robots) if r.follows is None and r.controller != EXTERNAL]
+    # robots without `follows` lead: each on its own `reference`, at most one on the scenario's,
+    # and any number on the caller's commands (`external`)
+    leaders = [i for i, r in enumerate(robots) if r.follows is None and r.controller != EXTERNAL and r.reference is None]
     if len(leaders) > 1:
-        raise ScenarioError("only one robot may lead on the reference (have no `follows` and a law); "
-                            "expected `follows` or controller = \"external\"", f"robots[{leaders[1]}].follows")
+        raise ScenarioError("only one robot may lead on the scenario's [reference]; expected `follows`, a `reference` "
+                            "table of its own, or controller = \"external\"", f"robots[{leaders[1]}].follows")
+    for i, r in enumerate(robots):
+        if r.reference is not None and r.follows is not None:
+            raise ScenarioError("only a leader (a robot without `follows`) tracks a reference of its own",
+                                f"robots[{i}].reference")
     if reference is not None:
         require_table(reference, "reference")
     needs_reference = bool(leaders) or any(r.follows == VIRTUAL_LEADER for r in robots)
@@ -422,10 +433,11 @@ def _parse_robot(raw: Any, path: str, robot_types: Mapping[str, Any]) -> RobotSp
     if len(velocity) not in (2, 3) or (len(velocity) == 3 and not robot_types[rtype].holonomic):
         raise ScenarioError("expected [v, omega] (or [u, w, omega] for a holonomic robot)", join(path, "velocity"))
     velocity = (velocity[0], 0.0, velocity[1]) if len(velocity) == 2 else velocity
+    reference = dict(get_table(r, "reference", path)) if "reference" in r else None
     return RobotSpec(
         name=name, robot_type=rtype, preset=preset, pose=pose, controller=get_str(r, "controller", path),
         follows=follows, l_d=l_d, psi_d=psi_d, fidelity=fidelity, gains=dict(get_table(r, "gains", path, {})),
-        limits=limits, drive=drive_gains, velocity=velocity,
+        limits=limits, drive=drive_gains, velocity=velocity, reference=reference,
     )
 
 

@@ -16,18 +16,19 @@ from formation_mj.sim.states import Others, StateList, StateMap, leader_state_fr
 
 if TYPE_CHECKING:
     from formation_mj.sim.groups import Robot
+    from formation_mj.sim.references import References
     from formation_mj.sim.world import World
 
 
 @dataclass
 class Rows:
-    """The batch's robot rows as the laws' step reads them: each row's robot and world, each world's
-    reference, the followers' slots (rows, 4) and the recorded arrays."""
+    """The batch's robot rows as the laws' step reads them: each row's robot and world, the
+    references (the one each row tracks), the followers' slots (rows, 4) and the recorded arrays."""
 
     robots: Sequence[Robot]
     worlds: Sequence[World]
     world_of: np.ndarray
-    ref_of: Sequence[int]
+    refs: References
     slots: np.ndarray
     arrays: dict[str, np.ndarray]
 
@@ -92,7 +93,7 @@ def observations(loop: Rows, g: Group, t: float, states: StateList, refs: list[R
             t=t, own=states[i], goal=rb.slot if rb.follows is not None else ref,
             leader=leader_state(loop, i, states, refs, t, received),
             neighbours=Others(neighbours[j], rb.name), neighbour_slots=Others(w.slot_map, rb.name),
-            obstacles=w.obstacles, reference=w.reference if rb.follows is None else None,
+            obstacles=w.obstacles, reference=loop.refs.refs[loop.refs.of_row[i]] if rb.follows is None else None,
         ))
     return out
 
@@ -127,5 +128,5 @@ def leader_state(loop: Rows, i: int, states: StateList, refs: list[ReferenceSamp
 
 
 def reference_of(loop: Rows, i: int, refs: list[ReferenceSample | None]) -> ReferenceSample | None:
-    """The reference sample robot row i's world follows."""
-    return refs[loop.ref_of[loop.world_of[i]]]
+    """The reference sample robot row i tracks (its own, else its world's)."""
+    return refs[loop.refs.of_row[i]]

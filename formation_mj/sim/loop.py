@@ -20,12 +20,13 @@ import numpy as np
 
 from formation_mj import trajectory as layout
 from formation_mj.control.base import Command, LawFault, ReferenceSample, RobotState
-from formation_mj.control.reference import Reference
+from formation_mj.control.laws.external import EXTERNAL
 from formation_mj.sim.control import Rows, control_group
 from formation_mj.sim.groups import DriveFailed, Group, build_banks, build_groups, drive_mujoco
 from formation_mj.sim.mujoco_worlds import MujocoWorlds
 from formation_mj.sim.perturb import Disturbances, cut_motors
 from formation_mj.sim.recording import allocate, formation_errors, record_nominal_body, record_state
+from formation_mj.sim.references import References
 from formation_mj.sim.states import StateList
 from formation_mj.sim.world import World, WorldStates
 
@@ -86,10 +87,10 @@ class Loop:
         for i, rb in enumerate(self.robots):
             if rb.slot is not None:
                 self.slots[i] = (rb.slot.l_d, rb.slot.psi_d, rb.slot.dl_d, rb.slot.dpsi_d)
-        self._references()
+        self.refs = References(self.worlds, self.n_steps, self.control_period)
         leaders = [i for w in self.worlds for i in w.leader_rows()]
-        # robots that see the reference are grouped per distinct reference; the others across worlds
-        sees = [self.ref_of[self.world_of[i]] if rb.follows is None else -1 for i, rb in enumerate(self.robots)]
+        # robots that see a reference are grouped per distinct reference; the others across worlds
+        sees = [self.refs.of_row[i] if rb.follows is None else -1 for i, rb in enumerate(self.robots)]
         teams = [range(w.offset, w.offset + len(w.robots)) for w in self.worlds for _ in w.robots]
         self.groups = build_groups(self.robots, leaders, sees, teams, self.n_steps)
         self.rerun_alone = False  # a law raised without naming its robot: the runner runs each world alone
@@ -101,27 +102,6 @@ class Loop:
         for g in self.groups:
             for j, i in enumerate(g.robots):
                 self._command_rows[i] = (g, j)
-
-    def _references(self) -> None:
-        """The distinct references of the worlds (equal scenario reference tables and leader start
-        share one), each sampled at every control instant in one evaluation where it can be."""
-        keys: dict[tuple, int] = {}
-        self.ref_of = []
-        self._refs: list[Reference | None] = []
-        for w in self.worlds:
-            sc = w.scenario
-            key = (repr(sc.reference), sc.leader.pose if sc.leader is not None else None, sc.duration)
-            if key not in keys:
-                keys[key] = len(self._refs)
-                self._refs.append(w.reference)
-            self.ref_of.append(keys[key])
-        times = np.arange(self.n_steps + 1) * self.control_period
-        self._tables = []
-        for ref in self._refs:
-            try:
-                self._tables.append(None if ref is None else ref.sample_many(times))
-            except Exception:  # a plugin's reference: sampled step by step, its error fails the run there
-                self._tables.append(None)
 
     # -- the loop ------------------------------------------------------------------------------
     def run(self) -> list[LoopResult]:
@@ -143,7 +123,7 @@ class Loop:
         # one pool for the run: starting threads every control step would cost more than it saves
         self._lanes = min(self.threads, len(self.worlds)) if self.mujoco else 1
         self._pool = ThreadPoolExecutor(self._lanes) if self._lanes > 1 else None
-        self._rows = Rows(self.robots, self.worlds, self.world_of, self.ref_of, self.slots, self.arrays)
+        self._rows = Rows(self.robots, self.worlds, self.world_of, self.refs, self.slots, self.arrays)
         self.k, self.done, self._prev = 0, False, None
         self._sense_states()
 
@@ -188,10 +168,10 @@ class Loop:
         truth, rates, steer, _ = self.sensed
         states = self.states
         try:
-            refs = [self.reference_at(j, k, t) for j in range(len(self._refs))]
+            refs = [self.refs.at(j, k) for j in range(len(self.refs))]
         except Exception as exc:  # a plugin's reference: fail the run, not the batch
             reason = f"the reference raised {type(exc).__name__} at step {k} (t = {t:.3f} s): {exc}"
-            if len(self._refs) > 1:  # not every world's: each runs again alone and finds out
+            if len(self.refs) > 1:  # not every world's: each runs again alone and finds out
                 raise WorldFault(-1, reason) from None
             raise RunFailed(reason) from None
         received = self._receive(t, states)
@@ -260,14 +240,6 @@ class Loop:
                 received = received if received is not None else {}
                 received.update({w.offset + i: s for i, s in got.items()})
         return received
-
-    def reference_at(self, j: int, k: int, t: float) -> ReferenceSample | None:
-        r, ref = self._tables[j], self._refs[j]
-        if r is None:
-            return ref(t) if ref is not None else None
-        return ReferenceSample(p=r["p"][k], dp=r["dp"][k], ddp=r["ddp"][k], theta=float(r["theta"][k]),
-                               v=float(r["v"][k]), omega=float(r["omega"][k]), dv=float(r["dv"][k]),
-                               domega=float(r["domega"][k]))
 
     def _advance(self, arrays: dict, k: int, t: float, states: StateList) -> None:
         """Drive the plants through one control period; a diverged plant stops its world."""
@@ -380,8 +352,11 @@ class Loop:
                     a = a[:, :, :wheels]
             own[key] = a.copy()
         own["robot_contacts"], own["obstacle_contacts"] = self._contacts[:, j, 0].copy(), self._contacts[:, j, 1].copy()
-        if len(self._refs) > 1 and self.ref_of[j] != 0:
-            own["reference"] = self._reference_column(self.ref_of[j])
+        if self.refs.of_world[j] != 0:  # the loop records reference 0
+            own["reference"] = self.refs.column(self.refs.of_world[j])
+        leads = [i for i, rb in enumerate(w.robots) if rb.follows is None and rb.law.name != EXTERNAL]
+        for i, ref in zip(leads, [self.refs.of_row[w.offset + i] for i in leads], strict=True):
+            own["robot_reference"][:, i] = self.refs.column(ref)
         for start, slots in w.slot_log:
             own["l_d"][start:], own["psi_d"][start:] = slots[:, 0], slots[:, 1]
         for g in self.groups:
@@ -397,15 +372,6 @@ class Loop:
         own["contact_events"] = np.concatenate([np.zeros((0, 4)), *w.contact_events])
         formation_errors(own, w.robots, w.local, w.leader)
         return LoopResult(w.status, w.reason, own, w.recorded)
-
-    def _reference_column(self, j: int) -> np.ndarray:
-        """The (n, 3) reference record of distinct reference j."""
-        out = np.full((self.n_steps + 1, 3), np.nan)
-        for k in range(self.n_steps + 1):
-            r = self.reference_at(j, k, k * self.control_period)
-            if r is not None:
-                out[k] = (r.p[0], r.p[1], r.theta)
-        return out
 
 
 class _AllStopped(Exception):

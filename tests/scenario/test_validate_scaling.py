@@ -7,7 +7,7 @@ import time
 import pytest
 
 from formation_mj import budget
-from formation_mj.runner import _check_start, build_robots, prepare
+from formation_mj.prepare import _check_start, build_robots, prepare
 from formation_mj.scenario.errors import ScenarioError
 from formation_mj.scenario.schema import parse_scenario
 
