@@ -20,7 +20,7 @@ MAX_RECORD_BYTES = 8 * 2**30  # a run's recorded arrays, held in memory until wr
 MAX_RERUN_BYTES = 4 * 2**30  # a rerun recording, estimated as the arrays it is made from
 
 MAX_WHEELS = 4  # per-wheel columns are allocated for the widest robot
-_FLOATS_PER_ROBOT = 26 + 4 * MAX_WHEELS  # pose, pos3, quat, vel, command, formation errors, slot + per wheel
+_FLOATS_PER_ROBOT = 29 + 4 * MAX_WHEELS  # pose, pos3, quat, vel, command, formation errors, slot, robot reference + per wheel
 _BOOLS_PER_ROBOT = 3  # motor / input saturation, fallback
 _FLOATS_PER_SAMPLE = 6  # t, reference (3), tracking error, and the contact counts
 

@@ -89,6 +89,10 @@ class Simulation:
     Args:
         scenarios: a `Scenario`, a scenario file or a shipped scenario's name, or a list of them.
         plant, duration: override every scenario's (as `run` does).
+        open_ended: step past the duration until the caller stops (`done` only when every world has
+            stopped); the records grow by the scenario's number of samples at a time, and each
+            growth is checked against the run budget (docs/limits.md). The duration still shapes
+            the references that depend on it.
         seed: the seed of a single world; seeds: one world per seed (of the one scenario given, or
             one seed per scenario given).
         threads: physics threads (results do not depend on it).
@@ -102,7 +106,7 @@ class Simulation:
     def __init__(self, scenarios: Scenario | str | Path | Sequence[Scenario | str | Path], *, plant: str | None = None,
                  seed: int | None = None, seeds: Sequence[int] | None = None, duration: float | None = None,
                  threads: int = 1, progress: Callable[[float], None] | None = None,
-                 on_start: Callable[[MujocoPlant | NominalPlant], None] | None = None):
+                 on_start: Callable[[MujocoPlant | NominalPlant], None] | None = None, open_ended: bool = False):
         load_entry_points()  # laws of installed packages, as every entry of the API
         given = [scenarios] if isinstance(scenarios, Scenario | str | Path) else list(scenarios)
         scs = [as_scenario(s) for s in given]
@@ -126,7 +130,7 @@ class Simulation:
                     (first.plant, first.control_period, round(first.duration / first.control_period)):
                 raise ValueError(f"scenario {sc.name!r} cannot share a loop with {first.name!r}: the worlds of one "
                                  "Simulation need one plant, control period and duration")
-        self.threads, self.progress, self.on_start = threads, progress, on_start
+        self.threads, self.progress, self.on_start, self.open_ended = threads, progress, on_start, open_ended
         self._loop: Loop | None = None
         self.wall_s = 0.0  # seconds spent stepping since the last reset
 
@@ -143,7 +147,7 @@ class Simulation:
             worlds.append(world)
             self._prepared.append((prep, bodies))
             offset += len(world.robots)
-        self._loop = loop = Loop(worlds, progress=self.progress, threads=self.threads)
+        self._loop = loop = Loop(worlds, progress=self.progress, threads=self.threads, open_ended=self.open_ended)
         for w in worlds if self.on_start is not None else ():
             self.on_start(w.plant)
         self._external = [i for i, rb in enumerate(loop.robots) if rb.law.name == EXTERNAL]
@@ -183,6 +187,9 @@ class Simulation:
         if loop.done:
             raise RuntimeError("the Simulation is done: call reset() to run it again")
         external = self._commands(commands or {})
+        if loop.k == loop.capacity:  # an open-ended run's records grow by a chunk, within the budget
+            for sc in self.scenarios:
+                check_budget(replace(sc, duration=(loop.capacity + loop.n_steps) * loop.control_period), False)
         start = time.perf_counter()
         with quiet_warnings():
             loop.step(external or None)
@@ -194,7 +201,10 @@ class Simulation:
 
         Raises:
             CommandError: a robot is `external` (it needs `step`'s commands).
+            ValueError: the Simulation is open-ended (it has no end to run to).
         """
+        if self.open_ended:
+            raise ValueError("an open-ended Simulation has no end to run to: call step() until you stop")
         if self._loop is None:
             self.reset()
         loop = self.loop
@@ -329,7 +339,7 @@ class Simulation:
         values["min_clearance_m"] = np.full(W, np.nan)
         for j, w in enumerate(loop.worlds):
             n, rows = len(w.robots), w.rows
-            ref = loop.refs.at(loop.refs.of_world[j], min(k, loop.n_steps))
+            ref = loop.refs.at(loop.refs.of_world[j], k)
             own = {"pose": truth[None, rows, :3], "reference": np.full((1, 3), np.nan),
                    "l_d": loop.slots[None, rows, 0], "psi_d": loop.slots[None, rows, 1]}
             if ref is not None:

@@ -4,22 +4,21 @@ robots that only the caller drives; and one clear error for each bad command."""
 
 from __future__ import annotations
 
-import tomllib
-
 import numpy as np
 import pytest
 
 from formation_mj.control.base import Command
 from formation_mj.resources import scenario_path
 from formation_mj.runner import run, run_worlds
-from formation_mj.scenario.schema import parse_scenario
+from formation_mj.scenario.schema import parse_scenario, parse_toml
 from formation_mj.simulation import SAMPLE_KEYS, CommandError, Simulation
 
 PLANTS = ("mujoco", "nominal")
 
 
 def _data(name: str = "triangle_line") -> dict:
-    return tomllib.loads(scenario_path(name).read_text())
+    path = scenario_path(name)
+    return parse_toml(path.read_text(), str(path))
 
 
 def slot_velocity_law(sample, lookahead: dict[str, float], gain: float = 2.0) -> dict[str, np.ndarray]:
@@ -283,3 +282,36 @@ def test_two_leaders_on_the_scenario_reference_are_refused() -> None:
     data["robots"][2]["reference"] = data["robots"][1]["reference"]
     with pytest.raises(ScenarioError, match=r"robots\[2\].reference.*only a leader"):
         parse_scenario(data, name="bad")
+
+
+def test_open_ended_steps_past_the_duration() -> None:
+    """Without a fixed end, the records grow past the scenario's duration; the first samples equal
+    a fixed run's, and the result holds every sample stepped so far."""
+    sim = Simulation("triangle_line", plant="nominal", duration=0.2, open_ended=True)
+    sim.reset()
+    for _ in range(45):  # 0.45 s: two growths of 21 samples
+        sim.step()
+    assert not sim.done
+    [res] = sim.result()
+    traj = res.trajectory
+    assert len(traj["t"]) == 45 and np.allclose(traj["t"], np.arange(45) * 0.01)
+    fixed = run("triangle_line", plant="nominal", duration=0.2).trajectory
+    for key in ("pose", "command", "l", "robot_reference"):
+        assert np.array_equal(traj[key][:21], fixed[key], equal_nan=True), key
+    assert np.isfinite(traj["robot_reference"][:, 0]).all()  # the reference goes on past 0.2 s
+    with pytest.raises(ValueError, match="no end to run to"):
+        sim.run()
+
+
+def test_open_ended_growth_is_held_to_the_budget(monkeypatch) -> None:
+    from formation_mj import budget
+    from formation_mj.scenario.errors import ScenarioError
+
+    sim = Simulation("triangle_line", plant="nominal", duration=0.05, open_ended=True)
+    sim.reset()
+    monkeypatch.setattr(budget, "MAX_ROBOT_STEPS", 3 * 100)  # 3 robots, 0.1 s at 1 ms
+    for _ in range(6):
+        sim.step()
+    with pytest.raises(ScenarioError, match="robot-steps"):
+        for _ in range(20):
+            sim.step()

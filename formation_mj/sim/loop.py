@@ -25,7 +25,7 @@ from formation_mj.sim.control import Rows, control_group
 from formation_mj.sim.groups import DriveFailed, Group, build_banks, build_groups, drive_mujoco
 from formation_mj.sim.mujoco_worlds import MujocoWorlds
 from formation_mj.sim.perturb import Disturbances, cut_motors
-from formation_mj.sim.recording import allocate, formation_errors, record_nominal_body, record_state
+from formation_mj.sim.recording import declared_keys, formation_errors, record_nominal_body, record_state
 from formation_mj.sim.references import References
 from formation_mj.sim.states import StateList
 from formation_mj.sim.world import World, WorldStates
@@ -62,7 +62,7 @@ class Loop:
     """
 
     def __init__(self, worlds: Sequence[World], *, duration: float | None = None,
-                 progress: Callable[[float], None] | None = None, threads: int = 1):
+                 progress: Callable[[float], None] | None = None, threads: int = 1, open_ended: bool = False):
         self.worlds = list(worlds)
         first = self.worlds[0].scenario
         self.control_period = first.control_period
@@ -79,6 +79,7 @@ class Loop:
         self._disturbances = Disturbances(effects) if any(e.options.disturbances for e in effects) else None
         self.sensed: tuple[np.ndarray, ...] = ()
         self.progress, self.threads = progress, max(1, threads)
+        self.end = None if open_ended else self.n_steps  # the last control step; None: the caller stops
         self.robots = [rb for w in self.worlds for rb in w.robots]
         self.world_of = np.concatenate([np.full(len(w.robots), j) for j, w in enumerate(self.worlds)])
         self._arena = np.array([w.scenario.arena_half_size for w in self.worlds], float)[self.world_of]  # per row
@@ -115,6 +116,7 @@ class Loop:
         """Before the first step: the arrays, the worlds' effects, the plants read at t = 0."""
         self.arrays = layout.allocate(self.n_steps + 1, len(self.robots), max(self._wheels), self.control_period)
         self._contacts = np.zeros((self.n_steps + 1, len(self.worlds), 2), np.int64)  # robot, obstacle pairs
+        self.capacity = self.n_steps + 1  # samples allocated; an open-ended loop grows by as many again
         for w in self.worlds:
             if w.effects is not None:
                 w.effects.start()
@@ -152,6 +154,19 @@ class Loop:
             self._finish()
             raise
 
+    def _grow(self) -> None:
+        """An open-ended loop's records, one chunk (the scenario's samples) longer."""
+        more = self.n_steps + 1
+        for key, a in self.arrays.items():
+            fill = layout.LAYOUT[key].fill
+            self.arrays[key] = np.concatenate([a, np.full((more, *a.shape[1:]), fill, a.dtype)])
+        self.arrays["t"] = np.arange(self.capacity + more) * self.control_period
+        self._contacts = np.concatenate([self._contacts, np.zeros((more, *self._contacts.shape[1:]), np.int64)])
+        for g in self.groups:
+            for s, block in g.diag.items():
+                g.diag[s] = np.concatenate([block, np.full((more, block.shape[1]), np.nan)])
+        self.capacity += more
+
     def _finish(self) -> None:
         self.done = True
         if self._pool is not None:
@@ -167,6 +182,8 @@ class Loop:
         t = k * period
         truth, rates, steer, _ = self.sensed
         states = self.states
+        if k == self.capacity:
+            self._grow()
         try:
             refs = [self.refs.at(j, k) for j in range(len(self.refs))]
         except Exception as exc:  # a plugin's reference: fail the run, not the batch
@@ -177,7 +194,7 @@ class Loop:
         received = self._receive(t, states)
         self._control(k, t, states, refs, received, external)
         self._record(self.arrays, k, truth, rates, steer, refs)
-        if k == self.n_steps:
+        if k == self.end:
             self._finish()
             return
         self._advance(self.arrays, k, t, states)
@@ -341,7 +358,7 @@ class Loop:
 
     def _result(self, j: int, w: World) -> LoopResult:
         """World j's arrays: its rows, its wheels, cut after its last recorded step when it failed."""
-        arrays, n = self.arrays, self.n_steps + 1
+        arrays, n = self.arrays, self.capacity
         wheels = max(rb.params.n_wheels for rb in w.robots)
         own: dict[str, np.ndarray] = {}
         for key, a in arrays.items():
@@ -353,10 +370,10 @@ class Loop:
             own[key] = a.copy()
         own["robot_contacts"], own["obstacle_contacts"] = self._contacts[:, j, 0].copy(), self._contacts[:, j, 1].copy()
         if self.refs.of_world[j] != 0:  # the loop records reference 0
-            own["reference"] = self.refs.column(self.refs.of_world[j])
+            own["reference"] = self.refs.column(self.refs.of_world[j], n)
         leads = [i for i, rb in enumerate(w.robots) if rb.follows is None and rb.law.name != EXTERNAL]
         for i, ref in zip(leads, [self.refs.of_row[w.offset + i] for i in leads], strict=True):
-            own["robot_reference"][:, i] = self.refs.column(ref)
+            own["robot_reference"][:, i] = self.refs.column(ref, n)
         for start, slots in w.slot_log:
             own["l_d"][start:], own["psi_d"][start:] = slots[:, 0], slots[:, 1]
         for g in self.groups:
@@ -364,9 +381,9 @@ class Loop:
                 if w.offset <= i < w.rows.stop:
                     for s, block in g.diag.items():
                         own[f"{layout.DIAG_PREFIX}{self.robots[i].name}/{s}"] = block[:, col].copy()
-        own = {key: own[key] for key in allocate(w.robots, self.n_steps, self.control_period) if key in own}
-        if w.status != "ok":
-            keep = w.recorded + 1
+        own = {key: own[key] for key in declared_keys(w.robots) if key in own}
+        keep = w.recorded + 1  # less than n when it failed, or an open-ended run stopped early
+        if keep < n:
             own = {key: (a[:keep] if a.ndim and a.shape[0] == n else a) for key, a in own.items()}
         # after the cut above: the events are a list of their own, not one row per sample
         own["contact_events"] = np.concatenate([np.zeros((0, 4)), *w.contact_events])

@@ -17,15 +17,11 @@ if TYPE_CHECKING:
     from formation_mj.sim.groups import Robot
 
 
-def allocate(robots: Sequence[Robot], n_steps: int, period: float) -> dict[str, np.ndarray]:
-    """The declared arrays (formation_mj.trajectory) for n_steps + 1 samples of every robot, and
-    each law's diagnostic signals."""
-    n = n_steps + 1
-    arrays = layout.allocate(n, len(robots), max(rb.params.n_wheels for rb in robots), period)
-    for rb in robots:
-        for s in rb.law.signals:
-            arrays[f"{layout.DIAG_PREFIX}{rb.name}/{s}"] = np.full(n, np.nan)
-    return arrays
+def declared_keys(robots: Sequence[Robot]) -> list[str]:
+    """The keys of a world's per-sample arrays in their declared order (formation_mj.trajectory),
+    then each law's diagnostic signals."""
+    return [k.name for k in layout.SAMPLES] + [f"{layout.DIAG_PREFIX}{rb.name}/{s}" for rb in robots
+                                              for s in rb.law.signals]
 
 
 def record_state(arrays: dict, k: int, truth: np.ndarray, rates: np.ndarray, steer: np.ndarray,

@@ -50,22 +50,24 @@ class References:
         return len(self.refs)
 
     def at(self, j: int, k: int) -> ReferenceSample | None:
-        """Distinct reference j at control step k."""
+        """Distinct reference j at control step k (past the scenario's duration, as its
+        `Reference` says: an open-ended loop)."""
         r, ref = self._tables[j], self.refs[j]
-        if r is None:
+        if r is None or k > self.n_steps:
             return ref(k * self.period) if ref is not None else None
         return ReferenceSample(p=r["p"][k], dp=r["dp"][k], ddp=r["ddp"][k], theta=float(r["theta"][k]),
                                v=float(r["v"][k]), omega=float(r["omega"][k]), dv=float(r["dv"][k]),
                                domega=float(r["domega"][k]))
 
-    def column(self, j: int) -> np.ndarray:
-        """(n, 3) distinct reference j's pose (x, y, theta) at every control instant."""
-        out = np.full((self.n_steps + 1, 3), np.nan)
+    def column(self, j: int, n: int) -> np.ndarray:
+        """(n, 3) distinct reference j's pose (x, y, theta) at the first n control instants."""
+        out = np.full((n, 3), np.nan)
         table = self._tables[j]
+        first = 0
         if table is not None:
-            out[:, :2], out[:, 2] = table["p"], table["theta"]
-            return out
-        for k in range(self.n_steps + 1):
+            first = min(n, self.n_steps + 1)
+            out[:first, :2], out[:first, 2] = table["p"][:first], table["theta"][:first]
+        for k in range(first, n):
             r = self.at(j, k)
             if r is not None:
                 out[k] = (r.p[0], r.p[1], r.theta)
