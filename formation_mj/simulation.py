@@ -334,7 +334,9 @@ class Simulation:
         values["reference"] = np.full((W, 3), np.nan)
         values["tracking_error"] = np.full(W, np.nan)
         values["status"] = np.array([w.status for w in loop.worlds])
-        contacts = loop.contacts()[0] if loop.mujoco else None
+        contacts = np.zeros((len(loop.worlds), 2), np.int64)
+        if loop.mujoco:
+            loop.contacts(contacts)
         values["robot_contacts"], values["obstacle_contacts"] = np.zeros(W, np.int64), np.zeros(W, np.int64)
         values["min_clearance_m"] = np.full(W, np.nan)
         for j, w in enumerate(loop.worlds):
@@ -354,7 +356,7 @@ class Simulation:
             values["wheel_rate"][j, :n], values["steer"][j, :n] = rates[rows], steer[rows]
             values["reference"][j], values["tracking_error"][j] = own["reference"][0], own["tracking_error"][0]
             values["leader_frame"][j, :n] = _leader_frame(w, truth[rows, :3], own["reference"][0])
-            self._safety(j, truth[rows, :3], contacts, values)
+            self._safety(j, truth[rows, :3], contacts if loop.mujoco else None, values)
         return Sample(values, tuple(tuple(w.names) for w in loop.worlds))
 
     def _safety(self, j: int, pose: np.ndarray, contacts: np.ndarray | None, values: dict[str, np.ndarray]) -> None:

@@ -337,24 +337,22 @@ class Loop:
             live, plants = self._live_rows(), self.plants
             arrays["wheel_angle"][k, live] = plants.wheel_angles()[live]
             arrays["pos3"][k, live], arrays["quat"][k, live] = plants.pos3[live], plants.quat[live]
-            counts, touching = self.contacts()
-            self._contacts[k] = counts
+            touching = self.contacts(self._contacts[k])
             for w, pairs in zip(self.worlds, touching, strict=True):
                 if len(pairs) and w.alive:
                     w.contact_events.append(np.column_stack([np.full(len(pairs), k), pairs]))
         if not self.mujoco:
             record_nominal_body(arrays, k, truth, rates, self.control_period)
 
-    def contacts(self) -> tuple[np.ndarray, list[np.ndarray]]:
-        """MuJoCo: (W, 2) robot-robot and robot-static pairs touching now in each live world, and each
-        world's touching pairs (body a, body b, depth)."""
+    def contacts(self, counts: np.ndarray) -> list[np.ndarray]:
+        """MuJoCo: each world's chassis pairs touching now (body a, body b, depth); its robot-robot and
+        robot-static pair counts into the (W, 2) `counts` (zero rows stay zero: a fresh array)."""
         touching = self.plants.chassis_contacts()
-        counts = np.zeros((len(self.worlds), 2), np.int64)
         for j, (w, pairs) in enumerate(zip(self.worlds, touching, strict=True)):
             if len(pairs) and w.alive:
                 robot_pair = np.count_nonzero(pairs[:, 1] < len(w.robots))
                 counts[j] = robot_pair, len(pairs) - robot_pair
-        return counts, touching
+        return touching
 
     def _result(self, j: int, w: World) -> LoopResult:
         """World j's arrays: its rows, its wheels, cut after its last recorded step when it failed."""
