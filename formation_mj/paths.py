@@ -8,6 +8,7 @@ not choose it as a name.
 
 from __future__ import annotations
 
+import hashlib
 import os
 import re
 import tempfile
@@ -30,11 +31,16 @@ def check_name(value: str, key: str) -> str:
 
 
 def sanitise_name(stem: str) -> str:
-    """A valid name made from a file stem: other characters become '_', a letter leads, cut to NAME_MAX."""
+    """A valid name made from a file stem: the stem itself when it is one; else other characters
+    become '_', a letter leads, and a digest of the stem follows (cut to NAME_MAX in all), so two
+    different stems never give one name (`λ` and `.` both read `s__` once replaced)."""
+    if NAME.match(stem):
+        return stem
     name = re.sub(r"[^A-Za-z0-9_-]", "_", stem)
     if not name[:1].isalpha():
         name = "s_" + name
-    return name[:NAME_MAX]
+    tag = hashlib.sha256(stem.encode("utf-8", "surrogatepass")).hexdigest()[:8]
+    return f"{name[:NAME_MAX - len(tag) - 1]}-{tag}"
 
 
 def safe_join(root: str | Path, *parts: str, key: str = "output") -> Path:

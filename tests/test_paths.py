@@ -3,7 +3,9 @@ outside the output folder; a file stem is sanitised, not rejected; the one join 
 
 from __future__ import annotations
 
+import json
 import os
+import re
 from pathlib import Path
 
 import pytest
@@ -68,7 +70,8 @@ def test_a_stem_is_sanitised_and_the_run_lands_under_runs(tmp_path, monkeypatch,
     scenario = tmp_path / "my run (2).toml"
     scenario.write_text(GOOD)
     assert main(["run", str(scenario), "--duration", "0.05", "--quiet"]) == 0
-    written = tmp_path / "runs" / "my_run__2_"
+    written = tmp_path / "runs" / sanitise_name("my run (2)")
+    assert written.name.startswith("my_run__2_-")
     assert (written / "metrics.json").is_file() and (written / "trajectory.npz").is_file()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["my run (2).toml", "runs"]
 
@@ -91,10 +94,28 @@ def test_name_rule_and_sanitiser():
     for bad in HOSTILE.values():
         with pytest.raises(ScenarioError):
             check_name(bad.encode().decode("unicode_escape"), "name")
-    assert sanitise_name("my run (2)") == "my_run__2_"
-    assert sanitise_name("..") == "s___"
-    assert sanitise_name("x" * 300) == "x" * 64
+    assert sanitise_name("f1-a_b") == "f1-a_b"  # a valid name stays itself
+    assert re.fullmatch(r"my_run__2_-[0-9a-f]{8}", sanitise_name("my run (2)"))
+    assert re.fullmatch(r"s___-[0-9a-f]{8}", sanitise_name(".."))
+    assert len(sanitise_name("x" * 300)) == 64 and sanitise_name("x" * 300) != sanitise_name("x" * 301)
     assert check_name(sanitise_name("../../a b"), "name")
+    # stems that read the same once replaced stay apart (they gave one folder, s__, before)
+    stems = ["λ", ".", "_", "é", "s__", "s_", "s___"]
+    assert len({sanitise_name(s) for s in stems}) == len(stems)
+    for s in stems:
+        check_name(sanitise_name(s), "name")
+
+
+def test_two_stems_that_replace_alike_run_into_two_folders(tmp_path, monkeypatch, capsys):
+    """`λ.toml` and `..toml` were both runs/s__/: the second run overwrote the first silently."""
+    monkeypatch.chdir(tmp_path)
+    for stem in ("λ", "."):
+        (tmp_path / f"{stem}.toml").write_text(GOOD.replace("seed = 0", f"seed = {len(stem.encode())}"))
+        assert main(["run", str(tmp_path / f"{stem}.toml"), "--duration", "0.05", "--quiet"]) == 0
+    folders = sorted((tmp_path / "runs").iterdir())
+    assert len(folders) == 2
+    seeds = sorted(json.loads((f / "metrics.json").read_text())["seed"] for f in folders)
+    assert seeds == [1, 2]
 
 
 def test_safe_join_refuses_escapes(tmp_path):
