@@ -57,6 +57,7 @@ def load_plugins(paths: Sequence[str | Path]) -> list[types.ModuleType]:
     Raises:
         ScenarioError: a path is not an existing .py file, or the file raised while importing.
     """
+    registry.all_controllers()  # the built-ins first: a plugin law taking a built-in name fails as its own import
     modules = []
     for path in paths:
         p = Path(path).resolve()
@@ -89,6 +90,7 @@ def load_entry_points() -> None:
         ScenarioError: an entry point failed to import, or is neither a module nor a `Controller`
             subclass.
     """
+    registry.all_controllers()  # the built-ins first, as for plugin files
     for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP):
         _load_entry_point(ep)
 

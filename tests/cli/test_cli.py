@@ -34,3 +34,48 @@ def test_controller_option_is_one_in_every_command():
         assert args.controller == ["follower=apf"]
     for cmd in ("compare", "sweep"):  # the old spelling stays an alias
         assert parser.parse_args([cmd, "s.toml", "--controllers", "follower=a,b"]).controller == ["follower=a,b"]
+
+
+SHADOW = '''
+from formation_mj.api import Controller, register_controller
+
+
+@register_controller()
+class Shadow(Controller):
+    name = "l_psi_fl"
+    role = "follower"
+'''
+
+
+def test_a_plugin_law_named_like_a_built_in_is_one_line_exit_2_before_any_output(tmp_path):
+    """In a fresh process the built-in laws registered lazily, after the plugin took the name: a
+    traceback from the registry, exit 1, and `list` had printed half its table first."""
+    import subprocess
+    import sys
+
+    plugin = tmp_path / "shadow.py"
+    plugin.write_text(SHADOW)
+    scenario = str(__import__("pathlib").Path(__file__).resolve().parents[2] / "scenarios" / "triangle_line.toml")
+    for argv in (["list"], ["validate", scenario]):
+        proc = subprocess.run([sys.executable, "-m", "formation_mj.cli", *argv, "--plugin", str(plugin)],
+                              capture_output=True, text=True, timeout=120)
+        assert proc.returncode == 2, proc.stderr
+        assert proc.stdout == ""
+        line = proc.stderr.strip()
+        assert "\n" not in line and "Traceback" not in line, proc.stderr
+        assert line.startswith(f"error: {plugin}: --plugin: plugin failed to import: ValueError: controller "
+                               f"'l_psi_fl' is already registered"), line
+
+
+def test_python_dash_m_formation_mj_is_the_cli():
+    import subprocess
+    import sys
+
+    from formation_mj import __version__
+
+    proc = subprocess.run([sys.executable, "-m", "formation_mj", "--version"], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == f"formation-mj {__version__}"
+    proc = subprocess.run([sys.executable, "-m", "formation_mj", "run", "--out="], capture_output=True, text=True,
+                          timeout=60)
+    assert proc.returncode == 2
