@@ -19,6 +19,7 @@ from formation_mj.cli_args import add_command, add_controller, add_plugin, add_s
 from formation_mj.exit_codes import EPILOG, EXIT_BAD_INPUT, EXIT_COLLISION, EXIT_INTERRUPTED, EXIT_RUN_FAILED
 from formation_mj.paths import DEFAULT_ROOT, check_output_dir, check_output_file, safe_join
 from formation_mj.progress import progress
+from formation_mj.record.files import WriteError
 from formation_mj.resources import claims_file, shipped_scenarios
 from formation_mj.scenario.errors import ScenarioError
 
@@ -106,10 +107,7 @@ def cmd_export(args: argparse.Namespace) -> int:
 
     target = check_output_file(args.file, "FILE")
     prep = prepare(load_scenario(args.scenario))
-    try:
-        atomic_write_text(target, scene_xml(prep.spec))
-    except OSError as exc:
-        raise ScenarioError(f"cannot write {target}: {exc.strerror or exc}", "FILE") from None
+    atomic_write_text(target, scene_xml(prep.spec))  # a failure: WriteError, one line naming the file
     print(f"wrote {target}: {prep.model.nbody} bodies, {prep.model.nu} actuators; "
           f"open with: python -m mujoco.viewer --mjcf {target}")
     return 0
@@ -239,6 +237,13 @@ def _add_audit(sub: argparse._SubParsersAction) -> None:
     au.add_argument("--quiet", action="store_true", help="no progress lines")
 
 
+def _write_failed(exc: WriteError, command: str) -> int:
+    """One line naming the file; exit 3 where runs ran (their results are lost), else 2."""
+    batch = command in ("compare", "sweep")
+    print(f"error: {exc}" + ("; finished runs are kept: the same command resumes" if batch else ""), file=sys.stderr)
+    return EXIT_RUN_FAILED if batch or command in ("run", "audit") else EXIT_BAD_INPUT
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     try:
@@ -253,6 +258,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ScenarioError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except WriteError as exc:  # disk full, file-size limit: after the output checks passed
+        return _write_failed(exc, args.command)
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED

@@ -22,6 +22,7 @@ from formation_mj.batch.engine import Engine
 from formation_mj.batch.results import ResultStore
 from formation_mj.batch.specs import RunSpec
 from formation_mj.progress import progress as make_progress
+from formation_mj.record.files import WriteError
 
 TABLE_INTERVAL_S = 2.0
 LOG = "batch.log"
@@ -99,7 +100,7 @@ def run_batch(specs: Sequence[RunSpec], out: str | Path, engine: Engine, *, prov
     _note_skipped(specs, records, log, echo)
     bar = make_progress(len(specs), "runs", "batch", enabled=progress, stream=stream, initial=skipped)
     by_index = {s.index: k for k, s in enumerate(specs)}
-    ran, last_tables, interrupted = 0, 0.0, False
+    ran, last_tables, interrupted, failing = 0, 0.0, False, False
     try:
         with sigterm_as_interrupt():
             store.write_tables(records)
@@ -116,13 +117,13 @@ def run_batch(specs: Sequence[RunSpec], out: str | Path, engine: Engine, *, prov
                 if time.monotonic() - last_tables > TABLE_INTERVAL_S:
                     store.write_tables(records)
                     last_tables = time.monotonic()
-    except KeyboardInterrupt:
-        interrupted = True
+    except BaseException as exc:
+        failing, interrupted = True, isinstance(exc, KeyboardInterrupt)
         raise
     finally:
         if bar is not None:
             bar.close()
-        store.write_tables(records)
+        _last_tables(store, records, failing)
         log.close()
         if interrupted:
             done = sum(r is not None for r in records)
@@ -130,6 +131,16 @@ def run_batch(specs: Sequence[RunSpec], out: str | Path, engine: Engine, *, prov
     final = [r for r in records if r is not None]
     failed = [r["row"] for r in final if r["row"]["status"] != "ok"]
     return BatchResult(list(specs), final, skipped, ran, failed)
+
+
+def _last_tables(store: ResultStore, records: Sequence[dict[str, Any] | None], failing: bool) -> None:
+    """The tables once more; when the batch is failing already, a write error here is not reported
+    over the first one (a full disk, most likely the same)."""
+    try:
+        store.write_tables(records)
+    except WriteError:
+        if not failing:
+            raise
 
 
 def _note_skipped(specs: Sequence[RunSpec], records: Sequence[dict[str, Any] | None], log: _Log,

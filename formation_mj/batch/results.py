@@ -3,16 +3,19 @@
     DIR/runs/<run_id>/trajectory.npz, metrics.json   what `formation-mj run` writes
     DIR/runs/<run_id>/scenario.toml                   the effective scenario: `formation-mj run` it to repeat the run
     DIR/runs/<run_id>/timing.json                     wall time of the run
-    DIR/runs/<run_id>/row.json                        its results.csv row and resume key, written last
+    DIR/runs/<run_id>/row.json                        its results.csv row, resume key and the SHA-256 of the
+                                                  three files above, written last
     DIR/results.csv, DIR/timings.csv                  one row per run of the batch, in matrix order
 
 Every file is written atomically (temporary file + rename). `row.json` marks a run as finished: a
-run whose `row.json` holds the same resume key is not computed again.
+run whose `row.json` holds the same resume key, and whose files still have the digests it records,
+is not computed again (a truncated trajectory.npz or an emptied metrics.json is run again).
 """
 
 from __future__ import annotations
 
 import csv
+import hashlib
 import io
 import json
 import math
@@ -116,6 +119,21 @@ def csv_text(rows: Sequence[Mapping[str, Any]], header: Sequence[str]) -> str:
     return buf.getvalue()
 
 
+RUN_FILES = ("metrics.json", "trajectory.npz", "scenario.toml")  # what resume checks against row.json
+
+
+def _digest(path: Path) -> str | None:
+    """SHA-256 of a file's bytes; None when it cannot be read."""
+    h = hashlib.sha256()
+    try:
+        with path.open("rb") as f:
+            for block in iter(lambda: f.read(1 << 20), b""):
+                h.update(block)
+    except OSError:
+        return None
+    return h.hexdigest()
+
+
 class ResultStore:
     """Run folders under `out/runs/` and the tables built from them."""
 
@@ -134,8 +152,9 @@ class ResultStore:
             return None
         if not record.get("final") or record.get("key") != json.loads(json.dumps(spec.key)):
             return None
-        if not all((folder / f).is_file() for f in ("metrics.json", "trajectory.npz", "scenario.toml")):
-            return None
+        digests = record.get("files")
+        if not isinstance(digests, dict) or any(digests.get(f) != _digest(folder / f) for f in RUN_FILES):
+            return None  # a file truncated, emptied or replaced since (or a row from before the digests)
         if spec.video and not Path(spec.video).is_file():  # a video asked for now, not rendered then
             return None
         return record
@@ -152,7 +171,7 @@ class ResultStore:
         timing = make_timing(spec, outcome)
         write_json(folder / "timing.json", timing)
         record = {"key": spec.key, "final": not outcome.lost, "row": make_row(spec, outcome, provenance),
-                  "timing": timing}
+                  "timing": timing, "files": {f: _digest(folder / f) for f in RUN_FILES}}
         write_json(folder / "row.json", record)
         # what comes back from disk on resume: NaN -> null, exactly as a reader would see it
         return json.loads((folder / "row.json").read_text())

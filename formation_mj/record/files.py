@@ -28,17 +28,40 @@ def _create_beside(path: Path) -> tuple[int, Path]:
             continue
 
 
+class WriteError(OSError):
+    """An output file could not be written (disk full, file-size limit, permissions): `filename`
+    is the file, `strerror` the system's reason. Python ignores SIGXFSZ, so a write past
+    `ulimit -f` arrives here as EFBIG rather than killing the process."""
+
+    def __init__(self, path: Path, cause: OSError):
+        super().__init__(cause.errno, cause.strerror or str(cause), str(path))
+
+    def __str__(self) -> str:
+        return f"cannot write {self.filename}: {self.strerror}"
+
+
 def atomic_write(path: str | Path, write: Callable[[IO[bytes]], None]) -> Path:
-    """Call `write(file)` on a temporary file beside `path` and rename it into place."""
+    """Call `write(file)` on a temporary file beside `path` and rename it into place.
+
+    Raises:
+        WriteError: the folder, the temporary file or the rename failed (the temporary file is
+            removed; an older `path` stays as it was).
+    """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = _create_beside(path)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = _create_beside(path)
+    except OSError as exc:
+        raise WriteError(path, exc) from None
     try:
         with os.fdopen(fd, "wb") as f:
             write(f)
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)
+    except OSError as exc:
+        Path(tmp).unlink(missing_ok=True)
+        raise WriteError(path, exc) from None
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise

@@ -95,3 +95,82 @@ def test_killed_compare_keeps_finished_runs_and_resumes(tmp_path):
     started = {words[2] for words in second if words[1] == "start"}
     assert len(started) == RUNS - len(finished)
     assert not started & {p.parent.name for p in finished}
+
+
+def _compare(out: Path, *extra: str) -> list[str]:
+    return ["compare", SCENARIO, "--seeds", "3", "--jobs", "1", "--worlds", "1", "--duration", "0.2", "--out", str(out),
+            "--quiet", *extra]
+
+
+def test_resume_reruns_a_finished_run_whose_files_were_damaged(tmp_path, capsys):
+    """row.json records each file's SHA-256: a truncated trajectory.npz, an emptied metrics.json or
+    an edited scenario.toml is run again; the untouched run is skipped."""
+    from formation_mj.cli import main
+
+    out = tmp_path / "out"
+    assert main(_compare(out)) == 0
+    folders = sorted(p.parent for p in (out / "runs").glob("*/row.json"))
+    assert len(folders) == 3
+    npz = folders[0] / "trajectory.npz"
+    npz.write_bytes(npz.read_bytes()[: npz.stat().st_size // 2])
+    (folders[1] / "metrics.json").write_text("")
+    capsys.readouterr()
+    assert main(_compare(out)) == 0
+    assert "(2 run now, 1 skipped as already done)" in capsys.readouterr().out
+    for f in folders:
+        assert json.loads((f / "metrics.json").read_text())["sim_time_s"] > 0
+    with np_load(folders[0] / "trajectory.npz") as z:
+        assert len(z["t"]) == 21  # 0.2 s at 10 ms, both ends
+
+
+def np_load(path: Path):
+    import numpy as np
+
+    return np.load(path)
+
+
+def test_a_failed_write_mid_batch_is_one_line_exit_3_and_the_rerun_continues(tmp_path, capsys, monkeypatch):
+    """The disk fills after the first run (ENOSPC from the second trajectory.npz): one line naming
+    the file, exit 3, the first run kept; the same command then runs only the other two."""
+    import errno
+
+    import formation_mj.record.files as files
+    from formation_mj.cli import main
+
+    real, calls = files.atomic_write, []
+
+    def full_disk(path, write):
+        if Path(path).name == "trajectory.npz":
+            calls.append(path)
+            if len(calls) == 2:
+                real(path, lambda f: (_ for _ in ()).throw(OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))))
+        return real(path, write)
+
+    monkeypatch.setattr(files, "atomic_write", full_disk)
+    out = tmp_path / "out"
+    assert main(_compare(out)) == 3
+    err = [line for line in capsys.readouterr().err.strip().splitlines() if not line.startswith("warning: ")]
+    assert len(err) == 1 and "Traceback" not in err[0], err
+    assert err[0].startswith(f"error: cannot write {out}/runs/") and "trajectory.npz: No space left on device" in err[0]
+    assert len(list((out / "runs").glob("*/row.json"))) == 1
+    assert not list(out.rglob("*.tmp"))  # the half-written temporary file is gone
+    monkeypatch.setattr(files, "atomic_write", real)
+    assert main(_compare(out)) == 0
+    assert "(2 run now, 1 skipped as already done)" in capsys.readouterr().out
+
+
+def test_a_file_size_limit_is_one_line_naming_the_file(tmp_path):
+    """`ulimit -f` (RLIMIT_FSIZE): Python ignores SIGXFSZ, so the write fails with EFBIG; the run
+    exits 3 with one line naming the file, not a traceback."""
+    import resource
+
+    def limit() -> None:
+        resource.setrlimit(resource.RLIMIT_FSIZE, (20 * 1024, 20 * 1024))
+
+    out = tmp_path / "r"
+    proc = subprocess.run([sys.executable, "-m", "formation_mj.cli", "run", SCENARIO, "--duration", "1", "--out", str(out),
+                           "--quiet"], capture_output=True, text=True, timeout=120, preexec_fn=limit,
+                          env={**os.environ, "MUJOCO_GL": "disable"})
+    assert proc.returncode == 3, proc.stderr
+    assert proc.stderr.strip() == f"error: cannot write {out / 'trajectory.npz'}: File too large"
+    assert not list(out.glob(".*.tmp"))
