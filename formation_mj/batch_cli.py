@@ -172,7 +172,7 @@ def _common(p: argparse.ArgumentParser) -> None:
                    help="simulated seconds of every run (default: each scenario's)")
     p.add_argument("--plant", choices=("mujoco", "nominal"), help="physics or the papers' nominal model")
     add_plugin(p, "; workers load it too")
-    p.add_argument("--rerun-dir", metavar="DIR", help="write one rerun recording per run into DIR")
+    p.add_argument("--rerun-dir", type=cli_args.path, metavar="DIR", help="write one rerun recording per run into DIR")
     p.add_argument("--engine", choices=("local", "dask"), default="local",
                    help="local worker processes, or dask.distributed")
     p.add_argument("--scheduler", metavar="ADDRESS",
@@ -183,7 +183,8 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--fail-on-collision", action="store_true",
                    help="exit 4 when robots touched in some run and none failed "
                         "(not for a contact the scenario declares expected)")
-    p.add_argument("--video-dir", metavar="DIR", help="render one mp4 per run into DIR (offscreen, EGL or OSMesa)")
+    p.add_argument("--video-dir", type=cli_args.path, metavar="DIR",
+                   help="render one mp4 per run into DIR (offscreen, EGL or OSMesa)")
     from formation_mj import video_cli
 
     video_cli.add_options(p)
@@ -205,7 +206,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
                     "run scenarios x controllers x seeds in parallel; tables, figures, report",
                     "Run scenarios x controllers x seeds in parallel; write tables, figures, a report.")
     add_scenarios(c, many=True)
-    c.add_argument("--out", metavar="DIR", help="results folder (default runs/compare); rerunning resumes")
+    c.add_argument("--out", type=cli_args.path, metavar="DIR", help="results folder (default runs/compare); rerunning resumes")
     _common(c)
 
     s = add_command(sub, "sweep", cmd_sweep, "Monte Carlo and parameter sweeps of one scenario",
@@ -213,15 +214,17 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     add_scenarios(s)
     s.add_argument("--param", action="append", metavar="KEY.PATH=V1,V2,...",
                    help="values for a key of the scenario's TOML (repeatable: Cartesian product)")
-    s.add_argument("--out", metavar="DIR", help="results folder (default runs/sweep_<scenario>); rerunning resumes")
+    s.add_argument("--out", type=cli_args.path, metavar="DIR",
+                   help="results folder (default runs/sweep_<scenario>); rerunning resumes")
     _common(s)
 
     b = add_command(sub, "bench", cmd_bench,
                     "formation-mj's overhead against raw MuJoCo stepping; many-robot scenes; batch",
                     "formation-mj's overhead against raw MuJoCo stepping; many-robot scenes; batch.")
-    b.add_argument("--json", metavar="FILE", help="also write the results as JSON")
+    b.add_argument("--json", type=cli_args.path, metavar="FILE",
+                   help="also write the results as JSON")
     b.add_argument("--quick", action="store_true", help="few robots, short runs: a smoke test, not a measurement")
 
     v = add_command(sub, "view", cmd_view, "open a rerun recording (or say how to open it)",
                     "Open a rerun recording in the rerun viewer, or say how to open it.")
-    v.add_argument("file", metavar="FILE", help="the .rrd recording")
+    v.add_argument("file", type=cli_args.path, metavar="FILE", help="the .rrd recording")

@@ -47,11 +47,13 @@ def record_bytes(samples: float, robots: int, diag_signals: int = 0) -> float:
 
 def check_run(duration: float, timestep: float, control_period: float, robots: int, *, diag_signals: int = 0,
               rerun: bool = False, key: str = "duration_s") -> None:
-    """One run's physics steps x robots, recorded arrays and (with `rerun`) recording size.
+    """One run's control steps (at least one, a whole number), physics steps x robots, recorded
+    arrays and (with `rerun`) recording size.
 
     Raises:
         ScenarioError: a limit is exceeded; the message gives the request's size and the limit.
     """
+    check_whole_periods(duration, control_period, key)
     steps = duration / timestep  # float: 1e308 s is inf steps, never an OverflowError
     robot_steps = steps * robots
     if not robot_steps <= MAX_ROBOT_STEPS:
@@ -65,6 +67,27 @@ def check_run(duration: float, timestep: float, control_period: float, robots: i
     if rerun and size > MAX_RERUN_BYTES:
         raise ScenarioError(f"the rerun recording would be about {_size(size)}; the limit is {_size(MAX_RERUN_BYTES)} "
                             f"(shorten the run, or record without --rerun)", key)
+
+
+def check_whole_periods(duration: float, control_period: float, key: str = "duration_s") -> None:
+    """A run is a whole number of control periods, at least one: the loop steps
+    round(duration / period) times, so any other duration would run a different length than asked
+    (and be saved with the asked one), and one under half a period would run no step at all.
+
+    Raises:
+        ScenarioError: fewer than one period, or not a whole multiple of it (to 1e-9 relative).
+    """
+    ratio = duration / control_period
+    if not math.isfinite(ratio):
+        return  # an infinite request: the step budget below says how large it is
+    n = round(ratio)
+    if n < 1:
+        raise ScenarioError(f"{duration:g} s is shorter than one control period ({control_period:g} s): expected at "
+                            f"least {control_period:g} s", key)
+    if abs(ratio - n) > 1e-9 * ratio:
+        lo, hi = math.floor(ratio) * control_period, math.ceil(ratio) * control_period
+        raise ScenarioError(f"{duration:g} s is not a whole number of control periods ({control_period:g} s): expected "
+                            f"a multiple such as {lo:.10g} or {hi:.10g} s", key)
 
 
 def check_batch(runs: Sequence[tuple[float, float, int]], key: str = "batch") -> None:

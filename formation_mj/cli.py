@@ -57,6 +57,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     rerun = check_output_file(args.rerun, "--rerun") if args.rerun else None
     _load_plugins(args.plugin)
     sc = load_scenario(args.scenario, controllers=cli_args.one_law_per_role(args.controller))
+    if args.duration is not None:
+        cli_args.check_duration(args.duration, sc)
     out = out or safe_join(DEFAULT_ROOT, sc.name, key="name")
     if args.viewer:
         from formation_mj.viewer import run_with_viewer
@@ -176,13 +178,13 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
     r = add_command(sub, "run", cmd_run, "run one scenario headless; writes metrics.json and trajectory.npz",
                     "Run one scenario headless; write metrics.json and trajectory.npz.")
     add_scenarios(r)
-    r.add_argument("--out", metavar="DIR", help="output folder (default runs/<scenario name>)")
+    r.add_argument("--out", type=cli_args.path, metavar="DIR", help="output folder (default runs/<scenario name>)")
     r.add_argument("--duration", type=cli_args.duration, metavar="S", help="simulated seconds (default: the scenario's)")
     r.add_argument("--seed", type=cli_args.seed, metavar="N", help="random seed, >= 0 (default: the scenario's)")
     r.add_argument("--plant", choices=("mujoco", "nominal"), help="physics or the papers' nominal model")
     add_controller(r, single=True)
-    r.add_argument("--rerun", metavar="FILE.rrd", help="also write a rerun recording")
-    r.add_argument("--video", metavar="FILE.mp4", help="also render the run offscreen into an H.264 video")
+    r.add_argument("--rerun", type=cli_args.path, metavar="FILE.rrd", help="also write a rerun recording")
+    r.add_argument("--video", type=cli_args.path, metavar="FILE.mp4", help="also render the run offscreen into an H.264 video")
     r.add_argument("--viewer", action="store_true", help="watch the live simulation in MuJoCo's viewer (needs a display)")
     add_plugin(r)
     r.add_argument("--quiet", action="store_true", help="no progress bar or progress lines")
@@ -205,15 +207,15 @@ def _add_export(sub: argparse._SubParsersAction) -> None:
                     "significant digits, so stepping the file reproduces a run to about 1e-6, not bit for bit; runs "
                     "never go through the file).")
     add_scenarios(e)
-    e.add_argument("file", metavar="FILE", help="the MJCF (.xml) file to write")
+    e.add_argument("file", type=cli_args.path, metavar="FILE", help="the MJCF (.xml) file to write")
 
 
 def _add_record(sub: argparse._SubParsersAction) -> None:
     rc = add_command(sub, "record", cmd_record,
                      "rebuild a run's rerun recording from its folder (trajectory.npz, scenario.toml)",
                      "Rebuild a run's rerun recording from its folder (trajectory.npz, scenario.toml).")
-    rc.add_argument("run_dir", metavar="RUN_DIR", help="a run's output folder")
-    rc.add_argument("--out", metavar="FILE.rrd", help="recording to write (default RUN_DIR/recording.rrd)")
+    rc.add_argument("run_dir", type=cli_args.path, metavar="RUN_DIR", help="a run's output folder")
+    rc.add_argument("--out", type=cli_args.path, metavar="FILE.rrd", help="recording to write (default RUN_DIR/recording.rrd)")
     add_plugin(rc)
 
 
@@ -225,9 +227,9 @@ def _add_list(sub: argparse._SubParsersAction) -> None:
 def _add_audit(sub: argparse._SubParsersAction) -> None:
     au = add_command(sub, "audit", cmd_audit, "check the seeds' claims on both plants; writes audit.md",
                      "Check the papers' claims on both plants; write audit.md.")
-    au.add_argument("--claims", default=str(claims_file()), metavar="FILE",
+    au.add_argument("--claims", type=cli_args.path, default=str(claims_file()), metavar="FILE",
                     help="the claims file (default: the shipped claims.toml)")
-    au.add_argument("--out", default="audit", metavar="DIR", help="output folder (default audit/)")
+    au.add_argument("--out", type=cli_args.path, default="audit", metavar="DIR", help="output folder (default audit/)")
     au.add_argument("--quick", action="store_true", help="shortened runs checked against the quick expectations (CI)")
     au.add_argument("--plant", choices=("nominal", "mujoco"), action="append", help="only this plant (repeatable)")
     au.add_argument("--only", action="append", metavar="ID", help="only these claim ids (repeatable)")

@@ -7,9 +7,13 @@ from __future__ import annotations
 import argparse
 import math
 from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
 
 from formation_mj.exit_codes import PLUGIN_HELP
 from formation_mj.scenario.errors import ScenarioError
+
+if TYPE_CHECKING:
+    from formation_mj.scenario.schema import Scenario
 
 SEED_MAX = 2**63 - 1  # numpy's generators take any integer; a bound keeps seeds printable and portable
 
@@ -23,6 +27,23 @@ def duration(text: str) -> float:
     if not (math.isfinite(x) and x > 0):
         raise argparse.ArgumentTypeError(f"expected a finite positive number of seconds, got {text!r}")
     return x
+
+
+def check_duration(seconds: float, scenario: Scenario) -> None:
+    """`--duration` against the scenario's control period: a whole number of periods, at least one."""
+    from formation_mj.budget import check_whole_periods
+
+    try:
+        check_whole_periods(seconds, scenario.control_period, "--duration")
+    except ScenarioError as exc:
+        raise ScenarioError(f"{exc.message} (the control period of {scenario.source})", "--duration") from None
+
+
+def path(text: str) -> str:
+    """A file or folder path: not empty (`--out=` would otherwise mean the default folder)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError(f"expected a path, got {text!r}")
+    return text
 
 
 def _integer(text: str, lo: int, hi: int, what: str) -> int:

@@ -30,6 +30,7 @@ from formation_mj.robots.drive import DriveGains
 from formation_mj.robots.params import read_all_params
 from formation_mj.robots.types import get_robot_type
 from formation_mj.safety import Bodies, annotate, bodies_of, contact_metrics
+from formation_mj.scenario.checks import check_reference_speed
 from formation_mj.scenario.effective import FILE_NAME as EFFECTIVE_FILE
 from formation_mj.scenario.effective import effective_toml
 from formation_mj.scenario.errors import ScenarioError
@@ -125,6 +126,12 @@ def _check_against_robots(scenario: Scenario, params: list[RobotParams]) -> None
         if lever > 0 and abs(omega) > v_max / lever:
             raise ScenarioError(f"start yaw rate {omega:g} rad/s is above the no-load limit of robot {r.name!r}: expected at "
                                 f"most {v_max / lever:.3g} rad/s", f"robots[{i}].velocity", scenario.source)
+    if scenario.leader_reference is not None:
+        rims = [(p.motor.no_load_speed * p.wheel_radius, r.name) for r, p in zip(scenario.robots, params, strict=True)]
+        try:
+            check_reference_speed(scenario.leader_reference, scenario.reference, scenario.duration, *min(rims))
+        except ScenarioError as exc:
+            raise exc.with_file(scenario.source) from None
     index = {r.name: i for i, r in enumerate(scenario.robots)}
     for k, f in enumerate(scenario.options.faults):
         n = params[index[f.robot]].n_wheels

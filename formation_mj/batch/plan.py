@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from formation_mj.batch.specs import RunSpec, build_scenario, file_sha256, laws_of
-from formation_mj.budget import check_batch, check_run
+from formation_mj.budget import check_batch, check_run, check_whole_periods
 from formation_mj.paths import safe_join
 from formation_mj.scenario.errors import ScenarioError
 from formation_mj.scenario.schema import Scenario, load_scenario
@@ -149,6 +149,10 @@ def _load_plugin_files(plugins: Sequence[str]) -> tuple[str, ...]:
 
 
 def _check_budget(sc: Scenario, file: str | Path, shared: _Shared) -> None:
+    try:
+        check_whole_periods(shared.duration_of(sc), sc.control_period, "duration_s")
+    except ScenarioError as exc:  # --duration, against this scenario's control period
+        raise ScenarioError(f"{exc.message} (the control period of {file})", "--duration") from None
     try:
         check_run(shared.duration_of(sc), sc.timestep, sc.control_period, len(sc.robots),
                   rerun=shared.rerun_dir is not None)

@@ -28,6 +28,7 @@ from formation_mj.control.reference import Reference
 from formation_mj.paths import check_name, sanitise_name
 from formation_mj.resources import scenario_path
 from formation_mj.robots.types import ROBOT_TYPES
+from formation_mj.scenario.checks import check_changes_distinct, check_reference_in_arena, check_slot
 from formation_mj.scenario.errors import ScenarioError
 from formation_mj.scenario.fields import (
     angle_keys,
@@ -300,6 +301,7 @@ def validate(sc: Scenario) -> Scenario:
     if sc.reference is not None:
         start = sc.leader.pose if sc.leader is not None else (0.0, 0.0, 0.0)
         built = build_reference(sc.reference, path="reference", start_pose=start, duration=sc.duration)
+        check_reference_in_arena(built, sc.reference, sc.duration, sc.control_period, sc.arena_half_size)
     for i, r in enumerate(sc.robots):
         _check_law(sc, i, r)
     for law in sc.controllers:
@@ -392,6 +394,7 @@ def _parse_robot(raw: Any, path: str, robot_types: Mapping[str, Any]) -> RobotSp
         else:
             l_d = get_float(r, "l_d", path, non_negative=True)
             psi_d = get_angle(r, "psi_d", path)
+        check_slot(l_d, follows != VIRTUAL_LEADER, join(path, "offset" if "offset" in r else "l_d"))
     else:
         for key in ("l_d", "psi_d", "psi_d_deg", "offset"):
             if key in r:
@@ -499,6 +502,7 @@ def _parse_changes(raw: Any, names: list[str], robots: list[RobotSpec]) -> tuple
             raise ScenarioError(f"no follower named {robot!r}", join(path, "robot"))
         out.append(FormationChange(get_float(c, "t_s", path, non_negative=True), robot,
                                    get_float(c, "l_d", path, positive=True), get_angle(c, "psi_d", path)))
+    check_changes_distinct([(c.robot, c.t) for c in out], "formation_changes")
     return tuple(sorted(out, key=lambda c: c.t))
 
 

@@ -105,6 +105,23 @@ INPUT_CASES = {
     "hostile scenario name": (GOOD.replace("seed = 0", 'seed = 0\nname = "../../escaped"'), "name: expected a name"),
     "empty opt-out reason": (GOOD.replace("seed = 0", 'seed = 0\nallow_unstable_gains = ""'), "allow_unstable_gains"),
     "more robots than the limit": (MANY, "2003 robots requested; the limit is 2000"),
+    "reference speed of 1e6 m/s": (GOOD.replace("speed = 0.1", "speed = 1e6"),
+                                   r"reference\.speed: the reference leaves the arena at t = 0\.01 s"),
+    "reference speed of 1e6 m/s in an arena it stays in": (
+        GOOD.replace("speed = 0.1", "speed = 1e6").replace("half_size_m = [5.0, 5.0]", "half_size_m = [1e8, 5.0]"),
+        r"reference\.speed: the reference's peak speed 1e\+06 m/s is above the no-load speed of robot '(leader|f1|f2)'"),
+    "duration not a whole number of control periods": (GOOD.replace("duration_s = 20.0", "duration_s = 20.0049"),
+                                                       r"duration_s: 20\.0049 s is not a whole number of control periods"),
+    "duration under one control period": (GOOD.replace("duration_s = 20.0", "duration_s = 0.004").replace(
+        "metrics_from_s = 10.0", "metrics_from_s = 0.0"), r"duration_s: 0\.004 s is shorter than one control period"),
+    "two formation changes for one robot at one time": (
+        GOOD + "".join(f'\n[[formation_changes]]\nt_s = {t}\nrobot = "{r}"\nl_d = {l}\npsi_d = 2.0\n'
+                       for t, r, l in ((5.0, "f1", 0.2), (1.0, "f2", 0.2), (5.0, "f1", 0.3))),
+        r"formation_changes\[2\]: formation_changes\[0\] and formation_changes\[2\] both change robot 'f1' at t = 5 s"),
+    "l_d = 0 behind a robot": (GOOD.replace("l_d = 0.12", "l_d = 0.0", 1),
+                               r"robots\[1\]\.l_d: l_d = 0 m .*expected a distance > 0"),
+    "offset [0, 0] behind a robot": (GOOD.replace("l_d = 0.12\npsi_d_deg = 120.0", "offset = [0.0, 0.0]", 1),
+                                     r"robots\[1\]\.offset: l_d = 0 m"),
 }
 
 
@@ -152,6 +169,15 @@ def _option_cases(tmp: Path) -> dict[str, list[str]]:
         "sweep --duration 1e12": ["sweep", s, "--duration", "1e12", "--out", str(tmp / "sw")],
         "audit --out under a file": ["audit", "--quick", "--out", str(a_file / "sub")],
         "view of a missing file": ["view", str(tmp / "missing.rrd")],
+        "--duration of no control step": ["run", s, "--duration", "0.0001", "--out", str(tmp / "o")],
+        "--duration not a whole number of periods": ["run", s, "--duration", "2.0049", "--out", str(tmp / "o")],
+        "compare --duration not a whole number of periods": ["compare", s, "--duration", "2.0049", "--out",
+                                                             str(tmp / "c")],
+        "--out= (empty)": ["run", s, "--out="],
+        "compare --out= (empty)": ["compare", s, "--out="],
+        "audit --out= (empty)": ["audit", "--quick", "--out="],
+        "--rerun= (empty)": ["run", s, "--rerun=", "--out", str(tmp / "o")],
+        "export to an empty path": ["export", s, ""],
     }
 
 
