@@ -1,9 +1,10 @@
 """The sign and range each law's stability argument needs for its gains, and the check that
 enforces them when a scenario is validated (docs/limits.md, "Gains").
 
-A law declares `gain_ranges = {"alpha1": positive("exponential convergence of e_l"), ...}` for
-every gain in its `defaults`. A number outside its range is refused with the law's name and the
-reason, unless the scenario opts out with `allow_unstable_gains = "why"` (a study of
+A law declares `gain_ranges = {"alpha1": rate("exponential convergence of e_l"), ...}` for
+every gain in its `defaults`; a `rate` (the decay rate of a first-order error, e' = -k e) is bounded
+by the control period T as well, k T < 2, where the sampled loop stays stable. A number outside its
+range is refused with the law's name and the reason, unless the scenario opts out with `allow_unstable_gains = "why"` (a study of
 instability); a value of the wrong kind (a string for a number) is refused always.
 """
 
@@ -37,6 +38,7 @@ class GainRange:
     hi_open: bool = False
     choices: tuple[Any, ...] = ()
     integer: bool = False
+    per_period: float | None = None  # a decay rate k of e' = -k e: k T must stay below this at period T
 
     def describe(self) -> str:
         if self.kind == "flag":
@@ -54,8 +56,19 @@ class GainRange:
         return above and below
 
 
+RATE_PER_PERIOD = 2.0  # the stability bound of e[n+1] = (1 - k T) e[n]: |1 - k T| < 1
+
+
 def positive(why: str) -> GainRange:
     return GainRange(why, lo=0.0, lo_open=True, hi_open=True)
+
+
+def rate(why: str) -> GainRange:
+    """A positive rate k of a first-order error decay e' = -k e, which the law closes through a
+    command held over each control period T: then e[n+1] = (1 - k T) e[n] (forward Euler, what a
+    zero-order hold of the command gives to first order), which decays only for 0 < k T < 2 and
+    oscillates with growing amplitude beyond; k T < 1 keeps it from overshooting."""
+    return GainRange(why, lo=0.0, lo_open=True, hi_open=True, per_period=RATE_PER_PERIOD)
 
 
 def non_negative(why: str) -> GainRange:
@@ -109,8 +122,9 @@ def _numbers(value: Any) -> list[Any] | None:
 
 
 def check_gains(law: str, ranges: Mapping[str, GainRange], gains: Mapping[str, Any], defaults: Mapping[str, Any],
-                on_error: Callable[[GainError], None]) -> None:
-    """Check every declared gain of `law`; `on_error` receives each violation (it may raise)."""
+                on_error: Callable[[GainError], None], period: float | None = None) -> None:
+    """Check every declared gain of `law`; `on_error` receives each violation (it may raise).
+    With the control `period`, a rate gain (`rate`) is checked against its sampled-loop bound too."""
     for key, value in gains.items():
         rng = ranges.get(key)
         if rng is None or rng.kind == "free" or (value is None and defaults.get(key) is None):
@@ -143,6 +157,12 @@ def check_gains(law: str, ranges: Mapping[str, GainRange], gains: Mapping[str, A
             if not rng.holds(xf):
                 on_error(GainError(key, f"{law}: {x:g} is outside {rng.describe()}, which its proof needs: {rng.why}",
                                    True))
+                break
+            if rng.per_period is not None and period is not None and not xf * period < rng.per_period:
+                on_error(GainError(key, f"{law}: {key} = {x:g} at the control period of {period:g} s gives {key} T = "
+                                        f"{xf * period:.3g}; the sampled loop e[n+1] = (1 - {key} T) e[n] decays only "
+                                        f"for {key} T < {rng.per_period:g}: expected {key} < "
+                                        f"{rng.per_period / period:.4g} ({rng.why})", True))
                 break
 
 

@@ -334,7 +334,7 @@ def _check_law(sc: Scenario, i: int, r: RobotSpec) -> None:
         if key not in law.defaults:
             raise ScenarioError(f"unknown gain for {r.controller}; expected one of {', '.join(sorted(law.defaults))}",
                                 _gain_key(i, r, key))
-    _check_gains(law, merged, i, r, sc.allow_unstable_gains)
+    _check_gains(law, merged, i, r, sc.allow_unstable_gains, sc.control_period)
 
 
 def _parse_times(data: Mapping[str, Any]) -> tuple[float, float, float, float]:
@@ -451,7 +451,8 @@ def _gain_key(i: int, r: RobotSpec, key: str) -> str:
     return f"robots[{i}].gains.{key}" if key in r.gains else f"controllers.{r.controller}.{key}"
 
 
-def _check_gains(law: Any, gains: Mapping[str, Any], i: int, r: RobotSpec, allow_unstable: str | None) -> None:
+def _check_gains(law: Any, gains: Mapping[str, Any], i: int, r: RobotSpec, allow_unstable: str | None,
+                 period: float) -> None:
     """The law's declared gain ranges (control/gains.py); out of range passes only with the opt-out."""
     from formation_mj.control.gains import GainError, check_gains
 
@@ -461,7 +462,7 @@ def _check_gains(law: Any, gains: Mapping[str, Any], i: int, r: RobotSpec, allow
         hint = '; a study of instability sets allow_unstable_gains = "why"' if err.unstable else ""
         raise ScenarioError(err.message + hint, _gain_key(i, r, err.key))
 
-    check_gains(law.name, law.gain_ranges, gains, law.defaults, fail)
+    check_gains(law.name, law.gain_ranges, gains, law.defaults, fail, period)
 
 
 def _unique(names: list[str], what: str, key: str) -> dict[str, int]:

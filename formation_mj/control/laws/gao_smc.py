@@ -15,7 +15,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from formation_mj.control.base import BatchLaw, BatchObservation, Controller
-from formation_mj.control.gains import GainRange, non_negative, positive
+from formation_mj.control.gains import GainRange, non_negative, positive, rate
 from formation_mj.control.geometry import leader_frame_offset, pow2, wrap
 from formation_mj.control.registry import register_controller
 from formation_mj.control.switching import switch
@@ -71,8 +71,8 @@ class GaoSMC(Controller):
     kinds = (UNICYCLE, CAR_LIKE)
     defaults: ClassVar[dict[str, Any]] = {"k1": 12.0, "k2": 12.0, "f1": 0.5, "f2": 0.5, "boundary_layer": 0.0}
     gain_ranges: ClassVar[dict[str, GainRange]] = {
-        "k1": positive("s_i = e_dot_i + k_i e_i slides to e_i = 0 only for k_i > 0"),
-        "k2": positive("s_i = e_dot_i + k_i e_i slides to e_i = 0 only for k_i > 0"),
+        "k1": rate("s_i = e_dot_i + k_i e_i slides to e_i = 0 only for k_i > 0"),
+        "k2": rate("s_i = e_dot_i + k_i e_i slides to e_i = 0 only for k_i > 0"),
         "f1": positive("reaching law s_dot = -f sgn(s): s reaches 0 in |s(0)|/f only for f > 0"),
         "f2": positive("reaching law s_dot = -f sgn(s): s reaches 0 in |s(0)|/f only for f > 0"),
         "boundary_layer": non_negative("width of the sgn boundary layer (0: the discontinuous law)"),

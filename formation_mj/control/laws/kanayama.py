@@ -15,7 +15,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from formation_mj.control.base import BatchLaw, BatchObservation, Controller, ReferenceSample
-from formation_mj.control.gains import gain_rows, positive
+from formation_mj.control.gains import gain_rows, positive, rate
 from formation_mj.control.geometry import wrap
 from formation_mj.control.registry import register_controller
 from formation_mj.kinds import CAR_LIKE, OMNIDIRECTIONAL, UNICYCLE
@@ -38,7 +38,7 @@ class Kanayama(Controller):
     kinds = (UNICYCLE, OMNIDIRECTIONAL, CAR_LIKE)
     defaults = {"k_x": 10.0, "k_y": 64.0, "k_theta": 16.0}
     gain_ranges = {
-        "k_x": positive("Kanayama's Lyapunov proof needs K_x > 0"),
+        "k_x": rate("Kanayama's Lyapunov proof needs K_x > 0"),
         "k_y": positive("Kanayama's Lyapunov proof needs K_y > 0"),
         "k_theta": positive("Kanayama's Lyapunov proof needs K_theta > 0"),
     }

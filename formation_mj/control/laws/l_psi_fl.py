@@ -13,7 +13,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from formation_mj.control.base import BatchLaw, BatchObservation, Controller
-from formation_mj.control.gains import positive
+from formation_mj.control.gains import rate
 from formation_mj.control.geometry import l_psi_many, wrap
 from formation_mj.control.registry import register_controller
 
@@ -26,8 +26,8 @@ class LPsiFL(Controller):
     description = "separation-bearing feedback linearization; l and psi errors decay at rates alpha1, alpha2"
     defaults = {"alpha1": 2.0, "alpha2": 2.0}
     gain_ranges = {
-        "alpha1": positive("the closed loop l_dot = alpha1 (l_d - l) converges only for alpha1 > 0"),
-        "alpha2": positive("the closed loop psi_dot = alpha2 (psi_d - psi) converges only for alpha2 > 0"),
+        "alpha1": rate("the closed loop l_dot = alpha1 (l_d - l) converges only for alpha1 > 0"),
+        "alpha2": rate("the closed loop psi_dot = alpha2 (psi_d - psi) converges only for alpha2 > 0"),
     }
     signals = ("l", "psi")
     signal_units = {"l": "m", "psi": "rad"}

@@ -17,7 +17,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from formation_mj.control.base import BatchLaw, BatchObservation, Controller, Obstacle
-from formation_mj.control.gains import flag, gain_rows, non_negative, positive
+from formation_mj.control.gains import flag, gain_rows, non_negative, positive, rate
 from formation_mj.control.geometry import matvec, rotations, wrap
 from formation_mj.control.laws.apf import norms
 from formation_mj.control.obstacles import (
@@ -59,7 +59,7 @@ class OmniPlanner(Controller):
         "rate_window": 0.05,
     }
     gain_ranges = {
-        "k_p": positive("proportional convergence to the slot"),
+        "k_p": rate("proportional convergence to the slot"),
         "v_max": positive("speed bound"),
         "k_gamma": positive("heading of a differential-drive robot converges to the command's direction"),
         "k_t": non_negative("tangential gain around obstacles (0: none)"),

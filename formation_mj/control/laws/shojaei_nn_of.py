@@ -22,7 +22,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from formation_mj.control.base import BatchLaw, BatchObservation, Controller, FormationSlot, RobotState
-from formation_mj.control.gains import between, flag, gain_rows, positive
+from formation_mj.control.gains import between, flag, gain_rows, positive, rate
 from formation_mj.control.geometry import matvec, pair, rotations
 from formation_mj.control.laws.gao_smc import slot_offset_derivatives
 from formation_mj.control.nn import VelocityNetworks, update_box
@@ -294,7 +294,7 @@ class ShojaeiNNOF(OutputFeedbackBase):
         "steer_accel_max": 20.0,
     }
     gain_ranges = {
-        "Lambda": positive("filtered error e_dot + Lambda e is Hurwitz for Lambda > 0"),
+        "Lambda": rate("filtered error e_dot + Lambda e is Hurwitz for Lambda > 0"),
         "K": positive("Lyapunov function decreases for K > 0"),
         "eps": positive("smoothing of the robustifying term"),
         "gamma_W": positive("NN weight adaptation rate"),
