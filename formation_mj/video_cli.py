@@ -4,6 +4,7 @@ the OpenGL backend check, done before MuJoCo is imported (it picks its backend t
 from __future__ import annotations
 
 import argparse
+import os
 import re
 
 from formation_mj.scenario.errors import ScenarioError
@@ -29,10 +30,16 @@ def video_spec(args: argparse.Namespace, option: str) -> tuple[str, int, int, in
                             "--video-size")
     if not 1 <= args.video_fps <= 240:
         raise ScenarioError(f"expected 1 to 240 frames per second, got {args.video_fps}", "--video-fps")
-    from formation_mj.record.video import VideoUnavailable, select_backend
+    from formation_mj.record.video import VideoUnavailable, probe_backend, select_backend
 
+    preset = os.environ.get("MUJOCO_GL", "").strip()
     try:
-        select_backend()
+        backend = select_backend()
     except VideoUnavailable as exc:
         raise ScenarioError(str(exc), option) from None
+    # select_backend keeps a value the user set untried: try it now, not after the whole simulation
+    why = probe_backend(backend) if preset and backend == preset.lower() else None
+    if why is not None:
+        raise ScenarioError(f"MUJOCO_GL={preset} cannot create an offscreen OpenGL context here ({why}): expected an "
+                            f"installed backend (egl, osmesa), or MUJOCO_GL unset to let formation-mj pick one", option)
     return args.video_camera, int(m.group(1)), int(m.group(2)), args.video_fps

@@ -79,3 +79,25 @@ def test_python_dash_m_formation_mj_is_the_cli():
     proc = subprocess.run([sys.executable, "-m", "formation_mj", "run", "--out="], capture_output=True, text=True,
                           timeout=60)
     assert proc.returncode == 2
+
+
+def test_a_mujoco_gl_that_cannot_render_exits_2_before_the_run(tmp_path):
+    """MUJOCO_GL set by the user was kept untried: the whole simulation ran, then a traceback, exit 1."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from formation_mj.record.video import probe_backend
+
+    scenario = str(Path(__file__).resolve().parents[2] / "scenarios" / "triangle_line.toml")
+    names = ["not-a-backend"] + (["osmesa"] if probe_backend("osmesa") is not None else [])
+    for name in names:
+        out = tmp_path / name
+        proc = subprocess.run([sys.executable, "-m", "formation_mj", "run", scenario, "--duration", "5", "--video",
+                               str(tmp_path / "v.mp4"), "--out", str(out), "--quiet"], capture_output=True, text=True,
+                              timeout=120, env={**os.environ, "MUJOCO_GL": name})
+        assert proc.returncode == 2, proc.stderr
+        line = proc.stderr.strip()
+        assert "\n" not in line and line.startswith(f"error: --video: MUJOCO_GL={name} cannot create"), line
+        assert not out.exists() and not (tmp_path / "v.mp4").exists()  # nothing ran
