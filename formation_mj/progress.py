@@ -4,6 +4,7 @@ otherwise (CI logs, `2> file`), so a long run or batch is never silent until it 
 from __future__ import annotations
 
 import sys
+import threading
 import time
 from typing import Any, TextIO
 
@@ -18,14 +19,26 @@ def _eta(done: float, total: float, elapsed: float) -> str:
 
 
 class ProgressLines:
-    """`update_to(done)`; prints `label: done/total unit, ETA` at most every `interval` seconds."""
+    """`update_to(done)`; prints `label: done/total unit, ETA` every `interval` seconds from its
+    creation, from a timer thread: updates come when a control step or a chunk of runs finishes,
+    which can be tens of seconds apart (a batch of 16 worlds finishes its runs together), so
+    printing on updates alone left the log silent that long. `interval` 0 prints on every update."""
 
     def __init__(self, total: float, unit: str, label: str, stream: TextIO, interval: float | None = None,
                  initial: float = 0.0):
         self.total, self.unit, self.label, self.stream = total, unit, label, stream
         self.interval = LINE_INTERVAL_S if interval is None else interval
         self.n, self._start = initial, time.monotonic()
-        self._last, self._initial = self._start, initial
+        self._initial = initial
+        self._stop = threading.Event()
+        self._timer: threading.Thread | None = None
+        if self.interval > 0:
+            self._timer = threading.Thread(target=self._tick, name="formation-mj-progress", daemon=True)
+            self._timer.start()
+
+    def _tick(self) -> None:
+        while not self._stop.wait(self.interval):
+            print(self._line(), file=self.stream, flush=True)
 
     def _line(self) -> str:
         done = f"{self.n:.1f}/{self.total:.1f}" if self.unit == "sim-s" else f"{self.n:g}/{self.total:g}"
@@ -35,9 +48,7 @@ class ProgressLines:
 
     def update_to(self, n: float) -> None:
         self.n = n
-        now = time.monotonic()
-        if now - self._last >= self.interval:
-            self._last = now
+        if self._timer is None:
             print(self._line(), file=self.stream, flush=True)
 
     def update(self, k: float = 1) -> None:
@@ -47,7 +58,10 @@ class ProgressLines:
         print(text, file=file or self.stream, flush=True)
 
     def close(self) -> None:
-        """A last line for a command that ran longer than one interval."""
+        """Stop the timer; a last line for a command that ran longer than one interval."""
+        self._stop.set()
+        if self._timer is not None:
+            self._timer.join()
         if time.monotonic() - self._start >= self.interval:
             print(self._line(), file=self.stream, flush=True)
 

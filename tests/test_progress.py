@@ -53,3 +53,34 @@ def test_batch_without_a_terminal_prints_runs_done(tmp_path, capsys, monkeypatch
                  "--out", str(tmp_path / "c")]) == 0
     err = capsys.readouterr().err
     assert "batch: 1/2 runs done, ETA " in err and "batch: 2/2 runs done" in err
+
+
+def test_lines_come_every_interval_even_while_no_update_arrives():
+    """A batch of 16 worlds reports its runs when the chunk ends: 2 lines in 41 s, the first at
+    36 s, when lines were printed on updates only. Now one line per interval from the start."""
+    import time
+
+    class Stamped(io.StringIO):
+        def __init__(self) -> None:
+            super().__init__()
+            self.times: list[float] = []
+
+        def write(self, text: str) -> int:
+            if text.strip():
+                self.times.append(time.monotonic())
+            return super().write(text)
+
+    stream = Stamped()
+    start = time.monotonic()
+    lines = ProgressLines(12, "runs", "batch", stream, interval=0.1)
+    time.sleep(1.05)  # no update at all
+    lines.update_to(12)
+    lines.close()
+    gaps = [b - a for a, b in zip([start, *stream.times[:-1]], stream.times, strict=True)]
+    assert 10 <= len(stream.times) <= 12, stream.getvalue()  # ten ticks and the closing line
+    assert gaps[0] < 0.2 and max(gaps[:-1]) < 0.2
+    assert stream.getvalue().splitlines()[0] == "batch: 0/12 runs done, ETA ?"
+    assert stream.getvalue().splitlines()[-1].startswith("batch: 12/12 runs done")
+    n = len(stream.times)
+    time.sleep(0.3)
+    assert len(stream.times) == n  # closed: silent
