@@ -13,6 +13,7 @@ import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import NoReturn
 
 from formation_mj import cli_args
 from formation_mj.cli_args import add_command, add_controller, add_plugin, add_scenarios
@@ -32,7 +33,7 @@ class _Parser(argparse.ArgumentParser):
         kwargs.setdefault("formatter_class", argparse.RawDescriptionHelpFormatter)
         super().__init__(*args, **kwargs)
 
-    def error(self, message: str) -> None:  # argparse's own exit status is 2 as well
+    def error(self, message: str) -> NoReturn:  # argparse's own exit status is 2 as well
         self.exit(EXIT_BAD_INPUT, f"error: {self.prog}: {message}; see {self.prog} --help\n")
 
 
@@ -148,8 +149,8 @@ def cmd_list(args: argparse.Namespace) -> int:
             if law.role == role:
                 print(f"    {name:20s} {law.description}\n    {'':20s} source: {law.source}")
     print("\nReference profiles:")
-    for name, rt in REFERENCE_TYPES.items():
-        print(f"  {name:12s} {rt.description}")
+    for name, ref_type in REFERENCE_TYPES.items():
+        print(f"  {name:12s} {ref_type.description}")
     return 0
 
 

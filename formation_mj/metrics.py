@@ -132,18 +132,18 @@ def _finite_samples(t: np.ndarray, u: np.ndarray) -> tuple[np.ndarray | None, np
 
 def total_variation_per_s(t: np.ndarray, u: np.ndarray) -> float:
     """Sum |u[k+1] - u[k]| over finite samples, divided by the time they span; NaN if undefined."""
-    t, u = _finite_samples(t, u)
-    if t is None:
+    ts, u = _finite_samples(t, u)
+    if ts is None:
         return float("nan")
-    return float(np.sum(np.abs(np.diff(u))) / (t[-1] - t[0]))
+    return float(np.sum(np.abs(np.diff(u))) / (ts[-1] - ts[0]))
 
 
 def sign_changes_per_s(t: np.ndarray, u: np.ndarray) -> float:
     """Sign reversals of u per second, skipping numerical zeros; NaN if undefined."""
-    t, u = _finite_samples(t, u)
-    if t is None:
+    ts, u = _finite_samples(t, u)
+    if ts is None:
         return float("nan")
-    span = t[-1] - t[0]
+    span = ts[-1] - ts[0]
     big = np.abs(u) > _ZERO_FRACTION * np.max(np.abs(u))
     s = np.sign(u[big])
     return float(np.count_nonzero(s[1:] != s[:-1]) / span)

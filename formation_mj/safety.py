@@ -57,7 +57,7 @@ def bodies_of(model: mujoco.MjModel, params: Sequence[RobotParams], obstacle_nam
     mujoco.mj_kinematics(model, data)
     names = [p.name for p in params]
     kinds = ["robot"] * len(params)
-    footprints = [p.footprint for p in params]
+    footprints: list[Footprint] = [p.footprint for p in params]  # type: ignore[misc]  # compiled params have them
     for g in statics:
         name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or f"geom{g}"
         names.append(name)

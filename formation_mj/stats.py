@@ -67,7 +67,7 @@ def t_quantile(p: float, df: float) -> float:
     return 0.5 * (lo + hi)
 
 
-def t_interval(values: Sequence[float], level: float = 0.95) -> tuple[float, float, float, float]:
+def t_interval(values: Sequence[float] | np.ndarray, level: float = 0.95) -> tuple[float, float, float, float]:
     """(mean, sample sd, lo, hi): the two-sided `level` t confidence interval of the mean.
 
     Non-finite values are not dropped: a nan makes every output nan. Below 3 values lo = hi = nan

@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import sys
 import time
+from typing import Any
 
 from formation_mj.scenario.schema import Scenario
 
@@ -28,7 +29,7 @@ def run_with_viewer(sc: Scenario, *, duration: float | None = None, seed: int | 
 
     state: dict = {}
 
-    def attach(plant: object) -> None:
+    def attach(plant: Any) -> None:
         state["viewer"] = mujoco.viewer.launch_passive(plant.model, plant.data)
         state["t0"] = time.perf_counter()
 

@@ -251,9 +251,9 @@ def python_floor(results: Sequence[Any], ctrls: Sequence[np.ndarray], chunk: int
     from formation_mj.sim.mujoco_worlds import MujocoWorlds
 
     plants = [MujocoPlant(r.model, r.params) for r in results]
-    for p, start in zip(plants, initial, strict=True):
-        if start is not None:
-            mujoco.mj_setState(p.model, p.data, start, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+    for p, state0 in zip(plants, initial, strict=True):
+        if state0 is not None:
+            mujoco.mj_setState(p.model, p.data, state0, mujoco.mjtState.mjSTATE_FULLPHYSICS)
         mujoco.mj_forward(p.model, p.data)
     worlds = MujocoWorlds(plants)
     steppers = [(p.model, p.data, p.data.ctrl, c) for p, c in zip(plants, ctrls, strict=True)]
@@ -535,9 +535,9 @@ def targets(result: dict[str, Any]) -> list[dict[str, Any]]:
 
     dd5, dd100 = _row(cases, "diffdrive", 5), _row(cases, "diffdrive", 100)
     dd5k = _row(variants, "diffdrive", 5, "control_1khz")
-    add("overhead, 5 diff-drive robots, 100 Hz", 1.25, dd5 and dd5["overhead"])
-    add("overhead, 5 diff-drive robots, 1 kHz", 1.6, dd5k and dd5k["overhead"])
-    add("overhead, 100 diff-drive robots, 100 Hz", 1.25, dd100 and dd100["overhead"])
+    add("overhead, 5 diff-drive robots, 100 Hz", 1.25, dd5["overhead"] if dd5 else None)
+    add("overhead, 5 diff-drive robots, 1 kHz", 1.6, dd5k["overhead"] if dd5k else None)
+    add("overhead, 100 diff-drive robots, 100 Hz", 1.25, dd100["overhead"] if dd100 else None)
     if dd5 and dd100:
         add("full cost per robot-step, 100 / 5 diff-drive robots", 1.2,
             dd100["full_us_per_robot_step"] / dd5["full_us_per_robot_step"])

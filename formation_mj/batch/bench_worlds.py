@@ -152,7 +152,8 @@ def _find(rows: list[dict[str, Any]], robot_type: str, worlds: int, hz: int, thr
 def worlds_targets(rows: list[dict[str, Any]], machine_efficiency: float) -> list[tuple[str, float, float | None, bool]]:
     """(target, limit, measured, at_least) of the batched-worlds targets measured in `rows`."""
     dd, dd_k, omni = _find(rows, "diffdrive", 16, 100), _find(rows, "diffdrive", 16, 1000), _find(rows, "omni", 16, 100)
-    out = [("overhead, 5 diff-drive robots x 16 worlds, 100 Hz", 1.10, dd and dd["overhead"], False),
+    out: list[tuple[str, float, Any, bool]] = [
+           ("overhead, 5 diff-drive robots x 16 worlds, 100 Hz", 1.10, dd and dd["overhead"], False),
            ("overhead, 5 diff-drive robots x 16 worlds, 1 kHz", 1.5, dd_k and dd_k["overhead"], False),
            ("full / Python floor, 5 diff-drive robots x 16 worlds, 1 kHz", 1.2,
             dd_k and dd_k["full_over_python_floor"], False),

@@ -173,7 +173,7 @@ class LocalEngine(Engine):
                     yield from outcomes
                 elif broken or not w.process.is_alive():
                     w.process.join(timeout=5)
-                    chunk = w.chunk
+                    chunk = w.chunk or []
                     self._retire(w)
                     if pending:
                         feed(self._start())
@@ -209,7 +209,8 @@ class DaskEngine(Engine):
         except ImportError:
             raise EngineUnavailable(DASK_HINT) from None
         self.jobs = max(1, int(jobs))
-        self._cluster = None
+        self._cluster: Any = None
+        self._client: Any = None
         if address:
             try:
                 self._client = Client(address, timeout=SCHEDULER_TIMEOUT_S)

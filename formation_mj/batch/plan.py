@@ -82,7 +82,8 @@ def plan_runs(files: Sequence[str], *, controllers: Mapping[str, Sequence[str]] 
     plugin_paths = _load_plugin_files(plugins)
     from formation_mj.runner import prepare, provenance
 
-    shared = _Shared(seeds, plant, duration, plugin_paths, rerun_dir, video_dir, tuple(video_spec))
+    shared = _Shared(seeds, plant, duration, plugin_paths, rerun_dir, video_dir,
+                     (str(video_spec[0]), int(video_spec[1]), int(video_spec[2]), int(video_spec[3])))
     controllers = dict(controllers or {})
     choices = [[(role, law) for law in controllers[role]] if role in controllers else [None] for role in ROLES]
     keys = [k for k, _ in params]

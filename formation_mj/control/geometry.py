@@ -8,9 +8,17 @@ P_j = p_j + d e(theta_j); psi = pi is straight behind; gamma = theta_i + psi - t
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import Any, NamedTuple, overload
 
 import numpy as np
+
+
+@overload
+def wrap(angle: float) -> float: ...
+
+
+@overload
+def wrap(angle: np.ndarray) -> np.ndarray: ...
 
 
 def wrap(angle: float | np.ndarray) -> float | np.ndarray:
@@ -61,9 +69,11 @@ def matvec(A: np.ndarray, x: np.ndarray) -> np.ndarray:
 
 
 class LPsi(NamedTuple):
-    l: float
-    psi: float
-    gamma: float
+    """Separation, bearing and gamma: floats for one pair, (n,) arrays for n pairs."""
+
+    l: float | np.ndarray
+    psi: float | np.ndarray
+    gamma: float | np.ndarray
 
 
 def l_psi(leader_pose: np.ndarray, follower_pose: np.ndarray, d: float) -> LPsi:
@@ -100,7 +110,8 @@ def _wrap1(a: float) -> float:
     return math.pi - (math.pi - a) % (2.0 * math.pi)
 
 
-def l_psi_rates(lp: LPsi, v_i: float, w_i: float, v_j: float, w_j: float, d: float) -> tuple[float, float]:
+def l_psi_rates(lp: LPsi, v_i: float | np.ndarray, w_i: float | np.ndarray, v_j: float | np.ndarray,
+                w_j: float | np.ndarray, d: float | np.ndarray) -> tuple[Any, Any]:
     """(l_dot, psi_dot) from the l-psi kinematics (docs/models.md §1.2); floats for one pair, (n,) arrays
     where `lp` and the velocities are arrays of n pairs."""
     l, psi, g = lp

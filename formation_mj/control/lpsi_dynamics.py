@@ -84,10 +84,10 @@ def lpsi_rows(leader: np.ndarray, own: np.ndarray, d: float | np.ndarray) -> LPs
 def lpsi_state(leader: RobotState, follower: RobotState, d: float) -> LPsiState:
     """`lpsi_rows` of one pair of measured states, as floats."""
     row = lambda s: np.array([[s.x, s.y, s.theta, s.u, s.w, s.omega, s.a, s.alpha]])  # noqa: E731 (STATE_COLUMNS)
-    return LPsiState(*(float(v[0]) for v in lpsi_rows(row(leader), row(follower), d)))
+    return LPsiState(*(float(np.asarray(v)[0]) for v in lpsi_rows(row(leader), row(follower), d)))
 
 
-def _two_by_two(a: object, b: object, c: object, e: object) -> np.ndarray:
+def _two_by_two(a: float | np.ndarray, b: float | np.ndarray, c: float | np.ndarray, e: float | np.ndarray) -> np.ndarray:
     """[[a, b], [c, e]] over the entries' common leading shape: (2, 2) for floats, (n, 2, 2) for (n,)."""
     a, b, c, e = np.broadcast_arrays(a, b, c, e)
     out = np.empty((*a.shape, 2, 2))
@@ -141,6 +141,7 @@ def formation_error(obs: BatchObservation, d: np.ndarray) -> FormationError:
         d: (n,) the followers' look-ahead distances.
     """
     slot = obs.slots
+    assert slot is not None and obs.leader is not None  # a follower group's observation has both
     st = lpsi_rows(obs.leader, obs.own, d)
     e = np.column_stack([st.l - slot[:, 0], wrap(st.psi - slot[:, 1])])
     e_dot = np.column_stack([st.l_dot - slot[:, 2], st.psi_dot - slot[:, 3]])

@@ -11,6 +11,8 @@ x_dot = A x + B1 u + B2 d, with B1 from `lpsi_input_matrix` (derivation in docs/
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 from formation_mj.control.geometry import matvec
@@ -49,7 +51,7 @@ class DisturbanceObserver:
             (the estimate error would not decay).
     """
 
-    def __init__(self, gain: np.ndarray, g2: np.ndarray):
+    def __init__(self, gain: np.ndarray | Sequence[Sequence[float]], g2: np.ndarray):
         self.gain = np.array(gain, dtype=float)
         self.g2 = np.array(g2, dtype=float)
         if self.gain.ndim < 2 or self.g2.shape != self.gain.shape[-2:][::-1]:
@@ -81,7 +83,7 @@ class DisturbanceObserver:
         self.p = self.p + np.asarray(dt, float)[..., None] * p_dot
 
 
-def lpsi_observer(gain: np.ndarray = SEED002_GAIN) -> DisturbanceObserver:
+def lpsi_observer(gain: np.ndarray | Sequence[Sequence[float]] = SEED002_GAIN) -> DisturbanceObserver:
     """The NDOB on seed 002's l-psi state space (x = (l, l_dot, psi, psi_dot), d in the accelerations);
     gain (2, 4), or (r, 2, 4) for r robots."""
     return DisturbanceObserver(gain, LPSI_B2)

@@ -183,7 +183,7 @@ class VelocityNetworks:
     def norm(self) -> np.ndarray:
         """(n,) ‖Ŵ‖_F of each row."""
         if len(self.parts) == 1:
-            return self.parts[0][1].norm
+            return np.asarray(self.parts[0][1].norm)
         out = np.empty(self.n)
         for rows, net in self.parts:
             out[rows] = net.norm

@@ -38,15 +38,15 @@ class RBFSwitchingGain:
         weight_bound: Sequence[float],
         leakage: Sequence[float],
     ):
-        width, rate, leakage = (np.asarray(x, float) for x in (width, rate, leakage))
-        if np.any(width <= 0.0) or np.any(rate <= 0.0) or np.any(leakage < 0.0):
-            raise ValueError(f"need width > 0, rate > 0, leakage >= 0; got {width}, {rate}, {leakage}")
+        widths, rates, leaks = (np.asarray(x, float) for x in (width, rate, leakage))
+        if np.any(widths <= 0.0) or np.any(rates <= 0.0) or np.any(leaks < 0.0):
+            raise ValueError(f"need width > 0, rate > 0, leakage >= 0; got {widths}, {rates}, {leaks}")
         self.centres = np.asarray(centres, float)[:, None, :]
         # 2 lambda^2 with a float's ** (libm's pow), as one robot's network computed it
-        self._two_width_sq = np.array([2.0 * float(w) ** 2 for w in width])[:, None, None]
-        self.rate = rate[:, None, None]
+        self._two_width_sq = np.array([2.0 * float(w) ** 2 for w in widths])[:, None, None]
+        self.rate = rates[:, None, None]
         self.weight_bound = np.asarray(weight_bound, float)[:, None, None]
-        self.leakage = leakage[:, None, None]
+        self.leakage = leaks[:, None, None]
         n, nodes = self.centres.shape[0], self.centres.shape[2]
         self.weights = np.repeat(np.asarray(initial_weight, float)[:, None, None], n_channels * nodes, axis=2)
         self.weights = self.weights.reshape(n, n_channels, nodes)

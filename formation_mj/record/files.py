@@ -69,7 +69,10 @@ def atomic_write(path: str | Path, write: Callable[[IO[bytes]], None]) -> Path:
 
 
 def atomic_write_text(path: str | Path, text: str) -> Path:
-    return atomic_write(path, lambda f: f.write(text.encode("utf-8")))
+    def write(f: IO[bytes]) -> None:
+        f.write(text.encode("utf-8"))
+
+    return atomic_write(path, write)
 
 
 def clean(value: Any) -> Any:
@@ -90,7 +93,8 @@ def write_json(path: str | Path, data: Mapping[str, Any]) -> Path:
 
 
 def write_npz(path: str | Path, arrays: Mapping[str, np.ndarray]) -> Path:
-    return atomic_write(path, lambda f: np.savez_compressed(f, **arrays))
+    named: dict[str, Any] = dict(arrays)  # numpy's stub would read a key as its allow_pickle flag
+    return atomic_write(path, lambda f: np.savez_compressed(f, **named))
 
 
 def read_npz(path: str | Path) -> dict[str, np.ndarray]:

@@ -40,12 +40,12 @@ class CarlikeDrive(Drive):
         for p in self.params:
             if not p.steered or p.wheelbase <= 0.0:
                 raise ValueError(f"CarlikeDrive drives car-like robots with a wheelbase, not {p.name!r}")
-        p = self.params
-        self.wheelbase = np.array([x.wheelbase for x in p])
-        self.steer_limit = np.array([x.steer_limit for x in p])
-        self.steer_rate_limit = np.array([x.steer_rate_limit for x in p])
+        ps = self.params
+        self.wheelbase = np.array([x.wheelbase for x in ps])
+        self.steer_limit = np.array([x.steer_limit for x in ps])
+        self.steer_rate_limit = np.array([x.steer_rate_limit for x in ps])
         # open differential: equal torques, F = (tau_RL + tau_RR) / r_w and no yaw moment
-        self._split = np.array([[x.wheel_radius / x.n_wheels] * x.n_wheels for x in p])  # (n, W)
+        self._split = np.array([[x.wheel_radius / x.n_wheels] * x.n_wheels for x in ps])  # (n, W)
 
     def reset(self) -> None:
         super().reset()

@@ -143,7 +143,7 @@ class Drive:
         self._prev: np.ndarray | None = None  # last velocity command, for its backward difference
         self._v_ref: np.ndarray | None = None  # the velocity reference of "track" accelerations
         self._integral = np.zeros((n, 3))  # of the (u, w, omega) velocity errors
-        self.saturated = np.zeros(n, bool)
+        self.saturated: np.ndarray = np.zeros(n, bool)
         self.slipping = np.zeros(n, bool)
 
     # -- arrays: the loop's interface ------------------------------------------------------------
@@ -185,7 +185,7 @@ class Drive:
     def motor_voltages(self, torques: np.ndarray, rates: np.ndarray) -> np.ndarray:
         """(n, W) voltages of the voltage-mode driver (nominal K, R); notes saturation per robot."""
         volts = driver_voltage(torques, rates, *self._motor)
-        self.saturated = short_of(torques, motor_torque(volts, rates, *self._motor, self._torque_limit)).any(axis=1)
+        self.saturated = np.asarray(short_of(torques, motor_torque(volts, rates, *self._motor, self._torque_limit)).any(axis=1))
         return volts
 
     @property

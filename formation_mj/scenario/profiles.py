@@ -86,6 +86,9 @@ def _heading(d: np.ndarray) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------------------------------
+# p, dp, ddp, dddp (n, 2) and the held heading (n,) or None: what a forward path's `_path` returns
+PathArrays = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, "np.ndarray | None"]
+
 # Forward paths: theta = atan2(dp), v = |dp| >= 0, omega = (dp x ddp) / |dp|^2.
 
 
@@ -93,7 +96,7 @@ class _ForwardPath(Reference):
     """A path driven forwards; subclasses give p and its first three derivatives."""
 
     @abstractmethod
-    def _path(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
+    def _path(self, t: np.ndarray) -> PathArrays:
         """(p, dp, ddp, dddp) each (n, 2), and the heading to hold where at rest (n,) or None."""
 
     def _eval(self, t: np.ndarray) -> dict[str, np.ndarray]:
@@ -132,7 +135,7 @@ class LineReference(_ForwardPath):
     def __init__(self, start: Sequence[float], heading: float, speed: float):
         self.start, self.heading, self.speed = np.asarray(start, dtype=float), heading, speed
 
-    def _path(self, t: np.ndarray) -> tuple[np.ndarray, ...]:
+    def _path(self, t: np.ndarray) -> PathArrays:
         e = np.array([math.cos(self.heading), math.sin(self.heading)])
         zero = np.zeros((t.size, 2))
         return self.start + self.speed * t[:, None] * e, np.tile(self.speed * e, (t.size, 1)), zero, zero, None
@@ -145,7 +148,7 @@ class CircleReference(_ForwardPath):
         self.center, self.radius, self.speed = np.asarray(center, dtype=float), radius, speed
         self.start_angle = start_angle
 
-    def _path(self, t: np.ndarray) -> tuple[np.ndarray, ...]:
+    def _path(self, t: np.ndarray) -> PathArrays:
         rate = self.speed / self.radius
         phi = self.start_angle + rate * t
         e, n = _e(phi), _e_perp(phi)
@@ -160,7 +163,7 @@ class SinusoidReference(_ForwardPath):
         self.start, self.heading, self.speed = np.asarray(start, dtype=float), heading, speed
         self.amplitude, self.wavelength = amplitude, wavelength
 
-    def _path(self, t: np.ndarray) -> tuple[np.ndarray, ...]:
+    def _path(self, t: np.ndarray) -> PathArrays:
         k, u, a = 2.0 * math.pi / self.wavelength, self.speed, self.amplitude
         ks = k * u * t
         zero = np.zeros_like(t)
@@ -183,7 +186,7 @@ class ArcReference(_ForwardPath):
         self.center, self.radius = np.asarray(center, dtype=float), radius
         self.start_angle, self.sweep, self.duration = start_angle, sweep, duration
 
-    def _path(self, t: np.ndarray) -> tuple[np.ndarray, ...]:
+    def _path(self, t: np.ndarray) -> PathArrays:
         moving = (t < self.duration)[:, None]
         rate = self.sweep / self.duration
         phi = self.start_angle + rate * np.minimum(t, self.duration)
@@ -244,7 +247,7 @@ class WaypointsReference(_ForwardPath):
             6.0 * c3,
         )
 
-    def _path(self, t: np.ndarray) -> tuple[np.ndarray, ...]:
+    def _path(self, t: np.ndarray) -> PathArrays:
         times = self.times
         # t in (t_i, t_{i+1}] belongs to segment i, so a knot is reached from the left
         seg = np.clip(np.searchsorted(times, t, side="left") - 1, 0, len(times) - 2)
@@ -674,7 +677,7 @@ class PathReference(_ForwardPath):
                  rest_heading: float = 0.0):
         self.path, self.rest_heading = path, float(rest_heading)
 
-    def _path(self, t: np.ndarray) -> tuple[np.ndarray, ...]:
+    def _path(self, t: np.ndarray) -> PathArrays:
         p, dp, ddp, dddp = (np.broadcast_to(np.asarray(q, dtype=float), (t.size, 2)) for q in self.path(t))
         return p, dp, ddp, dddp, np.full(t.size, self.rest_heading)
 

@@ -16,7 +16,7 @@ import sys
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -47,6 +47,10 @@ from formation_mj.scenario.fields import (
     table_array,
 )
 from formation_mj.scenario.options import Options, parse_options
+
+if TYPE_CHECKING:
+    from formation_mj.registry import Registry
+    from formation_mj.robots.robot_type import RobotType
 
 PLANTS = ("mujoco", "nominal")
 VIRTUAL_LEADER = "virtual"
@@ -372,7 +376,7 @@ def _check_relations(robots: list[RobotSpec], reference: Any) -> Mapping[str, An
     return reference
 
 
-def _parse_robot(raw: Any, path: str, robot_types: Mapping[str, Any]) -> RobotSpec:
+def _parse_robot(raw: Any, path: str, robot_types: Registry[RobotType]) -> RobotSpec:
     r = require_table(raw, path)
     check_keys(r, ROBOT_KEYS, path)
     name = check_name(get_str(r, "name", path), join(path, "name"))
@@ -416,7 +420,7 @@ def _parse_robot(raw: Any, path: str, robot_types: Mapping[str, Any]) -> RobotSp
     velocity = get_vector(r, "velocity", path, None, (0.0, 0.0))
     if len(velocity) not in (2, 3) or (len(velocity) == 3 and not robot_types[rtype].holonomic):
         raise ScenarioError("expected [v, omega] (or [u, w, omega] for a holonomic robot)", join(path, "velocity"))
-    velocity = (velocity[0], 0.0, velocity[1]) if len(velocity) == 2 else velocity
+    velocity = (velocity[0], 0.0, velocity[1]) if len(velocity) == 2 else (velocity[0], velocity[1], velocity[2])
     return RobotSpec(
         name=name, robot_type=rtype, preset=preset, pose=pose, controller=get_str(r, "controller", path),
         follows=follows, l_d=l_d, psi_d=psi_d, fidelity=fidelity, gains=dict(get_table(r, "gains", path, {})),

@@ -105,7 +105,8 @@ def compose(
     impratio_needs = []
     size = group_size(len(robots))
     for start in range(0, len(robots), size):
-        group, pairs = _empty_spec(), []
+        group = _empty_spec()
+        pairs: list[tuple[str, list[float]]] = []
         for index in range(start, min(start + size, len(robots))):
             impratio_needs.append(_add_robot(group, robots[index], index, arena_spec.impratio, bool(floor_patches), pairs))
         with _quiet_empty_prefix():  # names are already final: the group adds no prefix of its own

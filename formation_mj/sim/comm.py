@@ -39,7 +39,7 @@ class Sensors:
         self.selected = np.array(sorted(set(select(noise.robots, names, roles))), int)
         n = noise
         # per column of a state row: the bias and the standard deviation (w is not measured noisily)
-        self._columns = [0, 1, 2, 3, 5]
+        self._columns = np.array([0, 1, 2, 3, 5])
         self._bias = np.array([n.position_bias[0], n.position_bias[1], n.heading_bias, 0.0, 0.0])
         self._sigma = np.array([n.position, n.position, n.heading, n.velocity, n.yaw_rate])
 
@@ -109,6 +109,7 @@ class Radio:
             stale = got is None or t - got.stamp > timeout + 1e-9
             self.fallback[j] = bool(stale and self.failure is not None and got is not None)
             if self.fallback[j]:
+                assert got is not None and self.failure is not None  # what `fallback[j]` says
                 got = extrapolate(got, t) if self.failure.fallback == "extrapolate" else replace(got, u=0.0, omega=0.0)
             out[j] = got if got is not None else states[src]
         return out

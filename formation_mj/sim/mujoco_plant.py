@@ -124,7 +124,8 @@ class MujocoPlant:
     def states(self) -> list[RobotState]:
         rows, rates, steer = self.state_arrays()
         t = self.time
-        return [RobotState(*r.tolist(), wheel_rates=w[: len(ix.actuators)].copy(), steer=float(st), stamp=t)
+        return [RobotState(*r.tolist(), wheel_rates=w[: len(ix.actuators)].copy(),  # type: ignore[misc]  # 8 columns
+                           steer=float(st), stamp=t)
                 for r, w, st, ix in zip(rows, rates, steer, self.index, strict=True)]
 
     def set_velocities(self, velocities: Sequence[tuple[float, float, float]]) -> None:

@@ -77,6 +77,7 @@ def jittered_poses(scenario: Scenario, radii: Sequence[float]) -> list[Pose]:
         problem = start_problem(scenario, poses, radii)
         if problem is None:
             return poses
-    raise ScenarioError(f"no start without overlap in {jitter.attempts} draws (last: {problem[1]}); "
+    last = problem[1] if problem is not None else "no draw"
+    raise ScenarioError(f"no start without overlap in {jitter.attempts} draws (last: {last}); "
                         "expected a smaller position_m or robots placed farther apart", "start_jitter.position_m",
                         scenario.source)

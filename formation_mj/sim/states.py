@@ -50,7 +50,8 @@ class StateList(Sequence):
     def __getitem__(self, i: int) -> RobotState:  # type: ignore[override]
         s = self._built[i]
         if s is None:
-            s = self._built[i] = RobotState(*self.rows[i].tolist(), wheel_rates=self.rates[i, : self._wheels[i]].copy(),
+            s = self._built[i] = RobotState(*self.rows[i].tolist(),  # type: ignore[misc]  # the 8 STATE_COLUMNS
+                                            wheel_rates=self.rates[i, : self._wheels[i]].copy(),
                                             steer=float(self.steer[i]), stamp=self.stamp)
         return s
 
