@@ -102,7 +102,7 @@ def paired_interval(a: Sequence[float], b: Sequence[float], level: float = 0.95,
     return t_interval(paired_differences(a, b, log=log), level)
 
 
-def sign_test(differences: Sequence[float]) -> tuple[int, int, float]:
+def sign_test(differences: Sequence[float] | np.ndarray) -> tuple[int, int, float]:
     """Two-sided exact sign test of median 0: (n negative, n positive, p). Zeros are dropped."""
     d = np.asarray(differences, float)
     neg, pos = int(np.sum(d < 0)), int(np.sum(d > 0))

@@ -83,7 +83,8 @@ class Runner:
     `prefetch` computes a set of them in `jobs` worker processes first."""
 
     def __init__(self, quick: bool, progress: Callable[[str], None] | None = None, jobs: int = 1):
-        self.quick, self.cache, self.progress, self.jobs = quick, {}, progress, jobs
+        self.quick, self.progress, self.jobs = quick, progress, jobs
+        self.cache: dict[Any, Any] = {}
 
     scenario = staticmethod(scenario_for)
 
