@@ -60,15 +60,23 @@ class _Log:
     """batch.log: one line per event (start / done / skip), appended and flushed as it happens."""
 
     def __init__(self, path: Path):
-        path.parent.mkdir(parents=True, exist_ok=True)
-        self._f = path.open("a", encoding="utf-8")
+        self.path = path
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            self._f = path.open("a", encoding="utf-8")
+        except OSError as exc:
+            raise WriteError(path, exc) from None
 
     def __call__(self, event: str, spec: RunSpec, extra: str = "") -> None:
-        self._f.write(f"{time.time():.3f} {event} {spec.run_id}{' ' + extra if extra else ''}\n")
-        self._f.flush()
+        try:
+            self._f.write(f"{time.time():.3f} {event} {spec.run_id}{' ' + extra if extra else ''}\n")
+            self._f.flush()
+        except OSError as exc:  # a full disk: one line naming the file, as for every other output
+            raise WriteError(self.path, exc) from None
 
     def close(self) -> None:
-        self._f.close()
+        with contextlib.suppress(OSError):  # what a failed write left buffered: reported already
+            self._f.close()
 
 
 def run_batch(specs: Sequence[RunSpec], out: str | Path, engine: Engine, *, provenance: Mapping[str, str],

@@ -174,3 +174,21 @@ def test_a_file_size_limit_is_one_line_naming_the_file(tmp_path):
     assert proc.returncode == 3, proc.stderr
     assert proc.stderr.strip() == f"error: cannot write {out / 'trajectory.npz'}: File too large"
     assert not list(out.glob(".*.tmp"))
+
+
+def test_batch_log_on_a_full_device_is_a_write_error_naming_it():
+    """batch.log is appended, not renamed into place: on a full disk (/dev/full: ENOSPC) it fails
+    as every other output does, a WriteError naming the file, not a bare OSError."""
+    import pytest
+
+    from formation_mj.batch.execute import _Log
+    from formation_mj.batch.specs import RunSpec
+    from formation_mj.record.files import WriteError
+
+    if not os.path.exists("/dev/full"):
+        pytest.skip("no /dev/full here")
+    log = _Log(Path("/dev/full"))
+    spec = RunSpec(0, "s.toml", "", (), (), 0, "nominal", 1.0, (), None, "s", "0" * 64, "a", "b", ())
+    with pytest.raises(WriteError, match=r"^cannot write /dev/full: No space left on device$"):
+        log("start", spec)
+    log.close()
