@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterator, Mapping, Sequence
-from typing import Any, TypeVar
+from typing import Any, Literal, TypeVar, overload
 
 from formation_mj.scenario.errors import ScenarioError
 
@@ -140,9 +140,25 @@ def to_bool(value: Any, path: str) -> bool:
     return value
 
 
+@overload
+def get_vector(table: Mapping[str, Any], key: str, path: str, length: Literal[2],
+               default: Any = _MISSING) -> tuple[float, float]: ...
+
+
+@overload
+def get_vector(table: Mapping[str, Any], key: str, path: str, length: Literal[3],
+               default: Any = _MISSING) -> tuple[float, float, float]: ...
+
+
+@overload
+def get_vector(table: Mapping[str, Any], key: str, path: str, length: int | None = None,
+               default: Any = _MISSING) -> tuple[float, ...]: ...
+
+
 def get_vector(
     table: Mapping[str, Any], key: str, path: str, length: int | None = None, default: Any = _MISSING
 ) -> tuple[float, ...]:
+    """An array of numbers (exactly `length` of them where given: typed as a pair or a triple)."""
     return _read(table, key, path, default, "array of numbers", lambda v, p: to_vector(v, p, length))
 
 
