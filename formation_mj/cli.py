@@ -13,12 +13,14 @@ import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import NoReturn
 
 from formation_mj import cli_args
 from formation_mj.cli_args import add_command, add_controller, add_plugin, add_scenarios
 from formation_mj.exit_codes import EPILOG, EXIT_BAD_INPUT, EXIT_COLLISION, EXIT_INTERRUPTED, EXIT_RUN_FAILED
 from formation_mj.paths import DEFAULT_ROOT, check_output_dir, check_output_file, safe_join
 from formation_mj.progress import progress
+from formation_mj.record.files import WriteError
 from formation_mj.resources import claims_file, shipped_scenarios
 from formation_mj.scenario.errors import ScenarioError
 
@@ -31,7 +33,7 @@ class _Parser(argparse.ArgumentParser):
         kwargs.setdefault("formatter_class", argparse.RawDescriptionHelpFormatter)
         super().__init__(*args, **kwargs)
 
-    def error(self, message: str) -> None:  # argparse's own exit status is 2 as well
+    def error(self, message: str) -> NoReturn:  # argparse's own exit status is 2 as well
         self.exit(EXIT_BAD_INPUT, f"error: {self.prog}: {message}; see {self.prog} --help\n")
 
 
@@ -56,6 +58,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     rerun = check_output_file(args.rerun, "--rerun") if args.rerun else None
     _load_plugins(args.plugin)
     sc = load_scenario(args.scenario, controllers=cli_args.one_law_per_role(args.controller))
+    if args.duration is not None:
+        cli_args.check_duration(args.duration, sc)
     out = out or safe_join(DEFAULT_ROOT, sc.name, key="name")
     if args.viewer:
         from formation_mj.viewer import run_with_viewer
@@ -106,10 +110,7 @@ def cmd_export(args: argparse.Namespace) -> int:
 
     target = check_output_file(args.file, "FILE")
     prep = prepare(load_scenario(args.scenario))
-    try:
-        atomic_write_text(target, scene_xml(prep.spec))
-    except OSError as exc:
-        raise ScenarioError(f"cannot write {target}: {exc.strerror or exc}", "FILE") from None
+    atomic_write_text(target, scene_xml(prep.spec))  # a failure: WriteError, one line naming the file
     print(f"wrote {target}: {prep.model.nbody} bodies, {prep.model.nu} actuators; "
           f"open with: python -m mujoco.viewer --mjcf {target}")
     return 0
@@ -148,8 +149,8 @@ def cmd_list(args: argparse.Namespace) -> int:
             if law.role == role:
                 print(f"    {name:20s} {law.description}\n    {'':20s} source: {law.source}")
     print("\nReference profiles:")
-    for name, rt in REFERENCE_TYPES.items():
-        print(f"  {name:12s} {rt.description}")
+    for name, ref_type in REFERENCE_TYPES.items():
+        print(f"  {name:12s} {ref_type.description}")
     return 0
 
 
@@ -178,13 +179,13 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
     r = add_command(sub, "run", cmd_run, "run one scenario headless; writes metrics.json and trajectory.npz",
                     "Run one scenario headless; write metrics.json and trajectory.npz.")
     add_scenarios(r)
-    r.add_argument("--out", metavar="DIR", help="output folder (default runs/<scenario name>)")
+    r.add_argument("--out", type=cli_args.path, metavar="DIR", help="output folder (default runs/<scenario name>)")
     r.add_argument("--duration", type=cli_args.duration, metavar="S", help="simulated seconds (default: the scenario's)")
     r.add_argument("--seed", type=cli_args.seed, metavar="N", help="random seed, >= 0 (default: the scenario's)")
     r.add_argument("--plant", choices=("mujoco", "nominal"), help="physics or the papers' nominal model")
     add_controller(r, single=True)
-    r.add_argument("--rerun", metavar="FILE.rrd", help="also write a rerun recording")
-    r.add_argument("--video", metavar="FILE.mp4", help="also render the run offscreen into an H.264 video")
+    r.add_argument("--rerun", type=cli_args.path, metavar="FILE.rrd", help="also write a rerun recording")
+    r.add_argument("--video", type=cli_args.path, metavar="FILE.mp4", help="also render the run offscreen into an H.264 video")
     r.add_argument("--viewer", action="store_true", help="watch the live simulation in MuJoCo's viewer (needs a display)")
     add_plugin(r)
     r.add_argument("--quiet", action="store_true", help="no progress bar or progress lines")
@@ -207,15 +208,15 @@ def _add_export(sub: argparse._SubParsersAction) -> None:
                     "significant digits, so stepping the file reproduces a run to about 1e-6, not bit for bit; runs "
                     "never go through the file).")
     add_scenarios(e)
-    e.add_argument("file", metavar="FILE", help="the MJCF (.xml) file to write")
+    e.add_argument("file", type=cli_args.path, metavar="FILE", help="the MJCF (.xml) file to write")
 
 
 def _add_record(sub: argparse._SubParsersAction) -> None:
     rc = add_command(sub, "record", cmd_record,
                      "rebuild a run's rerun recording from its folder (trajectory.npz, scenario.toml)",
                      "Rebuild a run's rerun recording from its folder (trajectory.npz, scenario.toml).")
-    rc.add_argument("run_dir", metavar="RUN_DIR", help="a run's output folder")
-    rc.add_argument("--out", metavar="FILE.rrd", help="recording to write (default RUN_DIR/recording.rrd)")
+    rc.add_argument("run_dir", type=cli_args.path, metavar="RUN_DIR", help="a run's output folder")
+    rc.add_argument("--out", type=cli_args.path, metavar="FILE.rrd", help="recording to write (default RUN_DIR/recording.rrd)")
     add_plugin(rc)
 
 
@@ -227,9 +228,9 @@ def _add_list(sub: argparse._SubParsersAction) -> None:
 def _add_audit(sub: argparse._SubParsersAction) -> None:
     au = add_command(sub, "audit", cmd_audit, "check the seeds' claims on both plants; writes audit.md",
                      "Check the papers' claims on both plants; write audit.md.")
-    au.add_argument("--claims", default=str(claims_file()), metavar="FILE",
+    au.add_argument("--claims", type=cli_args.path, default=str(claims_file()), metavar="FILE",
                     help="the claims file (default: the shipped claims.toml)")
-    au.add_argument("--out", default="audit", metavar="DIR", help="output folder (default audit/)")
+    au.add_argument("--out", type=cli_args.path, default="audit", metavar="DIR", help="output folder (default audit/)")
     au.add_argument("--quick", action="store_true", help="shortened runs checked against the quick expectations (CI)")
     au.add_argument("--plant", choices=("nominal", "mujoco"), action="append", help="only this plant (repeatable)")
     au.add_argument("--only", action="append", metavar="ID", help="only these claim ids (repeatable)")
@@ -237,6 +238,13 @@ def _add_audit(sub: argparse._SubParsersAction) -> None:
     au.add_argument("--jobs", type=cli_args.positive_int, default=min(4, cpus), metavar="N",
                     help="worker processes for the runs (default: the usable CPUs, at most 4)")
     au.add_argument("--quiet", action="store_true", help="no progress lines")
+
+
+def _write_failed(exc: WriteError, command: str) -> int:
+    """One line naming the file; exit 3 where runs ran (their results are lost), else 2."""
+    batch = command in ("compare", "sweep")
+    print(f"error: {exc}" + ("; finished runs are kept: the same command resumes" if batch else ""), file=sys.stderr)
+    return EXIT_RUN_FAILED if batch or command in ("run", "audit") else EXIT_BAD_INPUT
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -253,6 +261,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ScenarioError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except WriteError as exc:  # disk full, file-size limit: after the output checks passed
+        return _write_failed(exc, args.command)
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED

@@ -21,6 +21,7 @@ from formation_mj.robots.drive import DriveGains
 from formation_mj.robots.params import read_all_params
 from formation_mj.robots.types import get_robot_type
 from formation_mj.safety import Bodies, bodies_of
+from formation_mj.scenario.checks import check_reference_speed
 from formation_mj.scenario.errors import ScenarioError
 from formation_mj.scenario.schema import Scenario, load_scenario
 from formation_mj.scene.builder import ArenaSpec, compile_scene, compose
@@ -96,6 +97,14 @@ def _check_against_robots(scenario: Scenario, params: list[RobotParams]) -> None
         if lever > 0 and abs(omega) > v_max / lever:
             raise ScenarioError(f"start yaw rate {omega:g} rad/s is above the no-load limit of robot {r.name!r}: expected at "
                                 f"most {v_max / lever:.3g} rad/s", f"robots[{i}].velocity", scenario.source)
+    rims = [(p.motor.no_load_speed * p.wheel_radius, r.name) for r, p in zip(scenario.robots, params, strict=True)]
+    own = [(scenario.robot_references[r.name], r.reference) for r in scenario.robots if r.name in scenario.robot_references]
+    for ref, table in [(scenario.leader_reference, scenario.reference), *own]:
+        if ref is not None:
+            try:
+                check_reference_speed(ref, table, scenario.duration, *min(rims))
+            except ScenarioError as exc:
+                raise exc.with_file(scenario.source) from None
     index = {r.name: i for i, r in enumerate(scenario.robots)}
     for k, f in enumerate(scenario.options.faults):
         n = params[index[f.robot]].n_wheels

@@ -148,8 +148,9 @@ class Simulation:
             self._prepared.append((prep, bodies))
             offset += len(world.robots)
         self._loop = loop = Loop(worlds, progress=self.progress, threads=self.threads, open_ended=self.open_ended)
-        for w in worlds if self.on_start is not None else ():
-            self.on_start(w.plant)
+        if self.on_start is not None:
+            for w in worlds:
+                self.on_start(w.plant)
         self._external = [i for i, rb in enumerate(loop.robots) if rb.law.name == EXTERNAL]
         self.wall_s = 0.0
         loop.start()

@@ -67,7 +67,7 @@ def t_quantile(p: float, df: float) -> float:
     return 0.5 * (lo + hi)
 
 
-def t_interval(values: Sequence[float], level: float = 0.95) -> tuple[float, float, float, float]:
+def t_interval(values: Sequence[float] | np.ndarray, level: float = 0.95) -> tuple[float, float, float, float]:
     """(mean, sample sd, lo, hi): the two-sided `level` t confidence interval of the mean.
 
     Non-finite values are not dropped: a nan makes every output nan. Below 3 values lo = hi = nan
@@ -102,7 +102,7 @@ def paired_interval(a: Sequence[float], b: Sequence[float], level: float = 0.95,
     return t_interval(paired_differences(a, b, log=log), level)
 
 
-def sign_test(differences: Sequence[float]) -> tuple[int, int, float]:
+def sign_test(differences: Sequence[float] | np.ndarray) -> tuple[int, int, float]:
     """Two-sided exact sign test of median 0: (n negative, n positive, p). Zeros are dropped."""
     d = np.asarray(differences, float)
     neg, pos = int(np.sum(d < 0)), int(np.sum(d > 0))

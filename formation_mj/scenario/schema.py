@@ -16,7 +16,7 @@ import sys
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -29,6 +29,7 @@ from formation_mj.control.reference import Reference
 from formation_mj.paths import check_name, sanitise_name
 from formation_mj.resources import scenario_path
 from formation_mj.robots.types import ROBOT_TYPES
+from formation_mj.scenario.checks import check_changes_distinct, check_reference_in_arena, check_slot
 from formation_mj.scenario.errors import ScenarioError
 from formation_mj.scenario.fields import (
     angle_keys,
@@ -47,6 +48,10 @@ from formation_mj.scenario.fields import (
     table_array,
 )
 from formation_mj.scenario.options import Options, parse_options
+
+if TYPE_CHECKING:
+    from formation_mj.registry import Registry
+    from formation_mj.robots.robot_type import RobotType
 
 PLANTS = ("mujoco", "nominal")
 VIRTUAL_LEADER = "virtual"
@@ -310,8 +315,13 @@ def validate(sc: Scenario) -> Scenario:
     if sc.reference is not None:
         start = sc.leader.pose if sc.leader is not None else (0.0, 0.0, 0.0)
         built = build_reference(sc.reference, path="reference", start_pose=start, duration=sc.duration)
-    own = {r.name: build_reference(r.reference, path=f"robots[{i}].reference", start_pose=r.pose, duration=sc.duration)
-           for i, r in enumerate(sc.robots) if r.reference is not None}
+        check_reference_in_arena(built, sc.reference, sc.duration, sc.control_period, sc.arena_half_size)
+    own = {}
+    for i, r in enumerate(sc.robots):
+        if r.reference is not None:
+            own[r.name] = build_reference(r.reference, path=f"robots[{i}].reference", start_pose=r.pose,
+                                          duration=sc.duration)
+            check_reference_in_arena(own[r.name], r.reference, sc.duration, sc.control_period, sc.arena_half_size)
     for i, r in enumerate(sc.robots):
         _check_law(sc, i, r)
     for law in sc.controllers:
@@ -344,7 +354,7 @@ def _check_law(sc: Scenario, i: int, r: RobotSpec) -> None:
         if key not in law.defaults:
             raise ScenarioError(f"unknown gain for {r.controller}; expected one of {', '.join(sorted(law.defaults))}",
                                 _gain_key(i, r, key))
-    _check_gains(law, merged, i, r, sc.allow_unstable_gains)
+    _check_gains(law, merged, i, r, sc.allow_unstable_gains, sc.control_period)
 
 
 def _parse_times(data: Mapping[str, Any]) -> tuple[float, float, float, float]:
@@ -389,7 +399,7 @@ def _check_relations(robots: list[RobotSpec], reference: Any) -> Mapping[str, An
     return reference
 
 
-def _parse_robot(raw: Any, path: str, robot_types: Mapping[str, Any]) -> RobotSpec:
+def _parse_robot(raw: Any, path: str, robot_types: Registry[RobotType]) -> RobotSpec:
     r = require_table(raw, path)
     check_keys(r, ROBOT_KEYS, path)
     name = check_name(get_str(r, "name", path), join(path, "name"))
@@ -411,6 +421,7 @@ def _parse_robot(raw: Any, path: str, robot_types: Mapping[str, Any]) -> RobotSp
         else:
             l_d = get_float(r, "l_d", path, non_negative=True)
             psi_d = get_angle(r, "psi_d", path)
+        check_slot(l_d, follows != VIRTUAL_LEADER, join(path, "offset" if "offset" in r else "l_d"))
     else:
         for key in ("l_d", "psi_d", "psi_d_deg", "offset"):
             if key in r:
@@ -432,7 +443,7 @@ def _parse_robot(raw: Any, path: str, robot_types: Mapping[str, Any]) -> RobotSp
     velocity = get_vector(r, "velocity", path, None, (0.0, 0.0))
     if len(velocity) not in (2, 3) or (len(velocity) == 3 and not robot_types[rtype].holonomic):
         raise ScenarioError("expected [v, omega] (or [u, w, omega] for a holonomic robot)", join(path, "velocity"))
-    velocity = (velocity[0], 0.0, velocity[1]) if len(velocity) == 2 else velocity
+    velocity = (velocity[0], 0.0, velocity[1]) if len(velocity) == 2 else (velocity[0], velocity[1], velocity[2])
     reference = dict(get_table(r, "reference", path)) if "reference" in r else None
     return RobotSpec(
         name=name, robot_type=rtype, preset=preset, pose=pose, controller=get_str(r, "controller", path),
@@ -468,7 +479,8 @@ def _gain_key(i: int, r: RobotSpec, key: str) -> str:
     return f"robots[{i}].gains.{key}" if key in r.gains else f"controllers.{r.controller}.{key}"
 
 
-def _check_gains(law: Any, gains: Mapping[str, Any], i: int, r: RobotSpec, allow_unstable: str | None) -> None:
+def _check_gains(law: Any, gains: Mapping[str, Any], i: int, r: RobotSpec, allow_unstable: str | None,
+                 period: float) -> None:
     """The law's declared gain ranges (control/gains.py); out of range passes only with the opt-out."""
     from formation_mj.control.gains import GainError, check_gains
 
@@ -478,7 +490,7 @@ def _check_gains(law: Any, gains: Mapping[str, Any], i: int, r: RobotSpec, allow
         hint = '; a study of instability sets allow_unstable_gains = "why"' if err.unstable else ""
         raise ScenarioError(err.message + hint, _gain_key(i, r, err.key))
 
-    check_gains(law.name, law.gain_ranges, gains, law.defaults, fail)
+    check_gains(law.name, law.gain_ranges, gains, law.defaults, fail, period)
 
 
 def _unique(names: list[str], what: str, key: str) -> dict[str, int]:
@@ -519,6 +531,7 @@ def _parse_changes(raw: Any, names: list[str], robots: list[RobotSpec]) -> tuple
             raise ScenarioError(f"no follower named {robot!r}", join(path, "robot"))
         out.append(FormationChange(get_float(c, "t_s", path, non_negative=True), robot,
                                    get_float(c, "l_d", path, positive=True), get_angle(c, "psi_d", path)))
+    check_changes_distinct([(c.robot, c.t) for c in out], "formation_changes")
     return tuple(sorted(out, key=lambda c: c.t))
 
 
