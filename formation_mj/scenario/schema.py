@@ -55,6 +55,7 @@ if TYPE_CHECKING:
 
 PLANTS = ("mujoco", "nominal")
 VIRTUAL_LEADER = "virtual"
+CONTROL_PERIOD_S = 1e-2  # the control period of a scenario that does not give one [s]
 
 
 @dataclass(frozen=True)
@@ -121,7 +122,7 @@ class Scenario:
     reference: Mapping[str, Any] | None
     duration: float = 20.0
     timestep: float = 1e-3
-    control_period: float = 1e-2
+    control_period: float = CONTROL_PERIOD_S
     metrics_from: float = 0.0
     seed: int = 0
     plant: str = "mujoco"
@@ -360,7 +361,7 @@ def _check_law(sc: Scenario, i: int, r: RobotSpec) -> None:
 def _parse_times(data: Mapping[str, Any]) -> tuple[float, float, float, float]:
     """(timestep_s, control_period_s, duration_s, metrics_from_s), the period a whole number of steps."""
     timestep = get_float(data, "timestep_s", "", 1e-3, positive=True)
-    period = get_float(data, "control_period_s", "", 1e-2, positive=True)
+    period = get_float(data, "control_period_s", "", CONTROL_PERIOD_S, positive=True)
     ratio = period / timestep
     if not math.isfinite(ratio) or abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
         raise ScenarioError(f"must be a whole multiple of timestep_s = {timestep}, got {period}", "control_period_s")
