@@ -39,6 +39,7 @@ from formation_mj.sim.groups import Robot
 from formation_mj.sim.loop import Loop, LoopResult
 from formation_mj.sim.mujoco_plant import MujocoPlant, quiet_warnings
 from formation_mj.sim.nominal import NominalPlant
+from formation_mj.sim.perturb import chassis_inertials
 from formation_mj.sim.start import jittered_poses, start_problem
 from formation_mj.sim.world import World
 
@@ -310,7 +311,8 @@ def _make_plant(sc: Scenario, prep: Prepared, bodies: Bodies) -> MujocoPlant | N
         plant.set_velocities([r.velocity for r in sc.robots])
         return plant
     return NominalPlant(prep.params, np.array([r.pose for r in prep.scenario.robots]), timestep=sc.timestep,
-                        velocities=np.array([r.velocity for r in sc.robots]))
+                        velocities=np.array([r.velocity for r in sc.robots]),
+                        chassis=chassis_inertials(prep.model, prep.params))
 
 
 def _run_metrics(sc: Scenario, status: str, reason: str, traj: dict[str, np.ndarray], wall: float) -> dict[str, Any]:

@@ -4,7 +4,10 @@ Each option is off unless its table is present; every random draw comes from the
 seeded RNG (one independent stream per option), so switching one option on never changes the
 numbers of another, and a run with every option off is bit-identical to the baseline.
 Controllers always keep the nominal `RobotParams`: these options change only the simulated
-physics and what the sensors and the radio deliver.
+physics and what the sensors and the radio deliver. Both plants apply the options of the papers'
+model (mass and inertia errors, external loads, sensor noise, the radio, leader failure); what
+the nominal model has no part for (tyres, floor, wheel bearings, motors) is refused on that plant
+(`Options.refused_on`), never ignored.
 """
 
 from __future__ import annotations
@@ -167,13 +170,33 @@ class Options:
         return any((self.uncertainty, self.disturbances, self.wheel_loss, self.floor_patches, self.sensors, self.communication,
                     self.faults, self.leader_failure, self.start_jitter))
 
+    def refused_on(self, plant: str) -> tuple[str, str] | None:
+        """(key path, what is missing) of the first option `plant` cannot express; None if it
+        expresses them all. The nominal plant is a rigid body driven by its commands: it has no
+        tyres, floor, wheel bearings or motors."""
+        if plant != "nominal":
+            return None
+        u = self.uncertainty
+        for key, part in (("friction", "tyres"), ("motor_k", "motors"), ("motor_r", "motors")):
+            if u is not None and (key in u.fixed or getattr(u, key) > 0):
+                return (f"uncertainty.fixed.{key}" if key in u.fixed else f"uncertainty.{key}"), f"no {part}"
+        if self.wheel_loss is not None:
+            return "disturbances.wheels", "no wheel bearings"
+        if self.floor_patches:
+            return "disturbances.floor_patch", "no floor contact"
+        if self.faults:
+            return "faults.motor[0]", "no motors"
+        if self.leader_failure is not None and self.leader_failure.mode == "stop":
+            return "leader_failure.mode", "no motors to cut"
+        return None
+
     def random_elements(self, plant: str) -> list[str]:
         """The options that draw random numbers on `plant`; empty: every seed gives the same run."""
         out = []
         u = self.uncertainty
-        if plant == "mujoco" and u is not None and any(
-                getattr(u, k) > 0 and k not in u.fixed for k in ("mass", "inertia", "friction", "motor_k", "motor_r")):
-            out.append("uncertainty")  # the nominal plant keeps the nominal parameters
+        keys = ("mass", "inertia", "friction", "motor_k", "motor_r") if plant == "mujoco" else ("mass", "inertia")
+        if u is not None and any(getattr(u, k) > 0 and k not in u.fixed for k in keys):
+            out.append("uncertainty")
         s = self.sensors
         if s is not None and max(s.position, s.heading, s.velocity, s.yaw_rate) > 0:
             out.append("sensor noise")
@@ -184,6 +207,19 @@ class Options:
         if j is not None and max(j.position, j.heading) > 0:
             out.append("start jitter")
         return out
+
+
+def refuse_on_plant(options: Options, plant: str, file: str | None = None) -> None:
+    """Raise for an option `plant` cannot express (one line naming the key).
+
+    Raises:
+        ScenarioError: `options.refused_on(plant)` names one.
+    """
+    refused = options.refused_on(plant)
+    if refused is not None:
+        key, missing = refused
+        raise ScenarioError(f"the {plant} plant cannot apply this option ({missing} in its model): "
+                            "expected it removed, or --plant mujoco", key, file)
 
 
 def _robots(table: Mapping[str, Any], path: str, names: Sequence[str], default: str = ALL) -> tuple[str, ...]:

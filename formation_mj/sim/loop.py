@@ -261,8 +261,13 @@ class Loop:
                     w.fail(problem)
         else:
             for w in live:
+                if w.effects is not None:
+                    w.effects.before_step(t)
+            if self._disturbances is not None:
+                self._disturbances.apply(t)
+            for w in live:
                 w.plant.advance([Command(g.kind, g.command[j]) for g, j in self._command_rows[w.offset:w.rows.stop]],
-                                self.control_period)
+                                self.control_period, loads=w.effects.loads if w.effects is not None else None)
                 if not np.isfinite(w.plant.x).all():
                     w.fail("NaN or Inf in the nominal plant state")
         if not any(w.alive for w in self.worlds):

@@ -1,5 +1,9 @@
-"""Physics-side options applied to the simulated MuJoCo model only (never to `RobotParams`):
-parameter variation, motor faults and external disturbances.
+"""Physics-side options applied to the simulated plant only (never to `RobotParams`):
+parameter variation, motor faults and external disturbances. `PhysicsEffects` applies them to a
+MuJoCo model, `NominalEffects` to the nominal plant: the same draws (`draw_factors`) and the same
+loads (`Disturbances`, one computation for both), so the two plants differ only in their physics.
+The nominal model has no wheels, tyres, floor or motors: the options it cannot express are
+refused there (`Options.refused_on`).
 
 - Mass / inertia: the chassis body's mass and inertia tensor are scaled by (1 + eps_m), (1 + eps_J).
 - Friction: the driven wheels' sliding friction (their geoms get priority over the floor, so their
@@ -17,16 +21,81 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+import mujoco
 import numpy as np
 
-from formation_mj.robots.params import subtree_bodies
-from formation_mj.scenario.options import Options, select
+from formation_mj.params import RobotParams
+from formation_mj.robots.params import scratch_data, subtree_bodies
+from formation_mj.scenario.options import Options, Uncertainty, select
 from formation_mj.sim.mujoco_plant import MujocoPlant
+from formation_mj.sim.nominal import ChassisInertials, NominalPlant
 
 STUCK_FRICTION_FACTOR = 1e3
+FACTOR_KEYS = ("mass", "inertia", "friction", "motor_k", "motor_r")
 
 
-class PhysicsEffects:
+def draw_factors(u: Uncertainty, idx: Sequence[int], n: int, rng: np.random.Generator) -> dict[str, np.ndarray]:
+    """Per parameter of `FACTOR_KEYS`, the (n,) factors of one draw: 1 + uniform(-x, x) on the
+    selected robots (`fixed`: the given factor), 1 elsewhere. The draws are made in key order."""
+    factors = {}
+    for key in FACTOR_KEYS:
+        f = np.ones(n)
+        if key in u.fixed:
+            f[idx] = u.fixed[key]
+        elif getattr(u, key) > 0:
+            f[idx] = 1.0 + rng.uniform(-getattr(u, key), getattr(u, key), len(idx))
+        factors[key] = f
+    return factors
+
+
+def chassis_inertials(model: mujoco.MjModel, params: Sequence[RobotParams]) -> ChassisInertials:
+    """Each robot's chassis body (the body an uncertainty scales and a load acts on): its mass,
+    own yaw inertia and centre of mass in the robot's origin frame, at qpos0."""
+    data = scratch_data(model)
+    rows = []
+    for p in params:
+        b = model.body(f"{p.name}/chassis").id
+        origin = model.site(f"{p.name}/origin").id
+        o_rot = data.site_xmat[origin].reshape(3, 3)
+        rot = data.ximat[b].reshape(3, 3)
+        local = o_rot.T @ (data.xipos[b] - data.site_xpos[origin])
+        rows.append((model.body_mass[b], (rot @ np.diag(model.body_inertia[b]) @ rot.T)[2, 2], local[0], local[1]))
+    cols = np.array(rows, float).reshape(len(params), 4).T
+    return ChassisInertials(*cols)
+
+
+class _Loads:
+    """What `Disturbances` asks of a plant's effects: its disturbance list, robot names, the
+    scales of its loads (from its true masses) and where the loads go (`put_loads`)."""
+
+    options: Options
+    names: list[str]
+    _dist_robots: list[np.ndarray]
+    _inertia_z: np.ndarray
+    _scale_cache: tuple[np.ndarray, list[np.ndarray]] | None
+
+    def masses(self) -> np.ndarray:
+        raise NotImplementedError
+
+    def put_loads(self, rows: np.ndarray) -> None:
+        raise NotImplementedError
+
+    def _scales(self) -> list[np.ndarray]:
+        """Per disturbance, (R, 3): (m, m, I_z) of the robots it acts on for a sine (an
+        acceleration), 1 for a force; 0 for the others. Built again when the masses change."""
+        masses = self.masses()
+        if self._scale_cache is None or self._scale_cache[0] is not masses:
+            scales = []
+            for dist, idx in zip(self.options.disturbances, self._dist_robots, strict=True):
+                scale = np.zeros((len(self.names), 3))
+                scale[idx] = np.column_stack([masses[idx], masses[idx], self._inertia_z[idx]]) \
+                    if dist.kind == "sine" else 1.0
+                scales.append(scale)
+            self._scale_cache = (masses, scales)
+        return self._scale_cache[1]
+
+
+class PhysicsEffects(_Loads):
     """Owns every change the options make to one plant's model and data."""
 
     def __init__(self, plant: MujocoPlant, options: Options, names: Sequence[str], roles: Sequence[str],
@@ -82,14 +151,7 @@ class PhysicsEffects:
         u = self.options.uncertainty
         m = self.plant.model
         idx = select(u.robots, self.names, self.roles)
-        n = len(self.names)
-        for key in ("mass", "inertia", "friction", "motor_k", "motor_r"):
-            f = np.ones(n)
-            if key in u.fixed:
-                f[idx] = u.fixed[key]
-            elif getattr(u, key) > 0:
-                f[idx] = 1.0 + self.rng.uniform(-getattr(u, key), getattr(u, key), len(idx))
-            self.factors[key] = f
+        self.factors = draw_factors(u, idx, len(self.names), self.rng)
         for i in idx:
             b = self.chassis[i]
             m.body_mass[b] = self._mass0[b] * self.factors["mass"][i]
@@ -140,19 +202,45 @@ class PhysicsEffects:
             limit = float(self._force0[a, 1] * m.actuator_gear[a, 0])
             m.dof_frictionloss[dof] = STUCK_FRICTION_FACTOR * limit
 
-    def _scales(self) -> list[np.ndarray]:
-        """Per disturbance, (R, 3): (m, m, I_z) of the robots it acts on for a sine (an
-        acceleration), 1 for a force; 0 for the others. Built again when the masses change."""
-        masses = self.masses()
-        if self._scale_cache is None or self._scale_cache[0] is not masses:
-            scales = []
-            for dist, idx in zip(self.options.disturbances, self._dist_robots, strict=True):
-                scale = np.zeros((len(self.names), 3))
-                scale[idx] = np.column_stack([masses[idx], masses[idx], self._inertia_z[idx]]) \
-                    if dist.kind == "sine" else 1.0
-                scales.append(scale)
-            self._scale_cache = (masses, scales)
-        return self._scale_cache[1]
+    def put_loads(self, rows: np.ndarray) -> None:
+        self._xfrc[self._xfrc_at] = rows
+
+
+class NominalEffects(_Loads):
+    """The options of the paper's model on a `NominalPlant`: mass and inertia errors (drawn as in
+    MuJoCo, from the same stream) and the external loads (`Disturbances`), handed to the plant."""
+
+    def __init__(self, plant: NominalPlant, options: Options, names: Sequence[str], roles: Sequence[str],
+                 rng: np.random.Generator):
+        self.plant, self.options, self.rng = plant, options, rng
+        self.names, self.roles = list(names), list(roles)
+        self.factors: dict[str, np.ndarray] = {}
+        self._dist_robots = [np.array(select(d.robots, self.names, self.roles), int) for d in options.disturbances]
+        self._inertia_z = np.array([p.inertia_z for p in plant.params])
+        self._scale_cache = None
+        self.loads: np.ndarray | None = None  # (R, 3) for the next `NominalPlant.advance`; None: none
+
+    def start(self) -> None:
+        if self.options.uncertainty is not None:
+            self._draw_and_apply()
+
+    def _draw_and_apply(self) -> None:
+        u = self.options.uncertainty
+        self.factors = draw_factors(u, select(u.robots, self.names, self.roles), len(self.names), self.rng)
+        self.plant.set_inertia_factors(self.factors["mass"], self.factors["inertia"])
+
+    def masses(self) -> np.ndarray:
+        """(R,) each robot's true mass [kg] (a new array after each redraw)."""
+        return self.plant.mass
+
+    def before_step(self, t: float) -> None:
+        """Redraws due at t (the loads of all worlds are `Disturbances.apply`)."""
+        u = self.options.uncertainty
+        if u is not None and u.resample == "step":
+            self._draw_and_apply()
+
+    def put_loads(self, rows: np.ndarray) -> None:
+        self.loads = rows
 
 
 class Disturbances:
@@ -161,8 +249,8 @@ class Disturbances:
     written to each world's `xfrc_applied` (one write per world). Every operation is row by row, so
     a world's loads are those it has alone (a batch of one)."""
 
-    def __init__(self, effects: Sequence[PhysicsEffects]):
-        groups: dict[tuple, list[PhysicsEffects]] = {}
+    def __init__(self, effects: Sequence[_Loads]):
+        groups: dict[tuple, list[_Loads]] = {}
         for e in effects:
             if e.options.disturbances:
                 groups.setdefault(e.options.disturbances, []).append(e)
@@ -187,9 +275,9 @@ class Disturbances:
                 elif dist.t_start <= t < dist.t_end:
                     force += scale * (dist.force[0], dist.force[1], dist.torque)
             for e, mine in zip(members, rows, strict=True):
-                e._xfrc[e._xfrc_at] = force[mine]
+                e.put_loads(force[mine])
 
-    def _scales(self, g: int, members: Sequence[PhysicsEffects]) -> list[np.ndarray]:
+    def _scales(self, g: int, members: Sequence[_Loads]) -> list[np.ndarray]:
         """Per disturbance, the members' `_scales` stacked; stacked again only when one changed."""
         own = [e._scales() for e in members]
         were, stacked = self._stacked[g]

@@ -10,12 +10,13 @@ import numpy as np
 
 from formation_mj.control.base import FormationSlot, Obstacle, RobotState
 from formation_mj.control.reference import Reference
+from formation_mj.scenario.options import refuse_on_plant
 from formation_mj.scenario.schema import VIRTUAL_LEADER, Scenario
 from formation_mj.sim.comm import Radio, Sensors
 from formation_mj.sim.groups import Robot
 from formation_mj.sim.mujoco_plant import MujocoPlant
 from formation_mj.sim.nominal import NominalPlant
-from formation_mj.sim.perturb import PhysicsEffects
+from formation_mj.sim.perturb import NominalEffects, PhysicsEffects
 from formation_mj.sim.states import StateList
 
 # independent random streams, one per option, so enabling one never changes another's draws
@@ -85,6 +86,10 @@ class World:
         self.effects = None
         if self.mujoco and (opts.uncertainty or opts.disturbances or opts.faults or opts.wheel_loss):
             self.effects = PhysicsEffects(self.plant, opts, self.names, roles, rng(STREAM_UNCERTAINTY))
+        elif not self.mujoco:
+            refuse_on_plant(opts, "nominal", scenario.source)  # never ignored
+            if opts.uncertainty or opts.disturbances:
+                self.effects = NominalEffects(self.plant, opts, self.names, roles, rng(STREAM_UNCERTAINTY))
 
     def apply_changes(self, k: int, t: float, slots: np.ndarray) -> None:
         """Formation changes due at step k into the batch's (rows, 4) `slots`; (l_d, psi_d) logged
