@@ -286,9 +286,19 @@ def _flips(claim: Claim, per_law_runs: Sequence[Sequence[Run]], per_law: Sequenc
     return out
 
 
+def refused_on(claim: Claim, plant: str) -> str | None:
+    """Why `plant` cannot run the claim's scenario (an option of it or of `vary` that the plant's
+    model lacks: sim/perturb.py), or None."""
+    found = scenario_for(claim, claim.controllers, 0).options.refused_on(plant)
+    return None if found is None else f"the {plant} plant cannot apply `{found[0]}` ({found[1]} in its model)"
+
+
 def evaluate_one(claim: Claim, plant: str, runner: Runner, quick: bool) -> Verdict:
     """Run one claim on one plant over its seeds and decide."""
     expected = (claim.expected_quick if quick else claim.expected).get(plant)
+    refused = refused_on(claim, plant)
+    if refused is not None:
+        return Verdict(claim, plant, NOT_APPLICABLE, expected, refused)
     n = claim.quick_seeds if quick else claim.seeds
     law_sets = (claim.controllers, *claim.against)
     per_law_runs = [[runner(claim, laws, plant, k) for k in range(n)] for laws in law_sets]
@@ -320,7 +330,7 @@ def evaluate(claims: list[Claim], *, quick: bool, plants: tuple[str, ...] = PLAN
     for i, claim in enumerate(claims):
         if i == 0 or claims[i - 1].scenario != claim.scenario:
             group = [c for c in claims[i:] if c.scenario == claim.scenario]
-            runner.prefetch([(c, laws, plant, k) for c in group for plant in plants
+            runner.prefetch([(c, laws, plant, k) for c in group for plant in plants if refused_on(c, plant) is None
                              for laws in (c.controllers, *c.against) for k in range(c.quick_seeds if quick else c.seeds)])
         for plant in plants:
             out.append(evaluate_one(claim, plant, runner, quick))

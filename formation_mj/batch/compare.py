@@ -24,6 +24,8 @@ def run_plan(plan: Plan, out: str | Path, *, title: str, engine: str = "local", 
     for file in plan.seedless:
         print(f"warning: {file}: its seeds cannot change anything (no start jitter, sensor noise, parameter "
               "uncertainty or radio jitter/loss): every seed repeats the same run", file=sys.stderr)
+    for note in plan.not_applicable:
+        print(f"note: {note}: not run", file=sys.stderr)
     with make_engine(engine, jobs, scheduler) as eng:
         result = run_batch(plan.specs, out, eng, provenance=plan.provenance, force=force, progress=progress, echo=echo,
                            worlds=worlds, threads=threads)

@@ -14,6 +14,7 @@ from formation_mj.batch.specs import RunSpec, build_scenario, file_sha256, laws_
 from formation_mj.budget import check_batch, check_run
 from formation_mj.paths import safe_join
 from formation_mj.scenario.errors import ScenarioError
+from formation_mj.scenario.options import refuse_on_plant
 from formation_mj.scenario.schema import Scenario, load_scenario
 
 ROLES = ("leader", "follower")
@@ -29,6 +30,7 @@ class Plan:
     varies_controllers: bool = False
     params: list[str] = field(default_factory=list)
     seedless: list[str] = field(default_factory=list)  # scenario files whose seeds change nothing
+    not_applicable: list[str] = field(default_factory=list)  # swept variants the plant cannot express (not run)
 
 
 def seeds_change_nothing(sc: Scenario, plant: str) -> bool:
@@ -91,6 +93,7 @@ def plan_runs(files: Sequence[str], *, controllers: Mapping[str, Sequence[str]] 
     prov: dict[str, str] = {}
     code: tuple[tuple[str, str], ...] = ()
     seedless: list[str] = []
+    not_applicable: list[str] = []
     for file in files:
         text = load_scenario(file).text  # the loader's own messages for unreadable files
         for combo in itertools.product(*choices):
@@ -98,6 +101,8 @@ def plan_runs(files: Sequence[str], *, controllers: Mapping[str, Sequence[str]] 
             for values in itertools.product(*(v for _, v in params)):
                 overrides = tuple(zip(keys, values, strict=True))
                 sc = build_scenario(file, text, laws, overrides)
+                if _not_applicable(sc, shared.plant or sc.plant, str(file), overrides, not_applicable):
+                    continue
                 _check_budget(sc, file, shared)
                 if check_start:
                     prepare(sc)
@@ -109,10 +114,39 @@ def plan_runs(files: Sequence[str], *, controllers: Mapping[str, Sequence[str]] 
                 added = _seed_specs(shared, sc, str(file), text, laws, overrides, code, first=len(specs))
                 specs += added
                 scenarios += [sc] * len(added)
+    if not specs and not_applicable:
+        raise ScenarioError(f"no variant can run: {not_applicable[0]}", "--param")
     check_batch([(s.duration, sc.timestep, len(sc.robots)) for s, sc in zip(specs, scenarios, strict=True)], "--seeds")
     _check_unique_ids(specs)
     return Plan(specs, scenarios, prov, varies_controllers=any(len(v) > 1 for v in controllers.values()), params=keys,
-                seedless=seedless)
+                seedless=seedless, not_applicable=not_applicable)
+
+
+def _not_applicable(sc: Scenario, plant: str, file: str, overrides: tuple[tuple[str, Any], ...],
+                    out: list[str]) -> bool:
+    """True for a variant whose swept values set an option `plant` cannot express (noted in
+    `out`: not applicable, not run). Such an option in the scenario itself is bad input.
+
+    Raises:
+        ScenarioError: the plant cannot express an option the sweep does not vary.
+    """
+    refused = sc.options.refused_on(plant)
+    if refused is None:
+        return False
+    key = refused[0]
+    swept = [(k, v) for k, v in overrides if _same_option(k, key)]
+    if not swept:
+        refuse_on_plant(sc.options, plant, file)
+    values = ", ".join(f"{k}={v!r}" for k, v in swept)
+    out.append(f"{file}: {values}: not applicable on the {plant} plant ({key}: {refused[1]} in its model)")
+    return True
+
+
+def _same_option(swept: str, key: str) -> bool:
+    """A swept key path and a refused option's path name the same option (one holds the other)."""
+    a, b = swept.replace("[", ".[").split("."), key.replace("[", ".[").split(".")
+    n = min(len(a), len(b))
+    return a[:n] == b[:n]
 
 
 @dataclass(frozen=True)

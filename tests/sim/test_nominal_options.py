@@ -2,12 +2,12 @@
 mass and inertia errors) act on it through the same option objects as in MuJoCo, and the
 options it has no part for are refused, never ignored."""
 
-import tomllib
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
+import tomllib
 
 from formation_mj.cli import main
 from formation_mj.control.base import Command, Controller
