@@ -114,12 +114,16 @@ def plan_runs(files: Sequence[str], *, controllers: Mapping[str, Sequence[str]] 
                 added = _seed_specs(shared, sc, str(file), text, laws, overrides, code, first=len(specs))
                 specs += added
                 scenarios += [sc] * len(added)
-    if not specs and not_applicable:
-        raise ScenarioError(f"no variant can run: {not_applicable[0]}", "--param")
+    _check_some_run(specs, not_applicable)
     check_batch([(s.duration, sc.timestep, len(sc.robots)) for s, sc in zip(specs, scenarios, strict=True)], "--seeds")
     _check_unique_ids(specs)
     return Plan(specs, scenarios, prov, varies_controllers=any(len(v) > 1 for v in controllers.values()), params=keys,
                 seedless=seedless, not_applicable=not_applicable)
+
+
+def _check_some_run(specs: Sequence[RunSpec], not_applicable: Sequence[str]) -> None:
+    if not specs and not_applicable:
+        raise ScenarioError(f"no variant can run: {not_applicable[0]}", "--param")
 
 
 def _not_applicable(sc: Scenario, plant: str, file: str, overrides: tuple[tuple[str, Any], ...],
