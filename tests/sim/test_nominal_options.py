@@ -192,3 +192,16 @@ def test_an_option_the_nominal_model_lacks_is_refused_naming_the_key(tmp_path, c
     sc = parse_scenario(tomllib.loads(BASE + table))
     assert sc.options.refused_on("mujoco") is None  # MuJoCo has the tyres, floor and motors
     assert sc.options.refused_on("nominal")[0] == key
+
+
+def test_nominal_worlds_with_loads_in_one_batch_are_each_the_run_alone():
+    """The loads of several nominal worlds are computed as one array (Disturbances): each world's
+    rows are those it has alone, bit for bit."""
+    from formation_mj.runner import run_worlds
+
+    sc = load_scenario(TASK1)
+    scs = [replace(sc, seed=s, plant="nominal") for s in (0, 1)]
+    together = run_worlds(scs, duration=0.2)
+    for s, res in zip(scs, together, strict=True):
+        assert np.array_equal(res.trajectory["pose"], run(s, duration=0.2).trajectory["pose"])
+    assert not np.array_equal(together[0].trajectory["pose"], together[1].trajectory["pose"])
