@@ -296,9 +296,6 @@ def refused_on(claim: Claim, plant: str) -> str | None:
 def evaluate_one(claim: Claim, plant: str, runner: Runner, quick: bool) -> Verdict:
     """Run one claim on one plant over its seeds and decide."""
     expected = (claim.expected_quick if quick else claim.expected).get(plant)
-    refused = refused_on(claim, plant)
-    if refused is not None:
-        return Verdict(claim, plant, NOT_APPLICABLE, expected, refused)
     n = claim.quick_seeds if quick else claim.seeds
     law_sets = (claim.controllers, *claim.against)
     per_law_runs = [[runner(claim, laws, plant, k) for k in range(n)] for laws in law_sets]
@@ -333,7 +330,9 @@ def evaluate(claims: list[Claim], *, quick: bool, plants: tuple[str, ...] = PLAN
             runner.prefetch([(c, laws, plant, k) for c in group for plant in plants if refused_on(c, plant) is None
                              for laws in (c.controllers, *c.against) for k in range(c.quick_seeds if quick else c.seeds)])
         for plant in plants:
-            out.append(evaluate_one(claim, plant, runner, quick))
+            refused = refused_on(claim, plant)
+            out.append(evaluate_one(claim, plant, runner, quick) if refused is None else Verdict(
+                claim, plant, NOT_APPLICABLE, (claim.expected_quick if quick else claim.expected).get(plant), refused))
         if decided is not None:
             decided(out)
         if all(c.scenario != claim.scenario for c in claims[i + 1:]):
