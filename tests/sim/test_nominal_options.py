@@ -103,6 +103,20 @@ def test_a_world_frame_force_acts_along_the_heading_it_finds():
     assert _slope(omni, 1) == pytest.approx(-0.3 / omni.params[0].mass_effective, rel=1e-9)
 
 
+def test_a_sine_disturbance_is_mass_times_its_acceleration_held_over_each_period():
+    """Seed 002 eq. 27 as applied: F = m a sin(2 pi f t) with m the robot's mass, held over each
+    control period; from rest, u(t_k) = m a / m_e * T * sum_j<k sin(2 pi f t_j) (the held load's
+    exact integral), close to m a / m_e (1 - cos 2 pi f t) / (2 pi f)."""
+    sine = {"disturbances": {"force": [{"kind": "sine", "robots": "all", "accel": [0.5, 0.0, 0.0], "freq_hz": 1.0}]}}
+    res = _at_rest(sine, duration=1.0, period=0.001)
+    p, t, u = res.params[0], res.trajectory["t"], res.trajectory["vel"][:, 0, 0]
+    gain = p.mass * 0.5 / p.mass_effective
+    held = gain * 0.001 * np.concatenate([[0.0], np.cumsum(np.sin(2 * np.pi * t[:-1]))])
+    assert np.allclose(u, held, rtol=0, atol=1e-6 * gain)  # the heading stays 0: all of it is forward
+    assert np.allclose(u, gain * (1 - np.cos(2 * np.pi * t)) / (2 * np.pi), rtol=0, atol=2e-3 * gain)
+    assert u.max() > 0.3 * gain  # moved: the load is not lost
+
+
 def test_a_torque_turns_the_robot_at_m_over_i_e():
     res = _at_rest(_force(0.0, torque=0.002))
     assert _initial_rate(res, 2) == pytest.approx(0.002 / res.params[0].inertia_effective, rel=1e-6)
