@@ -69,7 +69,8 @@ def test_random_elements_decide_whether_seeds_matter():
         ({"sensors": {"position_bias_m": [0.01, 0.0]}}, "mujoco", []),  # a bias is the same every seed
         ({"sensors": {"heading_noise_rad": 0.01}}, "nominal", ["sensor noise"]),
         ({"uncertainty": {"mass": 0.1}}, "mujoco", ["uncertainty"]),
-        ({"uncertainty": {"mass": 0.1}}, "nominal", []),  # the nominal plant keeps the nominal parameters
+        ({"uncertainty": {"mass": 0.1}}, "nominal", ["uncertainty"]),  # the nominal plant draws it too
+        ({"uncertainty": {"friction": 0.1}}, "nominal", []),  # the nominal plant refuses it (no tyres)
         ({"communication": {"packet_loss": 0.1}}, "nominal", ["radio jitter or loss"]),
         ({"communication": {"delay_s": 0.1}}, "nominal", []),
     ]:
