@@ -266,13 +266,14 @@ class Loop:
                 drive_mujoco(self.banks, self.robots, arrays, k, states)
             except DriveFailed as exc:
                 raise WorldFault(int(self.world_of[exc.row]), str(exc)) from None
-            for w in live:
-                if w.failure is not None and w.failure.mode == "stop" and t + 1e-12 >= w.failure.t:
-                    cut_motors(w.plant, w.leader)
-                if w.effects is not None:
-                    w.effects.before_step(t)
-            if self._disturbances is not None:
-                self._disturbances.apply(t)
+        for w in live:
+            if self.mujoco and w.failure is not None and w.failure.mode == "stop" and t + 1e-12 >= w.failure.t:
+                cut_motors(w.plant, w.leader)
+            if w.effects is not None:
+                w.effects.before_step(t)
+        if self._disturbances is not None:  # the loads of both plants, from one implementation
+            self._disturbances.apply(t)
+        if self.mujoco:
             self._physics(live)
             self.plants.read()
             rows = self._live_rows()
@@ -283,7 +284,7 @@ class Loop:
         else:
             for w in live:
                 w.plant.advance([Command(g.kind, g.command[j]) for g, j in self._command_rows[w.offset:w.rows.stop]],
-                                self.control_period)
+                                self.control_period, loads=getattr(w.effects, "loads", None))
                 if not np.isfinite(w.plant.x).all():
                     w.fail("NaN or Inf in the nominal plant state")
         if not any(w.alive for w in self.worlds):
