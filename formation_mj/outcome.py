@@ -18,6 +18,7 @@ from formation_mj.metrics import compute_metrics, extra_metrics, formation_metri
 from formation_mj.params import RobotParams
 from formation_mj.prepare import Prepared
 from formation_mj.record.files import atomic_write_text, write_json, write_npz
+from formation_mj.record.video import VideoSpec
 from formation_mj.safety import Bodies, annotate, contact_metrics
 from formation_mj.scenario.effective import FILE_NAME as EFFECTIVE_FILE
 from formation_mj.scenario.effective import effective_toml
@@ -101,6 +102,18 @@ def write_outputs(res: RunResult, out: str | Path) -> Path:
     write_json(folder / "metrics.json", res.metrics)
     atomic_write_text(folder / EFFECTIVE_FILE, res.effective)
     return folder
+
+
+def write_files(res: RunResult, *, rerun: str | Path | None = None, video: str | Path | None = None,
+                video_spec: VideoSpec | None = None) -> None:
+    """The run's rerun recording and its video (`record.video`: MuJoCo must have been imported with an
+    offscreen GL backend, see `video.select_backend`), each where asked."""
+    if rerun is not None:
+        write_rerun(res, rerun)
+    if video is not None:
+        from formation_mj.record.video import render_video
+
+        render_video(video, res.trajectory, res.model, video_spec or VideoSpec())
 
 
 def write_rerun(res: RunResult, path: str | Path) -> Path:

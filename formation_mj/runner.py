@@ -7,11 +7,13 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
-from formation_mj.outcome import RunResult, provenance, robot_columns, write_outputs, write_rerun
+from formation_mj.outcome import RunResult, provenance, robot_columns, write_files, write_outputs, write_rerun
 from formation_mj.prepare import Prepared, as_scenario, build_robots, check_budget, obstacles_for_laws, prepare, with_overrides
 from formation_mj.record.video import VideoSpec
 from formation_mj.scenario.schema import Scenario
+from formation_mj.sim.loop import loop_key
 from formation_mj.sim.mujoco_plant import MujocoPlant
 from formation_mj.sim.nominal import NominalPlant
 from formation_mj.simulation import Simulation
@@ -56,18 +58,14 @@ def run(
     res = _run_batch([sc], progress=progress, on_start=on_start)[0]
     if out is not None:
         res.out = write_outputs(res, out)
-    if rerun is not None:
-        write_rerun(res, rerun)
-    if video is not None:
-        from formation_mj.record.video import render_video
-
-        render_video(video, res.trajectory, res.model, video_spec or VideoSpec())
+    write_files(res, rerun=rerun, video=video, video_spec=video_spec)
     return res
 
 
 def run_worlds(scenarios: Sequence[Scenario | str | Path], *, plant: str | None = None, duration: float | None = None,
                threads: int = 1, progress: Callable[[float], None] | None = None,
-               on_start: Callable[[MujocoPlant | NominalPlant], None] | None = None) -> list[RunResult]:
+               on_start: Callable[[MujocoPlant | NominalPlant], None] | None = None,
+               keep_errors: bool = False) -> list[Any]:
     """Run scenarios side by side as the worlds of one loop: one `RunResult` per scenario, each
     identical (bit for bit, timing aside) to the scenario run alone with `run`.
 
@@ -76,6 +74,9 @@ def run_worlds(scenarios: Sequence[Scenario | str | Path], *, plant: str | None 
     the worlds' own. A world that fails stops alone and is reported with its reason.
     `threads`: physics threads per batch (MuJoCo releases the GIL; results do not depend on it).
     `on_start`: called with each world's plant before the first step.
+    `keep_errors`: a run that raises (bad input found while composing it, or a bug) takes the
+    exception's place in the list, and the others run on (the batch tools); else it is raised.
+    A batch that raises runs again world by world, so only the run at fault is lost.
 
     Raises:
         ScenarioError: a scenario is malformed (nothing runs).
@@ -85,31 +86,43 @@ def run_worlds(scenarios: Sequence[Scenario | str | Path], *, plant: str | None 
         check_budget(sc, False)
     batches: dict[tuple, list[int]] = {}
     for i, sc in enumerate(scs):
-        batches.setdefault((sc.plant, sc.control_period, round(sc.duration / sc.control_period)), []).append(i)
-    results: list[RunResult | None] = [None] * len(scs)
+        batches.setdefault(loop_key(sc), []).append(i)
+    results: list[RunResult | Exception | None] = [None] * len(scs)
     for members in batches.values():
-        batch = _run_batch([scs[i] for i in members], threads=threads, progress=progress, on_start=on_start)
+        batch = _run_batch([scs[i] for i in members], threads=threads, progress=progress, on_start=on_start,
+                           keep_errors=keep_errors)
         for i, res in zip(members, batch, strict=True):
             results[i] = res
     return results  # type: ignore[return-value]
 
 
 def _run_batch(scs: Sequence[Scenario], *, threads: int = 1, progress: Callable[[float], None] | None = None,
-               on_start: Callable[[MujocoPlant | NominalPlant], None] | None = None) -> list[RunResult]:
-    """One Simulation over the scenarios' worlds; worlds it interrupts (another world's law error
-    stopped the loop) run again without the failed one, each alone when the law did not say which
-    robot failed."""
-    results: list[RunResult | None] = [None] * len(scs)
+               on_start: Callable[[MujocoPlant | NominalPlant], None] | None = None,
+               keep_errors: bool = False) -> list[Any]:
+    """One Simulation over the scenarios' worlds, and the one place where runs are retried: worlds
+    it interrupts (another world's law error stopped the loop) run again without the failed one,
+    each alone when the law did not say which robot failed; a batch that raises runs world by
+    world, so that only the run at fault raises (or, with `keep_errors`, is its exception)."""
+    results: list[Any] = [None] * len(scs)
     pending, alone = list(range(len(scs))), False
     while pending:
         if alone and len(pending) > 1:
             for i in pending:
-                results[i] = _run_batch([scs[i]], on_start=on_start)[0]
+                results[i] = _run_batch([scs[i]], on_start=on_start, keep_errors=keep_errors)[0]
             break
-        sim = Simulation([scs[i] for i in pending], threads=threads, progress=progress, on_start=on_start).run()
+        try:
+            sim = Simulation([scs[i] for i in pending], threads=threads, progress=progress, on_start=on_start).run()
+        except Exception as exc:
+            if len(pending) > 1:  # whose run is it: each alone
+                alone = True
+                continue
+            if not keep_errors:
+                raise
+            results[pending[0]] = exc
+            break
         finished = [j for j, status in enumerate(sim.statuses) if status != "interrupted"]
         for j, res in zip(finished, sim.result(worlds=finished), strict=True):
             results[pending[j]] = res
         again = [i for j, i in enumerate(pending) if j not in finished]
         pending, alone = again, sim.loop.rerun_alone
-    return results  # type: ignore[return-value]
+    return results

@@ -32,7 +32,7 @@ from formation_mj.plugins import load_entry_points
 from formation_mj.prepare import Prepared, as_scenario, check_budget, make_world, with_overrides
 from formation_mj.safety import Bodies, clearances
 from formation_mj.scenario.schema import VIRTUAL_LEADER, Scenario
-from formation_mj.sim.loop import Loop
+from formation_mj.sim.loop import Loop, loop_key
 from formation_mj.sim.mujoco_plant import MujocoPlant, quiet_warnings
 from formation_mj.sim.nominal import NominalPlant
 from formation_mj.sim.recording import formation_errors
@@ -126,8 +126,7 @@ class Simulation:
             check_budget(sc, False)
         first = self.scenarios[0]
         for sc in self.scenarios[1:]:
-            if (sc.plant, sc.control_period, round(sc.duration / sc.control_period)) != \
-                    (first.plant, first.control_period, round(first.duration / first.control_period)):
+            if loop_key(sc) != loop_key(first):
                 raise ValueError(f"scenario {sc.name!r} cannot share a loop with {first.name!r}: the worlds of one "
                                  "Simulation need one plant, control period and duration")
         self.threads, self.progress, self.on_start, self.open_ended = threads, progress, on_start, open_ended

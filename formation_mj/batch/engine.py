@@ -59,8 +59,7 @@ class Engine:
 
 def chunks(specs: Sequence[RunSpec], worlds: int, jobs: int = 1) -> list[list[RunSpec]]:
     """The specs in order, cut into chunks of consecutive specs that share scenario text, plant and
-    duration, at most `worlds` each and no larger than spreads them over `jobs` workers. A spec
-    that writes files (a rerun recording, a video) runs alone anyway: it is a chunk of its own."""
+    duration, at most `worlds` each and no larger than spreads them over `jobs` workers."""
     size = max(1, min(int(worlds), math.ceil(len(specs) / max(1, int(jobs)))))
     out: list[list[RunSpec]] = []
     for s in specs:
@@ -73,9 +72,9 @@ def chunks(specs: Sequence[RunSpec], worlds: int, jobs: int = 1) -> list[list[Ru
 
 
 def _one_loop(a: RunSpec, b: RunSpec) -> bool:
-    """Whether two specs go into one chunk."""
-    alone = a.rerun or a.video or b.rerun or b.video
-    return not alone and (a.scenario_text, a.plant, a.duration) == (b.scenario_text, b.plant, b.duration)
+    """Whether two specs go into one chunk: the same scenario text, plant and duration (the runner
+    then puts the runs that can share a loop into one, `sim.loop.loop_key`)."""
+    return (a.scenario_text, a.plant, a.duration) == (b.scenario_text, b.plant, b.duration)
 
 
 def _serve(conn: Connection) -> None:

@@ -57,12 +57,14 @@ def execute_batch(specs: Sequence[RunSpec], threads: int = 1) -> list[Outcome]:
     """Run a chunk of specs as the worlds of one loop (`runner.run_worlds`), one outcome per spec
     in the order given; each is the outcome the spec gets alone, timing aside.
 
-    A spec whose scenario is bad input fails alone; specs that write files (a rerun recording, a
-    video) run alone through `run`; if the batched call itself raises (a bug), every spec of it
-    runs alone, so a bug costs only the runs it is in. `threads`: physics threads of the loop.
-    Each outcome's `total_wall_s` is its share of the chunk's wall time. Never raises for a
-    problem of a run: that is a failed outcome.
+    A spec whose scenario is bad input fails alone; every other spec goes into one `run_worlds`
+    call (which retries the runs of a batch that fails, world by world: the one place runs are
+    retried), and a spec that asks for files (a rerun recording, a video) has them written from
+    its result. `threads`: physics threads of the loop. Each outcome's `total_wall_s` is its share
+    of the chunk's wall time. Never raises for a problem of a run: that is a failed outcome.
     """
+    from formation_mj.runner import run_worlds
+
     start = time.perf_counter()
     outcomes: dict[int, Outcome] = {}
     try:
@@ -76,10 +78,9 @@ def execute_batch(specs: Sequence[RunSpec], threads: int = 1) -> list[Outcome]:
                 scenarios[k] = _scenario(spec)
             except Exception as exc:  # this spec's input (or a bug building it): its own failure
                 outcomes[k] = _failure(spec, exc)
-        batched = [k for k in scenarios if not (specs[k].rerun or specs[k].video)]
-        outcomes.update(_run_worlds([specs[k] for k in batched], [scenarios[k] for k in batched], batched, threads))
-        for k in scenarios.keys() - set(batched):
-            outcomes[k] = _run_alone(specs[k], scenarios[k])
+        results = run_worlds(list(scenarios.values()), threads=threads, keep_errors=True) if scenarios else []
+        for k, res in zip(scenarios, results, strict=True):
+            outcomes[k] = _failure(specs[k], res) if isinstance(res, Exception) else _with_files(specs[k], res)
     share = (time.perf_counter() - start) / max(1, len(specs))  # each run's share of the chunk's time
     out = [outcomes[k] for k in range(len(specs))]
     for o in out:
@@ -104,28 +105,14 @@ def _scenario(spec: RunSpec) -> Scenario:
     return with_overrides(scenario_of(spec), spec.plant, spec.seed, spec.duration)
 
 
-def _run_worlds(specs: Sequence[RunSpec], scenarios: Sequence[Scenario], keys: Sequence[int],
-                threads: int) -> dict[int, Outcome]:
-    """One `run_worlds` call for the specs; each alone if that call raises."""
-    from formation_mj.runner import run_worlds
-
-    if not specs:
-        return {}
-    try:
-        results = run_worlds(scenarios, threads=threads)
-    except Exception:  # a bug (or bad input) somewhere in the chunk: find whose, run by run
-        return {k: _run_alone(s, sc) for k, s, sc in zip(keys, specs, scenarios, strict=True)}
-    return {k: _outcome(s, res) for k, s, res in zip(keys, specs, results, strict=True)}
-
-
-def _run_alone(spec: RunSpec, sc: Scenario) -> Outcome:
-    """One spec through `run` (it writes its rerun recording and video)."""
+def _with_files(spec: RunSpec, res: RunResult) -> Outcome:
+    """The run's outcome, after writing the rerun recording and video its spec asks for."""
+    from formation_mj.outcome import write_files
     from formation_mj.record.video import VideoSpec
-    from formation_mj.runner import run
 
     try:
-        res = run(sc, rerun=spec.rerun, video=spec.video, video_spec=VideoSpec(*spec.video_spec))
-    except Exception as exc:  # a bug anywhere in one run must not stop the batch
+        write_files(res, rerun=spec.rerun, video=spec.video, video_spec=VideoSpec(*spec.video_spec))
+    except Exception as exc:  # a file the run could not write fails that run, not the batch
         return _failure(spec, exc)
     return _outcome(spec, res)
 

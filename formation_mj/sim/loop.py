@@ -15,6 +15,7 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -29,6 +30,15 @@ from formation_mj.sim.recording import declared_keys, formation_errors, record_n
 from formation_mj.sim.references import References
 from formation_mj.sim.states import StateList
 from formation_mj.sim.world import World, WorldStates
+
+if TYPE_CHECKING:
+    from formation_mj.scenario.schema import Scenario
+
+
+def loop_key(sc: Scenario) -> tuple[str, float, int]:
+    """What runs must share to be worlds of one loop: plant, control period, number of control steps.
+    The one place this is decided (the runner groups by it, the Simulation and the loop check it)."""
+    return sc.plant, sc.control_period, round(sc.duration / sc.control_period)
 
 
 class RunFailed(Exception):
@@ -61,16 +71,14 @@ class Loop:
     worlds share the control period and the number of steps; physics runs on `threads` threads.
     """
 
-    def __init__(self, worlds: Sequence[World], *, duration: float | None = None,
-                 progress: Callable[[float], None] | None = None, threads: int = 1, open_ended: bool = False):
+    def __init__(self, worlds: Sequence[World], *, progress: Callable[[float], None] | None = None, threads: int = 1,
+                 open_ended: bool = False):
         self.worlds = list(worlds)
         first = self.worlds[0].scenario
+        if any(loop_key(w.scenario) != loop_key(first) for w in self.worlds):
+            raise ValueError("the worlds of one loop need one plant, control period and duration")
         self.control_period = first.control_period
-        self.n_steps = round((duration or first.duration) / self.control_period)
-        for w in self.worlds:
-            if w.scenario.control_period != self.control_period or w.scenario.plant != first.plant or \
-                    round((duration or w.scenario.duration) / self.control_period) != self.n_steps:
-                raise ValueError("the worlds of one batch need one plant, control period and duration")
+        _, _, self.n_steps = loop_key(first)
         self.mujoco = self.worlds[0].mujoco
         # the MuJoCo plants read and checked as one set of rows (sim/mujoco_worlds.py)
         self.plants = MujocoWorlds([w.plant for w in self.worlds]) if self.mujoco else None

@@ -105,10 +105,15 @@ def test_a_bad_input_spec_fails_alone_in_its_chunk(batches):
 
 
 def test_a_batched_loop_that_raises_runs_each_spec_alone(batches, monkeypatch):
-    def broken(*args, **kwargs):
-        raise RuntimeError("a bug in the batched loop")
+    from formation_mj.simulation import Simulation
 
-    monkeypatch.setattr("formation_mj.runner.run_worlds", broken)
+    class Broken(Simulation):
+        def run(self):
+            if self.worlds > 1:
+                raise RuntimeError("a bug in the batched loop")
+            return super().run()
+
+    monkeypatch.setattr("formation_mj.runner.Simulation", Broken)
     specs = plan_runs([str(batches["scenario"])], controllers={"follower": ["apf"]}, seeds=2, duration=1.0).specs
     outcomes = execute_batch(specs)
     for spec, o in zip(specs, outcomes, strict=True):  # run alone: still the runs of the compare
@@ -124,7 +129,8 @@ def test_chunks_keep_one_scenario_plant_and_duration_and_spread_over_the_jobs():
     text = [replace(specs[0], index=9, scenario_text=specs[0].scenario_text + "\n")]
     rerun = [replace(s, index=10 + s.index, rerun=f"/tmp/{s.index}.rrd") for s in specs[:2]]
     every = [*specs, *other, *longer, *text, *rerun]
-    assert [[s.index for s in c] for c in chunks(every, worlds=4)] == [[0, 1, 2, 3], [4, 5], [6, 7], [8], [9], [10], [11]]
+    # runs that write files share the loop too (their files are written from their results)
+    assert [[s.index for s in c] for c in chunks(every, worlds=4)] == [[0, 1, 2, 3], [4, 5], [6, 7], [8], [9], [10, 11]]
     assert [len(c) for c in chunks(specs, worlds=16, jobs=2)] == [3, 3]  # both workers get a share
     assert [len(c) for c in chunks(specs, worlds=1, jobs=2)] == [1] * 6
     assert chunks([], worlds=4) == []
