@@ -59,6 +59,15 @@ def _rerun_dir(path: str | None) -> str | None:
     return path
 
 
+def _figure_width(text: str | None) -> float | None:
+    from formation_mj.batch.style import parse_width
+
+    try:
+        return None if text is None else parse_width(text)
+    except ValueError as exc:
+        raise ScenarioError(str(exc), "--figure-width") from None
+
+
 def _figure_formats(text: str) -> tuple[str, ...]:
     from formation_mj.batch.style import parse_formats
 
@@ -125,7 +134,7 @@ def _run(kind: str, args: argparse.Namespace) -> int:
         check_output_dir(args.out, "--out")
     common = dict(seeds=args.seeds, controllers=controllers, jobs=jobs, worlds=args.worlds, threads=args.threads,
                   duration=args.duration,
-                  figure_formats=_figure_formats(args.figure_format),
+                  figure_formats=_figure_formats(args.figure_format), figure_width=_figure_width(args.figure_width),
                   plant=args.plant, plugins=args.plugin or (), rerun_dir=_rerun_dir(args.rerun_dir),
                   engine=args.engine, scheduler=args.scheduler, force=args.force,
                   progress=False if args.quiet else None, **video)
@@ -189,6 +198,9 @@ def _common(p: argparse.ArgumentParser) -> None:
     video_cli.add_options(p)
     p.add_argument("--figure-format", default="png", metavar="png,pdf,svg",
                    help="figure files to write, comma-separated (default png, at 200 dpi)")
+    p.add_argument("--figure-width", metavar="single|double|INCHES",
+                   help="width of every figure: single (3.5 in, a journal column), double (7.16 in) or inches; "
+                        "text at 8-9 pt (default: each panel at its natural size)")
 
 
 def cmd_bench(args: argparse.Namespace) -> int:

@@ -17,17 +17,18 @@ from formation_mj.batch.report import write_reports
 def run_plan(plan: Plan, out: str | Path, *, title: str, engine: str = "local", jobs: int = 1,
              scheduler: str | None = None, force: bool = False, progress: bool | None = None,
              echo: Callable[[str], None] = print, figure_formats: Sequence[str] = ("png",), worlds: int = WORLDS,
-             threads: int = 1) -> BatchResult:
+             threads: int = 1, figure_width: float | None = None) -> BatchResult:
     """Run a planned batch (resuming what `out` already holds) and write its reports, the figures
     in each of `figure_formats` (png, pdf, svg); `worlds` runs per chunk of a worker (the worlds of
-    one loop: results do not depend on it), `threads` physics threads per chunk."""
+    one loop: results do not depend on it), `threads` physics threads per chunk; figures
+    `figure_width` inches wide (None: each panel at its natural size)."""
     for file in plan.seedless:
         print(f"warning: {file}: its seeds cannot change anything (no start jitter, sensor noise, parameter "
               "uncertainty or radio jitter/loss): every seed repeats the same run", file=sys.stderr)
     with make_engine(engine, jobs, scheduler) as eng:
         result = run_batch(plan.specs, out, eng, provenance=plan.provenance, force=force, progress=progress, echo=echo,
                            worlds=worlds, threads=threads)
-    write_reports(plan, result, out, title, formats=figure_formats)
+    write_reports(plan, result, out, title, formats=figure_formats, figure_width=figure_width)
     return result
 
 
@@ -37,7 +38,7 @@ def compare(files: Sequence[str], out: str | Path, *, controllers: Mapping[str, 
             video_dir: str | None = None, video_spec: tuple[str, int, int, int] = ("top", 640, 480, 30),
             scheduler: str | None = None, force: bool = False, progress: bool | None = None,
             echo: Callable[[str], None] = print, figure_formats: Sequence[str] = ("png",), worlds: int = WORLDS,
-            threads: int = 1) -> tuple[Plan, BatchResult]:
+            threads: int = 1, figure_width: float | None = None) -> tuple[Plan, BatchResult]:
     """Compare laws on scenarios: every (scenario, leader law, follower law, seed) is one run.
 
     Args:
@@ -53,6 +54,8 @@ def compare(files: Sequence[str], out: str | Path, *, controllers: Mapping[str, 
         engine, scheduler: `local` or `dask` (and a scheduler address).
         force: recompute runs even where results exist.
         figure_formats: figure files written, any of png (200 dpi), pdf, svg.
+        figure_width: width of every figure [in] (3.5 a journal column, 7.16 a page); None:
+            each panel at its natural size.
         worlds: runs a worker steps side by side as the worlds of one loop (1: one run at a
             time); every run's results are the same whatever the value.
         threads: physics threads per worker (`jobs x threads` should not exceed the cores).
@@ -65,5 +68,5 @@ def compare(files: Sequence[str], out: str | Path, *, controllers: Mapping[str, 
                      rerun_dir=rerun_dir, video_dir=video_dir, video_spec=video_spec)
     result = run_plan(plan, out, title="formation-mj compare", engine=engine, jobs=jobs, scheduler=scheduler,
                       force=force, progress=progress, echo=echo, figure_formats=figure_formats, worlds=worlds,
-                      threads=threads)
+                      threads=threads, figure_width=figure_width)
     return plan, result

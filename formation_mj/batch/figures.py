@@ -1,13 +1,16 @@
 """Comparison figures of one scenario: paths (one panel per compared variant), formation errors,
-control inputs and law diagnostics (variants overlaid, one colour each). Look and labels come from
-`style`; command channels are named by the law's own declaration (`Controller.command_channels`)."""
+control inputs and law diagnostics (variants overlaid, one colour each). Every seed of a variant
+is drawn: its paths thin, its time series as thin lines with their median over seeds bold, and the
+figure title says so. Look and labels come from `style`; command channels are named by the law's
+own declaration (`Controller.command_channels`)."""
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -24,14 +27,80 @@ SAME_RTOL = 1e-6  # inputs of a robot this close in every variant are drawn once
 
 @dataclass(frozen=True)
 class Shown:
-    """One compared run: its legend label and trajectory arrays."""
+    """One compared variant: its legend label and the trajectory arrays of each of its seeds that
+    has one (`traj` is the first, which names the robots and laws)."""
 
     label: str
-    traj: Mapping[str, np.ndarray]
+    trajs: tuple[Mapping[str, np.ndarray], ...]
 
-    def get(self, key: str) -> np.ndarray:
-        """Per-sample array `key` cut to the samples of `t` (a failed run's arrays may run on)."""
-        return np.asarray(self.traj[key])[: len(self.traj["t"])]
+    def __post_init__(self) -> None:
+        if isinstance(self.trajs, Mapping):  # one run given as it is
+            object.__setattr__(self, "trajs", (self.trajs,))
+
+    @property
+    def traj(self) -> Mapping[str, np.ndarray]:
+        return self.trajs[0]
+
+    def get(self, key: str, seed: int = 0) -> np.ndarray:
+        """Per-sample array `key` of one seed cut to the samples of `t` (a failed run's arrays may run on)."""
+        traj = self.trajs[seed]
+        return np.asarray(traj[key])[: len(traj["t"])]
+
+    def seeds(self, values: Callable[[Mapping[str, np.ndarray]], np.ndarray | None]) \
+            -> tuple[np.ndarray, list[np.ndarray]]:
+        """`values(traj)` of every seed on the longest seed's time axis (NaN where a seed has no sample);
+        seeds for which `values` gives None are left out."""
+        t = max((np.asarray(tr["t"], float) for tr in self.trajs), key=len)
+        out = []
+        for tr in self.trajs:
+            y = values(tr)
+            if y is None:
+                continue
+            y = np.asarray(y, float)[: len(tr["t"])]
+            out.append(np.concatenate([y, np.full(len(t) - len(y), np.nan)]))
+        return t, out
+
+
+def seed_count(runs: Sequence[Shown]) -> str:
+    """`3 seeds per variant` (`2–3 seeds` where variants differ)."""
+    n = sorted({len(r.trajs) for r in runs}) or [0]
+    count = f"{n[0]}" if len(n) == 1 else f"{n[0]}–{n[-1]}"
+    return f"{count} seed{'s' if n[-1] != 1 else ''} per variant"
+
+
+def seed_note(runs: Sequence[Shown]) -> str:
+    """The figure title's line that says which seeds are drawn."""
+    if max((len(r.trajs) for r in runs), default=1) == 1:
+        return seed_count(runs)
+    return f"every seed drawn ({seed_count(runs)}): thin lines each seed, bold their median"
+
+
+def seed_lines(ax, t: np.ndarray, ys: Sequence[np.ndarray], colour: Any, gid: str, *, lw: float = 1.0,
+               wrap: bool = False) -> Line2D | None:
+    """Each seed's series as a thin line (`gid` `seed:<gid>:<s>`) and, with two or more seeds, their
+    median bold (`median:<gid>`); a wrapped angle is drawn without lines across ±180°."""
+    def plot(y: np.ndarray, **kw: Any) -> Line2D:
+        tt, yy = style.decimate(t, y)
+        tt, yy = style.break_times(tt, yy) if wrap else (tt, yy)
+        return ax.plot(tt, yy, color=colour, **kw)[0]
+
+    if not ys:
+        return None
+    if len(ys) == 1:
+        return plot(ys[0], lw=lw, gid=f"seed:{gid}:0")
+    for s, y in enumerate(ys):
+        plot(y, lw=0.5, alpha=style.RAW_ALPHA + 0.1, gid=f"seed:{gid}:{s}")
+    stack = np.vstack(ys)
+    with np.errstate(all="ignore"):
+        have = np.isfinite(stack).any(axis=0)
+        median = np.full(stack.shape[1], np.nan)
+        if wrap:  # the median of an angle near ±180° is taken unwrapped about the first seed
+            ref = stack[0]
+            stack = ref + style.wrap_deg(np.radians(stack - ref))
+            median[have] = style.wrap_deg(np.radians(np.nanmedian(stack[:, have], axis=0)))
+        else:
+            median[have] = np.nanmedian(stack[:, have], axis=0)
+    return plot(median, lw=lw + 0.3, gid=f"median:{gid}")
 
 
 def _names(traj: Mapping[str, np.ndarray]) -> list[str]:
@@ -56,14 +125,15 @@ def _obstacles(ax, obstacles: Sequence[object]) -> None:
             ax.add_patch(Circle(tuple(o.pos[:2]), o.footprint_radius, color="0.6", alpha=0.5, lw=0))
 
 
-def path_figure(runs: Sequence[Shown], title: str, obstacles: Sequence[object] = ()) -> Figure:
-    """x-y paths, one panel per variant: each robot in its own colour, start ○ and end ■ marked
-    and the robot named at its end, the leader reference dashed, obstacles grey."""
+def path_figure(runs: Sequence[Shown], title: str, obstacles: Sequence[object] = (), width: float | None = None) \
+        -> Figure:
+    """x-y paths, one panel per variant: each robot in its own colour (every seed; the first bold,
+    the others thin), start ○ and end ■ marked and the robot named at its end, the leader
+    reference dashed, obstacles grey."""
     n = max(len(runs), 1)
-    ncols = min(n, 3)
-    nrows = math.ceil(n / ncols)
-    fig = style.figure(PATH_PANEL_IN * ncols, PATH_PANEL_IN * nrows + 0.7)
-    fig.suptitle(f"{title}: paths", fontsize=style.FONT_SIZE + 2)
+    fig, _, ncols = style.grid(n, 3, PATH_PANEL_IN, PATH_PANEL_IN, width, extra_h=0.8)
+    style.suptitle(fig, f"{title}: paths\n" + seed_note(runs).replace("lines each seed, bold their median",
+                                                                        "lines the other seeds, bold the first"))
     axes = _axes(fig, n, ncols)
     handles: dict[str, Line2D] = {}
     for ax, run in zip(axes, runs, strict=False):
@@ -71,17 +141,21 @@ def path_figure(runs: Sequence[Shown], title: str, obstacles: Sequence[object] =
         ref = np.asarray(run.get("reference"), float)
         if np.isfinite(ref).any():
             handles["leader reference"], = ax.plot(ref[:, 0], ref[:, 1], ls="--", color="0.45", lw=0.8)
-        pos = np.asarray(run.get("pose"), float)
-        for i, name in enumerate(_names(run.traj)):
-            ok = np.isfinite(pos[:, i, 0])
-            if not ok.any():
-                continue
-            xy, c = pos[ok, i, :2], style.robot_colour(i)
-            handles[name], = ax.plot(xy[:, 0], xy[:, 1], color=c, lw=1.3, gid=f"path:{run.label}:{name}")
-            handles["start"], = ax.plot(*xy[0], ls="none", marker="o", mfc="white", mec=c, ms=6, mew=1.3)
-            handles["end"], = ax.plot(*xy[-1], ls="none", marker="s", color=c, ms=5)
-            ax.annotate(name, xy[-1], xytext=(4, 4), textcoords="offset points", fontsize=style.FONT_SIZE - 1,
-                        color=c, annotation_clip=True)
+        for seed in range(len(run.trajs) - 1, -1, -1):  # the first seed on top
+            pos = np.asarray(run.get("pose", seed), float)
+            for i, name in enumerate(_names(run.trajs[seed])):
+                ok = np.isfinite(pos[:, i, 0])
+                if not ok.any():
+                    continue
+                xy, c = pos[ok, i, :2], style.robot_colour(i)
+                if seed:
+                    ax.plot(xy[:, 0], xy[:, 1], color=c, lw=0.6, alpha=0.5, gid=f"path:{run.label}:{name}:{seed}")
+                    continue
+                handles[name], = ax.plot(xy[:, 0], xy[:, 1], color=c, lw=1.3, gid=f"path:{run.label}:{name}")
+                handles["start"], = ax.plot(*xy[0], ls="none", marker="o", mfc="white", mec=c, ms=6, mew=1.3)
+                handles["end"], = ax.plot(*xy[-1], ls="none", marker="s", color=c, ms=5)
+                ax.annotate(name, xy[-1], xytext=(4, 4), textcoords="offset points", fontsize=style.FONT_SIZE,
+                            color=c, annotation_clip=True)
         style.style_axes(ax, style.X_LABEL, style.Y_LABEL, run.label)
     _same_limits(axes)
     for key in ("start", "end"):  # neutral markers in the legend: the colour names the robot
@@ -89,20 +163,35 @@ def path_figure(runs: Sequence[Shown], title: str, obstacles: Sequence[object] =
             h = handles.pop(key)
             handles[key] = Line2D([], [], ls="none", marker=h.get_marker(), mfc="white" if key == "start" else "0.3",
                                   mec="0.3", color="0.3", ms=h.get_markersize())
-    fig.legend(list(handles.values()), list(handles), loc="outside lower center", ncols=min(len(handles), 6),
-               fontsize=style.FONT_SIZE, frameon=False)
+    style.figure_legend(fig, list(handles.values()), list(handles), 6)
     return fig
 
 
-def error_figure(runs: Sequence[Shown], title: str) -> Figure:
-    """Per follower: distance error l - l_d [mm] and bearing error ψ - ψ_d [°] (unwrapped, no jump
-    at ±180°); the leader's tracking error [mm] in the first row when it has a reference."""
+def _leader_with_reference(runs: Sequence[Shown]) -> str | None:
+    return next((n for r in runs for n, role in zip(_names(r.traj), r.traj["roles"], strict=True)
+                 if str(role) == "leader" and np.isfinite(np.asarray(r.traj["tracking_error"], float)).any()), None)
+
+
+def _column(name: str, key: str, scale: float = 1.0) -> Callable[[Mapping[str, np.ndarray]], np.ndarray | None]:
+    """Robot `name`'s column of per-sample array `key` (times `scale`) in one seed's trajectory."""
+    def get(traj: Mapping[str, np.ndarray]) -> np.ndarray | None:
+        names = _names(traj)
+        if name not in names:
+            return None
+        a = np.asarray(traj[key], float)
+        return scale * (a if a.ndim == 1 else a[:, names.index(name)])
+    return get
+
+
+def error_figure(runs: Sequence[Shown], title: str, width: float | None = None) -> Figure:
+    """Per follower: distance error l - l_d [mm] and bearing error ψ - ψ_d [°], wrapped to
+    (-180°, 180°] as stored; the leader's tracking error [mm] in the first row when it has a
+    reference. Every seed: thin lines, their median bold."""
     followers = _followers(runs)
-    leader = next((n for r in runs for n, role in zip(_names(r.traj), r.traj["roles"], strict=True)
-                   if str(role) == "leader" and np.isfinite(np.asarray(r.traj["tracking_error"], float)).any()), None)
+    leader = _leader_with_reference(runs)
     rows = ([leader] if leader else []) + followers
-    fig = style.figure(8.0, 2.2 * max(len(rows), 1) + 0.9)
-    fig.suptitle(f"{title}: formation errors", fontsize=style.FONT_SIZE + 2)
+    fig = style.figure(*_row_size(2, 4.0, 2.2, max(len(rows), 1), width))
+    style.suptitle(fig, f"{title}: formation errors\n{seed_note(runs)}")
     if not rows:
         ax = fig.add_subplot()
         ax.set_axis_off()
@@ -114,16 +203,20 @@ def error_figure(runs: Sequence[Shown], title: str) -> Figure:
         ax_l, ax_psi = grid[row]
         if name == leader:
             ax_psi.set_visible(False)
+        ax_l.set_gid(f"axes:{name}:{'tracking' if name == leader else 'distance'}")
+        ax_psi.set_gid(f"axes:{name}:bearing")
         for k, run in enumerate(runs):
-            names = _names(run.traj)
-            if name not in names:
-                continue
-            i, t, c = names.index(name), run.traj["t"], style.variant_colour(k)
+            c, gid = style.variant_colour(k), f"{run.label}:{name}"
             if name == leader:
-                handles[run.label], = ax_l.plot(t, 1e3 * np.asarray(run.get("tracking_error"), float), color=c, lw=1)
-                continue
-            handles[run.label], = ax_l.plot(t, 1e3 * np.asarray(run.get("distance_error")[:, i], float), color=c, lw=1)
-            ax_psi.plot(t, style.unwrap_deg(run.get("bearing_error")[:, i]), color=c, lw=1)
+                line = seed_lines(ax_l, *run.seeds(_column(name, "tracking_error", style.LENGTH_SCALE)), c,
+                                  f"{gid}:tracking")
+            else:
+                line = seed_lines(ax_l, *run.seeds(_column(name, "distance_error", style.LENGTH_SCALE)), c,
+                                  f"{gid}:distance")
+                t, psi = run.seeds(_column(name, "bearing_error"))
+                seed_lines(ax_psi, t, [style.wrap_deg(y) for y in psi], c, f"{gid}:bearing", wrap=True)
+            if line is not None:
+                handles[run.label] = line
         if name == leader:
             style.style_axes(ax_l, style.T_LABEL, style.TRACKING_ERROR_LABEL, f"{name}: leader tracking error")
         else:
@@ -146,11 +239,11 @@ def command_channels(traj: Mapping[str, np.ndarray], i: int) -> tuple[Channel, .
     return law.command_channels(kind, width)
 
 
-def input_figure(runs: Sequence[Shown], title: str) -> Figure:
+def input_figure(runs: Sequence[Shown], title: str, width: float | None = None) -> Figure:
     """Per robot (rows): each channel of its law's command, then the norm of the delivered wheel
-    torques. Each variant is a thin raw trace plus its moving average over `style.SMOOTH_S`, so a
-    chattering input does not hide the others; a robot whose inputs are the same in every
-    variant is drawn once."""
+    torques. Each variant: every seed's raw trace thin, and the median over seeds of their moving
+    averages over `style.SMOOTH_S` bold, so a chattering input does not hide the others; a robot
+    whose inputs are the same in every variant is drawn once."""
     names = list(dict.fromkeys(n for r in runs for n in _names(r.traj)))
     columns: dict[str, list[Channel]] = {}
     for name in names:
@@ -161,9 +254,9 @@ def input_figure(runs: Sequence[Shown], title: str) -> Figure:
                     chans.setdefault(ch.label, ch)
         columns[name] = list(chans.values())
     ncols = max(len(c) for c in columns.values()) + 1 if columns else 1
-    fig = style.figure(3.3 * ncols, 2.1 * max(len(names), 1) + 0.9)
-    fig.suptitle(f"{title}: control inputs\nthin: raw; bold: {style.SMOOTH_S:g} s moving average",
-                 fontsize=style.FONT_SIZE + 2)
+    fig = style.figure(*_row_size(ncols, 3.3, 2.1, max(len(names), 1), width))
+    style.suptitle(fig, f"{title}: control inputs\nthin: each seed's raw input; bold: the median over seeds of the "
+                        f"{style.SMOOTH_S:g} s moving averages ({seed_count(runs)})")
     grid = fig.subplots(max(len(names), 1), ncols, squeeze=False, sharex=True)
     handles = {}
     for row, name in enumerate(names):
@@ -174,16 +267,13 @@ def input_figure(runs: Sequence[Shown], title: str) -> Figure:
         shown = [(k, r) for k, r in enumerate(runs) if name in _names(r.traj)]
         same = len(shown) > 1 and all(_inputs_equal(shown[0][1], r, name) for _, r in shown[1:])
         for k, run in shown[:1] if same else shown:
-            i, t, c = _names(run.traj).index(name), run.traj["t"], style.variant_colour(k)
-            cmd = np.asarray(run.get("command")[:, i, :], float)
+            i, c = _names(run.traj).index(name), style.variant_colour(k)
             for j, ch in enumerate(command_channels(run.traj, i)):
                 ax = axes[[x.label for x in chans].index(ch.label)]
-                ax.plot(t, cmd[:, j], color=c, lw=0.5, alpha=style.RAW_ALPHA)
-                handles.setdefault(run.label, ax.plot(t, style.moving_average(t, cmd[:, j]), color=c, lw=1.3)[0])
-            norm = _torque_norm(run.traj, i)
-            if norm is not None:
-                axes[-1].plot(t, norm, color=c, lw=0.5, alpha=style.RAW_ALPHA)
-                axes[-1].plot(t, style.moving_average(t, norm), color=c, lw=1.3)
+                line = _smoothed_seeds(ax, run, lambda tr, j=j, name=name: _command(tr, name, j), c, f"{run.label}:{name}:{j}")
+                if line is not None:
+                    handles.setdefault(run.label, line)
+            _smoothed_seeds(axes[-1], run, lambda tr, name=name: _torque_norm_of(tr, name), c, f"{run.label}:{name}:torque")
         law = str(shown[0][1].traj["controllers"][_names(shown[0][1].traj).index(name)]) if same else ""
         note = f"\n({law}, same in every variant)" if same else ""
         for ch, ax in zip(chans, axes, strict=False):
@@ -193,24 +283,54 @@ def input_figure(runs: Sequence[Shown], title: str) -> Figure:
     return fig
 
 
-def diagnostics_figure(runs: Sequence[Shown], title: str) -> Figure | None:
+def _command(traj: Mapping[str, np.ndarray], name: str, j: int) -> np.ndarray | None:
+    names = _names(traj)
+    if name not in names:
+        return None
+    cmd = np.asarray(traj["command"][: len(traj["t"]), names.index(name), :], float)
+    return cmd[:, j] if j < cmd.shape[1] else None
+
+
+def _torque_norm_of(traj: Mapping[str, np.ndarray], name: str) -> np.ndarray | None:
+    names = _names(traj)
+    return _torque_norm(traj, names.index(name)) if name in names else None
+
+
+def _smoothed_seeds(ax, run: Shown, values: Callable[[Mapping[str, np.ndarray]], np.ndarray | None], colour: Any,
+                    gid: str) -> Line2D | None:
+    """Every seed's raw series thin (`seed:<gid>:<s>`) and the median of their moving averages bold."""
+    t, ys = run.seeds(values)
+    if not ys:
+        return None
+    for s, y in enumerate(ys):
+        ax.plot(*style.decimate(t, y), color=colour, lw=0.5, alpha=style.RAW_ALPHA, gid=f"seed:{gid}:{s}")
+    smooth = np.vstack([style.moving_average(t, y) for y in ys])
+    with np.errstate(all="ignore"):
+        have = np.isfinite(smooth).any(axis=0)
+        median = np.full(smooth.shape[1], np.nan)
+        median[have] = np.nanmedian(smooth[:, have], axis=0)
+    return ax.plot(*style.decimate(t, median), color=colour, lw=1.3, gid=f"median:{gid}")[0]
+
+
+def diagnostics_figure(runs: Sequence[Shown], title: str, width: float | None = None) -> Figure | None:
     """The laws' diagnostic signals (`diag/<robot>/<signal>`: sliding surfaces, observer
     estimates), one axes per signal, with the unit the law declares (`Controller.signal_units`);
-    None when no run has any."""
+    every seed thin, their median bold; None when no run has any."""
     keys = list(dict.fromkeys(k for r in runs for k in r.traj if k.startswith("diag/")))[:MAX_DIAG_AXES]
     if not keys:
         return None
-    ncols = min(4, len(keys))
-    fig = style.figure(3.2 * ncols, 2.1 * math.ceil(len(keys) / ncols) + 0.9)
-    fig.suptitle(f"{title}: law diagnostics", fontsize=style.FONT_SIZE + 2)
+    fig, _, ncols = style.grid(len(keys), 4, 3.2, 2.1, width)
+    style.suptitle(fig, f"{title}: law diagnostics\n{seed_note(runs)}")
     handles = {}
     for ax, key in zip(_axes(fig, len(keys), ncols, sharex=True), keys, strict=True):
         robot, _, signal = key[len("diag/"):].partition("/")
         laws = []
         for k, run in enumerate(runs):
             if key in run.traj:
-                handles.setdefault(run.label, ax.plot(run.get("t"), run.get(key), color=style.variant_colour(k),
-                                                      lw=1)[0])
+                line = seed_lines(ax, *run.seeds(lambda tr, key=key: tr.get(key)), style.variant_colour(k),
+                                  f"{run.label}:{key}")
+                if line is not None:
+                    handles.setdefault(run.label, line)
                 names = _names(run.traj)
                 if robot in names:
                     laws.append(str(run.traj["controllers"][names.index(robot)]))
@@ -223,11 +343,13 @@ def diagnostics_figure(runs: Sequence[Shown], title: str) -> Figure | None:
     return fig
 
 
-def scenario_figures(runs: Sequence[Shown], title: str, obstacles: Sequence[object] = ()) -> dict[str, Figure]:
-    """All figures of one scenario by short name: paths, errors, inputs (and diagnostics)."""
-    figs = {"paths": path_figure(runs, title, obstacles), "errors": error_figure(runs, title),
-            "inputs": input_figure(runs, title)}
-    diag = diagnostics_figure(runs, title)
+def scenario_figures(runs: Sequence[Shown], title: str, obstacles: Sequence[object] = (),
+                     width: float | None = None) -> dict[str, Figure]:
+    """All figures of one scenario by short name: paths, errors, inputs (and diagnostics), at a
+    figure `width` in inches (None: each panel at its natural size)."""
+    figs = {"paths": path_figure(runs, title, obstacles, width), "errors": error_figure(runs, title, width),
+            "inputs": input_figure(runs, title, width)}
+    diag = diagnostics_figure(runs, title, width)
     if diag is not None:
         figs["diagnostics"] = diag
     return figs
@@ -259,6 +381,14 @@ def _signal_unit(law: str, signal: str) -> str:
         return get_controller(law).signal_units.get(signal, "–")
     except KeyError:
         return "–"
+
+
+def _row_size(ncols: int, panel_w: float, row_h: float, nrows: int, width: float | None) -> tuple[float, float]:
+    """Width and height of a figure of `nrows` rows of `ncols` fixed columns: panels of `panel_w`
+    in, or the given `width` shared by the columns (rows shrink with it, to a floor)."""
+    w = panel_w * ncols if width is None else width
+    h = row_h if width is None else max(1.5, row_h * w / (panel_w * ncols))
+    return w, h * nrows + 0.9
 
 
 def _followers(runs: Sequence[Shown]) -> list[str]:

@@ -59,14 +59,18 @@ def group_runs(plan: Plan, result: BatchResult) -> list[Group]:
     return list(groups.values())
 
 
-def _stat(values: Sequence[Any]) -> str:
+def _stat(key: str, values: Sequence[Any]) -> str:
+    """mean ± sd of the finite values, with how many of the runs have one beside it (always for a
+    settling time, `2/3 settled`; for another metric where some run has none)."""
     x = np.array([v for v in values if isinstance(v, int | float) and not isinstance(v, bool) and v is not None
                   and math.isfinite(v)], float)
+    count = spread.count_text(key, x.size, len(values))
+    note = f" ({count})" if x.size < len(values) or key.endswith("settling_time_s") else ""
     if x.size == 0:
-        return "–"
+        return f"–{note}"
     if x.size == 1:
-        return f"{x[0]:.4g}"
-    return f"{np.mean(x):.4g} ± {np.std(x, ddof=1):.2g}"
+        return f"{x[0]:.4g}{note}"
+    return f"{np.mean(x):.4g} ± {np.std(x, ddof=1):.2g}{note}"
 
 
 def _collision_cell(rows: Sequence[Mapping[str, Any]]) -> str:
@@ -150,7 +154,9 @@ def results_markdown(groups: Sequence[Group], title: str, seedless: Sequence[str
     mean ± std over ok seeds."""
     lines = [f"# {title}", "", *headline_markdown(groups), "## All metrics", "",
              "Cells: mean ± sample standard deviation over the seeds' runs with status ok (one value: a single "
-             "run; –: undefined, see docs/batch.md). Units are in the metric names.", ""]
+             "run; –: undefined, see docs/batch.md), with how many runs have a value beside it where some have "
+             "none and always for a settling time (`2/3 settled`: the third run never settled, and the mean is "
+             "of the two that did). Units are in the metric names.", ""]
     by_file: dict[str, list[Group]] = {}
     for g in groups:
         by_file.setdefault(g.scenario_file, []).append(g)
@@ -167,7 +173,7 @@ def results_markdown(groups: Sequence[Group], title: str, seedless: Sequence[str
         lines.append("| collision | " + " | ".join(_collision_cell(g.rows) for g in gs) + " |")
         ok_rows = [[r for r in g.rows if r["status"] == "ok"] for g in gs]
         for key in _metric_keys([r for g in gs for r in g.rows]):
-            lines.append(f"| {key} | " + " | ".join(_stat([r.get(key) for r in rows]) for rows in ok_rows) + " |")
+            lines.append(f"| {key} | " + " | ".join(_stat(key, [r.get(key) for r in rows]) for rows in ok_rows) + " |")
         lines.append("")
     failed = [(g, r) for g in groups for r in g.rows if r["status"] != "ok"]
     if failed:
@@ -178,12 +184,10 @@ def results_markdown(groups: Sequence[Group], title: str, seedless: Sequence[str
 
 
 def figure_runs(group: Group, store: ResultStore) -> figures.Shown | None:
-    """The group's first seed with a stored trajectory, for the time-series figures."""
-    for spec in group.specs:
-        path = store.folder(spec) / "trajectory.npz"
-        if path.is_file():
-            return figures.Shown(group.label, read_npz(path))
-    return None
+    """Every seed of the group with a stored trajectory, in seed order, for the time-series figures."""
+    trajs = tuple(read_npz(path) for path in (store.folder(spec) / "trajectory.npz" for spec in group.specs)
+                  if path.is_file())
+    return figures.Shown(group.label, trajs) if trajs else None
 
 
 def variants_of(groups: Sequence[Group]) -> list[spread.Variant]:
@@ -192,7 +196,7 @@ def variants_of(groups: Sequence[Group]) -> list[spread.Variant]:
             for g in groups]
 
 
-def spread_figures(groups: Sequence[Group], name: str) -> dict[str, Figure]:
+def spread_figures(groups: Sequence[Group], name: str, width: float | None = None) -> dict[str, Figure]:
     """Distribution over seeds (when some variant has two or more ok seeds) and, for a sweep,
     one metric-versus-parameter figure per numeric parameter."""
     variants = variants_of(groups)
@@ -201,15 +205,16 @@ def spread_figures(groups: Sequence[Group], name: str) -> dict[str, Figure]:
         return {}
     figs: dict[str, Figure] = {}
     if any(len(v.rows) > 1 for v in variants):
-        figs["seeds"] = spread.seeds_figure(variants, keys, name)
+        figs["seeds"] = spread.seeds_figure(variants, keys, name, width)
     for k, param in enumerate(spread.numeric_params(variants)):
-        figs[f"sweep{k + 1}"] = spread.sweep_figure(variants, keys, param, name)
+        figs[f"sweep{k + 1}"] = spread.sweep_figure(variants, keys, param, name, width)
     return figs
 
 
-def write_figures(plan: Plan, groups: Sequence[Group], out: Path,
-                  formats: Sequence[str] = ("png",)) -> dict[str, list[Path]]:
-    """Figures per scenario file under out/figures, in each format; scenario file -> written paths."""
+def write_figures(plan: Plan, groups: Sequence[Group], out: Path, formats: Sequence[str] = ("png",),
+                  width: float | None = None) -> dict[str, list[Path]]:
+    """Figures per scenario file under out/figures, in each format, `width` inches wide (None: each
+    panel at its natural size); scenario file -> written paths."""
     store = ResultStore(out)
     written: dict[str, list[Path]] = {}
     stems: dict[str, int] = {}
@@ -224,7 +229,7 @@ def write_figures(plan: Plan, groups: Sequence[Group], out: Path,
         stems[name] = stems.get(name, 0) + 1
         stem = name if stems[name] == 1 else f"{name}_{stems[name]}"
         sc = plan.scenarios[gs[0].specs[0].index]
-        figs = {**figures.scenario_figures(shown, name, sc.obstacles), **spread_figures(gs, name)}
+        figs = {**figures.scenario_figures(shown, name, sc.obstacles, width), **spread_figures(gs, name, width)}
         written[file] = [p for kind, fig in figs.items()
                          for p in figures.save(fig, safe_join(out, "figures", f"{stem}_{kind}"), formats)]
     return written
@@ -274,8 +279,9 @@ def report_markdown(plan: Plan, result: BatchResult, groups: Sequence[Group], wr
         lines += [f"## {gs[0].scenario}", "",
                   f"`{file}` (sha256 {spec.sha256[:12]}), plant {spec.plant}, {spec.duration:g} s simulated, "
                   f"{len(gs[0].specs)} seed(s) per variant. Compared: " + "; ".join(f"**{g.label}**" for g in gs) + ".",
-                  "", "Paths, errors, inputs and diagnostics show each variant's first seed; the distribution "
-                  "and sweep figures use every seed that ran ok.", ""]
+                  "", "Paths, errors, inputs and diagnostics show every seed of each variant (thin lines, their "
+                  "median bold); the distribution and sweep figures use every seed that ran ok and say how "
+                  "many of them have each value (a run that never settled has no settling time).", ""]
         paths = written.get(file, [])
         for png in (p for p in paths if p.suffix == ".png"):
             others = [p for p in paths if p.stem == png.stem and p.suffix != ".png"]
@@ -293,12 +299,13 @@ def report_markdown(plan: Plan, result: BatchResult, groups: Sequence[Group], wr
 
 
 def write_reports(plan: Plan, result: BatchResult, out: str | Path, title: str, *,
-                  formats: Sequence[str] = ("png",)) -> list[Path]:
-    """results.md, the figures (in each of `formats`) and report.md; returns the paths written."""
+                  formats: Sequence[str] = ("png",), figure_width: float | None = None) -> list[Path]:
+    """results.md, the figures (in each of `formats`, `figure_width` inches wide) and report.md;
+    returns the paths written."""
     out = Path(out)
     groups = group_runs(plan, result)
     paths = [atomic_write_text(out / "results.md", results_markdown(groups, f"{title}: results", plan.seedless))]
-    written = write_figures(plan, groups, out, formats)
+    written = write_figures(plan, groups, out, formats, figure_width)
     paths += [p for ps in written.values() for p in ps]
     paths.append(atomic_write_text(out / "report.md",
                                    report_markdown(plan, result, groups, written, out, title)))

@@ -19,7 +19,7 @@ def sweep(file: str, out: str | Path, *, params: Sequence[tuple[str, Sequence[An
           video_dir: str | None = None, video_spec: tuple[str, int, int, int] = ("top", 640, 480, 30),
           engine: str = "local", scheduler: str | None = None, force: bool = False, progress: bool | None = None,
           echo: Callable[[str], None] = print, figure_formats: Sequence[str] = ("png",), worlds: int = WORLDS,
-          threads: int = 1) -> tuple[Plan, BatchResult]:
+          threads: int = 1, figure_width: float | None = None) -> tuple[Plan, BatchResult]:
     """Run the Cartesian product of the parameter values, `seeds` runs each.
 
     Args:
@@ -36,5 +36,6 @@ def sweep(file: str, out: str | Path, *, params: Sequence[tuple[str, Sequence[An
     plan = plan_runs([file], controllers=controllers, params=params, seeds=seeds, plant=plant, duration=duration,
                      plugins=plugins, rerun_dir=rerun_dir, video_dir=video_dir, video_spec=video_spec)
     result = run_plan(plan, out, title="formation-mj sweep", engine=engine, jobs=jobs, scheduler=scheduler, force=force,
-                      progress=progress, echo=echo, figure_formats=figure_formats, worlds=worlds, threads=threads)
+                      progress=progress, echo=echo, figure_formats=figure_formats, worlds=worlds, threads=threads,
+                      figure_width=figure_width)
     return plan, result
