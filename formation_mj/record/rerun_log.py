@@ -59,6 +59,8 @@ COMMAND_COMPONENTS: dict[tuple[str, int], tuple[str, ...]] = {
 }
 
 REFERENCE_COLOR = (90, 90, 90, 160)
+CONTACT_COLOR = (220, 40, 40, 255)
+FOOTPRINT_ARC = 24  # points per full turn on the rounded corners of a footprint outline
 LIMIT_COLOR = (220, 40, 40, 255)
 LINK_COLOR = (90, 90, 90, 255)
 OBSTACLE_COLOR = (150, 110, 80, 255)
@@ -318,6 +320,101 @@ def _log_robots(rec: rr.RecordingStream, run: _Run, model: mujoco.MjModel, robot
               lambda rows, pk=pk, qk=qk: rr.Transform3D.columns(translation=pk[rows], quaternion=qk[rows]))
         path = np.concatenate([pos[:, :2], np.full((run.n, 1), floor_z + FLOOR_LIFT)], axis=1)
         _log_growing_path(rec, f"world/paths/{_part(name)}", run.t, path, run.color(i))
+
+
+def footprint_outline(model: mujoco.MjModel, chassis: int) -> np.ndarray | None:
+    """(k, 2) closed outline, in the chassis body's frame, of the chassis's footprint (the convex
+    hull of its collision geoms swept by their rounding radius, `formation_mj.footprint`): the
+    outline the clearance and contact checks use. None when the chassis has no collision geom."""
+    import mujoco
+
+    from formation_mj.footprint import chassis_geoms, convex_hull, geom_outline, union
+
+    geoms = chassis_geoms(model, chassis)
+    if not geoms:
+        return None
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    pos, rot = data.xpos[chassis].copy(), data.xmat[chassis].reshape(3, 3).copy()
+    fp = union([geom_outline(model, data, g, lambda p: (rot.T @ (np.asarray(p, float) - pos))[:2]) for g in geoms])
+    if fp.radius > 0:
+        a = np.linspace(0, 2 * np.pi, FOOTPRINT_ARC, endpoint=False)
+        ring = fp.radius * np.column_stack([np.cos(a), np.sin(a)])
+        outline = convex_hull((fp.vertices[:, None, :] + ring[None]).reshape(-1, 2))
+    else:
+        outline = fp.vertices
+    return np.vstack([outline, outline[:1]])
+
+
+def _log_footprints(rec: rr.RecordingStream, run: _Run, model: mujoco.MjModel, robot_bodies: Mapping[str, int],
+                    floor_z: float) -> None:
+    """Each robot's footprint outline, on the floor, as a child of its moving frame
+    (`world/robots/<name>/footprint`), in its colour."""
+    import mujoco
+    import rerun as rr
+
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    for i, name in enumerate(run.names):
+        if name not in robot_bodies:
+            continue
+        outline = footprint_outline(model, int(robot_bodies[name]))
+        if outline is None:
+            continue
+        z = floor_z + FLOOR_LIFT - float(data.xpos[int(robot_bodies[name]), 2])  # the chassis frame at qpos0
+        strip = np.column_stack([outline, np.full(len(outline), z)])
+        _static(rec, f"{robot_entity(name)}/footprint", rr.LineStrips3D([strip], colors=[run.color(i)], radii=[0.002]))
+
+
+def contact_rows(run: _Run) -> tuple[list[str], np.ndarray, np.ndarray]:
+    """The trajectory's contact events as (body names, sample index per event, (m, 3) body a,
+    body b, depth [m]); none when the trajectory has no events."""
+    bodies = [str(b) for b in np.asarray(run.traj.get("contact_bodies", ())).tolist()]
+    if "contact_events" not in run.traj:  # m rows, one per event: not a per-sample array
+        return bodies, np.zeros(0, int), np.zeros((0, 3))
+    ev = np.asarray(run.traj["contact_events"], float).reshape(-1, 4)
+    ev = ev[(ev[:, 0] >= 0) & (ev[:, 0] < run.n)]
+    return bodies, ev[:, 0].astype(int), ev[:, 1:]
+
+
+def _log_contacts(rec: rr.RecordingStream, run: _Run, floor_z: float) -> None:
+    """Contacts (`contact_events`): at each sample with contact, a point per touching pair
+    (between two robots, or at the robot touching an obstacle or wall) labelled with the pair
+    and its depth, under `world/contacts`; and each pair's penetration depth [m] over time,
+    `plots/contacts/<a>-<b>/depth` (only at samples in contact). The points are cleared at the
+    first sample after a contact."""
+    import rerun as rr
+
+    bodies, k, rows = contact_rows(run)
+    if not len(k):
+        return
+    names = {n: i for i, n in enumerate(run.names)}
+
+    def where(a: int, b: int, at: int) -> np.ndarray:
+        ends = [run.pos3[at, names[bodies[x]], :2] for x in (a, b) if x < len(bodies) and bodies[x] in names]
+        xy = np.mean(ends, axis=0) if ends else np.full(2, np.nan)
+        return np.array([xy[0], xy[1], floor_z + 2 * FLOOR_LIFT])
+
+    order = np.argsort(k, kind="stable")
+    k, rows = k[order], rows[order]
+    pair = [f"{bodies[int(a)] if int(a) < len(bodies) else a}-{bodies[int(b)] if int(b) < len(bodies) else b}"
+            for a, b, _ in rows]
+    points = np.array([where(int(a), int(b), int(s)) for (a, b, _), s in zip(rows, k, strict=True)])
+    labels = [f"{p} {1e3 * d:.1f} mm" for p, (_, _, d) in zip(pair, rows, strict=True)]
+    steps = np.unique(k)
+    after = np.setdiff1d(np.minimum(steps + 1, run.n - 1), steps)  # the sample ending a stretch of contact
+    times = np.concatenate([steps, after])
+    per_row = np.concatenate([np.bincount(k, minlength=run.n)[steps], np.zeros(len(after), int)])
+    index = np.argsort(times, kind="stable")
+    times, per_row = times[index], per_row[index]
+    _static(rec, "world/contacts", rr.Points3D.from_fields(colors=[CONTACT_COLOR], radii=[0.012], show_labels=True))
+    first = np.concatenate([[0], np.cumsum(per_row)])  # events are sorted by sample, as the rows are
+    _send(rec, "world/contacts", run.t[times], lambda r: rr.Points3D.columns(
+        positions=points[first[r.start]:first[r.stop]],
+        labels=labels[first[r.start]:first[r.stop]]).partition(per_row[r]))
+    for name in dict.fromkeys(pair):
+        sel = np.array([p == name for p in pair])
+        _send_scalars(rec, "/".join(("plots", "contacts", _part(name), "depth")), run.t[k[sel]], rows[sel, 2])
 
 
 def _log_formation(rec: rr.RecordingStream, run: _Run, floor_z: float) -> None:
@@ -591,6 +688,8 @@ def write_recording(path: str | Path, traj: Mapping[str, np.ndarray], *, model: 
         rec.send_recording_name(name)
         _log_static_scene(rec, obstacles, bounds, floor_z)
         _log_robots(rec, run, model, robot_bodies, floor_z, mesh_groups)
+        _log_footprints(rec, run, model, robot_bodies, floor_z)
+        _log_contacts(rec, run, floor_z)
         _log_formation(rec, run, floor_z)
         _log_plots(rec, run)
         _log_meta(rec, scenario_text, metrics)

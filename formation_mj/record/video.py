@@ -11,6 +11,20 @@ Cameras: `top` looks straight down and follows the robots' centroid at a height 
 whole formation of the run; `chase` is the leader's chassis camera (`<leader>/chase`, behind and
 above it); `overview` is fixed and frames the whole run. MuJoCo picks its OpenGL backend when it is
 first imported: `select_backend` sets MUJOCO_GL (EGL, else OSMesa) before that happens.
+
+Each frame shows the simulated time (top left) and each robot's name beside it (white on a dark
+box, projected from the robot's position through the frame's camera).
+
+Colour: a robot must read as its palette colour (`record/colours.py`), as in the figures and the
+recording. The scene's own lighting (a sun plus MuJoCo's headlight and the materials' specular
+highlight) lifts a face seen from above past 1 in every channel: the leader's #E69F00 became a
+pale yellow. Videos are rendered with `true_colour_lighting`: no headlight, no specular, the sun's
+diffuse and the ambient light summing to one, so a face turned to the sun shows its rgba as it is
+and faces turned away are darker by their angle (shading kept). How it is measured:
+`robot_colours` renders a top-camera frame and its segmentation, takes the robot's shell pixels
+(geoms with its `shell` material) and their median RGB; a test holds it within
+`COLOUR_TOLERANCE` (CIE76 ΔE in CIELAB) of the palette colour, in the rendered and in the encoded
+frame.
 """
 
 from __future__ import annotations
@@ -20,7 +34,7 @@ import math
 import os
 import subprocess
 import sys
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -34,6 +48,11 @@ BACKENDS = ("egl", "osmesa")
 INSTALL_HINT = ("no OpenGL backend for offscreen rendering: install EGL (the GPU driver's libEGL, or Mesa's: "
                 "apt-get install -y libegl1 libgl1) or OSMesa (apt-get install -y libosmesa6), or set MUJOCO_GL")
 MARGIN = 1.3  # the view holds the formation's extent times this
+# A colour difference of about 10 ΔE76 is "the same colour at a glance"; encoding (yuv420p)
+# adds a few units at most on a face of many pixels.
+COLOUR_TOLERANCE = 10.0
+SUN_DIFFUSE, AMBIENT = 0.6, 0.4  # of the video's lighting: they sum to one on a face turned to the sun
+LABEL_PX = 12  # text size of the time and the robot labels [px]
 _PROBE = "import mujoco; c = mujoco.GLContext(16, 16); c.make_current(); c.free()"
 
 
@@ -177,6 +196,8 @@ def _add_geom(scene: Any, kind: int, size: np.ndarray, pos: np.ndarray, rgba: tu
     g = scene.geoms[scene.ngeom]
     mujoco.mjv_initGeom(g, kind, size, pos, np.eye(3).reshape(-1), np.asarray(rgba, np.float32))
     g.category = mujoco.mjtCatBit.mjCAT_DECOR
+    g.segid = scene.ngeom  # as MuJoCo numbers its own geoms, so a segmentation render can name it
+    g.objtype, g.objid = int(mujoco.mjtObj.mjOBJ_UNKNOWN), -1
     scene.ngeom += 1
     return g
 
@@ -204,6 +225,140 @@ def decorate(scene: Any, traj: Mapping[str, np.ndarray], k: int, reference: np.n
                           (*robot_rgb(i), 0.45))
 
 
+def true_colour_lighting(model: Any) -> Any:
+    """A copy of `model` lit so that a face turned to the light shows its rgba (module docstring):
+    headlight off, no specular highlights, lights' diffuse `SUN_DIFFUSE` and ambient `AMBIENT`.
+    Visual only: the physics reads none of these."""
+    import copy
+
+    lit = copy.copy(model)
+    lit.vis.headlight.ambient[:] = 0.0
+    lit.vis.headlight.diffuse[:] = 0.0
+    lit.vis.headlight.specular[:] = 0.0
+    if lit.nlight:
+        lit.light_diffuse[:] = SUN_DIFFUSE / lit.nlight
+        lit.light_ambient[:] = AMBIENT / lit.nlight
+        lit.light_specular[:] = 0.0
+    else:
+        lit.vis.headlight.ambient[:] = AMBIENT
+        lit.vis.headlight.diffuse[:] = SUN_DIFFUSE
+    lit.mat_specular[:] = 0.0
+    lit.mat_reflectance[:] = 0.0
+    return lit
+
+
+def project(scene: Any, points: np.ndarray, width: int, height: int) -> np.ndarray:
+    """(k, 2) pixel positions (x right, y down) of world points (k, 3) in the frame the renderer's
+    scene camera draws (NaN behind the camera)."""
+    import mujoco
+
+    # the scene holds two eye cameras (stereo); a mono frame is drawn from their average
+    cam = mujoco.mjv_averageCamera(scene.camera[0], scene.camera[1])
+    pos, fwd, up = (np.array(getattr(cam, a), float) for a in ("pos", "forward", "up"))
+    right = np.cross(fwd, up)
+    d = np.asarray(points, float) - pos
+    z = d @ fwd
+    half_h = 0.5 * (cam.frustum_top - cam.frustum_bottom)
+    centre_y = 0.5 * (cam.frustum_top + cam.frustum_bottom)
+    half_w = cam.frustum_width if cam.frustum_width > 0 else half_h * width / height
+    with np.errstate(all="ignore"):
+        xn, yn = (d @ right) * cam.frustum_near / z, (d @ up) * cam.frustum_near / z
+    u = (xn - (cam.frustum_center - half_w)) / (2 * half_w) * width
+    v = (centre_y + half_h - yn) / (2 * half_h) * height
+    out = np.column_stack([u, v])
+    out[z <= 0] = np.nan
+    return out
+
+
+def _font(size: int) -> Any:
+    from PIL import ImageFont
+
+    try:
+        return ImageFont.load_default(size=size)
+    except TypeError:  # Pillow before 10.1 has only its small bitmap font
+        return ImageFont.load_default()
+
+
+def annotate_frame(frame: np.ndarray, time_s: float, labels: list[tuple[str, np.ndarray]]) -> np.ndarray:
+    """The frame with `t = <time> s` at its top left and each (name, pixel) label beside its robot,
+    white on a dark box (no palette colour, so a label never reads as a robot)."""
+    from PIL import Image, ImageDraw
+
+    image = Image.fromarray(frame)
+    draw = ImageDraw.Draw(image)
+    font = _font(LABEL_PX)
+    items = [(f"t = {time_s:.2f} s", np.array([4.0, 4.0]))]
+    items += [(name, xy + np.array([8.0, -LABEL_PX - 6.0])) for name, xy in labels if np.isfinite(xy).all()]
+    for text, (x, y) in items:
+        box = draw.textbbox((x, y), text, font=font)
+        draw.rectangle((box[0] - 2, box[1] - 1, box[2] + 2, box[3] + 1), fill=(30, 30, 30))
+        draw.text((x, y), text, fill=(255, 255, 255), font=font)
+    return np.asarray(image)
+
+
+def _shell_geoms(model: Any, names: list[str]) -> list[np.ndarray]:
+    """Per robot, its geoms drawn with its `shell` material (the chassis in its colour)."""
+    import mujoco
+
+    out = []
+    for name in names:
+        mat = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_MATERIAL, f"{name}/shell")
+        out.append(np.flatnonzero(model.geom_matid == mat) if mat >= 0 else np.zeros(0, int))
+    return out
+
+
+def robot_views(model: Any, traj: Mapping[str, np.ndarray], k: int = 0, spec: VideoSpec | None = None,
+                lighting: Callable[[Any], Any] | None = None) -> tuple[np.ndarray, list[np.ndarray], np.ndarray]:
+    """The video's frame of sample `k` without its overlay (top camera unless `spec` says
+    otherwise, lit by `lighting`, default `true_colour_lighting`), each robot's shell-pixel mask
+    (MuJoCo's segmentation render: geoms with its `shell` material) and each robot's projected
+    pixel (where its label goes)."""
+    import mujoco
+
+    spec = spec or VideoSpec("top", 320, 240, 10)
+    lit = (lighting or true_colour_lighting)(model)
+    lit.vis.global_.offwidth = max(int(lit.vis.global_.offwidth), spec.width)
+    lit.vis.global_.offheight = max(int(lit.vis.global_.offheight), spec.height)
+    renderer = mujoco.Renderer(lit, spec.height, spec.width)
+    try:
+        replay = Replay(lit, traj)
+        camera = view_camera(lit, spec, traj)
+        frame, scene = _render(renderer, replay, camera, traj, k, spec, np.zeros((0, 2)), annotate=False)
+        pixels = project(scene, np.asarray(traj["pos3"], float)[k], spec.width, spec.height)
+        renderer.enable_segmentation_rendering()
+        seg = renderer.render()
+        renderer.disable_segmentation_rendering()
+    finally:
+        renderer.close()
+    geom = seg[..., 1] == int(mujoco.mjtObj.mjOBJ_GEOM)
+    names = [str(n) for n in traj["robot_names"]]
+    return frame, [geom & np.isin(seg[..., 0], shells) for shells in _shell_geoms(lit, names)], pixels
+
+
+def robot_colours(model: Any, traj: Mapping[str, np.ndarray], k: int = 0, spec: VideoSpec | None = None,
+                  lighting: Callable[[Any], Any] | None = None) -> list[np.ndarray | None]:
+    """Median RGB (0-255) of each robot's shell pixels in the video's frame of sample `k`
+    (`robot_views`); None for a robot with fewer than 10 shell pixels in view."""
+    frame, masks, _ = robot_views(model, traj, k, spec, lighting)
+    return [np.median(frame[m], axis=0) if m.sum() >= 10 else None for m in masks]
+
+
+def _render(renderer: Any, replay: Replay, camera: Any, traj: Mapping[str, np.ndarray], k: int, spec: VideoSpec,
+            reference: np.ndarray, *, annotate: bool = True) -> tuple[np.ndarray, Any]:
+    """The frame of sample k (and the scene it drew): robots placed, decorations, the overlay."""
+    pos = np.asarray(traj["pos3"], float)
+    replay.set(int(k))
+    if spec.camera == "top":
+        camera.lookat[:] = [*np.nanmean(pos[k, :, :2], axis=0), 0.0]
+    renderer.update_scene(replay.data, camera=camera)
+    decorate(renderer.scene, traj, int(k), reference)
+    frame = np.ascontiguousarray(renderer.render())
+    if annotate:
+        pixels = project(renderer.scene, pos[k], spec.width, spec.height)
+        frame = annotate_frame(frame, float(traj["t"][k]), list(zip(replay.names, pixels, strict=True)))
+    return frame, renderer.scene
+
+
 def render_video(path: str | Path, traj: Mapping[str, np.ndarray], model: Any, spec: VideoSpec = VideoSpec()) -> Path:
     """Write the run as an H.264 mp4 of `spec.width` x `spec.height` at `spec.fps`.
 
@@ -221,6 +376,7 @@ def render_video(path: str | Path, traj: Mapping[str, np.ndarray], model: Any, s
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     t = np.asarray(traj["t"], float)
+    model = true_colour_lighting(model)
     model.vis.global_.offwidth = max(int(model.vis.global_.offwidth), spec.width)
     model.vis.global_.offheight = max(int(model.vis.global_.offheight), spec.height)
     try:
@@ -228,7 +384,6 @@ def render_video(path: str | Path, traj: Mapping[str, np.ndarray], model: Any, s
     except Exception as exc:  # MuJoCo raises several types when the GL context cannot be made
         raise VideoUnavailable(f"{INSTALL_HINT} (MUJOCO_GL={os.environ.get('MUJOCO_GL', '')!r}: {exc})") from None
     replay = Replay(model, traj)
-    pos = np.asarray(traj["pos3"], float)[: len(t)]
     camera = view_camera(model, spec, traj)
     reference = np.asarray(traj["reference"], float)[: len(t), :2] if "reference" in traj else np.zeros((0, 2))
     reference = reference[np.isfinite(reference).all(axis=1)][:: max(1, len(reference) // 200)]
@@ -239,12 +394,7 @@ def render_video(path: str | Path, traj: Mapping[str, np.ndarray], model: Any, s
     try:
         writer.send(None)
         for k in frame_indices(t, spec.fps):
-            replay.set(int(k))
-            if spec.camera == "top":
-                camera.lookat[:] = [*np.nanmean(pos[k, :, :2], axis=0), 0.0]
-            renderer.update_scene(replay.data, camera=camera)
-            decorate(renderer.scene, traj, int(k), reference)
-            writer.send(np.ascontiguousarray(renderer.render()))
+            writer.send(_render(renderer, replay, camera, traj, int(k), spec, reference)[0])
         writer.close()
         os.replace(tmp, path)
     except BaseException:

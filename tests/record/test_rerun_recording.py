@@ -201,6 +201,37 @@ def test_documented_entity_paths_exist(recording):
     assert not {"/world/slots/r0", "/plots/r0/distance_error", "/plots/r1/tracking_error"} & paths
 
 
+def test_footprints_and_contacts_are_entities(tmp_path):
+    model, bodies = compiled()
+    traj = circles()
+    # r0 touches r1 at samples 10-12 (2, 3, 4 mm deep) and the pillar (body 3) at sample 20
+    traj["contact_bodies"] = np.array([*NAMES, "pillar"])
+    traj["contact_kinds"] = np.array(["robot", "robot", "robot", "obstacle"])
+    traj["contact_events"] = np.array([[10, 0, 1, 0.002], [11, 0, 1, 0.003], [12, 0, 1, 0.004], [20, 0, 3, 0.001]])
+    path = write_recording(tmp_path / "contacts.rrd", traj, model=model, robot_bodies=bodies)
+    entities = read(path)
+    # r0's footprint: its shell, a cylinder of radius 0.065 m (the caster lies inside it)
+    (strip,) = static(entities["/world/robots/r0/footprint"], "LineStrips3D:strips")
+    xy = np.asarray(strip, float)[:, :2]
+    radius = np.hypot(xy[:, 0], xy[:, 1])
+    assert radius.max() == pytest.approx(0.065, abs=1e-3) and radius.min() > 0.06
+    np.testing.assert_allclose(xy[0], xy[-1])  # closed
+    (box,) = static(entities["/world/robots/r1/footprint"], "LineStrips3D:strips")
+    box = np.asarray(box, float)
+    assert np.abs(box[:, 0]).max() == pytest.approx(0.06, abs=1e-6) and np.abs(box[:, 1]).max() == pytest.approx(0.04)
+    t, points = series(entities["/world/contacts"], "Points3D:positions")
+    _, labels = series(entities["/world/contacts"], "Points3D:labels")
+    np.testing.assert_allclose(t, traj["t"][[10, 11, 12, 13, 20, 21]], atol=2e-9)
+    assert [len(p or []) for p in points] == [1, 1, 1, 0, 1, 0]  # cleared after each stretch
+    assert labels[0] == ["r0-r1 2.0 mm"] and labels[4] == ["r0-pillar 1.0 mm"]
+    mid = 0.5 * (traj["pos3"][10, 0, :2] + traj["pos3"][10, 1, :2])
+    close(points[0][0][:2], mid)
+    close(points[4][0][:2], traj["pos3"][20, 0, :2])
+    t, depth = series(entities["/plots/contacts/r0-r1/depth"], "Scalars:scalars")
+    np.testing.assert_allclose(t, traj["t"][10:13], atol=2e-9)
+    close([d[0] for d in depth], [0.002, 0.003, 0.004])
+
+
 def test_pose_samples_match_trajectory(recording):
     _, traj, entities = recording
     for i, r in enumerate(NAMES):

@@ -121,3 +121,71 @@ def test_video_dir_gives_each_run_its_mp4_and_the_report_links_it(tmp_path):
     Path(plan.specs[0].video).write_bytes(b"\x00")  # as if rendered
     table = runs_table(plan.specs, tmp_path)
     assert f"[mp4](videos/{plan.specs[0].run_id}.mp4)" in table[2] and table[3].endswith("| – |")
+
+
+@pytest.fixture(scope="module")
+def top(tmp_path_factory):
+    """A 1 s run of the triangle scenario as a top-camera video, and, measured in a subprocess (the
+    GL backend is chosen at MuJoCo's import), frame 0's shell colours under the video's lighting
+    and the scene's own, each robot's shell pixels and its projected pixel."""
+    import json
+
+    backend = _backend_or_skip()
+    tmp = tmp_path_factory.mktemp("top")
+    out, mp4 = tmp / "run", tmp / "top.mp4"
+    env = {**os.environ, "MUJOCO_GL": backend, "PYTHONPATH": str(ROOT)}
+    done = subprocess.run([sys.executable, "-m", "formation_mj.cli", "run", str(SCENARIO), "--duration", "1",
+                           "--out", str(out), "--quiet", "--video", str(mp4), "--video-camera", "top",
+                           "--video-size", f"{W}x{H}", "--video-fps", "10"],
+                          env=env, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    code = f"""
+import json
+import numpy as np
+from formation_mj.record import video
+from formation_mj.record.files import read_npz
+from formation_mj.runner import prepare
+from formation_mj.scenario.schema import load_scenario
+traj = read_npz("{out}/trajectory.npz")
+model = prepare(load_scenario("{out}/scenario.toml")).model
+spec = video.VideoSpec("top", {W}, {H}, 10)
+frame, masks, pixels = video.robot_views(model, traj, 0, spec)
+print(json.dumps({{"measured": [c.tolist() for c in video.robot_colours(model, traj, 0, spec)],
+                  "default": [c.tolist() for c in video.robot_colours(model, traj, 0, spec, lighting=lambda m: m)],
+                  "masks": [np.argwhere(m).tolist() for m in masks], "pixels": pixels.tolist()}}))
+"""
+    done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    return _frames(mp4)[1], read_npz(out / "trajectory.npz"), json.loads(done.stdout)
+
+
+def test_robot_colour_in_the_video_is_its_palette_colour(top):
+    """Measured as the median RGB of the robot's shell pixels (MuJoCo's segmentation render of a
+    top-camera frame), within COLOUR_TOLERANCE ΔE76 of the palette colour: in the rendered frame
+    and in the encoded mp4. The scene's own lighting made the leader's #E69F00 a pale yellow."""
+    from formation_mj.record.colours import delta_e, robot_rgb8
+
+    frames, traj, got = top
+    for i, name in enumerate(traj["robot_names"]):
+        want = robot_rgb8(i)
+        assert delta_e(got["measured"][i], want) <= video.COLOUR_TOLERANCE, (name, got["measured"][i], want)
+        ys, xs = np.array(got["masks"][i]).T
+        encoded = np.median(frames[0][ys, xs], axis=0)
+        assert delta_e(encoded, want) <= video.COLOUR_TOLERANCE, (name, encoded, want)
+    # the scene's own lighting: the leader washed out towards yellow, far beyond the tolerance
+    assert delta_e(got["default"][0], robot_rgb8(0)) > 3 * video.COLOUR_TOLERANCE
+
+
+def test_frames_show_sim_time_and_robot_labels(top):
+    frames, traj, got = top
+    assert len(frames) == 11
+    corner = [f[:18, :70].astype(int) for f in frames]  # the time's box at the top left
+    for f in corner:
+        assert (f.min(axis=2) > 200).sum() > 15 and (f.max(axis=2) < 50).sum() > 100  # white text, dark box
+    assert np.abs(corner[0] - corner[5]).sum() > 0  # the time moves on
+    for i, name in enumerate(traj["robot_names"]):
+        x, y = got["pixels"][i]
+        ys, xs = np.array(got["masks"][i]).T
+        assert np.hypot(xs.mean() - x, ys.mean() - y) < 4, name  # the projection finds the robot
+        label = frames[0][max(0, int(y) - 20):int(y) - 4, int(x) + 8:int(x) + 8 + 6 * len(name)].astype(int)
+        assert (label.max(axis=2) < 50).sum() > 20 and (label.min(axis=2) > 200).sum() > 5, name
