@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 from matplotlib.ticker import NullLocator
 
 from formation_mj.batch import style
@@ -91,7 +92,7 @@ SEEDS_KEY = ("◆ mean, bar {level:.0%} t-interval of the mean (only where every
 def seeds_figure(variants: Sequence[Variant], keys: Sequence[str], title: str, width: float | None = None) -> Figure:
     """One panel per metric: each variant's seeds as points over a box, its mean (◆) and the 95 %
     t-interval of the mean (bar; none below 3 seeds). Each tick says how many of the variant's
-    runs have a value (`2/3 settled`); where some have none, the runs without are open triangles
+    runs have a value (`2/3 settled`), the colour which variant (legend); where some have none, the runs without are open triangles
     at the top and no box, mean or interval is drawn: a mean of the runs that settled would rank
     a law by its luckiest seeds."""
     n_seeds = max((len(v.rows) for v in variants), default=0)
@@ -120,13 +121,15 @@ def seeds_figure(variants: Sequence[Variant], keys: Sequence[str], title: str, w
             ax.plot([k + 0.3], [mean], marker="D", ms=5, color=c, gid=f"mean:{name}")
             if np.isfinite(lo):
                 ax.errorbar([k + 0.3], [mean], yerr=[[mean - lo], [hi - mean]], color=c, capsize=3, lw=1.2)
-        ticks = [f"{v.label} ({count_text(key, *counts[k])})" for k, v in enumerate(variants)]
-        ax.set_xticks(pos, ticks, rotation=20 if len(variants) > 2 else 0,
-                      ha="right" if len(variants) > 2 else "center")
+        # the tick says how many runs have a value; the colour (legend) says which variant
+        ticks = [count_text(key, *counts[k]).replace(" ", "\n") for k in range(len(variants))]
+        ax.set_xticks(pos, ticks)
         ax.set_xlim(-0.6, len(variants) - 0.4)
         if style.non_negative(key) and any(d.size for d in data):
             ax.set_ylim(bottom=0.0)
-        style.style_axes(ax, "variant", label)
+        style.style_axes(ax, "runs with a value, per variant", label)
+    handles = [Line2D([], [], ls="none", marker="D", ms=5, color=style.variant_colour(k)) for k in range(len(variants))]
+    style.variant_legend(fig, handles, [v.label for v in variants])
     return fig
 
 

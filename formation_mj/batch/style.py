@@ -132,13 +132,14 @@ def fit_text(fig: Figure) -> None:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
     canvas = fig.canvas if isinstance(fig.canvas, FigureCanvasAgg) else FigureCanvasAgg(fig)
-    for _ in range(2):  # the layout moves once texts are wrapped; a second pass sees the new widths
+    for _ in range(6):  # the layout moves once texts are wrapped or a legend narrowed: each pass sees the last
         canvas.draw()
         renderer = canvas.get_renderer()
         changed = False
         targets = [(ax.title, ax.get_window_extent(renderer).width) for ax in fig.axes if ax.get_visible()]
-        if fig._suptitle is not None:
-            targets.append((fig._suptitle, fig.bbox.width * 0.98))
+        title = getattr(fig, "_suptitle", None)  # matplotlib keeps the figure title there, unexposed
+        if title is not None:
+            targets.append((title, fig.bbox.width * 0.98))
         for text, room in targets:
             original = text.get_text()
             if not original or text.get_window_extent(renderer).width <= room:
@@ -151,7 +152,7 @@ def fit_text(fig: Figure) -> None:
             text.set_text(_wrapped(original, fits))
             changed = True
         for legend in list(fig.legends):
-            ncols = legend._ncols
+            ncols = int(getattr(legend, "_ncols", 1))
             if ncols > 1 and legend.get_window_extent(renderer).width > fig.bbox.width * 0.98:
                 # a legend lays out its columns once, when made: make it again with fewer
                 handles, labels = legend.legend_handles, [t.get_text() for t in legend.get_texts()]

@@ -386,7 +386,9 @@ def test_settling_counts_beside_every_statistic_and_no_mean_of_a_subset(tmp_path
     fig = spread.seeds_figure(variants, ["f1.settling_time_s"], "s")
     (svg,) = style.save(fig, tmp_path / "seeds", ("svg",))
     texts = " ".join(_text_of(t) for t in _svg_texts(svg))
-    assert "lucky (1/3 settled)" in texts and "steady (3/3 settled)" in texts
+    ticks = [_text_of(t) for t in _group(svg, "axes:f1.settling_time_s").iter(f"{SVG}text")]
+    assert ticks[:4] == ["1/3", "settled", "3/3", "settled"], ticks  # beside each variant's values
+    assert "lucky" in texts and "steady" in texts  # the legend names them
     ids = {g.get("id") for g in ET.parse(svg).getroot().iter(f"{SVG}g")}
     assert "mean:steady" in ids and "mean:lucky" not in ids  # the lucky run alone would look fastest
     assert "missing:lucky" in ids and "missing:steady" not in ids
