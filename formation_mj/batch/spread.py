@@ -45,9 +45,11 @@ def values(variant: Variant, key: str) -> np.ndarray:
 
 
 def headline_keys(variants: Sequence[Variant]) -> list[str]:
-    """The results columns of the headline metrics that some variant has a finite value of, by
-    metric then robot, then the scene-wide ones."""
-    present = list(dict.fromkeys(k for v in variants for r in v.rows for k in r if np.isfinite(_number(r.get(k)))))
+    """The results columns of the headline metrics that some variant has a finite value of (a
+    settling time: that some run has the column), by metric then robot, then the scene-wide ones."""
+    # a settling time no run reached is a result too (every run never settled): its panel stays
+    present = list(dict.fromkeys(k for v in variants for r in v.rows for k in r
+                                 if np.isfinite(_number(r.get(k))) or k.endswith(".settling_time_s")))
     keys = [k for m in HEADLINE_METRICS for k in present if k.endswith("." + m) and not k.startswith("formation.")]
     return keys + [k for k in HEADLINE_SCENE if k in present]
 
@@ -92,9 +94,9 @@ SEEDS_KEY = ("◆ mean, bar {level:.0%} t-interval of the mean (only where every
 def seeds_figure(variants: Sequence[Variant], keys: Sequence[str], title: str, width: float | None = None) -> Figure:
     """One panel per metric: each variant's seeds as points over a box, its mean (◆) and the 95 %
     t-interval of the mean (bar; none below 3 seeds). Each tick says how many of the variant's
-    runs have a value (`2/3 settled`), the colour which variant (legend); where some have none, the runs without are open triangles
-    at the top and no box, mean or interval is drawn: a mean of the runs that settled would rank
-    a law by its luckiest seeds."""
+    runs have a value (`2/3 settled`), the colour which variant (legend); where some have none,
+    the runs without are open triangles at the top and no box, mean or interval is drawn: a mean
+    of the runs that settled would rank a law by its luckiest seeds."""
     n_seeds = max((len(v.rows) for v in variants), default=0)
     fig, axes = _panels(len(keys), 3.4, 3.0, f"{title}: distribution over {n_seeds} seed(s)\n"
                         + SEEDS_KEY.format(level=LEVEL), width)

@@ -397,6 +397,8 @@ def test_settling_counts_beside_every_statistic_and_no_mean_of_a_subset(tmp_path
     md = results_markdown(groups, "t")
     line = next(x for x in md.splitlines() if x.startswith("| f1.settling_time_s |"))
     assert "1.2 (1/3 settled)" in line and "(3/3 settled)" in line
+    never = [spread.Variant("never", [{"f1.settling_time_s": None, "f1.position_error_rms_m": 0.01}] * 3, {})]
+    assert "f1.settling_time_s" in spread.headline_keys(never)  # no run settled: the panel says 0/3
 
 
 def test_sweep_axis_names_the_parameter_with_its_unit_on_a_log_axis(tmp_path):
