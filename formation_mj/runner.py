@@ -93,7 +93,7 @@ def run_worlds(scenarios: Sequence[Scenario | str | Path], *, plant: str | None 
                            keep_errors=keep_errors)
         for i, res in zip(members, batch, strict=True):
             results[i] = res
-    return results  # type: ignore[return-value]
+    return results
 
 
 def _run_batch(scs: Sequence[Scenario], *, threads: int = 1, progress: Callable[[float], None] | None = None,
