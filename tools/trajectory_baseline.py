@@ -11,7 +11,9 @@ side only is reported too; a new key is allowed with `--allow-new`). Exit 1 on a
     git checkout <refactor>
     python tools/trajectory_baseline.py compare /tmp/baseline [--duration 3] [--jobs 2]
 
-`--models-only` checks the compiled models alone (a few seconds).
+`--models-only` checks the compiled models alone (a few seconds). `compare --worlds 4` runs each
+scenario as four worlds of one loop and compares each with the baseline of the run alone;
+`--stepped` does it through a `Simulation` stepped without commands.
 
 Timings and wall-clock fields are not arrays of the trajectory and are not compared.
 """
@@ -28,8 +30,9 @@ import numpy as np
 
 from formation_mj.resources import shipped_scenarios
 from formation_mj.robots.types import ROBOT_TYPES
-from formation_mj.runner import prepare, run
+from formation_mj.runner import prepare, run, run_worlds
 from formation_mj.scenario.schema import load_scenario, parse_scenario
+from formation_mj.simulation import Simulation
 
 PLANTS = ("mujoco", "nominal")
 
@@ -86,23 +89,36 @@ def _extras() -> dict[str, dict]:
     return cases
 
 
-def _work(job: tuple[str, str, str | None, float | None]) -> tuple[str, dict[str, np.ndarray]]:
-    name, source, plant, duration = job
+def _work(job: tuple[str, str, str | None, float | None, int, bool]) -> tuple[str, list[dict[str, np.ndarray]]]:
+    """The model's arrays, or the trajectory of each of `worlds` copies of the run in one loop (through
+    `run`/`run_worlds`, or a `Simulation` stepped without commands when `stepped`)."""
+    name, source, plant, duration, worlds, stepped = job
     sc = parse_scenario(_extras()[source]) if source.startswith("model-") else load_scenario(source)
     if plant is None:
-        return f"{name}.model", model_arrays(prepare(sc).model)
-    res = run(sc, plant=plant, duration=duration)
-    arrays = {k: np.asarray(v) for k, v in res.trajectory.items()}
-    arrays["status"] = np.array(f"{res.status}: {res.reason}")
-    return f"{name}-{plant}", arrays
+        return f"{name}.model", [model_arrays(prepare(sc).model)]
+    if stepped:
+        sim = Simulation([sc] * worlds, plant=plant, duration=duration)
+        sim.reset()
+        while not sim.done:
+            sim.step()
+        results = sim.result()
+    else:
+        results = [run(sc, plant=plant, duration=duration)] if worlds == 1 else \
+            run_worlds([sc] * worlds, plant=plant, duration=duration)
+    out = []
+    for res in results:
+        arrays = {k: np.asarray(v) for k, v in res.trajectory.items()}
+        arrays["status"] = np.array(f"{res.status}: {res.reason}")
+        out.append(arrays)
+    return f"{name}-{plant}", out
 
 
-def jobs(duration: float | None) -> list[tuple[str, str, str | None, float | None]]:
-    out: list[tuple[str, str, str | None, float | None]] = []
+def jobs(duration: float | None, worlds: int = 1, stepped: bool = False) -> list[tuple]:
+    out: list[tuple] = []
     for path in shipped_scenarios():
-        out.append((path.stem, str(path), None, None))
-        out += [(path.stem, str(path), plant, duration) for plant in PLANTS]
-    out += [(name, name, None, None) for name in _extras()]
+        out.append((path.stem, str(path), None, None, 1, False))
+        out += [(path.stem, str(path), plant, duration, worlds, stepped) for plant in PLANTS]
+    out += [(name, name, None, None, 1, False) for name in _extras()]
     return out
 
 
@@ -131,19 +147,26 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--models-only", action="store_true", help="only the compiled models (seconds, not minutes)")
     ap.add_argument("--allow-new", action="store_true", help="keys absent from the baseline are not differences")
+    ap.add_argument("--worlds", type=int, default=1, help="compare: each run as this many worlds of one loop, each "
+                    "compared with the baseline")
+    ap.add_argument("--stepped", action="store_true", help="compare: through a Simulation stepped without commands")
     args = ap.parse_args(argv)
+    if args.mode == "save" and (args.worlds != 1 or args.stepped):
+        ap.error("a baseline is saved from runs alone: --worlds and --stepped are for compare")
     args.folder.mkdir(parents=True, exist_ok=True)
     failed = 0
     with ProcessPoolExecutor(args.jobs) as pool:
-        work = [j for j in jobs(args.duration) if not (args.models_only and j[2] is not None)]
-        for key, arrays in pool.map(_work, work):
+        work = [j for j in jobs(args.duration, args.worlds, args.stepped) if not (args.models_only and j[2] is not None)]
+        for key, each in pool.map(_work, work):
             path = args.folder / f"{key}.npz"
             if args.mode == "save":
-                np.savez(path, **arrays)
+                np.savez(path, **each[0])
                 print(f"saved {key}", flush=True)
                 continue
             with np.load(path) as saved:
-                problems = diff(dict(saved), arrays, args.allow_new)
+                base = dict(saved)
+            problems = [f"world {j}: {p}" if len(each) > 1 else p
+                        for j, arrays in enumerate(each) for p in diff(base, arrays, args.allow_new)]
             failed += bool(problems)
             print(f"{key}: " + ("identical" if not problems else "; ".join(problems)), flush=True)
     if args.mode == "compare":
