@@ -205,7 +205,7 @@ def _common(p: argparse.ArgumentParser) -> None:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    from formation_mj.batch.bench import main
+    from formation_mj.bench import main
     from formation_mj.paths import check_output_file
 
     if args.json:

@@ -34,7 +34,7 @@ SHORT, LONG = 5, 45  # control steps of the two runs
 RUN_ONE = """
 import sys
 from pathlib import Path
-from formation_mj.batch import bench
+from formation_mj.bench import measure as bench
 from formation_mj.batch.specs import build_scenario
 from formation_mj.runner import run
 from formation_mj.scenario.schema import parse_scenario
@@ -44,7 +44,7 @@ if sys.argv[1].endswith(".toml"):  # a scenario file, with role=law overrides
     sc = build_scenario(file, Path(file).read_text(), laws)
     res = run(sc, duration=steps * sc.control_period)
 elif len(sys.argv) > 5:  # W worlds of one formation stepped by one loop
-    from formation_mj.batch.bench_worlds import world_scenarios
+    from formation_mj.bench.worlds import world_scenarios
     from formation_mj.runner import run_worlds
     rt, n, period, worlds = sys.argv[1], int(sys.argv[2]), float(sys.argv[3]), int(sys.argv[4])
     res = min(run_worlds(world_scenarios(rt, n, worlds, duration=steps * period, control_period=period)),

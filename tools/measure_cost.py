@@ -37,7 +37,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the repository's package, installed or not
 
-from formation_mj.batch.bench import formation_scenario, mean_controls, physics_state, recorded_controls
+from formation_mj.bench.measure import formation_scenario, mean_controls, physics_state, recorded_controls
 from formation_mj.runner import run
 from formation_mj.scenario.schema import parse_scenario
 

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import tomllib
 
-from formation_mj.batch.bench import formation_scenario
+from formation_mj.bench.measure import formation_scenario
 from formation_mj.control.base import BatchLaw, Command, RobotState
 from formation_mj.control.laws.kanayama import Kanayama
 from formation_mj.control.laws.l_psi_fl import LPsiFL

@@ -12,7 +12,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from formation_mj.batch import bench
+from formation_mj.bench import main as bench_main
+from formation_mj.bench import measure as bench
 from formation_mj.control.geometry import slot_position
 from formation_mj.runner import prepare
 from formation_mj.scenario.schema import parse_scenario
@@ -65,7 +66,7 @@ def test_rollout_floor_steps_the_same_physics_as_mj_step() -> None:
 
 def test_quick_bench_writes_the_documented_json(tmp_path, capsys) -> None:
     out = tmp_path / "bench.json"
-    assert bench.main(["--quick", "--json", str(out)]) == 0
+    assert bench_main(["--quick", "--json", str(out)]) == 0
     assert "overhead" in capsys.readouterr().out
     result = json.loads(out.read_text())
     assert {"mujoco", "timestep_s", "control_period_s", "cpu", "cases", "variants", "batch"} <= set(result)

@@ -8,7 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from formation_mj.batch import bench, bench_worlds
+from formation_mj.bench import measure as bench
+from formation_mj.bench import worlds as bench_worlds
 from formation_mj.runner import prepare
 
 

@@ -13,7 +13,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from formation_mj.batch.bench import formation_scenario, physics_state, recorded_controls
+from formation_mj.bench.measure import formation_scenario, physics_state, recorded_controls
 from formation_mj.runner import run
 from formation_mj.scenario.schema import RobotSpec, parse_scenario
 from formation_mj.scene.builder import compile_scene, compose

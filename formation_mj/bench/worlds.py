@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from formation_mj.batch.bench import (
+from formation_mj.bench.measure import (
     formation_scenario,
     mean_controls,
     python_floor,
