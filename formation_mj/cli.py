@@ -50,9 +50,9 @@ def cmd_run(args: argparse.Namespace) -> int:
         from formation_mj.video_cli import video_spec
 
         spec = video_spec(args, "--video")  # before MuJoCo is imported: it picks its GL backend then
-    from formation_mj.report import print_summary
     from formation_mj.runner import run
     from formation_mj.scenario.schema import load_scenario
+    from formation_mj.summary import print_summary
 
     out = check_output_dir(args.out, "--out") if args.out else None
     rerun = check_output_file(args.rerun, "--rerun") if args.rerun else None

@@ -2,7 +2,7 @@
 
 `RobotParams` is the one source of truth for every geometric, inertial and motor number a
 controller or the drive layer uses. It is a plain frozen dataclass (no MuJoCo import), so the
-control layer can depend on it. `formation_mj.robots.params.read_params` fills it.
+control layer can depend on it. `formation_mj.robots.read_params.read_params` fills it.
 """
 
 from __future__ import annotations

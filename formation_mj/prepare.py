@@ -18,7 +18,7 @@ from formation_mj.control.reference import Reference
 from formation_mj.control.registry import get_controller
 from formation_mj.params import RobotParams
 from formation_mj.robots.drive import DriveGains
-from formation_mj.robots.params import read_all_params
+from formation_mj.robots.read_params import read_all_params
 from formation_mj.robots.types import get_robot_type
 from formation_mj.safety import Bodies, bodies_of
 from formation_mj.scenario.checks import check_reference_speed

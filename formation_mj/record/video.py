@@ -130,7 +130,7 @@ def _free_joints(model: Any, names: list[str]) -> tuple[list[int], np.ndarray]:
 
 def _wheel_joints(model: Any, name: str) -> list[int]:
     """qpos addresses of a robot's driven-wheel joints, in actuator (wheel) order."""
-    from formation_mj.robots.params import wheel_actuators
+    from formation_mj.robots.read_params import wheel_actuators
 
     return [int(model.jnt_qposadr[model.actuator_trnid[a, 0]]) for a in wheel_actuators(model, f"{name}/")]
 

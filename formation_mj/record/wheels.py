@@ -17,7 +17,7 @@ import mujoco
 import numpy as np
 
 from formation_mj.record.meshes import rest_poses, robot_geoms, subtree_bodies
-from formation_mj.robots.params import wheel_actuators
+from formation_mj.robots.read_params import wheel_actuators
 
 
 @dataclass(frozen=True)

@@ -9,7 +9,7 @@ A type registers with `register_robot_type`, called with the fields or used as a
 class whose attributes are the fields (robots/diffdrive.py); a user type parametrised by its own
 robot file is the same call in a plugin. A preset is a small set of overrides on the robot file's
 named elements; the file itself is the `default` preset; every other number is read back from
-the compiled model (robots/params.py).
+the compiled model (robots/read_params.py).
 """
 
 from __future__ import annotations

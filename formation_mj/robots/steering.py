@@ -1,6 +1,6 @@
 """Steering of the car-like (bicycle-model) robot: the angle for a yaw rate and the servo's slew.
 
-The drive (robots/carlike.py) commands its servo with these rules and the nominal plant
+The drive (robots/carlike_drive.py) commands its servo with these rules and the nominal plant
 (sim/nominal.py) steers by them, so both realise a yaw-rate command the same way. Both take
 numbers or arrays (one element per robot).
 """

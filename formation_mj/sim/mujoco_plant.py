@@ -16,7 +16,7 @@ import numpy as np
 
 from formation_mj.control.base import RobotState
 from formation_mj.params import RobotParams
-from formation_mj.robots.params import wheel_actuators
+from formation_mj.robots.read_params import wheel_actuators
 from formation_mj.safety import Bodies, bodies_of, geom_owners
 from formation_mj.sim.mujoco_worlds import MujocoWorlds
 

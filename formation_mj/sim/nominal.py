@@ -9,7 +9,7 @@ rigid-body dynamics of docs/models.md §7.1-7.2 built from `RobotParams`.
 A car-like robot (type (1,1)) is the bicycle model about its rear-axle midpoint, with the
 steering angle delta as a seventh state: x' = v cos theta, y' = v sin theta,
 theta' = v tan(delta) / L, delta' = the steering rate, held over each control period and limited
-in rate and angle exactly as `formation_mj.robots.carlike.CarlikeDrive` commands its servo;
+in rate and angle exactly as `formation_mj.robots.carlike_drive.CarlikeDrive` commands its servo;
 v' = F / m_e from the rear-wheel torques (`wheel_torque`, `drive_steer`), or v follows a
 `velocity` command as for the unicycle, with delta slewed toward atan(omega L / v).
 

@@ -25,7 +25,7 @@ import mujoco
 import numpy as np
 
 from formation_mj.params import RobotParams
-from formation_mj.robots.params import scratch_data, subtree_bodies
+from formation_mj.robots.read_params import scratch_data, subtree_bodies
 from formation_mj.scenario.options import Options, Uncertainty, select
 from formation_mj.sim.mujoco_plant import MujocoPlant
 from formation_mj.sim.nominal import ChassisInertials, NominalPlant

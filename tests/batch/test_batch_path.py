@@ -12,7 +12,7 @@ from formation_mj.control.base import BatchLaw, Command, RobotState
 from formation_mj.control.laws.kanayama import Kanayama
 from formation_mj.control.laws.l_psi_fl import LPsiFL
 from formation_mj.control.registry import register_controller
-from formation_mj.robots.carlike import CarlikeDrive
+from formation_mj.robots.carlike_drive import CarlikeDrive
 from formation_mj.robots.drive import Drive, DriveGains
 from formation_mj.runner import prepare, run
 from formation_mj.scenario.schema import parse_scenario

@@ -10,7 +10,7 @@ from conftest import make_diffdrive
 
 from formation_mj.control.base import Controller
 from formation_mj.control.registry import all_controllers
-from formation_mj.robots.carlike import CarlikeDrive
+from formation_mj.robots.carlike_drive import CarlikeDrive
 from formation_mj.robots.drive import Drive
 
 SHIPPED = {n: law for n, law in all_controllers().items() if law.__module__.startswith("formation_mj.control.laws.")}

@@ -1,4 +1,4 @@
-"""The car-like (1,1) robot's drive layer and nominal model (formation_mj/robots/carlike.py, sim/nominal.py).
+"""The car-like (1,1) robot's drive layer and nominal model (formation_mj/robots/carlike_drive.py, sim/nominal.py).
 
 Steering commands obey the model's angle and rate limits whatever the law asks; the bicycle model
 (theta' = v tan(delta) / L) holds exactly on the nominal plant and, through the project's drive and
@@ -15,7 +15,7 @@ import pytest
 from formation_mj.control.base import Command, Controller, Observation, RobotState
 from formation_mj.kinds import CAR_LIKE
 from formation_mj.params import RobotParams
-from formation_mj.robots.carlike import CarlikeDrive
+from formation_mj.robots.carlike_drive import CarlikeDrive
 from formation_mj.robots.drive import DriveGains
 from formation_mj.robots.steering import V_MIN, slew_steer, steer_for_yaw_rate
 from formation_mj.runner import prepare

@@ -10,7 +10,7 @@ import pytest
 
 from formation_mj.control.base import COMMAND_KINDS, Command, Controller, RobotState
 from formation_mj.kinds import CAR_LIKE, OMNIDIRECTIONAL, UNICYCLE
-from formation_mj.robots.carlike import CarlikeDrive
+from formation_mj.robots.carlike_drive import CarlikeDrive
 from formation_mj.robots.drive import Drive
 from formation_mj.robots.types import ROBOT_TYPES, Preset, RobotType, get_robot_type, register_robot_type
 from formation_mj.runner import prepare, run
