@@ -27,7 +27,7 @@ NOT_STATS = {"status", "reason", "collision", "expected_contact"}
 
 
 @dataclass
-class Group:
+class VariantRuns:
     """The runs of one scenario file and one compared variant (laws and parameter values), all seeds."""
 
     scenario_file: str
@@ -46,13 +46,13 @@ def variant_label(spec: RunSpec, plan: Plan) -> str:
     return ", ".join(parts)
 
 
-def group_runs(plan: Plan, result: BatchResult) -> list[Group]:
+def group_runs(plan: Plan, result: BatchResult) -> list[VariantRuns]:
     """Groups in matrix order; rows of finished runs only."""
     rows = {r["row"]["run_id"]: r["row"] for r in result.records}
-    groups: dict[tuple[str, str], Group] = {}
+    groups: dict[tuple[str, str], VariantRuns] = {}
     for spec in plan.specs:
         label = variant_label(spec, plan)
-        g = groups.setdefault((spec.scenario_file, label), Group(spec.scenario_file, spec.scenario, label, [], []))
+        g = groups.setdefault((spec.scenario_file, label), VariantRuns(spec.scenario_file, spec.scenario, label, [], []))
         g.specs.append(spec)
         if spec.run_id in rows:
             g.rows.append(rows[spec.run_id])
@@ -128,7 +128,7 @@ def _interval_cells(values: Sequence[float]) -> str:
     return f"{len(values)} | {mean:.4g} | {sd_text} | {ci}"
 
 
-def headline_markdown(groups: Sequence[Group]) -> list[str]:
+def headline_markdown(groups: Sequence[VariantRuns]) -> list[str]:
     """Per variant: mean, sd and 95 % t interval over its ok seeds of the main errors and saturation
     fractions (worst robot of each run), and the share of runs in which robots touched."""
     lines = ["## Headline", "",
@@ -149,7 +149,7 @@ def headline_markdown(groups: Sequence[Group]) -> list[str]:
     return [*lines, ""]
 
 
-def results_markdown(groups: Sequence[Group], title: str, seedless: Sequence[str] = ()) -> str:
+def results_markdown(groups: Sequence[VariantRuns], title: str, seedless: Sequence[str] = ()) -> str:
     """The headline table, then one table per scenario: a row per metric, a column per variant,
     mean ± std over ok seeds."""
     lines = [f"# {title}", "", *headline_markdown(groups), "## All metrics", "",
@@ -157,7 +157,7 @@ def results_markdown(groups: Sequence[Group], title: str, seedless: Sequence[str
              "run; –: undefined, see docs/batch.md), with how many runs have a value beside it where some have "
              "none and always for a settling time (`2/3 settled`: the third run never settled, and the mean is "
              "of the two that did). Units are in the metric names.", ""]
-    by_file: dict[str, list[Group]] = {}
+    by_file: dict[str, list[VariantRuns]] = {}
     for g in groups:
         by_file.setdefault(g.scenario_file, []).append(g)
     for file, gs in by_file.items():
@@ -183,20 +183,20 @@ def results_markdown(groups: Sequence[Group], title: str, seedless: Sequence[str
     return "\n".join(lines)
 
 
-def figure_runs(group: Group, store: ResultStore) -> figures.Shown | None:
+def figure_runs(group: VariantRuns, store: ResultStore) -> figures.Shown | None:
     """Every seed of the group with a stored trajectory, in seed order, for the time-series figures."""
     trajs = tuple(read_npz(path) for path in (store.folder(spec) / "trajectory.npz" for spec in group.specs)
                   if path.is_file())
     return figures.Shown(group.label, trajs) if trajs else None
 
 
-def variants_of(groups: Sequence[Group]) -> list[spread.Variant]:
+def variants_of(groups: Sequence[VariantRuns]) -> list[spread.Variant]:
     """The groups' ok rows as variants of the spread figures."""
     return [spread.Variant(g.label, [r for r in g.rows if r["status"] == "ok"], dict(g.specs[0].overrides))
             for g in groups]
 
 
-def spread_figures(groups: Sequence[Group], name: str, width: float | None = None) -> dict[str, Figure]:
+def spread_figures(groups: Sequence[VariantRuns], name: str, width: float | None = None) -> dict[str, Figure]:
     """Distribution over seeds (when some variant has two or more ok seeds) and, for a sweep,
     one metric-versus-parameter figure per numeric parameter."""
     variants = variants_of(groups)
@@ -211,14 +211,14 @@ def spread_figures(groups: Sequence[Group], name: str, width: float | None = Non
     return figs
 
 
-def write_figures(plan: Plan, groups: Sequence[Group], out: Path, formats: Sequence[str] = ("png",),
+def write_figures(plan: Plan, groups: Sequence[VariantRuns], out: Path, formats: Sequence[str] = ("png",),
                   width: float | None = None) -> dict[str, list[Path]]:
     """Figures per scenario file under out/figures, in each format, `width` inches wide (None: each
     panel at its natural size); scenario file -> written paths."""
     store = ResultStore(out)
     written: dict[str, list[Path]] = {}
     stems: dict[str, int] = {}
-    by_file: dict[str, list[Group]] = {}
+    by_file: dict[str, list[VariantRuns]] = {}
     for g in groups:
         by_file.setdefault(g.scenario_file, []).append(g)
     for file, gs in by_file.items():
@@ -257,7 +257,7 @@ def runs_table(specs: Sequence[RunSpec], out: Path) -> list[str]:
     return lines
 
 
-def report_markdown(plan: Plan, result: BatchResult, groups: Sequence[Group], written: Mapping[str, list[Path]],
+def report_markdown(plan: Plan, result: BatchResult, groups: Sequence[VariantRuns], written: Mapping[str, list[Path]],
                     out: Path, title: str) -> str:
     prov = plan.provenance
     n_ok = sum(r["row"]["status"] == "ok" for r in result.records)
@@ -271,7 +271,7 @@ def report_markdown(plan: Plan, result: BatchResult, groups: Sequence[Group], wr
              "- `runs/<run_id>/`: metrics.json, trajectory.npz and the effective scenario.toml of each run "
              "(`formation-mj run` it to repeat the run bit for bit; table at the end)", "",
              *headline_markdown(groups)]
-    by_file: dict[str, list[Group]] = {}
+    by_file: dict[str, list[VariantRuns]] = {}
     for g in groups:
         by_file.setdefault(g.scenario_file, []).append(g)
     for file, gs in by_file.items():
