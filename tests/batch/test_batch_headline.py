@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from formation_mj.batch.report import Group, headline_markdown, results_markdown
+from formation_mj.batch.report import VariantRuns, headline_markdown, results_markdown
 from formation_mj.cli import main
 from formation_mj.scenario.schema import load_scenario, parse_scenario
 from formation_mj.stats import t_interval
@@ -33,7 +33,7 @@ def _cells(md: str, quantity: str) -> list[str]:
 
 def test_headline_reports_the_worst_robot_mean_sd_and_t_interval():
     errors = [0.01, 0.02, 0.03, 0.05]
-    g = Group("a.toml", "a", "x / y", [None] * 4, _rows(errors, [False, True, False, False]))
+    g = VariantRuns("a.toml", "a", "x / y", [None] * 4, _rows(errors, [False, True, False, False]))
     md = "\n".join(headline_markdown([g]))
     cells = _cells(md, "worst follower position error RMS [m]")
     mean, sd, lo, hi = t_interval(errors)  # f1 is the worst follower in every run
@@ -43,14 +43,14 @@ def test_headline_reports_the_worst_robot_mean_sd_and_t_interval():
 
 
 def test_headline_gives_no_interval_below_three_seeds_and_missing_collision_is_no_contact():
-    g = Group("a.toml", "a", "x / y", [None] * 2, _rows([0.01, 0.02]))
+    g = VariantRuns("a.toml", "a", "x / y", [None] * 2, _rows([0.01, 0.02]))
     md = "\n".join(headline_markdown([g]))
     assert "fewer than 3 seeds" in _cells(md, "worst follower position error RMS [m]")[6]
     assert _cells(md, "runs with collision")[4] == "0% (0/2)"
 
 
 def test_results_md_opens_with_the_headline_and_flags_seedless_scenarios():
-    g = Group("a.toml", "a", "x / y", [None] * 3, _rows([0.01, 0.02, 0.03]))
+    g = VariantRuns("a.toml", "a", "x / y", [None] * 3, _rows([0.01, 0.02, 0.03]))
     md = results_markdown([g], "t", seedless=["a.toml"])
     assert md.index("## Headline") < md.index("## All metrics")
     assert "cannot change anything" in md

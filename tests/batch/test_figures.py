@@ -378,7 +378,7 @@ def test_lengths_in_mm_everywhere_and_intervals_of_non_negative_metrics_not_belo
 
 
 def test_settling_counts_beside_every_statistic_and_no_mean_of_a_subset(tmp_path):
-    from formation_mj.batch.report import Group, results_markdown
+    from formation_mj.batch.report import VariantRuns, results_markdown
 
     settled = {"lucky": [1.2, None, None], "steady": [3.0, 3.5, 2.8]}
     variants = [spread.Variant(name, [{"f1.settling_time_s": v, "f1.position_error_rms_m": 0.01} for v in vs], {})
@@ -393,7 +393,7 @@ def test_settling_counts_beside_every_statistic_and_no_mean_of_a_subset(tmp_path
     assert "mean:steady" in ids and "mean:lucky" not in ids  # the lucky run alone would look fastest
     assert "missing:lucky" in ids and "missing:steady" not in ids
     rows = [dict(r, run_id=f"{v.label}{k}", status="ok") for v in variants for k, r in enumerate(v.rows)]
-    groups = [Group("a.toml", "a", v.label, [None] * 3, rows[3 * k:3 * k + 3]) for k, v in enumerate(variants)]
+    groups = [VariantRuns("a.toml", "a", v.label, [None] * 3, rows[3 * k:3 * k + 3]) for k, v in enumerate(variants)]
     md = results_markdown(groups, "t")
     line = next(x for x in md.splitlines() if x.startswith("| f1.settling_time_s |"))
     assert "1.2 (1/3 settled)" in line and "(3/3 settled)" in line
