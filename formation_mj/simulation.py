@@ -27,9 +27,10 @@ from formation_mj import trajectory as layout
 from formation_mj.control.base import COMMAND_KINDS, Command, accepted_shapes
 from formation_mj.control.geometry import wrap
 from formation_mj.control.laws.external import EXTERNAL
-from formation_mj.outcome import RunResult, result_of, write_outputs
+from formation_mj.outcome import RunResult, result_of, write_files, write_outputs
 from formation_mj.plugins import load_entry_points
 from formation_mj.prepare import Prepared, as_scenario, check_budget, make_world, with_overrides
+from formation_mj.record.video import VideoSpec
 from formation_mj.safety import Bodies, clearances
 from formation_mj.scenario.schema import VIRTUAL_LEADER, Scenario
 from formation_mj.sim.loop import Loop, loop_key
@@ -47,6 +48,9 @@ SAMPLE_ONLY: tuple[layout.Key, ...] = (
                "each follower's pose in the frame of the robot (or virtual leader) it follows; NaN for leaders"),
     layout.Key("status", (), "str", "-", "ok, failed or interrupted"),
 )
+
+
+Paths = str | Path | Sequence[str | Path] | None  # one path, or one per world
 
 
 class CommandError(ValueError):
@@ -224,22 +228,23 @@ class Simulation:
         failed without naming its robot and stopped the loop: run it again)."""
         return [w.status for w in self.loop.worlds]
 
-    def result(self, out: str | Path | Sequence[str | Path] | None = None, *,
+    def result(self, out: Paths = None, *, rerun: Paths = None, video: Paths = None, video_spec: VideoSpec | None = None,
                worlds: Sequence[int] | None = None) -> list[RunResult]:
-        """The `RunResult` of each world (of `worlds` only, if given), the samples recorded so far;
-        with `out` (one folder per world), its metrics.json, trajectory.npz and effective
-        scenario.toml written there."""
+        """The `RunResult` of each world (of `worlds` only, if given), the samples recorded so far.
+        Each of `out` (folders: metrics.json, trajectory.npz, the effective scenario.toml), `rerun`
+        (.rrd recordings) and `video` (.mp4) names one path per world returned, and writes there
+        what `run` writes."""
         loop = self.loop
         wall = self.wall_s / len(loop.worlds)  # each world's share of the loop's time
         results = [result_of(self.scenarios[j], res, loop.worlds[j].robots, *self._prepared[j], wall)
                    for j, res in enumerate(loop.results())
                    if worlds is None or j in worlds]
-        if out is not None:
-            folders = [out] if isinstance(out, str | Path) else list(out)
-            if len(folders) != len(results):
-                raise ValueError(f"{len(folders)} output folders for {len(results)} worlds: expected one per world")
-            for res, folder in zip(results, folders, strict=True):
+        folders, recordings, videos = (_per_world(p, len(results), what) for p, what in
+                                       ((out, "output folders"), (rerun, "recordings"), (video, "videos")))
+        for res, folder, recording, mp4 in zip(results, folders, recordings, videos, strict=True):
+            if folder is not None:
                 res.out = write_outputs(res, folder)
+            write_files(res, rerun=recording, video=mp4, video_spec=video_spec)
         return results
 
     @property
@@ -371,6 +376,16 @@ class Simulation:
             pairs = bodies.pairs()[clear < 0]
             robot = int(np.count_nonzero(pairs[:, 1] < bodies.n_robots))
             values["robot_contacts"][j], values["obstacle_contacts"][j] = robot, len(pairs) - robot
+
+
+def _per_world(paths: Paths, n: int, what: str) -> list[str | Path | None]:
+    """One path (or None) per world of `n`."""
+    if paths is None:
+        return [None] * n
+    each = [paths] if isinstance(paths, str | Path) else list(paths)
+    if len(each) != n:
+        raise ValueError(f"{len(each)} {what} for {n} worlds: expected one per world")
+    return list(each)
 
 
 def _leader_frame(w: Any, pose: np.ndarray, reference: np.ndarray) -> np.ndarray:

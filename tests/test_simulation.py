@@ -178,7 +178,8 @@ def test_robots_driven_only_by_the_caller(plant: str, tmp_path) -> None:
     speeds = {"leader": [0.1, 0.0], "f1": [0.05, 0.2], "f2": Command("velocity", np.array([0.0, -0.3]))}
     while not sim.done:
         sim.step(speeds)
-    [res] = sim.result(out=tmp_path / "ext")
+    [res] = sim.result(out=tmp_path / "ext", rerun=tmp_path / "ext.rrd")
+    assert (tmp_path / "ext.rrd").stat().st_size > 0
     assert res.ok, res.reason
     vel = res.trajectory["vel"][-50:]
     assert np.allclose(vel[:, 0, 0], 0.1, atol=5e-3)
