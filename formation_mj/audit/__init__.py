@@ -22,19 +22,25 @@ from typing import Any
 import numpy as np
 
 from formation_mj.audit.claims import PLANTS, Claim, Source, load_claims, merge_tables
-from formation_mj.audit.measures import MEASURES, NotApplicable
+from formation_mj.audit.measures import MEASURES, EmptyWindow, NotApplicable, plant_cannot
 from formation_mj.audit.verdicts import (
+    BY_CONSTRUCTION,
     FAILS,
     HOLDS,
+    INCONCLUSIVE,
+    LEVEL,
     NOT_APPLICABLE,
+    UNDECIDABLE,
     decide,
     nearest_flips,
     threshold_candidates,
 )
+from formation_mj.audit.windows import truncated, window_gap, window_start
 from formation_mj.record.files import atomic_write_text
 from formation_mj.resources import scenario_dir
 from formation_mj.scenario.errors import ScenarioError
 from formation_mj.scenario.options import select
+from formation_mj.stats import t_interval
 
 __all__ = ["MEASURES", "PLANTS", "Claim", "Source", "Verdict", "evaluate", "load_claims", "report", "run_audit"]
 
@@ -48,6 +54,7 @@ class Run:
     reason: str
     trajectory: Mapping[str, np.ndarray]
     metrics: Mapping[str, Any]
+    metrics_from: float = 0.0  # start of the metrics' RMS window, to recompute them on a shorter window
 
 
 def scenario_for(claim: Claim, laws: Mapping[str, str], seed_offset: int):
@@ -75,7 +82,7 @@ def _run_jobs(jobs: Sequence[Job], duration: float | None) -> list[Run]:
 
     results = run_worlds([scenario_for(claim, laws, k) for claim, laws, _, k in jobs], plant=jobs[0][2],
                          duration=duration)
-    return [Run(res.ok, res.reason, res.trajectory, res.metrics) for res in results]
+    return [Run(res.ok, res.reason, res.trajectory, res.metrics, res.scenario.metrics_from) for res in results]
 
 
 class Runner:
@@ -151,6 +158,7 @@ class Verdict:
     expected: str | None
     detail: str = ""
     means: list[float] = field(default_factory=list)  # per law set: mean over seeds of the worst robot's value
+    intervals: list[tuple[float, float]] = field(default_factory=list)  # per law set: its 95 % t interval
     worst: str = ""  # the robot most often worst, for the claimed law
     contacts: str = "-"
     flips: list[str] = field(default_factory=list)
@@ -216,16 +224,16 @@ class Contacts:
                 f"steps, from {self.first_t:.2f} s")
 
 
-def contacts_in_window(runs: Sequence[Run], start: float) -> Contacts:
-    """Chassis contacts at control instants t >= start, over the seeds' runs (per-sample counts of
-    touching pairs, `robot_contacts` and `obstacle_contacts`, on both plants)."""
+def contacts_in_window(runs: Sequence[Run], start: float, end: float = np.inf) -> Contacts:
+    """Chassis contacts at control instants start <= t <= end, over the seeds' runs (per-sample
+    counts of touching pairs, `robot_contacts` and `obstacle_contacts`, on both plants)."""
     touched = robot = obstacle = 0
     first: float | None = None
     for run in runs:
         traj = run.trajectory
         if "t" not in traj:
             continue
-        w = traj["t"] >= start
+        w = (traj["t"] >= start) & (traj["t"] <= end + 1e-9)
         rc = np.asarray(traj.get("robot_contacts", np.zeros(len(w))))[w] > 0
         oc = np.asarray(traj.get("obstacle_contacts", np.zeros(len(w))))[w] > 0
         robot, obstacle = robot + int(rc.sum()), obstacle + int(oc.sum())
@@ -251,38 +259,66 @@ def check_seeds_vary(claim: Claim, per_law_runs: Sequence[Sequence[Run]]) -> Non
                 "expected a random element in `vary` (start_jitter, sensors, ...)", f"claims[{claim.index}].vary")
 
 
-def _window_start(claim: Claim, args: Mapping[str, Any]) -> float:
-    name = MEASURES[claim.measure].window
-    return float(args.get(name, 0.0)) if name else 0.0
-
-
-def _verdict(claim: Claim, per_law: Sequence[Sequence[float]], threshold: float, contacts: Contacts) -> tuple[str, str]:
-    d = decide(claim.test, threshold, per_law, paired=claim.paired, method=claim.method)
+def _verdict(claim: Claim, per_law: Sequence[Sequence[float]], threshold: float, contacts: Contacts,
+             margin: float | None = None) -> tuple[str, str, bool]:
+    """(verdict, detail, whether the test could reach alpha with these seeds)."""
+    d = decide(claim.test, threshold, per_law, paired=claim.paired, method=claim.method,
+               margin=claim.margin.value if margin is None else margin)
     if d.verdict == HOLDS and contacts.touched:
-        return FAILS, f"{d.detail}; would hold, but robots touched in the window ({contacts})"
-    return d.verdict, d.detail
+        return FAILS, f"{d.detail}; would hold, but robots touched in the window ({contacts})", True
+    return d.verdict, d.detail, d.reachable
+
+
+def cut_runs(claim: Claim, per_law_runs: Sequence[Sequence[Run]], end: float) -> list[list[Run]]:
+    """The runs as if they had ended at `end` (those that end earlier as they are)."""
+    metric = claim.measure == "metric"
+    return [[Run(r.ok, r.reason, *truncated(r.trajectory, r.metrics, r.metrics_from, end, with_metrics=metric),
+                 r.metrics_from) if r.ok and float(r.trajectory["t"][-1]) > end else r for r in runs]
+            for runs in per_law_runs]
+
+
+def _at_window(claim: Claim, per_law_runs: Sequence[Sequence[Run]], start: float | None, end: float | None) -> str:
+    """The verdict with the window moved: its start argument set to `start`, the runs cut at `end`."""
+    name = MEASURES[claim.measure].window
+    args = {**claim.args, name: start} if name and start is not None else claim.args
+    if end is not None:
+        per_law_runs = cut_runs(claim, per_law_runs, end)
+    try:
+        values = [seed_values(claim, runs, args)[0] for runs in per_law_runs]
+    except EmptyWindow:
+        return INCONCLUSIVE
+    return _verdict(claim, values, claim.threshold, contacts_in_window(per_law_runs[0], window_start(claim, args)))[0]
 
 
 def _flips(claim: Claim, per_law_runs: Sequence[Sequence[Run]], per_law: Sequence[Sequence[float]],
            contacts: Contacts) -> list[str]:
-    """For each project threshold or window: the nearest values at which the verdict changes."""
+    """For each project threshold, margin or window: the nearest values at which the verdict changes.
+    Windows are varied for every measure: the start argument where the measure has one, and the end
+    (the runs cut short) for all, `metric` measures included."""
     out = []
     if claim.source.kind == "project":
         found = nearest_flips(lambda x: _verdict(claim, per_law, x, contacts)[0], claim.threshold,
                               threshold_candidates(claim.threshold))
         out.append("threshold " + ("; ".join(f"{x:.4g} -> {v}" for x, v in found) or "no flip within x1000"))
+    if claim.test == "less_than" and claim.margin.kind == "project" and claim.margin.value > 0:
+        found = nearest_flips(lambda x: _verdict(claim, per_law, claim.threshold, contacts, x)[0], claim.margin.value,
+                              threshold_candidates(claim.margin.value))
+        out.append("margin " + ("; ".join(f"{x:.4g} -> {v}" for x, v in found) or "no flip within x1000"))
+    if claim.window.kind != "project":
+        return out
+    runs0 = [r for r in per_law_runs[0] if r.ok]
+    end = min(float(r.trajectory["t"][-1]) for r in runs0) if runs0 else 0.0
+    start = window_start(claim, claim.args)
     name = MEASURES[claim.measure].window
-    if claim.window.kind == "project" and name:
-        runs0 = [r for r in per_law_runs[0] if r.ok]
-        end = min(float(r.trajectory["t"][-1]) for r in runs0) if runs0 else 0.0
-
-        def at(start: float) -> str:
-            args = {**claim.args, name: start}
-            values = [seed_values(claim, runs, args)[0] for runs in per_law_runs]
-            return _verdict(claim, values, claim.threshold, contacts_in_window(per_law_runs[0], start))[0]
-
-        found = nearest_flips(at, float(claim.args.get(name, 0.0)), list(np.linspace(0.0, 0.9 * end, 19)), refine=8)
+    if name:
+        found = nearest_flips(lambda x: _at_window(claim, per_law_runs, x, None), start,
+                              list(np.linspace(0.0, 0.9 * end, 19)), refine=8)
         out.append(f"window `{name}` " + ("; ".join(f"{x:.3g} s -> {v}" for x, v in found) or "no flip in the run"))
+    lower = max(start, min((r.metrics_from for r in runs0), default=0.0))
+    found = nearest_flips(lambda x: _at_window(claim, per_law_runs, None, x), end,
+                          list(np.linspace(lower + 0.1 * (end - lower), end, 10)[:-1]), refine=8)
+    out.append("window end " + ("; ".join(f"{x:.3g} s -> {v}" for x, v in found) or f"no flip from {lower:.3g} s on")
+               + f" (the run ends at {end:.3g} s: a longer window is not measured)")
     return out
 
 
@@ -290,23 +326,42 @@ def evaluate_one(claim: Claim, plant: str, runner: Runner, quick: bool) -> Verdi
     """Run one claim on one plant over its seeds and decide."""
     expected = (claim.expected_quick if quick else claim.expected).get(plant)
     n = claim.quick_seeds if quick else claim.seeds
+    if cannot := plant_cannot(claim.measure, claim.args, plant):
+        return Verdict(claim, plant, NOT_APPLICABLE, expected, cannot)
+    if quick and claim.quick_duration is not None and (gap := window_gap(claim, claim.quick_duration)):
+        return Verdict(claim, plant, UNDECIDABLE, expected, f"not run: {gap}")
     law_sets = (claim.controllers, *claim.against)
     per_law_runs = [[runner(claim, laws, plant, k) for k in range(n)] for laws in law_sets]
+    if claim.window.end_s is not None:  # the sentence's window ends there: what follows is not judged
+        per_law_runs = cut_runs(claim, per_law_runs, claim.window.end_s)
     failed = next((f"run with {dict(laws)} failed: {r.reason}" for laws, runs in zip(law_sets, per_law_runs, strict=True)
                    for r in runs if not r.ok), "")
-    contacts = contacts_in_window(per_law_runs[0], _window_start(claim, claim.args))
+    contacts = contacts_in_window(per_law_runs[0], window_start(claim, claim.args))
     try:
         evaluated = [seed_values(claim, runs, claim.args) for runs in per_law_runs]
     except NotApplicable as exc:
         return Verdict(claim, plant, NOT_APPLICABLE, expected, str(exc), contacts=str(contacts))
+    except EmptyWindow as exc:
+        if quick:
+            return Verdict(claim, plant, UNDECIDABLE, expected, str(exc), contacts=str(contacts))
+        raise ScenarioError(f"{claim.id}: {exc}", f"claims[{claim.index}].args") from None
     if claim.test == "less_than":
         check_seeds_vary(claim, per_law_runs)
     per_law = [v for v, _ in evaluated]
-    verdict, detail = _verdict(claim, per_law, claim.threshold, contacts)
+    verdict, detail, reachable = _verdict(claim, per_law, claim.threshold, contacts)
+    if quick and not reachable:
+        verdict, detail = UNDECIDABLE, f"{detail}; {n} quick seeds cannot decide"
+    if plant in claim.by_construction:
+        verdict, detail = BY_CONSTRUCTION, f"{detail}; would be {verdict}, but {claim.by_construction[plant]}"
     worst = Counter(w for w in evaluated[0][1] if w).most_common(1)
     return Verdict(claim, plant, verdict, expected, detail, means=[float(np.mean(v)) for v in per_law],
-                   worst=worst[0][0] if worst else "", contacts=str(contacts),
-                   flips=_flips(claim, per_law_runs, per_law, contacts), reason=failed)
+                   intervals=[_interval(v) for v in per_law], worst=worst[0][0] if worst else "",
+                   contacts=str(contacts), flips=_flips(claim, per_law_runs, per_law, contacts), reason=failed)
+
+
+def _interval(values: Sequence[float]) -> tuple[float, float]:
+    _, _, lo, hi = t_interval(values, LEVEL)
+    return lo, hi
 
 
 def evaluate(claims: list[Claim], *, quick: bool, plants: tuple[str, ...] = PLANTS,
@@ -319,7 +374,8 @@ def evaluate(claims: list[Claim], *, quick: bool, plants: tuple[str, ...] = PLAN
     out = []
     for i, claim in enumerate(claims):
         if i == 0 or claims[i - 1].scenario != claim.scenario:
-            group = [c for c in claims[i:] if c.scenario == claim.scenario]
+            group = [c for c in claims[i:] if c.scenario == claim.scenario
+                     and not (quick and c.quick_duration is not None and window_gap(c, c.quick_duration))]
             runner.prefetch([(c, laws, plant, k) for c in group for plant in plants
                              for laws in (c.controllers, *c.against) for k in range(c.quick_seeds if quick else c.seeds)])
         for plant in plants:
@@ -331,13 +387,18 @@ def evaluate(claims: list[Claim], *, quick: bool, plants: tuple[str, ...] = PLAN
     return out
 
 
-def _fmt(values: Sequence[float]) -> str:
-    return " vs ".join(f"{v:.4g}" for v in values) or "-"
+def _fmt(values: Sequence[float], intervals: Sequence[tuple[float, float]] = ()) -> str:
+    """Each law's seed mean, with its 95 % interval where there is one."""
+    parts = []
+    for k, v in enumerate(values):
+        lo, hi = intervals[k] if k < len(intervals) else (float("nan"), float("nan"))
+        parts.append(f"{v:.4g} [{lo:.4g}, {hi:.4g}]" if np.isfinite(lo) else f"{v:.4g}")
+    return " vs ".join(parts) or "-"
 
 
 def _test_text(c: Claim) -> str:
     return {"below": f"< {c.threshold:g}", "above": f"> {c.threshold:g}", "within": f"within {c.threshold:.0%} of 1",
-            "less_than": f"first < {c.threshold:g} x others ({c.paired}, {c.method})"}[c.test]
+            "less_than": f"first < {c.threshold:g} x others by more than {c.margin.value:g} ({c.paired}, {c.method})"}[c.test]
 
 
 def _source_text(s: Source) -> str:
@@ -349,7 +410,8 @@ def report(verdicts: list[Verdict], *, quick: bool) -> str:
         "# Paper-claims audit",
         "",
         f"Mode: {'quick (shortened durations and seeds, as in CI)' if quick else 'full-length runs'}. Each claim runs "
-        "over its seeds; values are means over the seeds of the worst covered robot's value; verdicts at alpha = 0.05 "
+        "over its seeds; values are means over the seeds of the worst covered robot's value, with their 95 % t "
+        "interval; verdicts at alpha = 0.05 "
         "(docs/audit.md). Contacts: seeds of the claimed law with chassis contact in the claim's window.",
         "",
         "| claim | plant | seeds | mean value(s) | worst robot | test | statistic | contacts | verdict | expected | |",
@@ -359,7 +421,7 @@ def report(verdicts: list[Verdict], *, quick: bool) -> str:
         c = v.claim
         flag = "" if v.matches else "**changed**"
         n = c.quick_seeds if quick else c.seeds
-        lines.append(f"| {c.id} | {v.plant} | {n} | {_fmt(v.means)} | {v.worst or '-'} | {_test_text(c)} | "
+        lines.append(f"| {c.id} | {v.plant} | {n} | {_fmt(v.means, v.intervals)} | {v.worst or '-'} | {_test_text(c)} | "
                      f"{v.detail} | {v.contacts} | {v.verdict} | {v.expected or '-'} | {flag} |")
     lines += ["", "## Claims", ""]
     seen = set()
@@ -375,16 +437,19 @@ def report(verdicts: list[Verdict], *, quick: bool) -> str:
         lines += [f"- **{c.id}** — {c.text} (`{c.scenario}`, {laws}{others}; measure `{c.measure}` "
                   f"{dict(c.args) if c.args else ''} of {', '.join(c.robots)}, worst robot).",
                   f"  - Threshold: {_source_text(c.source)}",
-                  f"  - Window: {_source_text(c.window)}",
+                  f"  - Window: {_source_text(c.window)}" + (f" (needs {c.window.end_s:g} s of run)"
+                                                               if c.window.end_s else ""),
                   f"  - Seeds vary by: {vary}"]
-        if c.by_construction:
-            lines.append(f"  - **True by construction:** {c.by_construction}")
+        if c.test == "less_than":
+            lines.append(f"  - Margin {c.margin.value:g}: {_source_text(c.margin)}")
+        for plant, why in c.by_construction.items():
+            lines.append(f"  - **{plant}: true by construction:** {why}")
         for w in verdicts:
             if w.claim.id != c.id:
                 continue
             flips = f" Flips: {'; '.join(w.flips)}." if w.flips else ""
             cause = f" Run failure: {w.reason}." if w.reason else ""
-            why = f" {c.why}" if c.why and w.verdict == FAILS else ""
+            why = f" {c.why[w.plant]}" if w.plant in c.why and w.verdict in (FAILS, INCONCLUSIVE) else ""
             lines.append(f"  - {w.plant}: {w.verdict} ({w.detail}).{flips}{cause}{why}")
     return "\n".join(lines) + "\n"
 
@@ -404,7 +469,8 @@ def run_audit(args: Any) -> int:
     def decided(so_far: list[Verdict]) -> None:
         atomic_write_text(out / "audit.md", report(so_far, quick=args.quick))
         for v in so_far[-len(plants):]:
-            print(f"{v.claim.id:8s} {v.plant:8s} {v.verdict:14s} {_fmt(v.means)}" + ("" if v.matches else "   <- changed"),
+            changed = "" if v.matches else "   <- changed"
+            print(f"{v.claim.id:8s} {v.plant:8s} {v.verdict:14s} {_fmt(v.means, v.intervals)}{changed}",
                   flush=True)
 
     plants = tuple(args.plant or PLANTS)

@@ -3,7 +3,11 @@
 Besides what to run and measure, each claim states where its threshold and its window come from
 (`source` = "paper" with the equation, figure or sentence in `basis`, or "project" with a one-line
 reason), how many seeds it runs (`seeds`, `quick_seeds`) and what varies between them (`vary`:
-option tables merged into the scenario, by default `[defaults] vary`).
+option tables merged into the scenario, by default `[defaults] vary`). A comparative claim states
+its `margin` (an effect inside it is not a visible difference) with its own source; a window may
+state `end_s`, where the sentence's window ends (the measure and the contacts see the run up to
+there, and a quick run that ends earlier cannot decide it); and
+`by_construction` names, per plant, why that plant makes the claim true whatever the law does.
 """
 
 from __future__ import annotations
@@ -21,7 +25,7 @@ from formation_mj.scenario.fields import check_keys, get_float, get_int, get_str
 PLANTS = ("nominal", "mujoco")
 SOURCES = ("paper", "project")
 CLAIM_KEYS = ["id", "text", "scenario", "measure", "robots", "args", "test", "threshold", "source", "basis", "window",
-              "by_construction", "paired", "method", "controllers", "against", "quick_duration_s", "seeds",
+              "margin", "by_construction", "paired", "method", "controllers", "against", "quick_duration_s", "seeds",
               "quick_seeds", "vary", "expected", "expected_quick", "why"]
 
 
@@ -29,6 +33,16 @@ CLAIM_KEYS = ["id", "text", "scenario", "measure", "robots", "args", "test", "th
 class Source:
     kind: str  # paper | project
     basis: str  # the paper's equation / figure / sentence, or the project's reason
+
+
+@dataclass(frozen=True)
+class Window(Source):
+    end_s: float | None = None  # where the sentence's window ends (None: the run's end); the run must reach it
+
+
+@dataclass(frozen=True)
+class Margin(Source):
+    value: float = 0.0  # relative (ratio) or in the measure's units (difference)
 
 
 @dataclass(frozen=True)
@@ -42,8 +56,9 @@ class Claim:
     test: str  # below | above | within | less_than
     threshold: float
     source: Source = Source("project", "")
-    window: Source = Source("project", "")
-    by_construction: str = ""  # why the claim cannot fail with this law, if so
+    window: Window = Window("project", "")
+    margin: Margin = Margin("project", "")
+    by_construction: Mapping[str, str] = field(default_factory=dict)  # plant -> why it cannot fail there
     paired: str = "ratio"  # less_than: ratio (log a/b) or difference (a - threshold b)
     method: str = "t"  # less_than: t interval or sign test
     controllers: Mapping[str, str] = field(default_factory=dict)
@@ -54,19 +69,42 @@ class Claim:
     vary: Mapping[str, Any] = field(default_factory=dict)
     expected: Mapping[str, str] = field(default_factory=dict)
     expected_quick: Mapping[str, str] = field(default_factory=dict)
-    why: str = ""
+    why: Mapping[str, str] = field(default_factory=dict)  # plant -> what the numbers show where it does not hold
     index: int = 0  # position in the file, for error messages
 
 
-def _source(raw: Any, path: str) -> Source:
-    t = require_table(raw, path)
-    check_keys(t, ["source", "basis"], path)
-    return Source(get_str(t, "source", path, choices=SOURCES), get_str(t, "basis", path))
+def _window(c: Mapping[str, Any], path: str) -> Window:
+    if "window" not in c:
+        raise ScenarioError("missing required table { source, basis }: where the claim's time window comes from",
+                            join(path, "window"))
+    q = join(path, "window")
+    t = require_table(c["window"], q)
+    check_keys(t, ["source", "basis", "end_s"], q)
+    return Window(get_str(t, "source", q, choices=SOURCES), get_str(t, "basis", q),
+                  get_float(t, "end_s", q, None, positive=True))
 
 
-def _missing_window(path: str) -> Source:
-    raise ScenarioError("missing required table { source, basis }: where the claim's time window comes from",
-                        join(path, "window"))
+def _margin(c: Mapping[str, Any], test: str, path: str) -> Margin:
+    q = join(path, "margin")
+    if test != "less_than":
+        if "margin" in c:
+            raise ScenarioError("a margin belongs to a less_than claim only", q)
+        return Margin("project", "")
+    if "margin" not in c:
+        raise ScenarioError("missing required table { value, source, basis }: the smallest difference the "
+                            "sentence claims (an effect inside it is inconclusive)", q)
+    t = require_table(c["margin"], q)
+    check_keys(t, ["value", "source", "basis"], q)
+    return Margin(get_str(t, "source", q, choices=SOURCES), get_str(t, "basis", q),
+                  value=get_float(t, "value", q, non_negative=True))
+
+
+def _per_plant(c: Mapping[str, Any], key: str, path: str) -> dict[str, str]:
+    """A table of texts by plant (`{ mujoco = "..." }`): each applies to its plant only."""
+    q = join(path, key)
+    t = require_table(c.get(key, {}), q)
+    check_keys(t, list(PLANTS), q)
+    return {plant: get_str(t, plant, q) for plant in t}
 
 
 def merge_tables(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
@@ -126,8 +164,7 @@ def _parse(data: Mapping[str, Any]) -> list[Claim]:
             args=dict(require_table(c.get("args", {}), join(q, "args"))), test=test,
             threshold=get_float(c, "threshold", q, positive=True),
             source=Source(get_str(c, "source", q, choices=SOURCES), get_str(c, "basis", q)),
-            window=_source(c["window"], join(q, "window")) if "window" in c else _missing_window(q),
-            by_construction=get_str(c, "by_construction", q, ""),
+            window=_window(c, q), margin=_margin(c, test, q), by_construction=_per_plant(c, "by_construction", q),
             paired=get_str(c, "paired", q, "ratio", choices=("ratio", "difference")),
             method=get_str(c, "method", q, "t", choices=("t", "sign")),
             controllers=dict(require_table(c.get("controllers", {}), join(q, "controllers"))),
@@ -136,6 +173,6 @@ def _parse(data: Mapping[str, Any]) -> list[Claim]:
             seeds=get_int(c, "seeds", q, seeds, minimum=1), quick_seeds=get_int(c, "quick_seeds", q, quick_seeds, minimum=1),
             vary=merge_tables(vary, require_table(c.get("vary", {}), join(q, "vary"))),
             expected=dict(c.get("expected", {})), expected_quick=dict(c.get("expected_quick", {})),
-            why=get_str(c, "why", q, ""), index=i,
+            why=_per_plant(c, "why", q), index=i,
         ))
     return claims

@@ -4,7 +4,9 @@ A measure that the run's plant cannot produce raises `NotApplicable` (the nomina
 motors, so it has no motor saturation); the claim is then `not applicable` on that plant instead
 of a vacuous verdict. Laws are compared only on quantities every law and both plants produce:
 the body's own motion (`acceleration_tv_per_s`, `yaw_rate_tv_per_s`), errors, or commands of the
-same kind and units.
+same kind and units. A measure whose window holds no sample raises `EmptyWindow` (never a NaN that
+would read as a failed claim). No band or window here is fitted to the run being judged: each is
+an argument that claims.toml derives from the paper or a stated physical quantity.
 """
 
 from __future__ import annotations
@@ -25,6 +27,22 @@ MUJOCO_ONLY = {"motor_saturation_fraction": "the nominal plant has no motors, so
 
 class NotApplicable(Exception):
     """The plant of this run cannot produce the measure."""
+
+
+class EmptyWindow(Exception):
+    """The measure's window holds no sample of this run (it starts after the run ends)."""
+
+
+def in_window(t: np.ndarray, start: float) -> np.ndarray:
+    """The samples at t >= start.
+
+    Raises:
+        EmptyWindow: none (the run ends before the window starts).
+    """
+    w = t >= start
+    if not w.any():
+        raise EmptyWindow(f"the window starts at {start:g} s, after the run ends at {float(t[-1]):g} s")
+    return w
 
 
 @dataclass(frozen=True)
@@ -58,6 +76,14 @@ def world_velocity(traj: Traj, i: int) -> np.ndarray:
     return np.column_stack([u * np.cos(th) - w * np.sin(th), u * np.sin(th) + w * np.cos(th)])
 
 
+def plant_cannot(measure_name: str, args: Mapping[str, object], plant: str) -> str:
+    """Why `plant` cannot produce the measure at all (known before any run), or ""."""
+    key = args.get("key")
+    if measure_name == "metric" and isinstance(key, str) and key in MUJOCO_ONLY and plant != "mujoco":
+        return MUJOCO_ONLY[key]
+    return ""
+
+
 @measure("metric", "a value of metrics.json's robots.<robot> (args: key)")
 def _metric(traj, metrics, robot, key):
     if key in MUJOCO_ONLY and metrics.get("plant") != "mujoco":
@@ -66,18 +92,26 @@ def _metric(traj, metrics, robot, key):
     return float("nan") if value is None else float(value)
 
 
-@measure("reaching_time_ratio", "time for |s| to reach 1e-3 and stay, over |s(0)|/f; of the listed surfaces the "
-         "ratio farthest from 1 (args: signals, gain)")
-def _reaching_ratio(traj, metrics, robot, signals, gain):
-    ratios = []
-    t = traj["t"]
-    for signal in signals:
-        s = np.abs(traj[f"diag/{robot}/{signal}"])
-        outside = np.nonzero(~(s < 1e-3))[0]
-        if outside.size and outside[-1] == len(s) - 1:
-            return float("nan")  # never reached and stayed
-        ratios.append(0.0 if outside.size == 0 else float(t[outside[-1] + 1] / (s[0] / gain)))
-    return max(ratios, key=lambda r: abs(r - 1.0))
+def first_sign_change(t: np.ndarray, s: np.ndarray) -> float:
+    """The first time s reaches 0: it changes sign or is exactly 0 (inf if never). This needs no
+    band: the sampled sgn law crosses its surface within one control period of reaching it."""
+    hit = np.nonzero(np.sign(s) != np.sign(s[0]))[0]
+    return float(t[hit[0]]) if hit.size else float("inf")
+
+
+@measure("sliding_mode_ratio", "seed 001's two halves, for each listed surface: the time s first reaches 0 (changes "
+         "sign) over the predicted |s(0)|/f, and the decay rate of its error e after that time over k (fitted "
+         "until |e| falls to 10 %); of all the ratio farthest from 1, inf if a surface is never reached "
+         "(args: signals, errors, gain f, rate k)")
+def _sliding_mode_ratio(traj, metrics, robot, signals, errors, gain, rate):
+    t, ratios = traj["t"], []
+    for signal, error in zip(signals, errors, strict=True):
+        s = traj[f"diag/{robot}/{signal}"]
+        reached = first_sign_change(t, s)
+        if not np.isfinite(reached):
+            return float("inf")  # never reached in the run
+        ratios += [reached / (abs(float(s[0])) / gain), decay_rate(t, traj[f"diag/{robot}/{error}"], start=reached) / rate]
+    return max(ratios, key=lambda r: abs(r - 1.0) if np.isfinite(r) else np.inf)
 
 
 @measure("first_time_below", "first time every listed signal is below a bound (args: signals, bound)")
@@ -91,7 +125,7 @@ def _first_below(traj, metrics, robot, signals, bound):
          "commands share kind and units (args: channels, start)", window="start")
 def _command_tv(traj, metrics, robot, channels=(0, 1), start=0.0):
     i, t = robot_index(traj, robot), traj["t"]
-    w = t >= start
+    w = in_window(t, start)
     return float(sum(total_variation_per_s(t[w], traj["command"][w, i, c]) for c in channels))
 
 
@@ -100,7 +134,7 @@ def _command_tv(traj, metrics, robot, channels=(0, 1), start=0.0):
 def _acceleration_tv(traj, metrics, robot, start=0.0):
     i, t = robot_index(traj, robot), traj["t"]
     acc = np.diff(world_velocity(traj, i), axis=0) / np.diff(t)[:, None]
-    w = t[1:] >= start
+    w = in_window(t[1:], start)
     return float(sum(total_variation_per_s(t[1:][w], acc[w, c]) for c in (0, 1)))
 
 
@@ -108,7 +142,7 @@ def _acceleration_tv(traj, metrics, robot, start=0.0):
          window="start")
 def _yaw_rate_tv(traj, metrics, robot, start=0.0):
     i, t = robot_index(traj, robot), traj["t"]
-    w = t >= start
+    w = in_window(t, start)
     return total_variation_per_s(t[w], traj["vel"][w, i, 2])
 
 
@@ -127,22 +161,27 @@ def _formation_error_moving(traj, metrics, robot, l_tol, psi_tol, v_min=0.02, st
     ref = traj["reference"][:, :2]
     speed = np.zeros(len(t))
     speed[1:] = np.linalg.norm(np.diff(ref, axis=0), axis=1) / np.diff(t)
-    window = (t >= start) & (speed > v_min)
+    window = in_window(t, start) & (speed > v_min)
+    if not window.any():
+        raise EmptyWindow(f"the leader's reference never moves faster than {v_min:g} m/s after {start:g} s")
     e = np.maximum(np.abs(traj["distance_error"][window, i]) / l_tol, np.abs(traj["bearing_error"][window, i]) / psi_tol)
-    return float(np.nanmax(e)) if e.size else float("nan")
+    return float(np.nanmax(e))
 
 
 @measure("rms_position_error_after", "RMS of the position error after `start` (args: start)", window="start")
 def _rms_after(traj, metrics, robot, start):
     i = robot_index(traj, robot)
-    return rms(traj["position_error"][traj["t"] >= start, i])
+    return rms(traj["position_error"][in_window(traj["t"], start), i])
 
 
-@measure("ndob_estimate_error_max", "max |d_hat - d| after `start`, d the lumped disturbance T'' - G u (args: start)",
-         window="start")
-def _ndob_error(traj, metrics, robot, start=0.0):
+@measure("ndob_estimate_error_max", "max |d_hat - d| after `start`, d the lumped disturbance T'' - G u averaged over "
+         "`smooth_s` (args: start, smooth_s)", window="start")
+def _ndob_error(traj, metrics, robot, start=0.0, smooth_s=0.02):
+    # The second difference of the recorded l, psi carries sampling and contact noise far faster than
+    # the observer; the claim is about the part of d the observer can follow, so d is averaged over
+    # the observer's own fastest time constant (claims.toml states it), not over a span fitted to the run.
     i = robot_index(traj, robot)
-    d = lumped_disturbance(traj, i)
+    d = lumped_disturbance(traj, i, smooth_s=smooth_s)
     d_hat = np.column_stack([traj[f"diag/{robot}/dhat1"], traj[f"diag/{robot}/dhat2"]])
-    w = traj["t"] >= start
+    w = in_window(traj["t"], start)
     return float(np.nanmax(np.abs(d_hat - d)[w]))

@@ -6,11 +6,14 @@
   (and below 3 seeds, where there is no interval).
 - Comparative claims (`less_than`: the claimed law's value < threshold x each other law's), per
   seed pair: d = log(a / b) - log(threshold) (`paired = "ratio"`) or d = a - threshold b
-  (`"difference"`, for values that can be 0). With `method = "t"` the 95 % t interval of mean d:
-  `holds` when it lies below 0 against every other law, `does not hold` when it lies above 0
-  against some law, else `inconclusive`. With `method = "sign"` (or when some of the other law's
-  values are not finite, e.g. it never settles), the exact two-sided sign test on d decides at
-  p < 0.05 in the direction of the majority.
+  (`"difference"`, for values that can be 0), against the claim's margin delta (log(1 + margin)
+  for a ratio, the margin itself for a difference). With `method = "t"` the 95 % t interval of
+  mean d: `holds` when it lies below -delta against every other law, `does not hold` when it lies
+  above +delta against some law, else `inconclusive`: an effect inside the margin never holds.
+  With `method = "sign"` (or when some of the other law's values are not finite, e.g. it never
+  settles), the exact two-sided sign test of d against -delta (holds) and +delta (does not hold)
+  decides at p < 0.05. A sign test over fewer than 6 seeds cannot reach p < 0.05 (its smallest
+  p is 2 / 2^n): the decision is then marked unreachable (`undecidable in --quick` in quick mode).
 - A seed whose claimed value is not finite (the run failed, or the event never happened) makes
   the claim `does not hold`.
 """
@@ -28,7 +31,9 @@ from formation_mj.stats import sign_test, t_interval
 ALPHA = 0.05
 LEVEL = 1.0 - ALPHA
 HOLDS, FAILS, INCONCLUSIVE, NOT_APPLICABLE = "holds", "does not hold", "inconclusive", "not applicable"
-VERDICTS = (HOLDS, FAILS, INCONCLUSIVE, NOT_APPLICABLE)
+BY_CONSTRUCTION = "not applicable (by construction)"  # the plant makes the claim true whatever the law does
+UNDECIDABLE = "undecidable in --quick"  # the quick run is too short or has too few seeds to decide
+VERDICTS = (HOLDS, FAILS, INCONCLUSIVE, NOT_APPLICABLE, BY_CONSTRUCTION, UNDECIDABLE)
 TESTS = ("below", "above", "within", "less_than")
 
 
@@ -36,6 +41,12 @@ TESTS = ("below", "above", "within", "less_than")
 class Decision:
     verdict: str
     detail: str  # the statistic that decided, in words
+    reachable: bool = True  # False: the test cannot reach alpha with this many seeds
+
+
+def sign_test_can_decide(n: int) -> bool:
+    """Whether an exact two-sided sign test over n seeds can reach p < alpha (smallest p: 2 / 2^n)."""
+    return 2.0 * 0.5**n < ALPHA
 
 
 def _g(x: float) -> str:
@@ -51,7 +62,7 @@ def decide_threshold(test: str, threshold: float, values: Sequence[float]) -> De
     mean, _, lo, hi = t_interval(x, LEVEL)
     detail = f"mean {_g(mean)}, 95 % CI [{_g(lo)}, {_g(hi)}], n = {x.size}"
     if not math.isfinite(lo):
-        return Decision(INCONCLUSIVE, f"mean {_g(mean)}, n = {x.size}: no interval below 3 seeds")
+        return Decision(INCONCLUSIVE, f"mean {_g(mean)}, n = {x.size}: no interval below 3 seeds", reachable=False)
     if test == "below":
         ok, bad_side = hi < threshold, lo > threshold
     elif test == "above":
@@ -75,39 +86,54 @@ def paired_d(a: np.ndarray, b: np.ndarray, threshold: float, paired: str) -> np.
     return np.where(np.isfinite(b), d, -np.inf)
 
 
-def _compare_one(d: np.ndarray, method: str) -> tuple[str, str]:
+def margin_delta(margin: float, paired: str) -> float:
+    """The margin on the scale of d: log(1 + margin) for a ratio, the margin itself for a difference."""
+    return math.log1p(margin) if paired == "ratio" else margin
+
+
+def _compare_one(d: np.ndarray, method: str, delta: float) -> tuple[str, str, bool]:
     if method == "t" and np.all(np.isfinite(d)):
         mean, _, lo, hi = t_interval(d, LEVEL)
         if not math.isfinite(lo):
-            return INCONCLUSIVE, f"mean d {_g(mean)}: no interval below 3 seeds"
-        return (HOLDS if hi < 0 else FAILS if lo > 0 else INCONCLUSIVE), f"d mean {_g(mean)}, 95 % CI [{_g(lo)}, {_g(hi)}]"
-    neg, pos, p = sign_test(d)
+            return INCONCLUSIVE, f"mean d {_g(mean)}: no interval below 3 seeds", False
+        verdict = HOLDS if hi < -delta else FAILS if lo > delta else INCONCLUSIVE
+        return verdict, f"d mean {_g(mean)}, 95 % CI [{_g(lo)}, {_g(hi)}], margin +-{_g(delta)}", True
     how = "sign test" + ("" if method == "sign" else " (another law's value is not finite)")
-    verdict = INCONCLUSIVE if p >= ALPHA else HOLDS if neg > pos else FAILS
-    return verdict, f"{how}: {neg} lower, {pos} higher, p = {p:.3g}"
+    if not sign_test_can_decide(d.size):
+        return INCONCLUSIVE, f"{how}: {d.size} seeds cannot reach p < {ALPHA:g} (needs 6)", False
+    neg, _, p_low = sign_test(d + delta)  # lower than the other by more than the margin
+    _, pos, p_high = sign_test(d - delta)  # higher by more than the margin
+    verdict = HOLDS if p_low < ALPHA and neg > d.size / 2 else FAILS if p_high < ALPHA and pos > d.size / 2 \
+        else INCONCLUSIVE
+    return verdict, (f"{how}, margin +-{_g(delta)}: {neg} lower, p = {p_low:.3g}; {pos} higher, "
+                     f"p = {p_high:.3g}"), True
 
 
 def decide_comparison(claimed: Sequence[float], others: Sequence[Sequence[float]], threshold: float, *,
-                      paired: str = "ratio", method: str = "t") -> Decision:
-    """Verdict of `less_than`: the claimed law's values against each other law's, seed by seed."""
+                      paired: str = "ratio", method: str = "t", margin: float = 0.0) -> Decision:
+    """Verdict of `less_than`: the claimed law's values against each other law's, seed by seed;
+    an effect inside `margin` (relative for a ratio, absolute for a difference) is inconclusive."""
     a = np.asarray(claimed, float)
     bad = int(np.sum(~np.isfinite(a)))
     if bad:
         return Decision(FAILS, f"{bad} of {a.size} seeds of the claimed law give no finite value")
-    verdicts, details = [], []
+    delta = margin_delta(margin, paired)
+    verdicts, details, reachable = [], [], True
     for k, b in enumerate(others, start=1):
-        v, detail = _compare_one(paired_d(a, np.asarray(b, float), threshold, paired), method)
+        v, detail, ok = _compare_one(paired_d(a, np.asarray(b, float), threshold, paired), method, delta)
         verdicts.append(v)
         details.append(f"vs #{k}: {detail}")
+        reachable = reachable and ok
     verdict = FAILS if FAILS in verdicts else HOLDS if all(v == HOLDS for v in verdicts) else INCONCLUSIVE
-    return Decision(verdict, f"n = {a.size}; " + "; ".join(details))
+    # a rival that already fails decides, whatever the others could not
+    return Decision(verdict, f"n = {a.size}; " + "; ".join(details), reachable or verdict == FAILS)
 
 
 def decide(test: str, threshold: float, per_law: Sequence[Sequence[float]], *, paired: str = "ratio",
-           method: str = "t") -> Decision:
+           method: str = "t", margin: float = 0.0) -> Decision:
     """per_law: the seeds' values of the claimed law, then of each law it is compared with."""
     if test == "less_than":
-        return decide_comparison(per_law[0], per_law[1:], threshold, paired=paired, method=method)
+        return decide_comparison(per_law[0], per_law[1:], threshold, paired=paired, method=method, margin=margin)
     return decide_threshold(test, threshold, per_law[0])
 
 

@@ -6,7 +6,8 @@ from pathlib import Path
 import pytest
 
 from formation_mj.audit import MEASURES, Runner, load_claims, robots_of
-from formation_mj.audit.verdicts import VERDICTS
+from formation_mj.audit.verdicts import BY_CONSTRUCTION, NOT_APPLICABLE, UNDECIDABLE, VERDICTS
+from formation_mj.audit.windows import window_gap
 from formation_mj.control.registry import get_controller
 from formation_mj.scenario.errors import ScenarioError
 from formation_mj.scenario.options import select
@@ -57,6 +58,17 @@ def test_the_variation_moves_the_start_by_seed():
      'source = "guess"\nbasis = ""\nwindow = { source = "paper", basis = "" }\n', "claims[0].source"),
     ('[[claims]]\nid = "X"\ntext = ""\nscenario = "a.toml"\nmeasure = "metric"\ntest = "less_than"\nthreshold = 1.0\n'
      'source = "paper"\nbasis = ""\nwindow = { source = "paper", basis = "" }\n', "claims[0].against"),
+    ('[[claims]]\nid = "X"\ntext = ""\nscenario = "a.toml"\nmeasure = "metric"\ntest = "less_than"\nthreshold = 1.0\n'
+     'source = "paper"\nbasis = ""\nwindow = { source = "paper", basis = "" }\nagainst = [{}]\n', "claims[0].margin"),
+    ('[[claims]]\nid = "X"\ntext = ""\nscenario = "a.toml"\nmeasure = "metric"\ntest = "below"\nthreshold = 1.0\n'
+     'source = "paper"\nbasis = ""\nwindow = { source = "paper", basis = "" }\n'
+     'margin = { value = 0.1, source = "paper", basis = "" }\n', "claims[0].margin"),
+    ('[[claims]]\nid = "X"\ntext = ""\nscenario = "a.toml"\nmeasure = "metric"\ntest = "below"\nthreshold = 1.0\n'
+     'source = "paper"\nbasis = ""\nwindow = { source = "paper", basis = "" }\nby_construction = "always"\n',
+     "claims[0].by_construction"),
+    ('[[claims]]\nid = "X"\ntext = ""\nscenario = "a.toml"\nmeasure = "metric"\ntest = "below"\nthreshold = 1.0\n'
+     'source = "paper"\nbasis = ""\nwindow = { source = "paper", basis = "" }\nwhy = { gazebo = "x" }\n',
+     "claims[0].why.gazebo"),
 ])
 def test_malformed_claims_name_their_key(tmp_path, text, key):
     f = tmp_path / "claims.toml"
@@ -107,6 +119,7 @@ threshold = 1.0
 source = "project"
 basis = "test"
 window = { source = "project", basis = "test" }
+margin = { value = 0.1, source = "project", basis = "test" }
 quick_duration_s = 0.1
 quick_seeds = 3
 '''
@@ -116,3 +129,47 @@ quick_seeds = 3
     err = capsys.readouterr().err
     assert status == 2
     assert f"error: {f}: claims[0].vary: Z: the 3 seeds" in err and "identical trajectories" in err
+
+
+def test_every_comparison_states_its_margin_with_its_source():
+    for c in CLAIMS:
+        if c.test == "less_than":
+            assert c.margin.kind in ("paper", "project") and c.margin.basis and c.margin.value > 0, c.id
+
+
+def test_every_window_fits_its_full_run_and_quick_verdicts_say_where_it_does_not():
+    """CI's quick audit: a claim whose window the quick run cannot hold is stored as undecidable
+    (or not applicable on a plant that cannot produce the measure at all), and every other claim
+    runs a window that fits."""
+    for c in CLAIMS:
+        full = Runner(quick=False).scenario(c, c.controllers, 0).duration
+        assert not window_gap(c, full), f"{c.id}: its window does not fit its own full-length run"
+        gap = window_gap(c, c.quick_duration)
+        for plant, verdict in c.expected_quick.items():
+            if verdict != NOT_APPLICABLE:
+                assert (verdict == UNDECIDABLE) == bool(gap), (c.id, plant, verdict, gap)
+        assert UNDECIDABLE not in c.expected.values(), c.id
+
+
+def test_the_claims_that_cannot_fail_on_a_plant_say_so():
+    by_id = {c.id: c for c in CLAIMS}
+    assert set(by_id["C001-1"].by_construction) == {"nominal"}
+    assert set(by_id["C004-3"].by_construction) == {"nominal"}
+    assert set(by_id["C003-5"].by_construction) == {"mujoco"}
+    for c in CLAIMS:
+        for plant in c.by_construction:
+            assert c.expected.get(plant) == BY_CONSTRUCTION, (c.id, plant)
+
+
+def test_the_observer_window_and_smoothing_come_from_the_papers_observer_gain():
+    """C002-4: eq. 15, e_d(t) = exp(-H t) e_d(0) with H = L B2: the window starts when the slower
+    mode has decayed to 2 % (ln 50 / lambda_min), and d is averaged over the faster mode's time
+    constant (1 / lambda_max), so neither depends on the run being judged."""
+    import numpy as np
+
+    from formation_mj.control.ndob import SEED002_GAIN
+
+    lam = np.sort(np.linalg.eigvals(np.asarray(SEED002_GAIN)[:, [1, 3]]).real)
+    c = next(c for c in CLAIMS if c.id == "C002-4")
+    assert c.args["start"] == pytest.approx(np.log(50.0) / lam[0], abs=0.01)
+    assert c.args["smooth_s"] == pytest.approx(1.0 / lam[1], abs=0.01)
