@@ -314,7 +314,8 @@ def _flips(claim: Claim, per_law_runs: Sequence[Sequence[Run]], per_law: Sequenc
         found = nearest_flips(lambda x: _at_window(claim, per_law_runs, x, None), start,
                               list(np.linspace(0.0, 0.9 * end, 19)), refine=8)
         out.append(f"window `{name}` " + ("; ".join(f"{x:.3g} s -> {v}" for x, v in found) or "no flip in the run"))
-    lower = max(start, min((r.metrics_from for r in runs0), default=0.0))
+    rms_metric = claim.measure == "metric" and "rms" in str(claim.args.get("key", ""))
+    lower = max(start, min((r.metrics_from for r in runs0), default=0.0)) if rms_metric else start
     found = nearest_flips(lambda x: _at_window(claim, per_law_runs, None, x), end,
                           list(np.linspace(lower + 0.1 * (end - lower), end, 10)[:-1]), refine=8)
     out.append("window end " + ("; ".join(f"{x:.3g} s -> {v}" for x, v in found) or f"no flip from {lower:.3g} s on")
@@ -437,7 +438,7 @@ def report(verdicts: list[Verdict], *, quick: bool) -> str:
         lines += [f"- **{c.id}** — {c.text} (`{c.scenario}`, {laws}{others}; measure `{c.measure}` "
                   f"{dict(c.args) if c.args else ''} of {', '.join(c.robots)}, worst robot).",
                   f"  - Threshold: {_source_text(c.source)}",
-                  f"  - Window: {_source_text(c.window)}" + (f" (needs {c.window.end_s:g} s of run)"
+                  f"  - Window: {_source_text(c.window)}" + (f" (ends at {c.window.end_s:g} s)"
                                                                if c.window.end_s else ""),
                   f"  - Seeds vary by: {vary}"]
         if c.test == "less_than":
