@@ -6,8 +6,10 @@ threshold and window come from, how many seeds it runs and what varies between t
 verdict last measured on each plant for the full-length runs (`expected`) and the shortened CI
 runs (`expected_quick`). `formation-mj audit` runs every claim over its seeds, decides at
 alpha = 0.05 (`audit/verdicts.py`), and writes `audit.md`; it exits 1 when a verdict differs from
-its expectation. A claim that fails under physics is a finding, not a bug. docs/audit.md explains
-the rules and records every verdict change.
+its expectation. In quick mode a claim whose window the shortened run cannot hold, or whose test
+cannot reach alpha with the quick seeds, is `undecidable in --quick`; a plant that makes a claim
+true whatever the law does gives `not applicable (by construction)`. A claim that fails under
+physics is a finding, not a bug. docs/audit.md explains the rules and records every verdict change.
 """
 
 from __future__ import annotations
@@ -90,7 +92,8 @@ class Runner:
     `prefetch` computes a set of them in `jobs` worker processes first."""
 
     def __init__(self, quick: bool, progress: Callable[[str], None] | None = None, jobs: int = 1):
-        self.quick, self.cache, self.progress, self.jobs = quick, {}, progress, jobs
+        self.quick, self.progress, self.jobs = quick, progress, jobs
+        self.cache: dict[tuple, Run] = {}
 
     scenario = staticmethod(scenario_for)
 
@@ -319,7 +322,7 @@ def _flips(claim: Claim, per_law_runs: Sequence[Sequence[Run]], per_law: Sequenc
     found = nearest_flips(lambda x: _at_window(claim, per_law_runs, None, x), end,
                           list(np.linspace(lower + 0.1 * (end - lower), end, 10)[:-1]), refine=8)
     out.append("window end " + ("; ".join(f"{x:.3g} s -> {v}" for x, v in found) or f"no flip from {lower:.3g} s on")
-               + f" (the run ends at {end:.3g} s: a longer window is not measured)")
+               + f" (the window ends at {end:.3g} s; a longer one is not measured)")
     return out
 
 
