@@ -58,7 +58,8 @@ def decide_threshold(test: str, threshold: float, values: Sequence[float]) -> De
     x = np.asarray(values, float)
     bad = int(np.sum(~np.isfinite(x)))
     if bad:
-        return Decision(FAILS, f"{bad} of {x.size} seeds give no finite value")
+        return Decision(FAILS, f"{bad} of {x.size} seeds give no finite value (the event did not happen in the window, "
+                               "or the run failed)")
     mean, _, lo, hi = t_interval(x, LEVEL)
     detail = f"mean {_g(mean)}, 95 % CI [{_g(lo)}, {_g(hi)}], n = {x.size}"
     if not math.isfinite(lo):
