@@ -100,9 +100,9 @@ def run_block(law: BatchLaw, seq: Sequence[BatchObservation], box: np.ndarray) -
     out = []
     for k, obs in enumerate(seq):
         if k == 0:
-            law.reset(obs)
-        u = np.asarray(law.step(obs), float)
-        law.applied(np.clip(u, -box, box))
-        diag = law.diagnostics()
+            law.reset_rows(obs)
+        u = np.asarray(law.step_rows(obs), float)
+        law.applied_rows(np.clip(u, -box, box))
+        diag = law.diagnostics_rows()
         out.append(np.column_stack([u, *(diag[s] for s in sorted(diag))]))
     return np.array(out)

@@ -202,28 +202,32 @@ class BatchObservation:
 
 
 class BatchLaw:
-    """The array interface every law runs through: n robots of one law at once.
+    """The array interface the loop runs every law through: the n robots of a group at once, row j
+    the group's robot j. Each `Controller` class is one (its array form), and `StepLaws` runs the
+    laws that write only the per-robot `step` through it.
 
-    `kind` and `width` name the command each step returns: (n, width) values of that kind (the
-    generic `StepLaws` learns them from its robots' commands). Diagnostics are (n,) arrays of
-    the law's `signals`. A law with `uses_neighbours` is given the other robots' states and slots
+    `command_kind` and `command_width` name the command each step returns: (n, width) values of
+    that kind (`StepLaws` learns them from its robots' commands). Diagnostics are (n,) arrays of the
+    law's `signals`. A law with `uses_neighbours` is given the other robots' states and slots
     (`BatchObservation.neighbours`); the others are not, which saves the gather every step.
     """
 
-    kind: str = "velocity"
-    width: int = 2
+    command_kind: str = "velocity"
+    command_width: int = 2
     uses_neighbours: bool = False
 
-    def reset(self, obs: BatchObservation) -> None:
+    def reset_rows(self, obs: BatchObservation) -> None:
         """Initialise from the first observation."""
 
-    def step(self, obs: BatchObservation) -> np.ndarray:
+    def step_rows(self, obs: BatchObservation) -> np.ndarray:
+        """(n, width) commands of `command_kind`."""
         raise NotImplementedError
 
-    def applied(self, values: np.ndarray) -> None:
+    def applied_rows(self, values: np.ndarray) -> None:
         """Told the (n, width) commands actually applied after input limits (observers use it)."""
 
-    def diagnostics(self) -> dict[str, np.ndarray]:
+    def diagnostics_rows(self) -> dict[str, np.ndarray]:
+        """signal -> (n,) values of this step."""
         return {}
 
 
@@ -239,25 +243,25 @@ class LawFault(Exception):
 
 
 class StepLaws(BatchLaw):
-    """Laws that only write `step`, as one `BatchLaw`: each robot's `step` in robot order, the
-    commands checked (kind, shape, finite) and stacked. One kind and width per step for all."""
+    """Laws that write only the per-robot `step`, as one `BatchLaw`: each robot's `step` in robot
+    order, the commands checked (kind, shape, finite) and stacked. One kind and width per step for all."""
 
     def __init__(self, laws: Sequence[Controller]):
         self.laws = list(laws)
-        self.kind, self.width = "", 0  # not known before the first step
+        self.command_kind, self.command_width = "", 0  # not known before the first step
         self._commands: list[Command] = []
         self._shapes = [accepted_shapes(law.params) for law in self.laws]
         # the law's `applied` only where it has one: it is called every step for every robot
         self._observers = [j for j, law in enumerate(self.laws) if type(law).applied is not Controller.applied]
 
-    def reset(self, obs: BatchObservation) -> None:
+    def reset_rows(self, obs: BatchObservation) -> None:
         for j, (law, o) in enumerate(zip(self.laws, obs.per_robot(), strict=True)):
             try:
                 law.reset(o)
             except Exception as exc:  # a law's bug: the loop names law, robot and step
                 raise LawFault(j, exc) from exc
 
-    def step(self, obs: BatchObservation) -> np.ndarray:
+    def step_rows(self, obs: BatchObservation) -> np.ndarray:
         commands = self._commands = []
         for j, (law, o) in enumerate(zip(self.laws, obs.per_robot(), strict=True)):
             try:
@@ -267,21 +271,21 @@ class StepLaws(BatchLaw):
             _check_command(j, self._shapes[j], cmd)
             commands.append(cmd)
         first = commands[0]
-        self.kind, self.width = first.kind, len(first.values)
+        kind, width = self.command_kind, self.command_width = first.kind, len(first.values)
         for j, cmd in enumerate(commands):
-            if cmd.kind != self.kind or len(cmd.values) != self.width:
+            if cmd.kind != kind or len(cmd.values) != width:
                 raise LawFault(j, returned=f"a {cmd.kind} command of {len(cmd.values)} values, unlike the "
-                                          f"{self.kind} command of {self.width} of its law's first robot")
+                                          f"{kind} command of {width} of its law's first robot")
         return np.array([cmd.values for cmd in commands], float)
 
-    def applied(self, values: np.ndarray) -> None:
+    def applied_rows(self, values: np.ndarray) -> None:
         for j in self._observers:
             cmd = self._commands[j]
             # the law's own command where the limits left it, as `clip_command` gave it before
             same = np.array_equal(values[j], cmd.values)
             self.laws[j].applied(cmd if same else Command(cmd.kind, values[j].copy()))
 
-    def diagnostics(self) -> dict[str, np.ndarray]:
+    def diagnostics_rows(self) -> dict[str, np.ndarray]:
         diags = [law.diagnostics() for law in self.laws]
         return {s: np.array([d.get(s, np.nan) for d in diags], float) for s in self.laws[0].signals}
 
@@ -309,19 +313,26 @@ def accepted_shapes(params: RobotParams) -> dict[str, tuple[tuple[int, ...], ...
 
 
 def batch_law(laws: Sequence[Controller]) -> BatchLaw:
-    """The `BatchLaw` that runs `laws` (instances of one class): the class's own `batch` where it
-    defines one itself (a subclass that overrides only `step` keeps `step`), else `StepLaws`."""
+    """The `BatchLaw` that runs `laws` (instances of one class): the class's array form where it
+    has one and one block of it can run them all (`stackable`), else `StepLaws`."""
     cls = type(laws[0])
-    own = cls.batch(laws) if "batch" in cls.__dict__ else None
-    return own if own is not None else StepLaws(laws)
+    return cls.stack(laws) if cls.array_form() and cls.stackable(laws) else StepLaws(laws)
 
 
-class Controller:
-    """Base class of every leader tracker and follower law.
+class Controller(BatchLaw):
+    """Base class of every leader tracker and follower law: one class per law.
 
-    Subclasses set the class attributes, read gains from `self.gains` (the law's `defaults`
-    updated with the scenario's `[controllers.<name>]` table) and implement `step`. State kept
-    between steps lives on the instance; `reset` is called once before the first step.
+    An instance is built for one robot (`__init__`: its `params`, its `gains`, the law's `defaults`
+    updated with the scenario's `[controllers.<name>]` table and the robot's own, and the
+    `control_period`). The law itself is its array form (`BatchLaw`): `stack` joins the robots of
+    one group into one instance of the class whose `members` are their instances, row j robot j;
+    `setup` builds that block's constant arrays from its `members`, and `reset_rows`, `step_rows`,
+    `applied_rows` and `diagnostics_rows` run it. The per-robot methods (`reset`, `step`, `applied`,
+    `diagnostics`) then need not be written: they run the robot alone as a block of one.
+
+    A law may instead write only the per-robot `step(obs) -> Command` (and `reset`, `applied`,
+    `diagnostics`) with its state on the instance; the loop then runs it through `StepLaws`. A
+    subclass that overrides `step` runs its own `step`, never an array form it inherits.
 
     Class attributes:
         name: registry name used in scenario files.
@@ -342,6 +353,8 @@ class Controller:
         control_period_range_s: (shortest, longest) control period [s] the law is made for, both
             included, or None (the default): any. A law is always built with the scenario's
             period; this says which periods it refuses, checked by `validate` and the constructor.
+        command_kind, command_width, uses_neighbours: of the array form (`BatchLaw`); `setup`
+            may set the first two per block (e.g. by the robots' holonomy).
     """
 
     name: ClassVar[str] = ""
@@ -361,6 +374,9 @@ class Controller:
         if "robot_types" in cls.__dict__:  # the old declaration would be silently ignored
             raise TypeError(f"{cls.__name__}: laws declare the Campion kinds they drive, not robot_types: "
                             "kinds = (UNICYCLE, ...) from formation_mj.kinds")
+        if "batch" in cls.__dict__:  # the old two-class array form would be silently ignored
+            raise TypeError(f"{cls.__name__}: a law's array form is the class itself (setup, step_rows, ...; "
+                            "docs/api.md), not a classmethod batch returning a second class")
 
     @classmethod
     def unsupported(cls, robot: str, robot_type: str, kind: str) -> str | None:
@@ -398,6 +414,7 @@ class Controller:
         self.params = params
         self.control_period = float(control_period)
         self.gains: dict[str, Any] = {**self.defaults, **(gains or {})}
+        self.members: tuple[Controller, ...] = (self,)  # the rows of a block made by `stack`
 
     def check(self, obstacles: tuple[Obstacle, ...]) -> None:
         """Reject a set-up the law cannot run (called once at scenario load).
@@ -406,48 +423,69 @@ class Controller:
             ValueError: with a message naming the gain or obstacle at fault.
         """
 
+    @classmethod
+    def array_form(cls) -> bool:
+        """Whether the class runs its array form: a class in its lineage writes `step_rows` and no
+        class below that one overrides the per-robot `step`."""
+        for klass in cls.__mro__:
+            if "step_rows" in vars(klass):
+                return klass is not BatchLaw
+            if "step" in vars(klass):
+                return False
+        return False
+
+    @classmethod
+    def stackable(cls, laws: Sequence[Controller]) -> bool:
+        """Whether one block can run all of `laws` (instances of `cls`), e.g. one command kind and
+        width; where not, each robot runs alone (its block of one, through `StepLaws`)."""
+        return True
+
+    @classmethod
+    def stack(cls, laws: Sequence[Controller]) -> Controller:
+        """The robots of `laws` (instances of `cls`, one control period) as the rows of one
+        instance of `cls`: `members` are `laws`, in row order. The block has no `params` and
+        `gains` of its own: its array form reads each row's from `members`."""
+        block = cls.__new__(cls)
+        block.members = tuple(laws)
+        block.setup()
+        return block
+
+    def setup(self) -> None:
+        """The block's constant arrays (gains and parameters per row) from `members`; called once
+        when the block is made, before `reset_rows`."""
+
     def reset(self, obs: Observation) -> None:
-        """Initialise internal state from the first observation."""
-        if self._array_form():
-            self._batch_of_one().reset(_one_row(obs))
+        """Initialise internal state from the first observation (an array-form law: its block of one)."""
+        if self._writes_rows():
+            self._alone().reset_rows(_one_row(obs))
 
     def step(self, obs: Observation) -> Command:
-        """The law's command. A law that writes only its array form (`batch`) runs it as a batch of one."""
-        one = self._batch_of_one()
-        return Command(one.kind, one.step(_one_row(obs))[0])
+        """The law's command: an array-form law runs its block of one."""
+        if not self._writes_rows():
+            raise NotImplementedError(f"{type(self).__name__} defines neither step nor step_rows")
+        one = self._alone()
+        return Command(one.command_kind, one.step_rows(_one_row(obs))[0])
 
     def applied(self, command: Command) -> None:
         """Told the command actually applied after input limits (observers use it); an array-form
-        law's batch of one is told it as its one row."""
+        law's block of one is told it as its one row."""
         one = self.__dict__.get("_one")
         if one is not None:
-            one.applied(np.asarray(command.values, float)[None])
+            one.applied_rows(np.asarray(command.values, float)[None])
 
     def diagnostics(self) -> dict[str, float]:
-        """Current values of `signals` (empty by default; a batch of one's, for an array-form law)."""
+        """Current values of `signals` (empty by default; a block of one's, for an array-form law)."""
         one = self.__dict__.get("_one")
-        return {} if one is None else {s: float(v[0]) for s, v in one.diagnostics().items()}
+        return {} if one is None else {s: float(v[0]) for s, v in one.diagnostics_rows().items()}
 
-    @classmethod
-    def batch(cls, laws: Sequence[Controller]) -> BatchLaw | None:
-        """A `BatchLaw` running `laws` (instances of `cls`) on arrays, or None (the default): then
-        the loop runs each law's `step` through `StepLaws`. What stays fixed for a run (obstacles,
-        neighbour names, the `Reference`) the batch reads from `per_robot` at reset; an observer fed
-        the applied input has `BatchLaw.applied`.
-        """
-        return None
+    def _writes_rows(self) -> bool:
+        return type(self).step_rows is not BatchLaw.step_rows
 
-    def _array_form(self) -> bool:
-        return type(self).batch.__func__ is not Controller.batch.__func__
-
-    def _batch_of_one(self) -> BatchLaw:
-        """This robot alone as its class's `BatchLaw` (made on first use)."""
+    def _alone(self) -> Controller:
+        """This robot alone as a block of its class (made on first use)."""
         one = self.__dict__.get("_one")
         if one is None:
-            one = type(self).batch([self]) if self._array_form() else None
-            if one is None:
-                raise NotImplementedError(f"{type(self).__name__} defines neither step nor batch")
-            self._one = one
+            one = self._one = type(self).stack([self])
         return one
 
 

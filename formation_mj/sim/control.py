@@ -33,11 +33,11 @@ def control_group(loop: Loop, g: Group, k: int, t: float, states: StateList, ref
         obs = BatchObservation(t, states.rows[idx], reference=reference_of(loop, idx[0], refs),
                                steer=states.steer[g.rows], per_robot=per_robot, **others)
     if k == 0:
-        law.reset(obs)
-    values = np.asarray(law.step(obs), float)
+        law.reset_rows(obs)
+    values = np.asarray(law.step_rows(obs), float)
     values = g.limit(values, loop.arrays, k, loop.robots)
-    law.applied(values)
-    diag = law.diagnostics()
+    law.applied_rows(values)
+    diag = law.diagnostics_rows()
     for s, block in g.diag.items():
         if s in diag:
             block[k] = diag[s]

@@ -81,7 +81,7 @@ class Group:
 
     def limit(self, values: np.ndarray, arrays: dict, k: int, robots: Sequence[Robot]) -> np.ndarray:
         """The law's block checked (shape, finite), cut to the robots' input limits and recorded."""
-        idx, kind, width = self.robots, self.law.kind, self.law.width
+        idx, kind, width = self.robots, self.law.command_kind, self.law.command_width
         if values.shape != (len(idx), width):
             raise LawFault(0, returned=f"a {kind} command block of shape {values.shape}")
         if not math.isfinite(float(values.sum())):
@@ -117,13 +117,13 @@ def build_groups(robots: Sequence[Robot], leaders: Sequence[int], sees: Sequence
         law = batch_law([rb.law for rb in rbs])
         group = Group(np.array(members), law, rbs[0].law.name, followers,
                       np.array([leaders[i] if followers else -1 for i in members]), [rb.limits for rb in rbs],
-                      kind=law.kind)
+                      kind=law.command_kind)
         if law.uses_neighbours:
             group.others = np.array([[r for r in teams[i] if r != i] for i in members], int).reshape(len(members), -1)
         for s in rbs[0].law.signals:
             group.diag[s] = np.full((n_steps + 1, len(members)), np.nan)
         for rb in rbs:
-            rb.command_kind = law.kind
+            rb.command_kind = law.command_kind
         groups.append(group)
     return groups
 
@@ -155,7 +155,7 @@ def build_banks(groups: Sequence[Group], robots: Sequence[Robot], plant_of: Sequ
     keys: dict[tuple, list[Group]] = {}
     for g in groups:
         first = robots[g.robots[0]]
-        fixed = (g.law.kind, g.law.width) if g.kind else (id(g),)  # `StepLaws` has no kind before it runs
+        fixed = (g.law.command_kind, g.law.command_width) if g.kind else (id(g),)  # `StepLaws` has no kind before it runs
         keys.setdefault((type(first.drive), first.params.n_wheels, first.params.holonomic, *fixed), []).append(g)
     banks = []
     for members in keys.values():

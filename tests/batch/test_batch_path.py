@@ -1,5 +1,6 @@
-"""A law's own array form (its `BatchLaw`) gives the runs the generic adapter (`StepLaws`: each
-robot's `step`) gives, and fails as clearly; a `Drive` of n robots is n drives of one robot."""
+"""A law's array form (the law's class itself) gives the runs the generic adapter (`StepLaws`: each
+robot's `step`) gives, and fails as clearly; a law in the per-robot form (`step` only) runs through
+`StepLaws`; a `Drive` of n robots is n drives of one robot."""
 
 from pathlib import Path
 
@@ -8,7 +9,7 @@ import pytest
 import tomllib
 
 from formation_mj.batch.bench import formation_scenario
-from formation_mj.control.base import BatchLaw, Command, RobotState
+from formation_mj.control.base import Command, Controller, RobotState, StepLaws, batch_law
 from formation_mj.control.laws.kanayama import Kanayama
 from formation_mj.control.laws.l_psi_fl import LPsiFL
 from formation_mj.control.registry import register_controller
@@ -55,12 +56,18 @@ CASES = {
 
 @register_controller("test_step_kanayama")
 class StepKanayama(Kanayama):
-    """Kanayama without an array form of its own: the loop runs it through `StepLaws`."""
+    """Kanayama with `step` overridden (by its own block of one): the loop runs it through `StepLaws`."""
+
+    def step(self, obs):
+        return super().step(obs)
 
 
 @register_controller("test_step_l_psi_fl")
 class StepLPsiFL(LPsiFL):
-    """l_psi_fl without an array form of its own: the loop runs it through `StepLaws`."""
+    """l_psi_fl with `step` overridden (by its own block of one): the loop runs it through `StepLaws`."""
+
+    def step(self, obs):
+        return super().step(obs)
 
 
 def _through_step(data: dict) -> dict:
@@ -147,11 +154,15 @@ def test_drive_of_n_robots_is_n_drives_of_one(robot_type, kind, width, policy):
     assert robot_type == "carlike" or 0 < slipping < 400  # traction control too (car-like robots have none)
 
 
-class _FaultyBatch(BatchLaw):
-    def __init__(self, mode: str):
-        self.mode, self.k = mode, 0
+@register_controller("test_faulty_batch")
+class FaultyBatchLaw(Controller):
+    role = "follower"
+    defaults = {"mode": "raise"}
 
-    def step(self, obs):
+    def setup(self):
+        self.mode, self.k = self.members[0].gains["mode"], 0
+
+    def step_rows(self, obs):
         self.k += 1
         out = np.zeros((len(obs.own), 2))
         if self.mode == "raise" and self.k > 3:
@@ -159,15 +170,6 @@ class _FaultyBatch(BatchLaw):
         if self.mode == "nan" and self.k > 2:
             out[1, 0] = np.nan
         return out[:1] if self.mode == "shape" else out
-
-
-@register_controller("test_faulty_batch")
-class FaultyBatchLaw(LPsiFL):
-    defaults = {**LPsiFL.defaults, "mode": "raise"}
-
-    @classmethod
-    def batch(cls, laws):
-        return _FaultyBatch(laws[0].gains["mode"])
 
 
 @pytest.mark.parametrize(("mode", "words"), [("raise", ["raised RuntimeError", "step 3", "'f1', 'f2'"]),
@@ -203,3 +205,24 @@ def test_a_subclass_that_overrides_step_runs_its_own_step():
     res = run(parse_scenario(sc))
     assert res.ok and len(OVERRIDE_CALLS) == 2 * 11
     assert np.all(res.trajectory["command"][:, 1:, :2] == 0.0)
+
+
+def test_which_form_a_law_runs_in():
+    """The class's array form where it (or a base) writes `step_rows` and no class below overrides
+    `step`; a law of the per-robot form (`step` only) and a subclass overriding `step` run through
+    `StepLaws`."""
+    params = _params("diffdrive")[1]
+    made = lambda cls: [cls(params, control_period=0.01) for _ in range(2)]  # noqa: E731
+    for cls in (LPsiFL, FaultyBatchLaw):
+        block = batch_law(made(cls))
+        assert type(block) is cls and len(block.members) == 2
+    for cls in (StepLPsiFL, Override):
+        assert isinstance(batch_law(made(cls)), StepLaws)
+
+
+def test_the_old_two_class_array_form_is_refused_loudly():
+    with pytest.raises(TypeError, match="array form is the class itself"):
+        class OldForm(Controller):
+            @classmethod
+            def batch(cls, laws):
+                return None

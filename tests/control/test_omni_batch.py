@@ -1,5 +1,5 @@
 """Seed 000's follower rbf_dsmc_omni on arrays: a block of robots is, row for row and bit for bit, each
-robot alone (its batch of one, which is also what `Controller.step` runs).
+robot alone (its block of one, which is also what `Controller.step` runs).
 
 The loop runs every robot of one law (across worlds, too) as one `BatchLaw`; a robot's numbers must
 not depend on the others in its block, whatever their gains, robot types, obstacles and states.
@@ -89,23 +89,23 @@ def test_block_of_three_equals_three_alone(variant: str) -> None:
     laws = make_laws(variant)
     cls = type(laws[0])
     seq = observations(3, 60, seed=ord(variant))
-    block = run_block(cls.batch(laws), block_observations(seq, [0, 1, 2]), BOX)
+    block = run_block(cls.stack(laws), block_observations(seq, [0, 1, 2]), BOX)
     assert np.isfinite(block).all()
     assert np.any(np.abs(block[:, :, :2]) > BOX)  # the limits bind
     in_band = sorted(laws[0].signals).index("in_band") + 2
     assert block[:, 1, in_band].any() and not block[:, [0, 2], in_band].any()  # the post's term is exercised
     for j, law in enumerate(laws):
         twin = cls(law.params, law.gains, control_period=DT)
-        alone = run_block(cls.batch([twin]), block_observations(seq, [j]), BOX)
+        alone = run_block(cls.stack([twin]), block_observations(seq, [j]), BOX)
         np.testing.assert_array_equal(block[:, j], alone[:, 0])
 
 
 @pytest.mark.parametrize("variant", list(BLOCKS))
-def test_one_robot_step_is_its_batch_of_one(variant: str) -> None:
-    """`Controller.step` and `diagnostics` of one robot run its batch of one (obstacles included): no second path."""
+def test_one_robot_step_is_its_block_of_one(variant: str) -> None:
+    """`Controller.step` and `diagnostics` of one robot run its block of one (obstacles included): no second path."""
     law, twin = make_laws(variant)[1], make_laws(variant)[1]
     seq = observations(1, 30, seed=3)
-    alone = run_block(type(twin).batch([twin]), block_observations(seq, [0], [POST]), BOX)
+    alone = run_block(type(twin).stack([twin]), block_observations(seq, [0], [POST]), BOX)
     for k, (t, own, lead, slots) in enumerate(seq):
         obs = observation(t, own[0], lead[0], slots[0], POST)
         if k == 0:
@@ -119,7 +119,7 @@ def test_one_robot_step_is_its_batch_of_one(variant: str) -> None:
 
 
 def test_mixed_variants_run_each_robot_alone() -> None:
-    """A block cannot mix command kinds: robots of both variants run robot by robot, each its batch of one."""
+    """A block cannot mix command kinds: robots of both variants run robot by robot, each its block of one."""
     laws = [make_laws("A")[0], make_laws("B")[2]]
-    assert type(laws[0]).batch(laws) is None
+    assert not type(laws[0]).stackable(laws)
     assert isinstance(batch_law(laws), StepLaws)

@@ -1,5 +1,5 @@
 """Seed 000's baselines (apf, consensus) and its leader (omni_planner) on arrays: a block of robots
-is, row for row and bit for bit, each robot alone (its batch of one, which is also what
+is, row for row and bit for bit, each robot alone (its block of one, which is also what
 `Controller.step` runs), whatever the others' gains, obstacles, neighbours and states.
 
 The followers see the other robots of their world (`BatchObservation.neighbours`, the world's order
@@ -78,7 +78,7 @@ def test_follower_block_equals_each_robot_alone(name: str, holonomic: bool) -> N
     laws = make_followers(name, holonomic)
     box = BOX if holonomic else BOX[[0, 2]]
     seq = world_states(60, seed=7)
-    block = run_block(type(laws[0]).batch(laws), follower_block(seq, [1, 2, 3], OBSTACLES), box)
+    block = run_block(type(laws[0]).stack(laws), follower_block(seq, [1, 2, 3], OBSTACLES), box)
     width = 3 if holonomic else 2
     assert np.isfinite(block).all() and np.any(np.abs(block[:, :, :width]) > box)  # the limits bind
     signals = sorted(laws[0].signals)
@@ -88,16 +88,16 @@ def test_follower_block_equals_each_robot_alone(name: str, holonomic: bool) -> N
         assert block[:, 1, width + signals.index("in_band")].any()  # the post's term is exercised
     for j, law in enumerate(laws):
         twin = type(law)(law.params, law.gains, control_period=DT)
-        alone = run_block(type(law).batch([twin]), follower_block(seq, [j + 1], OBSTACLES), box)
+        alone = run_block(type(law).stack([twin]), follower_block(seq, [j + 1], OBSTACLES), box)
         np.testing.assert_array_equal(block[:, j], alone[:, 0])
 
 
 @pytest.mark.parametrize("name", list(GAINS))
-def test_follower_step_is_its_batch_of_one(name: str) -> None:
-    """`Controller.step` of one robot, given its `Observation` with neighbours, runs its batch of one."""
+def test_follower_step_is_its_block_of_one(name: str) -> None:
+    """`Controller.step` of one robot, given its `Observation` with neighbours, runs its block of one."""
     law, twin = make_followers(name, True)[1], make_followers(name, True)[1]
     seq = world_states(30, seed=3)
-    alone = run_block(type(twin).batch([twin]), follower_block(seq, [2], OBSTACLES), BOX)
+    alone = run_block(type(twin).stack([twin]), follower_block(seq, [2], OBSTACLES), BOX)
     for k, (t, rows, virtual) in enumerate(seq):
         obs = follower_observation(t, rows, virtual, 2, POST)
         if k == 0:
@@ -134,11 +134,11 @@ def test_leader_block_equals_each_robot_alone() -> None:
     cls = get_controller("omni_planner")
     laws = [cls(make_omni(f"L{j}", d=0.2 + 0.05 * j), g, control_period=DT) for j, g in enumerate(LEADER_GAINS)]
     seq = world_states(60, seed=11)
-    block = run_block(cls.batch(laws), leader_block(seq, [0, 1, 2]), BOX)
+    block = run_block(cls.stack(laws), leader_block(seq, [0, 1, 2]), BOX)
     signals = sorted(laws[0].signals)
     frozen = block[:, :, 3 + signals.index("frozen")]
     assert frozen[:, 1].any() and not frozen[:, 0].any()  # the post stops row 1's reference clock
     for j, law in enumerate(laws):
         twin = cls(law.params, law.gains, control_period=DT)
-        alone = run_block(cls.batch([twin]), leader_block(seq, [j]), BOX)
+        alone = run_block(cls.stack([twin]), leader_block(seq, [j]), BOX)
         np.testing.assert_array_equal(block[:, j], alone[:, 0])

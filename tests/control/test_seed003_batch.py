@@ -1,5 +1,5 @@
 """Seed 003's laws on arrays: a block of robots is, row for row and bit for bit, each robot alone (its
-batch of one, which is also what `Controller.step` runs).
+block of one, which is also what `Controller.step` runs).
 
 The loop runs every robot of one law (across worlds, too) as one `BatchLaw`; a robot's numbers must
 not depend on the others in its block, whatever their gains (network sizes, observer sub-steps and
@@ -101,8 +101,8 @@ def test_block_of_three_equals_three_alone(block: str) -> None:
     laws = make_laws(block)
     cls, box, _ = BLOCKS[block]
     seq = observations(np.array([law.params.lookahead for law in laws]), 100, seed=len(block))
-    batch = cls.batch(laws)
-    assert batch.kind == ("drive_steer" if block == "shojaei_carlike" else "wheel_torque")
+    batch = cls.stack(laws)
+    assert batch.command_kind == ("drive_steer" if block == "shojaei_carlike" else "wheel_torque")
     out = run_block(batch, block_observations(seq, [0, 1, 2]), box)
     assert np.isfinite(out).all()
     assert np.any(np.abs(out[:, :, :2]) > box)  # the limits bind, so `applied` matters
@@ -110,7 +110,7 @@ def test_block_of_three_equals_three_alone(block: str) -> None:
     assert np.all(out[-1, :, w_norm] > 0.0)  # every row's network adapts
     for j, law in enumerate(laws):
         twin = cls(law.params, law.gains, control_period=DT)
-        alone = run_block(cls.batch([twin]), block_observations(seq, [j]), box)
+        alone = run_block(cls.stack([twin]), block_observations(seq, [j]), box)
         np.testing.assert_array_equal(out[:, j], alone[:, 0])
 
 
@@ -120,7 +120,7 @@ def test_the_saturation_freeze_acts_row_by_row() -> None:
     laws = make_laws("shojaei_diffdrive")
     cls, box, _ = BLOCKS["shojaei_diffdrive"]
     seq = observations(np.array([law.params.lookahead for law in laws]), 100, seed=7)
-    out = run_block(cls.batch(laws), block_observations(seq, [0, 1, 2]), box)
+    out = run_block(cls.stack(laws), block_observations(seq, [0, 1, 2]), box)
     limits = np.array([law.tau_max for law in laws])
     cut = np.any(np.abs(out[1:, :, :2]) >= limits[None, :, None] - 1e-12, axis=2)
     adaptive = [sorted(laws[0].signals).index(s) + 2 for s in ("W_norm", "a1", "a2")]
@@ -131,19 +131,19 @@ def test_the_saturation_freeze_acts_row_by_row() -> None:
 
 
 @pytest.mark.parametrize("block", list(BLOCKS))
-def test_one_robot_step_is_its_batch_of_one(block: str) -> None:
-    """`Controller.reset`, `step`, `applied` and `diagnostics` of one robot run its batch of one: no second path."""
+def test_one_robot_step_is_its_block_of_one(block: str) -> None:
+    """`Controller.reset`, `step`, `applied` and `diagnostics` of one robot run its block of one: no second path."""
     cls, box, _ = BLOCKS[block]
     law, twin = make_laws(block)[1], make_laws(block)[1]
     seq = observations(np.array([law.params.lookahead]), 40, seed=3)
-    alone = run_block(cls.batch([twin]), block_observations(seq, [0]), box)
+    alone = run_block(cls.stack([twin]), block_observations(seq, [0]), box)
     for k, (t, own, lead, slots, steer) in enumerate(seq):
         obs = Observation(t, RobotState(*own[0], steer=float(steer[0])), FormationSlot("l", *slots[0]),
                           leader=RobotState(*lead[0]))
         if k == 0:
             law.reset(obs)
         cmd = law.step(obs)
-        assert cmd.kind == cls.batch([law]).kind
+        assert cmd.kind == cls.stack([law]).command_kind
         law.applied(Command(cmd.kind, np.clip(cmd.values, -box, box)))
         np.testing.assert_array_equal(cmd.values, alone[k, 0, :2])
         diag = law.diagnostics()
@@ -152,11 +152,11 @@ def test_one_robot_step_is_its_batch_of_one(block: str) -> None:
 
 @pytest.mark.parametrize("cls", [ShojaeiNNOF, HGONNBackstepping])
 def test_the_laws_have_one_implementation(cls: type[Controller]) -> None:
-    """The array form only: `Controller` runs it as a batch of one."""
+    """The array form only: `Controller` runs it as a block of one."""
     assert not {"step", "reset", "applied", "diagnostics"} & set(vars(cls))
 
 
 def test_a_block_cannot_mix_car_like_and_diff_drive_robots() -> None:
     laws = [make_laws("shojaei_diffdrive")[0], make_laws("shojaei_carlike")[0]]
     with pytest.raises(ValueError, match="cannot mix car-like and diff-drive"):
-        ShojaeiNNOF.batch(laws)
+        ShojaeiNNOF.stack(laws)

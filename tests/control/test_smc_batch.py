@@ -64,21 +64,21 @@ def test_block_of_three_equals_three_alone(name: str) -> None:
     laws = make_laws(name)
     cls = type(laws[0])
     seq = observations(len(laws), 50, seed=len(name))
-    block = run_block(cls.batch(laws), seq, BOX)
+    block = run_block(cls.stack(laws), seq, BOX)
     assert np.isfinite(block[:, :, :2]).all()
     assert np.any(np.abs(block[:, :, :2]) > BOX)  # the limits bind, so `applied` matters
     for j, law in enumerate(laws):
-        alone = run_block(cls.batch([law]), [BatchObservation(o.t, o.own[j:j + 1], o.leader[j:j + 1],
+        alone = run_block(cls.stack([law]), [BatchObservation(o.t, o.own[j:j + 1], o.leader[j:j + 1],
                                                               o.slots[j:j + 1]) for o in seq], BOX)
         np.testing.assert_array_equal(block[:, j], alone[:, 0])
 
 
 @pytest.mark.parametrize("name", list(BLOCKS))
-def test_one_robot_step_is_its_batch_of_one(name: str) -> None:
-    """`Controller.step`, `applied` and `diagnostics` of one robot run its batch of one: no second path."""
+def test_one_robot_step_is_its_block_of_one(name: str) -> None:
+    """`Controller.step`, `applied` and `diagnostics` of one robot run its block of one: no second path."""
     law, twin = make_laws(name)[1], make_laws(name)[1]
     seq = observations(1, 20, seed=3)
-    alone = run_block(type(twin).batch([twin]), seq, BOX)
+    alone = run_block(type(twin).stack([twin]), seq, BOX)
     for k, o in enumerate(seq):
         obs = Observation(o.t, RobotState(*o.own[0]), FormationSlot("l", *o.slots[0]), leader=RobotState(*o.leader[0]))
         if k == 0:

@@ -53,13 +53,13 @@ def closed_loop(name: str, rows: list[int]) -> tuple[np.ndarray, dict[str, np.nd
         obs = (BatchObservation(t, state.copy(), reference=reference(t)) if leader else
                BatchObservation(t, state.copy(), np.tile(leader_row(t), (len(rows), 1)), SLOTS[rows]))
         if k == 0:
-            block.reset(obs)
-        lim = LIMITS[block.kind]
-        values = np.clip(block.step(obs), -lim, lim)
-        block.applied(values)
+            block.reset_rows(obs)
+        lim = LIMITS[block.command_kind]
+        values = np.clip(block.step_rows(obs), -lim, lim)
+        block.applied_rows(values)
         commands.append(values)
-        diags.append({s: np.array(v, copy=True) for s, v in block.diagnostics().items()})
-        state = advance(state, values, block.kind)
+        diags.append({s: np.array(v, copy=True) for s, v in block.diagnostics_rows().items()})
+        state = advance(state, values, block.command_kind)
     return np.array(commands), {s: np.array([d[s] for d in diags]) for s in diags[0]}
 
 

@@ -4,8 +4,8 @@ The look-ahead point P is attracted to its slot with slot-velocity feed-forward 
 from obstacles and other robots by the Khatib term k_rep (1/rho - 1/rho_0) rho^-2 grad rho.
 Also holds the helpers shared by the holonomic baselines: the slot's position and velocity
 from the received leader state, and the map of a desired P velocity onto a body command. One
-implementation on arrays serves every follower of the law at once (`batch`); a robot's own
-`step` is its batch of one.
+implementation on arrays serves every follower of the law at once (`step_rows`); a robot's own
+`step` is its block of one.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from formation_mj.control.base import BatchLaw, BatchObservation, Controller, Obstacle
+from formation_mj.control.base import BatchObservation, Controller, Obstacle
 from formation_mj.control.gains import gain_rows, non_negative, positive
 from formation_mj.control.geometry import matvec, pair, pow2, rotations, wrap
 from formation_mj.control.obstacles import obstacle_radius
@@ -112,6 +112,7 @@ class APF(Controller):
         "k_gamma": positive("heading of a differential-drive robot converges to the field's direction"),
     }
     signals = ("error", "repulsion")
+    uses_neighbours = True
 
     def check(self, obstacles: tuple[Obstacle, ...]) -> None:
         """The repulsion acts on the clearance |p - c| - obstacle radius - body radius, so APF's collision
@@ -129,27 +130,23 @@ class APF(Controller):
                 )
 
     @classmethod
-    def batch(cls, laws: Sequence[APF]) -> BatchLaw | None:
+    def stackable(cls, laws: Sequence[APF]) -> bool:
         # one command width per block: omni and unicycle robots never share a group (holonomy keys it)
-        return _APFBatch(laws) if len({law.params.holonomic for law in laws}) == 1 else None
+        return len({law.params.holonomic for law in laws}) == 1
 
-
-class _APFBatch(BatchLaw):
-    """Every APF follower of a block at once; row j is laws[j]'s robot. The obstacles and which rows'
-    leader is the reference (then a repulsor of its own) are fixed for a run: read at reset."""
-
-    uses_neighbours = True
-
-    def __init__(self, laws: Sequence[APF]):
+    def setup(self) -> None:
+        laws = self.members
         self.k_att, self.k_rep, self.rho0, self.rho0_robot, self.rho_min, self.k_gamma = gain_rows(
             laws, "k_att", "k_rep", "rho0", "rho0_robot", "rho_min", "k_gamma")
         self.d = np.array([law.params.lookahead for law in laws], float)
         self.body = np.array([law.params.body_radius for law in laws], float)
         self.holonomic = laws[0].params.holonomic
-        self.width = 3 if self.holonomic else 2
+        self.command_width = 3 if self.holonomic else 2
         self._ready = False
 
-    def reset(self, obs: BatchObservation) -> None:
+    def reset_rows(self, obs: BatchObservation) -> None:
+        """The obstacles and which rows' leader is the reference (then a repulsor of its own), fixed
+        for a run."""
         seen = obs.per_robot()
         most = max((len(o.obstacles) for o in seen), default=0)
         n = len(seen)
@@ -164,9 +161,9 @@ class _APFBatch(BatchLaw):
         self.leader_apart = np.array([o.goal.leader not in o.neighbours for o in seen])
         self._ready = True
 
-    def step(self, obs: BatchObservation) -> np.ndarray:
+    def step_rows(self, obs: BatchObservation) -> np.ndarray:
         if not self._ready:
-            self.reset(obs)
+            self.reset_rows(obs)
         own, lead = obs.own, obs.leader
         p, big_p = own[:, :2], lookahead_points(own, self.d)
         s, ds = slot_states(lead, obs.slots)
@@ -183,5 +180,5 @@ class _APFBatch(BatchLaw):
         velocity = ds - self.k_att[:, None] * (big_p - s) + rep
         return point_velocity_commands(self.d, self.holonomic, own, velocity, heading_hold(own, lead, self.k_gamma))
 
-    def diagnostics(self) -> dict[str, np.ndarray]:
+    def diagnostics_rows(self) -> dict[str, np.ndarray]:
         return {"error": self.error, "repulsion": self.repulsion}

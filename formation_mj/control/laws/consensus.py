@@ -15,7 +15,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from formation_mj.control.base import BatchLaw, BatchObservation, Controller, LawFault, Observation, Obstacle
+from formation_mj.control.base import BatchObservation, Controller, LawFault, Observation, Obstacle
 from formation_mj.control.gains import flag, free, gain_rows, non_negative, positive
 from formation_mj.control.geometry import matvec, rotations
 from formation_mj.control.laws.apf import (
@@ -52,6 +52,7 @@ class Consensus(Controller):
         **OBSTACLE_GAIN_RANGES,
     }
     signals = ("error", "disagreement", "in_band")
+    uses_neighbours = True
 
     def check(self, obstacles: tuple[Obstacle, ...]) -> None:
         """r_c >= obstacle radius + body radius and r_b > r_c for every obstacle (`check_radii`)."""
@@ -67,33 +68,27 @@ class Consensus(Controller):
         )
 
     @classmethod
-    def batch(cls, laws: Sequence[Consensus]) -> BatchLaw | None:
+    def stackable(cls, laws: Sequence[Consensus]) -> bool:
         # one command width per block: omni and unicycle robots never share a group (holonomy keys it)
-        return _ConsensusBatch(laws) if len({law.params.holonomic for law in laws}) == 1 else None
+        return len({law.params.holonomic for law in laws}) == 1
 
-
-class _ConsensusBatch(BatchLaw):
-    """Every consensus follower of a block at once; row j is laws[j]'s robot. The graph (whom each
-    row listens to) and the obstacles are fixed for a run: read at reset."""
-
-    uses_neighbours = True
-
-    def __init__(self, laws: Sequence[Consensus]):
-        self.laws = list(laws)
+    def setup(self) -> None:
+        laws = self.members
         self.k_c, self.pinned, self.k_gamma, self.v_max = gain_rows(laws, "k_c", "pinned", "k_gamma", "v_max")
         self.d = np.array([law.params.lookahead for law in laws], float)
         self.holonomic = laws[0].params.holonomic
-        self.width = 3 if self.holonomic else 2
+        self.command_width = 3 if self.holonomic else 2
         self._ready = False
 
-    def reset(self, obs: BatchObservation) -> None:
+    def reset_rows(self, obs: BatchObservation) -> None:
+        """The graph (whom each row listens to) and the obstacles, fixed for a run."""
         seen = obs.per_robot()
-        listened = [self._columns(j, law, o) for j, (law, o) in enumerate(zip(self.laws, seen, strict=True))]
+        listened = [self._columns(j, law, o) for j, (law, o) in enumerate(zip(self.members, seen, strict=True))]
         most = max(map(len, listened), default=0)
         # listen[j, q]: the neighbour column of row j's q-th term (-1: row j has fewer terms)
         self.listen = np.array([cols + [-1] * (most - len(cols)) for cols in listened], int).reshape(len(seen), most)
         self.discs = [avoidance_discs(o.obstacles, law.params, law.gains, extra=law.params.lookahead)
-                      if law.gains["avoid"] else () for law, o in zip(self.laws, seen, strict=True)]
+                      if law.gains["avoid"] else () for law, o in zip(self.members, seen, strict=True)]
         self._ready = True
 
     @staticmethod
@@ -107,9 +102,9 @@ class _ConsensusBatch(BatchLaw):
             out.append(column[name])
         return out
 
-    def step(self, obs: BatchObservation) -> np.ndarray:
+    def step_rows(self, obs: BatchObservation) -> np.ndarray:
         if not self._ready:
-            self.reset(obs)
+            self.reset_rows(obs)
         own, lead, n = obs.own, obs.leader, len(obs.own)
         r = rotations(lead[:, 2])
         s, ds = slot_states(lead, obs.slots)
@@ -138,10 +133,11 @@ class _ConsensusBatch(BatchLaw):
         for j, discs in enumerate(self.discs):
             if not discs:
                 continue
-            phi = (float(self.laws[j].gains["phi_x"]), float(self.laws[j].gains["phi_y"]))
+            gains = self.members[j].gains
+            phi = (float(gains["phi_x"]), float(gains["phi_y"]))
             if in_band(big_p[j], discs, phi):
                 grad[j], self.banded[j] = total_gradient(big_p[j], discs, phi)[0], True
         return grad
 
-    def diagnostics(self) -> dict[str, np.ndarray]:
+    def diagnostics_rows(self) -> dict[str, np.ndarray]:
         return {"error": self.error, "disagreement": self.disagreement, "in_band": self.banded.astype(float)}

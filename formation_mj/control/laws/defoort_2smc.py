@@ -6,17 +6,17 @@ Reconstruction; the original was not available. variant "literal": twisting on s
 integrated in the box |a| <= a_max, |beta| <= b_max. Default: fallback; both converge on the
 nominal unsaturated task 1, only the fallback also under the paper's input limits (docs/seed002.md §5).
 One implementation on arrays serves every robot of the law at once, each row its own variant
-(`batch`); one robot alone runs it as a batch of one (`Controller.step`).
+(`step_rows`); one robot alone runs it as a block of one (`Controller.step`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from typing import Any, ClassVar
 
 import numpy as np
 
-from formation_mj.control.base import BatchLaw, BatchObservation, Controller
+from formation_mj.control.base import BatchObservation, Controller
 from formation_mj.control.gains import GainRange, choice, flag, non_negative, positive
 from formation_mj.control.geometry import matvec
 from formation_mj.control.lpsi_dynamics import (
@@ -97,17 +97,10 @@ class Defoort2SMC(Controller):
         fallback = self.gains["variant"] == "fallback"
         return tuple(float(a) for a in self.gains["fallback_gains" if fallback else "literal_gains"])
 
-    @classmethod
-    def batch(cls, laws: Sequence[Defoort2SMC]) -> BatchLaw:
-        return _DefoortBatch(laws)
+    command_kind, command_width = "acceleration", 2
 
-
-class _DefoortBatch(BatchLaw):
-    """The law for n robots, each row its own variant (fallback, literal, literal lumped)."""
-
-    kind, width = "acceleration", 2
-
-    def __init__(self, laws: Sequence[Defoort2SMC]):
+    def setup(self) -> None:
+        laws = self.members
         n = len(laws)
         self.d = np.array([law.params.lookahead for law in laws], float)
         self.period = np.array([[law.control_period] for law in laws])
@@ -121,11 +114,11 @@ class _DefoortBatch(BatchLaw):
         self._sigma_prev: np.ndarray | None = None
         self._u = np.zeros((n, 2))
 
-    def reset(self, obs: BatchObservation) -> None:
+    def reset_rows(self, obs: BatchObservation) -> None:
         self._sigma_prev = None
         self._u = np.zeros_like(self._u)  # seed 002's robots start at rest
 
-    def step(self, obs: BatchObservation) -> np.ndarray:
+    def step_rows(self, obs: BatchObservation) -> np.ndarray:
         fe = formation_error(obs, self.d)
         G_inv = input_matrix_inverse(fe.state, self.d)
         fb = self.fallback[:, None]
@@ -149,9 +142,9 @@ class _DefoortBatch(BatchLaw):
         self._u = u
         return u
 
-    def applied(self, values: np.ndarray) -> None:
+    def applied_rows(self, values: np.ndarray) -> None:
         # The fallback integrates from the input actually applied (anti-windup under tighter limits).
         self._u = np.array(values, float)
 
-    def diagnostics(self) -> dict[str, np.ndarray]:
+    def diagnostics_rows(self) -> dict[str, np.ndarray]:
         return {"s1": self.sigma[:, 0], "s2": self.sigma[:, 1], "variant": self.fallback.astype(float)}

@@ -3,18 +3,18 @@
 Outputs (x, y); controller state xi (the paper's varsigma) is the forward speed: xi_dot = u1 cos th + u2 sin th,
 v = xi, w = (u2 cos th - u1 sin th)/xi, so (x_ddot, y_ddot) = (u1, u2) (docs/models.md §1.3c). The
 paper's eq. 13 signs are replaced by the stable form derived in docs/trackers.md.
-One implementation on arrays serves every robot tracking the reference (`batch`);
-one robot alone runs it as a batch of one (`Controller.step`).
+One implementation on arrays serves every robot tracking the reference (`step_rows`);
+one robot alone runs it as a block of one (`Controller.step`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from typing import Any, ClassVar
 
 import numpy as np
 
-from formation_mj.control.base import BatchLaw, BatchObservation, Controller, ReferenceSample
+from formation_mj.control.base import BatchObservation, Controller, ReferenceSample
 from formation_mj.control.gains import GainRange, gain_rows, positive
 from formation_mj.control.registry import register_controller
 from formation_mj.kinds import CAR_LIKE, OMNIDIRECTIONAL, UNICYCLE
@@ -66,31 +66,26 @@ class DynamicFL(Controller):
     }
     signals = ("xi", "e_x", "e_y")
 
-    @classmethod
-    def batch(cls, laws: Sequence[DynamicFL]) -> BatchLaw:
-        return _DynamicFLBatch(laws)
-
-
-class _DynamicFLBatch(BatchLaw):
-    def __init__(self, laws: Sequence[DynamicFL]):
-        self.gains = dict(zip(DynamicFL.defaults, gain_rows(laws, *DynamicFL.defaults), strict=True))
+    def setup(self) -> None:
+        laws = self.members
+        self.row_gains = dict(zip(DynamicFL.defaults, gain_rows(laws, *DynamicFL.defaults), strict=True))
         self.dt = np.array([law.control_period for law in laws])
         self.xi = np.full(len(laws), np.nan)
         self.e = (self.xi, self.xi)
 
-    def reset(self, obs: BatchObservation) -> None:
+    def reset_rows(self, obs: BatchObservation) -> None:
         self.xi = initial_speed(obs.own, obs.reference)
         self.e = (np.zeros(len(self.xi)), np.zeros(len(self.xi)))
 
-    def step(self, obs: BatchObservation) -> np.ndarray:
+    def step_rows(self, obs: BatchObservation) -> np.ndarray:
         ref, own, xi = obs.reference, obs.own, self.xi
         x, y, c, s = own[:, 0], own[:, 1], np.cos(own[:, 2]), np.sin(own[:, 2])
         self.e = (ref.p[0] - x, ref.p[1] - y)
-        u1, u2 = dfl_inputs(ref, x, y, c, s, xi, self.gains)
-        xi_dot, w = dfl_command(u1, u2, c, s, xi, self.gains["xi_min"])
+        u1, u2 = dfl_inputs(ref, x, y, c, s, xi, self.row_gains)
+        xi_dot, w = dfl_command(u1, u2, c, s, xi, self.row_gains["xi_min"])
         # Explicit Euler over the control period: the command sent now uses xi(t), the next one xi(t + dt).
         self.xi = xi + self.dt * xi_dot
         return np.column_stack([xi, w])
 
-    def diagnostics(self) -> dict[str, np.ndarray]:
+    def diagnostics_rows(self) -> dict[str, np.ndarray]:
         return {"xi": self.xi, "e_x": self.e[0], "e_y": self.e[1]}

@@ -3,18 +3,17 @@
 The switching thresholds, the forced-dynamic band |cos th| < 0.2 and the bumpless transfer (xi re-initialised
 to the commanded speed, plus a linearly decaying command offset) are testbed choices (docs/models.md §1.3e);
 see docs/trackers.md for why the transfer is continuous.
-One implementation on arrays serves every robot tracking the reference (`batch`), each row with its
-own mode; one robot alone runs it as a batch of one (`Controller.step`).
+One implementation on arrays serves every robot tracking the reference (`step_rows`), each row with its
+own mode; one robot alone runs it as a block of one (`Controller.step`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from typing import Any, ClassVar
 
 import numpy as np
 
-from formation_mj.control.base import BatchLaw, BatchObservation, Controller, ReferenceSample
+from formation_mj.control.base import BatchObservation, Controller, ReferenceSample
 from formation_mj.control.gains import GainRange, between, gain_rows, non_negative, positive
 from formation_mj.control.geometry import wrap
 from formation_mj.control.laws.dynamic_fl import DynamicFL, dfl_command, dfl_inputs, initial_speed
@@ -66,14 +65,9 @@ class DynamicStaticFL(Controller):
     }
     signals = ("xi", "mode", "e_x", "e_y")
 
-    @classmethod
-    def batch(cls, laws: Sequence[DynamicStaticFL]) -> BatchLaw:
-        return _DynamicStaticFLBatch(laws)
-
-
-class _DynamicStaticFLBatch(BatchLaw):
-    def __init__(self, laws: Sequence[DynamicStaticFL]):
-        self.gains = dict(zip(DynamicStaticFL.defaults, gain_rows(laws, *DynamicStaticFL.defaults), strict=True))
+    def setup(self) -> None:
+        laws = self.members
+        self.row_gains = dict(zip(DynamicStaticFL.defaults, gain_rows(laws, *DynamicStaticFL.defaults), strict=True))
         self.dt = np.array([law.control_period for law in laws])
         n = len(laws)
         self.xi = self.mode = np.full(n, np.nan)
@@ -81,15 +75,15 @@ class _DynamicStaticFLBatch(BatchLaw):
         self.last: np.ndarray | None = None  # (n, 2) the commands sent at the previous step
         self.offset, self.t_switch = np.zeros((n, 2)), np.full(n, -np.inf)
 
-    def reset(self, obs: BatchObservation) -> None:
+    def reset_rows(self, obs: BatchObservation) -> None:
         n = len(obs.own)
         self.xi = initial_speed(obs.own, obs.reference)
         self.mode = np.full(n, DYNAMIC)
         self.last, self.offset, self.t_switch = None, np.zeros((n, 2)), np.full(n, -np.inf)
         self.e = (np.zeros(n), np.zeros(n))
 
-    def step(self, obs: BatchObservation) -> np.ndarray:
-        ref, own, g, xi = obs.reference, obs.own, self.gains, self.xi
+    def step_rows(self, obs: BatchObservation) -> np.ndarray:
+        ref, own, g, xi = obs.reference, obs.own, self.row_gains, self.xi
         x, y, theta = own[:, 0], own[:, 1], own[:, 2]
         c, s = np.cos(theta), np.sin(theta)
         self.e = (ref.p[0] - x, ref.p[1] - y)
@@ -112,7 +106,7 @@ class _DynamicStaticFLBatch(BatchLaw):
         return cmd
 
     def _next_mode(self, ref: ReferenceSample, cos_theta: np.ndarray) -> np.ndarray:
-        g, speed = self.gains, np.abs(self.xi)
+        g, speed = self.row_gains, np.abs(self.xi)
         slow = (speed < g["xi_off"]) | (abs(ref.v) < g["v_sw"])
         fast = (speed > g["xi_on"]) & (abs(ref.v) >= g["v_sw"])
         kept = np.where(self.mode == DYNAMIC, np.where(slow, STATIC, DYNAMIC), np.where(fast, DYNAMIC, STATIC))
@@ -120,10 +114,10 @@ class _DynamicStaticFLBatch(BatchLaw):
 
     def _fade(self, t: float) -> np.ndarray:
         """max(0, 1 - (t - t_switch) / blend_time), 0 without a blend time: the offset's weight."""
-        blend = self.gains["blend_time"]
+        blend = self.row_gains["blend_time"]
         fading = blend > 0.0
         left = 1.0 - (t - self.t_switch) / np.where(fading, blend, 1.0)
         return np.where(fading & (left > 0.0), left, 0.0)
 
-    def diagnostics(self) -> dict[str, np.ndarray]:
+    def diagnostics_rows(self) -> dict[str, np.ndarray]:
         return {"xi": self.xi, "mode": self.mode, "e_x": self.e[0], "e_y": self.e[1]}

@@ -3,18 +3,17 @@
 e = l* - l on the leader-frame offset of the look-ahead point N = p + d1 e(theta), s = e_dot + k e,
 (v_dot_j, w_dot_j) = A^-1 [-h - G switch(s)], so that s_dot = -G sgn(s); the drift h is the complete
 s_dot - A (v_dot_j, w_dot_j), derived in docs/trackers.md.
-One implementation on arrays serves every follower of the law at once (`batch`);
-one robot alone runs it as a batch of one (`Controller.step`).
+One implementation on arrays serves every follower of the law at once (`step_rows`);
+one robot alone runs it as a block of one (`Controller.step`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from typing import Any, ClassVar
 
 import numpy as np
 
-from formation_mj.control.base import BatchLaw, BatchObservation, Controller
+from formation_mj.control.base import BatchObservation, Controller
 from formation_mj.control.gains import GainRange, non_negative, positive
 from formation_mj.control.geometry import leader_frame_offset, pow2, wrap
 from formation_mj.control.registry import register_controller
@@ -79,22 +78,17 @@ class GaoSMC(Controller):
     }
     signals = ("s1", "s2", "e1", "e2")
 
-    @classmethod
-    def batch(cls, laws: Sequence[GaoSMC]) -> BatchLaw:
-        return _GaoSMCBatch(laws)
+    command_kind = "acceleration"
 
-
-class _GaoSMCBatch(BatchLaw):
-    kind = "acceleration"
-
-    def __init__(self, laws: Sequence[GaoSMC]):
+    def setup(self) -> None:
+        laws = self.members
         gain = lambda *keys: np.array([[law.gains[k] for k in keys] for law in laws], float)  # noqa: E731
         self.d = np.array([law.params.lookahead for law in laws], float)
         self.k, self.f = gain("k1", "k2"), gain("f1", "f2")
         self.boundary_layer = gain("boundary_layer")[:, 0]
         self.s = self.e = np.full((len(laws), 2), np.nan)
 
-    def step(self, obs: BatchObservation) -> np.ndarray:
+    def step_rows(self, obs: BatchObservation) -> np.ndarray:
         own, lead, d, k = obs.own, obs.leader, self.d, self.k
         l_star, dl_star, ddl_star = slot_offset_derivatives(obs.slots)
         e = l_star - leader_frame_offset(lead[:, :3], own[:, :3], d)
@@ -118,5 +112,5 @@ class _GaoSMCBatch(BatchLaw):
         self.s, self.e = s, e
         return _times(a_inv, -h - self.f * switch_rows(s, self.boundary_layer))
 
-    def diagnostics(self) -> dict[str, np.ndarray]:
+    def diagnostics_rows(self) -> dict[str, np.ndarray]:
         return {"s1": self.s[:, 0], "s2": self.s[:, 1], "e1": self.e[:, 0], "e2": self.e[:, 1]}

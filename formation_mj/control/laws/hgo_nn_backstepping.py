@@ -4,18 +4,16 @@ observer and a feed-forward RBF approximator of reference signals; poses only.
 Reconstruction (docs/models.md §5.4, docs/seed003.md §5), on the same output h (the look-ahead
 point) and slot point h_d as `shojaei_nn_of`: z1 = h - h_d, α1 = ḣ_d - K1 z1, z2 = ĥ̇ - α1,
 τ = sat(Ĝ_h⁻¹[-z1 - K2 z2 + α̇1 - R(θ) Ŵᵀ S(Z_d)], τ_max), Ŵ̇ = Γ(S (R(θ)ᵀ z2)ᵀ - σ_w Ŵ).
-One implementation on arrays serves every robot of the law at once (`batch`: one observer and
-network per row, each with its own sub-steps and network size); one robot alone runs it as a batch
+One implementation on arrays serves every robot of the law at once (`step_rows`: one observer and
+network per row, each with its own sub-steps and network size); one robot alone runs it as a block
 of one (`Controller.step`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-
 import numpy as np
 
-from formation_mj.control.base import BatchLaw, BatchObservation
+from formation_mj.control.base import BatchObservation
 from formation_mj.control.gains import between, flag, gain_rows, non_negative, positive
 from formation_mj.control.geometry import matvec, rotations
 from formation_mj.control.laws.shojaei_nn_of import (
@@ -68,19 +66,12 @@ class HGONNBackstepping(OutputFeedbackBase):
     }
     signals = ("e1", "e2", "hdot_hat1", "hdot_hat2", "W_norm")
 
-    @classmethod
-    def batch(cls, laws: Sequence[HGONNBackstepping]) -> BatchLaw:
-        return _HGOBatch(laws)
+    command_width = 2
 
-
-class _HGOBatch(BatchLaw):
-    """The law for n robots: one high-gain observer and network per row."""
-
-    width = 2
-
-    def __init__(self, laws: Sequence[HGONNBackstepping]):
+    def setup(self) -> None:
+        laws = self.members
         self.channel = block_channel(laws)
-        self.kind = self.channel.kind
+        self.command_kind = self.channel.kind
         self.K1, self.K2 = (g[:, None] for g in gain_rows(laws, "K1", "K2"))
         self.gamma_W, self.sigma_W = gain_rows(laws, "gamma_W", "sigma_W")
         self.init_from_output = np.array([bool(law.gains["init_from_output"]) for law in laws])
@@ -90,14 +81,14 @@ class _HGOBatch(BatchLaw):
         self._z1 = np.zeros((len(laws), 2))
         self._started = False
 
-    def reset(self, obs: BatchObservation) -> None:
+    def reset_rows(self, obs: BatchObservation) -> None:
         h0 = self.channel.point(obs.own[:, :3], steer_rows(obs))
         # π₁(0) = h(0) removes the peaking caused by the initial output error alone; False keeps π(0) = 0.
         self.observer.reset(np.where(self.init_from_output[:, None], h0, 0.0))
         self.nn.reset()
         self._started = False
 
-    def step(self, obs: BatchObservation) -> np.ndarray:
+    def step_rows(self, obs: BatchObservation) -> np.ndarray:
         ch, own, steer = self.channel, obs.own, steer_rows(obs)
         theta = own[:, 2]
         h = ch.point(own[:, :3], steer)
@@ -123,6 +114,6 @@ class _HGOBatch(BatchLaw):
         self._z1 = z1
         return values
 
-    def diagnostics(self) -> dict[str, np.ndarray]:
+    def diagnostics_rows(self) -> dict[str, np.ndarray]:
         z1, hd = self._z1, self.observer.h_dot
         return {"e1": z1[:, 0], "e2": z1[:, 1], "hdot_hat1": hd[:, 0], "hdot_hat2": hd[:, 1], "W_norm": self.nn.norm}

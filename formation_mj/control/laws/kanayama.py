@@ -4,17 +4,15 @@ v = v_r cos e3 + K_x e1, w = w_r + v_r K_y e2 + |v_r| K_theta sin e3. The paper'
 assumes v_r >= 0: with Kanayama's V = (e1^2 + e2^2)/2 + (1 - cos e3)/K_y it gives
 V_dot = -K_x e1^2 - v_r K_theta sin^2 e3 / K_y, which is positive while the reference reverses (seed 004's
 paths). |v_r| keeps V_dot <= 0 for either sign and is the paper's law whenever v_r >= 0.
-One implementation on arrays serves every robot tracking the reference (`batch`);
-one robot alone runs it as a batch of one (`Controller.step`).
+The law is written on arrays, for every robot of a group tracking the reference at once; one
+robot alone runs it as a block of one (`Controller.step`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-
 import numpy as np
 
-from formation_mj.control.base import BatchLaw, BatchObservation, Controller, ReferenceSample
+from formation_mj.control.base import BatchObservation, Controller, ReferenceSample
 from formation_mj.control.gains import gain_rows, positive
 from formation_mj.control.geometry import wrap
 from formation_mj.control.registry import register_controller
@@ -45,17 +43,11 @@ class Kanayama(Controller):
     signals = ("e1", "e2", "e3")
     signal_units = {"e1": "m", "e2": "m", "e3": "rad"}  # tracking error in the robot frame
 
-    @classmethod
-    def batch(cls, laws: Sequence[Kanayama]) -> BatchLaw:
-        return _KanayamaBatch(laws)
+    def setup(self) -> None:
+        self.k_x, self.k_y, self.k_theta = gain_rows(self.members, "k_x", "k_y", "k_theta")
+        self.e = (np.zeros(len(self.members)),) * 3
 
-
-class _KanayamaBatch(BatchLaw):
-    def __init__(self, laws: Sequence[Kanayama]):
-        self.k_x, self.k_y, self.k_theta = gain_rows(laws, "k_x", "k_y", "k_theta")
-        self.e = (np.zeros(len(laws)),) * 3
-
-    def step(self, obs: BatchObservation) -> np.ndarray:
+    def step_rows(self, obs: BatchObservation) -> np.ndarray:
         ref, own = obs.reference, obs.own
         e1, e2, e3 = pose_error(ref, own[:, 0], own[:, 1], own[:, 2])
         self.e = (e1, e2, e3)
@@ -64,5 +56,5 @@ class _KanayamaBatch(BatchLaw):
         w = ref.omega + ref.v * self.k_y * e2 + abs(ref.v) * self.k_theta * np.sin(e3)
         return np.column_stack([v, w])
 
-    def diagnostics(self) -> dict[str, np.ndarray]:
+    def diagnostics_rows(self) -> dict[str, np.ndarray]:
         return dict(zip(("e1", "e2", "e3"), self.e, strict=True))

@@ -2,17 +2,15 @@
 
 Implemented in the form without division by cos(gamma): v_j = a cos g - b sin g,
 w_j = (a sin g + b cos g)/d, which gives l_dot = alpha1 (l_d - l), psi_dot = alpha2 (psi_d - psi).
-One implementation on arrays serves every follower of a scene at once (`batch`);
-one robot alone runs it as a batch of one (`Controller.step`).
+One implementation on arrays serves every follower of a scene at once (`step_rows`);
+one robot alone runs it as a block of one (`Controller.step`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-
 import numpy as np
 
-from formation_mj.control.base import BatchLaw, BatchObservation, Controller
+from formation_mj.control.base import BatchObservation, Controller
 from formation_mj.control.gains import positive
 from formation_mj.control.geometry import l_psi_many, wrap
 from formation_mj.control.registry import register_controller
@@ -32,19 +30,14 @@ class LPsiFL(Controller):
     signals = ("l", "psi")
     signal_units = {"l": "m", "psi": "rad"}
 
-    @classmethod
-    def batch(cls, laws: Sequence[LPsiFL]) -> BatchLaw:
-        return _LPsiBatch(laws)
-
-
-class _LPsiBatch(BatchLaw):
-    def __init__(self, laws: Sequence[LPsiFL]):
+    def setup(self) -> None:
+        laws = self.members
         self.d = np.array([law.params.lookahead for law in laws])
         self.alpha1 = np.array([law.gains["alpha1"] for law in laws], float)
         self.alpha2 = np.array([law.gains["alpha2"] for law in laws], float)
         self.l = self.psi = np.full(len(laws), np.nan)
 
-    def step(self, obs: BatchObservation) -> np.ndarray:
+    def step_rows(self, obs: BatchObservation) -> np.ndarray:
         lead, slot = obs.leader, obs.slots
         l, psi, g = l_psi_many(lead[:, :3], obs.own[:, :3], self.d)
         self.l, self.psi = l, psi
@@ -54,5 +47,5 @@ class _LPsiBatch(BatchLaw):
         cg, sg = np.cos(g), np.sin(g)
         return np.column_stack([a * cg - b * sg, (a * sg + b * cg) / self.d])
 
-    def diagnostics(self) -> dict[str, np.ndarray]:
+    def diagnostics_rows(self) -> dict[str, np.ndarray]:
         return {"l": self.l, "psi": self.psi}

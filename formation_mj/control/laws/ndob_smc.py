@@ -4,18 +4,18 @@ d_hat from the NDOB of eq. 12 on the state space of eq. 8; s = J e + K e_dot + d
 u = (K G)^-1 [-kappa sgn(s) - eta s - J e_dot - K d_hat] (eq. 17), so that
 s_dot = -kappa sgn(s) - eta s + (K + H)(d - d_hat). Gain surface = "corrected" drops d_hat from s
 (on s = 0 the paper's surface holds e at -J^-1 d_hat; docs/seed002.md §4).
-One implementation on arrays serves every robot of the law at once (`batch`, one NDOB per row);
-one robot alone runs it as a batch of one (`Controller.step`).
+One implementation on arrays serves every robot of the law at once (`step_rows`, one NDOB per row);
+one robot alone runs it as a block of one (`Controller.step`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from typing import Any, ClassVar
 
 import numpy as np
 
-from formation_mj.control.base import BatchLaw, BatchObservation, Controller
+from formation_mj.control.base import BatchObservation, Controller
 from formation_mj.control.gains import GainRange, choice, free, non_negative
 from formation_mj.control.geometry import matvec, wrap
 from formation_mj.control.lpsi_dynamics import (
@@ -68,17 +68,10 @@ class NdobSMC(Controller):
             raise ValueError(f"ndob_smc: surface must be one of {SURFACES}, not {self.gains['surface']!r}")
         lpsi_observer(np.asarray(self.gains["L"], float))  # raises for a gain whose estimate error grows
 
-    @classmethod
-    def batch(cls, laws: Sequence[NdobSMC]) -> BatchLaw:
-        return _NdobBatch(laws)
+    command_kind, command_width = "acceleration", 2
 
-
-class _NdobBatch(BatchLaw):
-    """The law for n robots: one NDOB per row, the surfaces and commands row by row."""
-
-    kind, width = "acceleration", 2
-
-    def __init__(self, laws: Sequence[NdobSMC]):
+    def setup(self) -> None:
+        laws = self.members
         n = len(laws)
         self.d = np.array([law.params.lookahead for law in laws], float)
         self.period = np.array([law.control_period for law in laws])
@@ -93,7 +86,7 @@ class _NdobBatch(BatchLaw):
         self._t = 0.0
         self._psi = self._psi_unwrapped = np.zeros(n)
 
-    def reset(self, obs: BatchObservation) -> None:
+    def reset_rows(self, obs: BatchObservation) -> None:
         fe = formation_error(obs, self.d)
         self._psi = self._psi_unwrapped = fe.state.psi
         self.observer.reset(self._state_vector(fe))
@@ -101,9 +94,9 @@ class _NdobBatch(BatchLaw):
         self._t = obs.t
         self._ready = True
 
-    def step(self, obs: BatchObservation) -> np.ndarray:
+    def step_rows(self, obs: BatchObservation) -> np.ndarray:
         if not self._ready:
-            self.reset(obs)
+            self.reset_rows(obs)
         fe = formation_error(obs, self.d)
         # The observer integrates psi, so it gets psi unwrapped across the +-pi cut.
         self._psi_unwrapped = self._psi_unwrapped + wrap(fe.state.psi - self._psi)
@@ -123,13 +116,13 @@ class _NdobBatch(BatchLaw):
         self._pending = (x, lpsi_input_matrix(input_matrix(fe.state, self.d)), u)
         return u
 
-    def applied(self, values: np.ndarray) -> None:
+    def applied_rows(self, values: np.ndarray) -> None:
         # The plant integrates the clipped input, so the observer must too.
         if self._pending is not None:
             x, b1, _ = self._pending
             self._pending = (x, b1, np.array(values, float))
 
-    def diagnostics(self) -> dict[str, np.ndarray]:
+    def diagnostics_rows(self) -> dict[str, np.ndarray]:
         return {"s1": self.s[:, 0], "s2": self.s[:, 1], "dhat1": self.d_hat[:, 0], "dhat2": self.d_hat[:, 1]}
 
     def _state_vector(self, fe: FormationError) -> np.ndarray:

@@ -4,7 +4,7 @@ v_cmd = s_ref dp_w - k_p E' (|v_cmd| <= v_max, s_ref = 0 while frozen), gamma_do
 + k_gamma wrap(gamma_d - gamma). While frozen, v_cmd = -k_p grad(|E|^2/2 + f): a descent of a
 potential that is infinite on r_c (docs/seed000.md §1.3).
 
-One implementation on arrays serves every leader of the law at once (`batch`; one per world of a
+One implementation on arrays serves every leader of the law at once (`step_rows`; one per world of a
 batch). Each row's planner state stays its own and is updated row by row: its reference clock
 (the freeze, which samples the row's `Reference` at that clock), the obstacle function at its
 position and the heading-rate estimate; the command is computed on arrays.
@@ -12,11 +12,9 @@ position and the heading-rate estimate; the command is computed on arrays.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-
 import numpy as np
 
-from formation_mj.control.base import BatchLaw, BatchObservation, Controller, Obstacle
+from formation_mj.control.base import BatchObservation, Controller, Obstacle
 from formation_mj.control.gains import flag, gain_rows, non_negative, positive
 from formation_mj.control.geometry import matvec, rotations, wrap
 from formation_mj.control.laws.apf import norms
@@ -76,30 +74,22 @@ class OmniPlanner(Controller):
         """r_c >= obstacle radius + body radius and r_b > r_c for every obstacle (`check_radii`)."""
         check_radii(obstacles, self.params, self.gains)
 
-    @classmethod
-    def batch(cls, laws: Sequence[OmniPlanner]) -> BatchLaw:
-        return _OmniPlannerBatch(laws)
+    command_kind, command_width = "velocity", 3
 
-
-class _OmniPlannerBatch(BatchLaw):
-    """Every omni_planner leader of a block; row j is laws[j]'s robot."""
-
-    kind, width = "velocity", 3
-
-    def __init__(self, laws: Sequence[OmniPlanner]):
-        self.laws = list(laws)
+    def setup(self) -> None:
+        laws = self.members
         self.k_p, self.v_max, self.k_gamma, self.k_t = gain_rows(laws, "k_p", "v_max", "k_gamma", "k_t")
         self.k_p, self.k_t = self.k_p[:, None], self.k_t[:, None]
         self.phi = [(float(law.gains["phi_x"]), float(law.gains["phi_y"])) for law in laws]
         self.freeze: list[ReferenceFreeze] = []
 
-    def reset(self, obs: BatchObservation) -> None:
+    def reset_rows(self, obs: BatchObservation) -> None:
         """Each row's discs, reference clock (started at t) and rate estimate; the obstacles and the
         `Reference` are the robots' own, fixed for a run."""
         seen = obs.per_robot()
         self.references = [o.reference for o in seen]
         self.freeze, self.rate = [], []
-        for law, o, phi in zip(self.laws, seen, self.phi, strict=True):
+        for law, o, phi in zip(self.members, seen, self.phi, strict=True):
             g = law.gains
             self.freeze.append(ReferenceFreeze(
                 avoidance_discs(o.obstacles, law.params, g), phi, tau0=obs.t, skip_occluded=bool(g["skip_occluded"]),
@@ -107,13 +97,13 @@ class _OmniPlannerBatch(BatchLaw):
             ))
             self.rate.append(HeadingRateEstimator(g["rate_window"]))
 
-    def step(self, obs: BatchObservation) -> np.ndarray:
+    def step_rows(self, obs: BatchObservation) -> np.ndarray:
         if not self.freeze:
-            self.reset(obs)
+            self.reset_rows(obs)
         own = obs.own
         p = own[:, :2]
         rows = []  # each row's (tau, frozen, collision, E', reference sample)
-        for j, (freeze, reference, law) in enumerate(zip(self.freeze, self.references, self.laws, strict=True)):
+        for j, (freeze, reference, law) in enumerate(zip(self.freeze, self.references, self.members, strict=True)):
             tau = freeze.update(p[j], law.control_period, reference)
             # Without a reference function there is no clock to stop: the sample at t is used.
             ref = reference(tau) if reference is not None else obs.reference
@@ -133,12 +123,12 @@ class _OmniPlannerBatch(BatchLaw):
             v = np.where(fast[:, None], v * (self.v_max / np.where(fast, speed, 1.0))[:, None], v)
         omega = s_ref * np.array([r.omega for r in refs]) + self.k_gamma * wrap(np.array([r.theta for r in refs]) - own[:, 2])
         body = matvec(rotations(own[:, 2]).transpose(0, 2, 1), v)
-        self.signals = {
+        self._signals = {
             "tau": tau, "frozen": frozen.astype(float), "collision": hit.astype(float), "error": norms(error),
             "beta_w": desired_heading(e_mod),
             "beta_w_rate": np.array([r.update(obs.t, e_mod[j]) for j, r in enumerate(self.rate)]),
         }
         return np.concatenate([body, omega[:, None]], axis=1)
 
-    def diagnostics(self) -> dict[str, np.ndarray]:
-        return self.signals
+    def diagnostics_rows(self) -> dict[str, np.ndarray]:
+        return self._signals

@@ -8,8 +8,8 @@ sigma comes from the RBF networks of eqs. 21-24; e' = e - R(theta_q)^T grad f is
 modified error (eq. 9) while an obstacle is within its detection radius. Ours in Variant A: the speed
 asked of P is capped at v_max, and the PI integral is held while |U| is beyond the RBF nodes
 (u_hold), so sigma cannot vanish for good. Derivations: docs/seed000.md §2.
-One implementation on arrays serves every follower of the law at once (`batch`, one RBF network
-per row); one robot alone runs it as a batch of one (`Controller.step`). Obstacles are the scene's,
+One implementation on arrays serves every follower of the law at once (`step_rows`, one RBF network
+per row); one robot alone runs it as a block of one (`Controller.step`). Obstacles are the scene's,
 fixed for a run: the block takes them from its robots' first `Observation`s (`per_robot` at reset).
 """
 
@@ -19,7 +19,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from formation_mj.control.base import BatchLaw, BatchObservation, Controller, FormationSlot, Obstacle
+from formation_mj.control.base import BatchObservation, Controller, Obstacle
 from formation_mj.control.gains import any_number, choice, gain_rows, non_negative, positive
 from formation_mj.control.geometry import leader_frame_offset, matvec, rot, wrap
 from formation_mj.control.laws.gao_smc import input_matrix, slot_offset_derivatives, switch_rows
@@ -35,13 +35,6 @@ from formation_mj.control.obstacles import (
 from formation_mj.control.rbf import RBFSwitchingGain
 from formation_mj.control.registry import register_controller
 from formation_mj.kinds import OMNIDIRECTIONAL, UNICYCLE
-
-
-def offset_derivatives(slot: FormationSlot) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """l* = l_d e(psi_d) and its first two time derivatives for constant rates dl_d, dpsi_d: one
-    slot as one row of `slot_offset_derivatives`."""
-    rows = slot_offset_derivatives(np.array([[slot.l_d, slot.psi_d, slot.dl_d, slot.dpsi_d]], float))
-    return rows[0][0], rows[1][0], rows[2][0]
 
 
 def _matrices(a11: np.ndarray, a12: np.ndarray, a21: np.ndarray, a22: np.ndarray) -> np.ndarray:
@@ -148,32 +141,27 @@ class RBFDSMCOmni(Controller):
         """r_c >= obstacle radius + body radius and r_b > r_c for every obstacle (`check_radii`)."""
         check_radii(obstacles, self.params, self.gains)
 
+    command_width = 2
+
     @classmethod
-    def batch(cls, laws: Sequence[RBFDSMCOmni]) -> BatchLaw | None:
-        """The block's law on arrays; None (each robot alone) for robots of different variants or
-        node counts, which one block cannot mix (one command kind, one network shape)."""
-        if len({law.gains["variant"] for law in laws}) > 1 or len({len(law.gains["centres"]) for law in laws}) > 1:
-            return None
-        return _RBFDSMCBatch(laws)
+    def stackable(cls, laws: Sequence[RBFDSMCOmni]) -> bool:
+        """Robots of different variants or node counts run each alone: one block cannot mix them
+        (one command kind, one network shape)."""
+        return len({law.gains["variant"] for law in laws}) == 1 and len({len(law.gains["centres"]) for law in laws}) == 1
 
     @property
     def rbf_weights(self) -> np.ndarray:
-        """(2, n_nodes) this robot's RBF weights C_i (the robot run alone, as a batch of one)."""
-        return self._batch_of_one().rbf.weights[0]
+        """(2, n_nodes) this robot's RBF weights C_i (the robot run alone, as a block of one)."""
+        return self._alone().rbf.weights[0]
 
-
-class _RBFDSMCBatch(BatchLaw):
-    """The law for n followers of one variant: one RBF network, PI integral and filter per row."""
-
-    width = 2
-
-    def __init__(self, laws: Sequence[RBFDSMCOmni]):
+    def setup(self) -> None:
+        """One RBF network, PI integral and filter per row, of one variant."""
+        laws = self.members
         variant = laws[0].gains["variant"]
         if variant not in ("A", "B"):
             raise ValueError(f"{laws[0].name}: variant must be 'A' or 'B', not {variant!r}")
         self.variant_a = variant == "A"
-        self.kind = "wrench" if self.variant_a else "velocity"
-        self.laws = list(laws)
+        self.command_kind = "wrench" if self.variant_a else "velocity"
         self.d = np.array([law.params.lookahead for law in laws], float)
         self.period = np.array([law.control_period for law in laws])
         k_e, kappa, self.v_max, self.boundary_layer = gain_rows(laws, "k_e", "kappa", "v_max", "boundary_layer")
@@ -187,8 +175,8 @@ class _RBFDSMCBatch(BatchLaw):
         self.phi = [(float(law.gains["phi_x"]), float(law.gains["phi_y"])) for law in laws]
         self._ready = False
 
-    def reset(self, obs: BatchObservation) -> None:
-        n, laws = len(obs.own), self.laws
+    def reset_rows(self, obs: BatchObservation) -> None:
+        n, laws = len(obs.own), self.members
         self.rbf = RBFSwitchingGain(
             2, [law.gains["centres"] for law in laws], *(
                 [law.gains[k] for law in laws] for k in ("width", "rate", "initial_weight", "weight_bound", "leakage")
@@ -205,16 +193,16 @@ class _RBFDSMCBatch(BatchLaw):
         ]
         self._ready = True
 
-    def step(self, obs: BatchObservation) -> np.ndarray:
+    def step_rows(self, obs: BatchObservation) -> np.ndarray:
         if not self._ready:
-            self.reset(obs)
+            self.reset_rows(obs)
         model = OffsetModel(obs.leader, obs.own, obs.slots, self.d)
         e_mod = self._modified_error(obs.own, model)
         surface, values = self._variant_a(obs.own, model, e_mod) if self.variant_a else self._variant_b(model, e_mod)
         self.surface, self.e = surface, model.e
         return values
 
-    def diagnostics(self) -> dict[str, np.ndarray]:
+    def diagnostics_rows(self) -> dict[str, np.ndarray]:
         u, sigma, e = self.surface, self.sigma, self.e
         return {"U1": u[:, 0], "U2": u[:, 1], "sigma1": sigma[:, 0], "sigma2": sigma[:, 1],
                 "weight_norm": self.rbf.weight_norm, "e1": e[:, 0], "e2": e[:, 1], "in_band": self.banded.astype(float)}

@@ -2,18 +2,17 @@
 
 v = v_d cos e3 + k1 e1, w = w_d + k2 v_d sinc(e3) e2 + k3 e3 with k1 = k3 = 2 zeta sqrt(w_d^2 + b v_d^2),
 k2 = b (docs/models.md §1.3b); derivation and linearised poles in docs/trackers.md.
-One implementation on arrays serves every robot tracking the reference (`batch`);
-one robot alone runs it as a batch of one (`Controller.step`).
+One implementation on arrays serves every robot tracking the reference (`step_rows`);
+one robot alone runs it as a block of one (`Controller.step`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from typing import Any, ClassVar
 
 import numpy as np
 
-from formation_mj.control.base import BatchLaw, BatchObservation, Controller
+from formation_mj.control.base import BatchObservation, Controller
 from formation_mj.control.gains import GainRange, gain_rows, positive
 from formation_mj.control.laws.kanayama import pose_error
 from formation_mj.control.registry import register_controller
@@ -45,17 +44,12 @@ class SamsonNTI(Controller):
     signals = ("e1", "e2", "e3")
     signal_units: ClassVar[dict[str, str]] = {"e1": "m", "e2": "m", "e3": "rad"}  # tracking error, robot frame
 
-    @classmethod
-    def batch(cls, laws: Sequence[SamsonNTI]) -> BatchLaw:
-        return _SamsonNTIBatch(laws)
-
-
-class _SamsonNTIBatch(BatchLaw):
-    def __init__(self, laws: Sequence[SamsonNTI]):
+    def setup(self) -> None:
+        laws = self.members
         self.zeta, self.b = gain_rows(laws, "zeta", "b")
         self.e = (np.zeros(len(laws)),) * 3
 
-    def step(self, obs: BatchObservation) -> np.ndarray:
+    def step_rows(self, obs: BatchObservation) -> np.ndarray:
         ref, own = obs.reference, obs.own
         e1, e2, e3 = pose_error(ref, own[:, 0], own[:, 1], own[:, 2])
         self.e = (e1, e2, e3)
@@ -65,5 +59,5 @@ class _SamsonNTIBatch(BatchLaw):
         w = ref.omega + k2 * ref.v * np.sinc(e3 / np.pi) * e2 + k3 * e3
         return np.column_stack([v, w])
 
-    def diagnostics(self) -> dict[str, np.ndarray]:
+    def diagnostics_rows(self) -> dict[str, np.ndarray]:
         return dict(zip(("e1", "e2", "e3"), self.e, strict=True))

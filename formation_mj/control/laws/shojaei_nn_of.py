@@ -8,8 +8,8 @@ which equals P at β_s = 0 (docs/models.md §5.2, last bullet). h_d = p_L + l_d 
 l-ψ slot, rigid in the leader frame, so the loop's recorded position error is the law's own.
 Per control period, with r̂ = (ẑ - ḣ_d) + Λ Tanh(e):
 u = sat(Ĝ_h⁻¹[ḧ_d - Λ Cosh⁻²(e)(ẑ - ḣ_d) - f̂ - K Tanh(r̂) - â ⊙ Tanh(r̂/ε)]).
-One implementation on arrays serves every robot of the law at once (`batch`: one observer, network
-and â per row, the rows of one network size in one array pass); one robot alone runs it as a batch
+One implementation on arrays serves every robot of the law at once (`step_rows`: one observer, network
+and â per row, the rows of one network size in one array pass); one robot alone runs it as a block
 of one (`Controller.step`).
 """
 
@@ -21,7 +21,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from formation_mj.control.base import BatchLaw, BatchObservation, Controller, FormationSlot, RobotState
+from formation_mj.control.base import BatchObservation, Controller, FormationSlot, RobotState
 from formation_mj.control.gains import between, flag, gain_rows, positive
 from formation_mj.control.geometry import matvec, pair, rotations
 from formation_mj.control.laws.gao_smc import slot_offset_derivatives
@@ -316,19 +316,12 @@ class ShojaeiNNOF(OutputFeedbackBase):
     }
     signals = ("e1", "e2", "zhat1", "zhat2", "W_norm", "a1", "a2")
 
-    @classmethod
-    def batch(cls, laws: Sequence[ShojaeiNNOF]) -> BatchLaw:
-        return _ShojaeiBatch(laws)
+    command_width = 2
 
-
-class _ShojaeiBatch(BatchLaw):
-    """The law for n robots of one type: one observer, network and â per row."""
-
-    width = 2
-
-    def __init__(self, laws: Sequence[ShojaeiNNOF]):
+    def setup(self) -> None:
+        laws = self.members
         self.channel = block_channel(laws)
-        self.kind = self.channel.kind
+        self.command_kind = self.channel.kind
         self.Lambda, self.K, self.eps, self.gamma_a, self.a_max = (
             g[:, None] for g in gain_rows(laws, "Lambda", "K", "eps", "gamma_a", "a_max"))
         self.gamma_W, self.W_max = gain_rows(laws, "gamma_W", "W_max")
@@ -342,14 +335,14 @@ class _ShojaeiBatch(BatchLaw):
         self._e = np.zeros((n, 2))
         self._pending: _ObserverInput | None = None
 
-    def reset(self, obs: BatchObservation) -> None:
+    def reset_rows(self, obs: BatchObservation) -> None:
         self.channel.reset()
         self.observer.reset(self.channel.point(obs.own[:, :3], steer_rows(obs)))
         self.nn.reset()
         self.a_hat = np.zeros_like(self.a_hat)
         self._pending = None
 
-    def step(self, obs: BatchObservation) -> np.ndarray:
+    def step_rows(self, obs: BatchObservation) -> np.ndarray:
         if self._pending is not None:
             self._propagate_observer()
         ch, own, steer = self.channel, obs.own, steer_rows(obs)
@@ -394,7 +387,7 @@ class _ShojaeiBatch(BatchLaw):
         a_hat = update_box(self.a_hat, self.gamma_a * r_hat * np.tanh(r_hat / self.eps), self.a_max, dt)
         self.a_hat = a_hat if rows.all() else np.where(rows[:, None], a_hat, self.a_hat)
 
-    def applied(self, values: np.ndarray) -> None:
+    def applied_rows(self, values: np.ndarray) -> None:
         # The observer must see the input actually applied after the loop's command limits.
         if self._pending is not None:
             self._pending = self._pending._replace(u=self.channel.applied_input(values, self._pending.u))
@@ -404,7 +397,7 @@ class _ShojaeiBatch(BatchLaw):
         self.observer.step(p.h, matvec(p.gain, p.u) + p.f_hat, self.period[:, None])
         self._pending = None
 
-    def diagnostics(self) -> dict[str, np.ndarray]:
+    def diagnostics_rows(self) -> dict[str, np.ndarray]:
         e, z, a = self._e, self.observer.z_hat, self.a_hat
         return {"e1": e[:, 0], "e2": e[:, 1], "zhat1": z[:, 0], "zhat2": z[:, 1], "W_norm": self.nn.norm,
                 "a1": a[:, 0], "a2": a[:, 1]}

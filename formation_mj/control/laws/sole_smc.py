@@ -2,18 +2,17 @@
 
 s~ = J~ e + K~ e_dot,  u = (K~ G)^-1 [-kappa~ sgn(s~) - eta~ s~ - J~ e_dot], so that
 s~_dot = -kappa~ sgn(s~) - eta~ s~ + K~ d with d the lumped term of eq. 7 (docs/seed002.md §3).
-One implementation on arrays serves every robot of the law at once (`batch`);
-one robot alone runs it as a batch of one (`Controller.step`).
+One implementation on arrays serves every robot of the law at once (`step_rows`);
+one robot alone runs it as a block of one (`Controller.step`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from typing import Any, ClassVar
 
 import numpy as np
 
-from formation_mj.control.base import BatchLaw, BatchObservation, Controller
+from formation_mj.control.base import BatchObservation, Controller
 from formation_mj.control.gains import GainRange, non_negative
 from formation_mj.control.geometry import matvec
 from formation_mj.control.lpsi_dynamics import channel_gains, formation_error, input_matrix_inverse
@@ -43,25 +42,20 @@ class SoleSMC(Controller):
     }
     signals = ("s1", "s2")
 
-    @classmethod
-    def batch(cls, laws: Sequence[SoleSMC]) -> BatchLaw:
-        return _SoleBatch(laws)
+    command_kind, command_width = "acceleration", 2
 
-
-class _SoleBatch(BatchLaw):
-    kind, width = "acceleration", 2
-
-    def __init__(self, laws: Sequence[SoleSMC]):
+    def setup(self) -> None:
+        laws = self.members
         self.d = np.array([law.params.lookahead for law in laws], float)
         self.J, self.K, self.kappa, self.eta = (channel_gains(laws, k) for k in ("J", "K", "kappa", "eta"))
         self.boundary_layer = np.array([[law.gains["boundary_layer"]] for law in laws], float)
         self.s = np.full((len(laws), 2), np.nan)
 
-    def step(self, obs: BatchObservation) -> np.ndarray:
+    def step_rows(self, obs: BatchObservation) -> np.ndarray:
         fe = formation_error(obs, self.d)
         s = self.s = self.J * fe.e + self.K * fe.e_dot
         rhs = -self.kappa * switch(s, self.boundary_layer) - self.eta * s - self.J * fe.e_dot
         return matvec(input_matrix_inverse(fe.state, self.d), rhs / self.K)
 
-    def diagnostics(self) -> dict[str, np.ndarray]:
+    def diagnostics_rows(self) -> dict[str, np.ndarray]:
         return {"s1": self.s[:, 0], "s2": self.s[:, 1]}
