@@ -7,7 +7,7 @@ control layer can depend on it. `formation_mj.robots.params.read_params` fills i
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import cached_property
 from typing import TYPE_CHECKING
 
@@ -62,10 +62,6 @@ class MotorParams:
     def available_torque(self, wheel_rate: np.ndarray, voltage: np.ndarray) -> np.ndarray:
         """Wheel torque the motor delivers at `voltage` and `wheel_rate` (the DC-motor line)."""
         return motor_torque(voltage, wheel_rate, self.k_wheel, self.resistance, self.v_max, self.torque_limit)
-
-    def voltage_for(self, torque: np.ndarray, wheel_rate: np.ndarray) -> np.ndarray:
-        """Voltage a voltage-mode driver applies for a wheel-torque request, V = R/K tau + K w."""
-        return driver_voltage(torque, wheel_rate, self.k_wheel, self.resistance, self.v_max)
 
     def saturated(self, requested: np.ndarray, voltage: np.ndarray, wheel_rate: np.ndarray) -> np.ndarray:
         """Per wheel: the motor cannot deliver the request at this voltage (voltage or current limit)."""
@@ -133,7 +129,6 @@ class RobotParams(KindCapabilities):
     wheelbase: float = 0.0
     steer_limit: float = 0.0
     steer_rate_limit: float = 0.0
-    extra: dict = field(default_factory=dict)
     footprint: Footprint | None = None
 
     @property

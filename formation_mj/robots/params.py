@@ -123,7 +123,6 @@ def read_params(model: mujoco.MjModel, prefix: str, robot_type: str, *, data: mu
         wheelbase=wheelbase,
         steer_limit=steer_limit,
         steer_rate_limit=steer_rate,
-        extra={},
         footprint=union([geom_outline(model, data, g, local) for g in chassis_geoms(model, root)]),
     )
 

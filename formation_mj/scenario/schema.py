@@ -152,9 +152,6 @@ class Scenario:
         """The scenario's gains for a robot's law: `[controllers.<law>]` then the robot's own `gains`."""
         return {**self.controllers.get(robot.controller, {}), **robot.gains}
 
-    def with_overrides(self, **changes: Any) -> Scenario:
-        return replace(self, **changes)
-
 
 OPTION_KEYS = ["uncertainty", "disturbances", "sensors", "communication", "faults", "leader_failure", "start_jitter"]
 TOP_KEYS = [
