@@ -13,7 +13,7 @@ import pytest
 
 from formation_mj import api
 from formation_mj.control.base import StepLaws, batch_law
-from formation_mj.control.registry import CONTROLLERS, get_controller
+from formation_mj.control.registry import CONTROLLERS, all_controllers, get_controller
 from formation_mj.runner import prepare
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -65,3 +65,21 @@ def test_the_two_forms_give_the_same_run(doc_law, example_law):
     assert np.ptp(rows.trajectory["command"][:, 1:, 1]) > 0.1
     l_rec = rows.trajectory["diag/f1/l"]
     assert np.all(np.isfinite(l_rec)) and 0.05 < np.median(l_rec) < 2.0
+
+
+def test_every_shipped_law_is_one_class() -> None:
+    """Each built-in law is its array form alone: no per-robot method of its own, and no second
+    class of the law's array form beside it in its module."""
+    import inspect
+
+    from formation_mj.control.base import BatchLaw, Controller
+
+    shipped = [cls for cls in all_controllers().values() if cls.__module__.startswith("formation_mj.control.laws.")]
+    assert len(shipped) == 15
+    for cls in shipped:
+        assert cls.array_form(), cls.name
+        assert not {"step", "reset", "applied", "diagnostics"} & set(vars(cls)), cls.name
+        module = inspect.getmodule(cls)
+        others = [c for c in vars(module).values() if inspect.isclass(c) and issubclass(c, BatchLaw)
+                  and not issubclass(c, Controller)]
+        assert not others, (cls.name, others)
