@@ -251,8 +251,10 @@ class StepLaws(BatchLaw):
         self.command_kind, self.command_width = "", 0  # not known before the first step
         self._commands: list[Command] = []
         self._shapes = [accepted_shapes(law.params) for law in self.laws]
-        # the law's `applied` only where it has one: it is called every step for every robot
-        self._observers = [j for j, law in enumerate(self.laws) if type(law).applied is not Controller.applied]
+        # the law's `applied` only where it has one (its own, or its array form's): it is called
+        # every step for every robot
+        self._observers = [j for j, law in enumerate(self.laws) if type(law).applied is not Controller.applied
+                           or type(law).applied_rows is not BatchLaw.applied_rows]
 
     def reset_rows(self, obs: BatchObservation) -> None:
         for j, (law, o) in enumerate(zip(self.laws, obs.per_robot(), strict=True)):

@@ -10,9 +10,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import make_diffdrive
 
 from formation_mj import api
-from formation_mj.control.base import StepLaws, batch_law
+from formation_mj.control.base import BatchObservation, Controller, Observation, RobotState, StepLaws, batch_law
 from formation_mj.control.registry import CONTROLLERS, all_controllers, get_controller
 from formation_mj.runner import prepare
 
@@ -72,7 +73,7 @@ def test_every_shipped_law_is_one_class() -> None:
     class of the law's array form beside it in its module."""
     import inspect
 
-    from formation_mj.control.base import BatchLaw, Controller
+    from formation_mj.control.base import BatchLaw
 
     shipped = [cls for cls in all_controllers().values() if cls.__module__.startswith("formation_mj.control.laws.")]
     assert len(shipped) == 15
@@ -83,3 +84,35 @@ def test_every_shipped_law_is_one_class() -> None:
         others = [c for c in vars(module).values() if inspect.isclass(c) and issubclass(c, BatchLaw)
                   and not issubclass(c, Controller)]
         assert not others, (cls.name, others)
+
+
+def test_robots_one_block_cannot_run_are_each_a_block_of_one_told_what_was_applied() -> None:
+    """`stackable` False: `StepLaws` runs each robot's block of one, and its `applied_rows` still
+    sees the command after the limits (an observer would otherwise integrate the uncut input)."""
+
+    class Told(Controller):
+        command_kind, command_width = "velocity", 2
+
+        @classmethod
+        def stackable(cls, laws):
+            return False
+
+        def setup(self):
+            self.told = []
+
+        def step_rows(self, obs):
+            return np.column_stack([obs.own[:, 0], np.zeros(len(obs.own))])
+
+        def applied_rows(self, values):
+            self.told.append(values.copy())
+
+    laws = [Told(make_diffdrive(f"r{j}"), control_period=0.01) for j in range(2)]
+    block = batch_law(laws)
+    assert isinstance(block, StepLaws)
+    seen = [Observation(0.0, RobotState(float(j + 1), 0.0, 0.0), None) for j in range(2)]
+    obs = BatchObservation(0.0, np.zeros((2, 8)), per_robot=lambda: seen)
+    block.reset_rows(obs)
+    assert np.array_equal(block.step_rows(obs), [[1.0, 0.0], [2.0, 0.0]])
+    block.applied_rows(np.array([[1.0, 0.0], [1.5, 0.0]]))  # robot 1's command cut by a limit
+    assert np.array_equal(laws[0]._alone().told, [[[1.0, 0.0]]])
+    assert np.array_equal(laws[1]._alone().told, [[[1.5, 0.0]]])
