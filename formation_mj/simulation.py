@@ -306,7 +306,7 @@ class Simulation:
         loop = self.loop
         rb = loop.robots[i]
         group = next(g for g in loop.groups if i in g.robots)
-        own = group.law.kind or (group.kind if group.kind else None)  # a `StepLaws` law learns its kind
+        own = group.law.command_kind or None  # "" before a `StepLaws` law has learnt its kind
         where = f"robot {rb.name!r} (world {int(loop.world_of[i])})"
         if kind is not None and kind not in COMMAND_KINDS:
             raise CommandError(f"{where}: unknown command kind {kind!r}; expected one of {', '.join(COMMAND_KINDS)}")
@@ -314,7 +314,7 @@ class Simulation:
         if own and kind != own:
             raise CommandError(f"{where}: its drive takes {own} commands here (those of law {rb.law.name!r}), "
                                f"not {kind}")
-        width = group.law.width
+        width = group.law.command_width
         if kind is None or values.shape not in accepted_shapes(rb.params).get(kind, ()) or \
                 (width and values.shape != (width,)):
             raise CommandError(f"{where}: expected a {kind} command of {width} values, got shape {values.shape}")

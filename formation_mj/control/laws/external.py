@@ -13,7 +13,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from formation_mj.control.base import COMMAND_KINDS, BatchLaw, BatchObservation, Controller, accepted_shapes
+from formation_mj.control.base import COMMAND_KINDS, BatchObservation, Controller, accepted_shapes
 from formation_mj.control.gains import choice
 from formation_mj.control.registry import register_controller
 from formation_mj.kinds import KIND_NAMES
@@ -39,16 +39,15 @@ class External(Controller):
     gain_ranges = {"command": choice(*COMMAND_KINDS, why="the kind of the commands the caller gives")}
 
     @classmethod
-    def batch(cls, laws: Sequence[Controller]) -> BatchLaw:
-        return _Waiting(laws[0].gains["command"], command_width(laws[0]), len(laws))
+    def stackable(cls, laws: Sequence[Controller]) -> bool:
+        """One block for robots whose commands have one kind and width."""
+        return len({(law.gains["command"], command_width(law)) for law in laws}) == 1
 
+    def setup(self) -> None:
+        first = self.members[0]
+        self.command_kind, self.command_width = first.gains["command"], command_width(first)
+        # NaN rows: the caller's commands replace them (a missing one is refused before the step)
+        self._waiting = np.full((len(self.members), self.command_width), np.nan)
 
-class _Waiting(BatchLaw):
-    """NaN rows: the caller's commands replace them (a missing one is refused before the step)."""
-
-    def __init__(self, kind: str, width: int, n: int):
-        self.kind, self.width = kind, width
-        self._rows = np.full((n, width), np.nan)
-
-    def step(self, obs: BatchObservation) -> np.ndarray:
-        return self._rows
+    def step_rows(self, obs: BatchObservation) -> np.ndarray:
+        return self._waiting
