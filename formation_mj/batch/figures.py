@@ -9,8 +9,9 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -19,6 +20,9 @@ from matplotlib.patches import Circle, Rectangle
 
 from formation_mj.batch import style
 from formation_mj.control.channels import Channel, default_channels
+
+if TYPE_CHECKING:
+    from formation_mj.scenario.schema import ObstacleSpec
 
 MAX_DIAG_AXES = 24
 PATH_PANEL_IN = 4.2  # side of one path panel [in]
@@ -115,17 +119,17 @@ def _axes(fig: Figure, n: int, ncols: int, **kw) -> list:
     return axes[:n]
 
 
-def _obstacles(ax, obstacles: Sequence[object]) -> None:
+def _obstacles(ax, obstacles: Sequence[ObstacleSpec]) -> None:
     for o in obstacles:
         if getattr(o, "shape", "cylinder") == "box":
             hx, hy = o.half_size[0], o.half_size[1]
             ax.add_patch(Rectangle((o.pos[0] - hx, o.pos[1] - hy), 2 * hx, 2 * hy, angle=math.degrees(o.yaw),
                                    rotation_point="center", color="0.6", alpha=0.5, lw=0))
         else:
-            ax.add_patch(Circle(tuple(o.pos[:2]), o.footprint_radius, color="0.6", alpha=0.5, lw=0))
+            ax.add_patch(Circle((o.pos[0], o.pos[1]), o.footprint_radius, color="0.6", alpha=0.5, lw=0))
 
 
-def path_figure(runs: Sequence[Shown], title: str, obstacles: Sequence[object] = (), width: float | None = None) \
+def path_figure(runs: Sequence[Shown], title: str, obstacles: Sequence[ObstacleSpec] = (), width: float | None = None) \
         -> Figure:
     """x-y paths, one panel per variant: each robot in its own colour (every seed; the first bold,
     the others thin), start ○ and end ■ marked and the robot named at its end, the leader
@@ -247,18 +251,18 @@ def input_figure(runs: Sequence[Shown], title: str, width: float | None = None) 
     names = list(dict.fromkeys(n for r in runs for n in _names(r.traj)))
     columns: dict[str, list[Channel]] = {}
     for name in names:
-        chans: dict[str, Channel] = {}
+        by_label: dict[str, Channel] = {}
         for r in runs:
             if name in _names(r.traj):
                 for ch in command_channels(r.traj, _names(r.traj).index(name)):
-                    chans.setdefault(ch.label, ch)
-        columns[name] = list(chans.values())
+                    by_label.setdefault(ch.label, ch)
+        columns[name] = list(by_label.values())
     ncols = max(len(c) for c in columns.values()) + 1 if columns else 1
     fig = style.figure(*_row_size(ncols, 3.3, 2.1, max(len(names), 1), width))
     style.suptitle(fig, f"{title}: control inputs\nthin: each seed's raw input; bold: the median over seeds of the "
                         f"{style.SMOOTH_S:g} s moving averages ({seed_count(runs)})")
     grid = fig.subplots(max(len(names), 1), ncols, squeeze=False, sharex=True)
-    handles = {}
+    handles: dict[str, Line2D] = {}
     for row, name in enumerate(names):
         axes = grid[row]
         chans = columns[name]
@@ -270,10 +274,10 @@ def input_figure(runs: Sequence[Shown], title: str, width: float | None = None) 
             i, c = _names(run.traj).index(name), style.variant_colour(k)
             for j, ch in enumerate(command_channels(run.traj, i)):
                 ax = axes[[x.label for x in chans].index(ch.label)]
-                line = _smoothed_seeds(ax, run, lambda tr, j=j, name=name: _command(tr, name, j), c, f"{run.label}:{name}:{j}")
+                line = _smoothed_seeds(ax, run, partial(_command, name=name, j=j), c, f"{run.label}:{name}:{j}")
                 if line is not None:
                     handles.setdefault(run.label, line)
-            _smoothed_seeds(axes[-1], run, lambda tr, name=name: _torque_norm_of(tr, name), c, f"{run.label}:{name}:torque")
+            _smoothed_seeds(axes[-1], run, partial(_torque_norm_of, name=name), c, f"{run.label}:{name}:torque")
         law = str(shown[0][1].traj["controllers"][_names(shown[0][1].traj).index(name)]) if same else ""
         note = f"\n({law}, same in every variant)" if same else ""
         for ch, ax in zip(chans, axes, strict=False):
@@ -289,6 +293,10 @@ def _command(traj: Mapping[str, np.ndarray], name: str, j: int) -> np.ndarray | 
         return None
     cmd = np.asarray(traj["command"][: len(traj["t"]), names.index(name), :], float)
     return cmd[:, j] if j < cmd.shape[1] else None
+
+
+def _series(traj: Mapping[str, np.ndarray], key: str) -> np.ndarray | None:
+    return traj.get(key)
 
 
 def _torque_norm_of(traj: Mapping[str, np.ndarray], name: str) -> np.ndarray | None:
@@ -321,13 +329,13 @@ def diagnostics_figure(runs: Sequence[Shown], title: str, width: float | None = 
         return None
     fig, _, ncols = style.grid(len(keys), 4, 3.2, 2.1, width)
     style.suptitle(fig, f"{title}: law diagnostics\n{seed_note(runs)}")
-    handles = {}
+    handles: dict[str, Line2D] = {}
     for ax, key in zip(_axes(fig, len(keys), ncols, sharex=True), keys, strict=True):
         robot, _, signal = key[len("diag/"):].partition("/")
         laws = []
         for k, run in enumerate(runs):
             if key in run.traj:
-                line = seed_lines(ax, *run.seeds(lambda tr, key=key: tr.get(key)), style.variant_colour(k),
+                line = seed_lines(ax, *run.seeds(partial(_series, key=key)), style.variant_colour(k),
                                   f"{run.label}:{key}")
                 if line is not None:
                     handles.setdefault(run.label, line)
@@ -343,7 +351,7 @@ def diagnostics_figure(runs: Sequence[Shown], title: str, width: float | None = 
     return fig
 
 
-def scenario_figures(runs: Sequence[Shown], title: str, obstacles: Sequence[object] = (),
+def scenario_figures(runs: Sequence[Shown], title: str, obstacles: Sequence[ObstacleSpec] = (),
                      width: float | None = None) -> dict[str, Figure]:
     """All figures of one scenario by short name: paths, errors, inputs (and diagnostics), at a
     figure `width` in inches (None: each panel at its natural size)."""

@@ -13,7 +13,9 @@ from __future__ import annotations
 import math
 import re
 from collections.abc import Callable, Sequence
+from functools import partial
 from pathlib import Path
+from typing import IO, TYPE_CHECKING, Any
 
 import matplotlib as mpl
 import numpy as np
@@ -21,6 +23,9 @@ from matplotlib.figure import Figure
 
 from formation_mj.record.colours import robot_rgb, variant_rgb
 from formation_mj.record.files import atomic_write
+
+if TYPE_CHECKING:
+    from matplotlib.typing import RcKeyType
 
 DPI = 200
 FORMATS = ("png", "pdf", "svg")
@@ -31,7 +36,7 @@ WIDTHS = {"single": 3.5, "double": 7.16}
 MIN_PANEL_IN = 2.3  # narrowest panel a figure width is divided into
 # Type 42: the PDF embeds TrueType fonts (editable, accepted by journals), not Type 3 bitmaps of
 # glyphs; SVG keeps text as <text>, not paths.
-SAVE_RC = {"pdf.fonttype": 42, "ps.fonttype": 42, "svg.fonttype": "none"}
+SAVE_RC: dict[RcKeyType, Any] = {"pdf.fonttype": 42, "ps.fonttype": 42, "svg.fonttype": "none"}
 # Chattering commands: each variant as a thin raw trace plus its moving average over this window.
 SMOOTH_S = 0.2
 RAW_ALPHA = 0.3
@@ -325,11 +330,11 @@ def save(fig: Figure, stem: str | Path, formats: Sequence[str] = ("png",)) -> li
     stem = Path(stem)
     fit_text(fig)
 
-    def write(f, fmt: str) -> None:
+    def write(f: IO[bytes], fmt: str) -> None:
         with mpl.rc_context(SAVE_RC):
             fig.savefig(f, format=fmt, dpi=DPI, metadata=_METADATA.get(fmt))
 
-    return [atomic_write(stem.with_name(f"{stem.name}.{fmt}"), lambda f, fmt=fmt: write(f, fmt)) for fmt in formats]
+    return [atomic_write(stem.with_name(f"{stem.name}.{fmt}"), partial(write, fmt=fmt)) for fmt in formats]
 
 
 # No creation dates in the files, so two identical batches write identical figures.
