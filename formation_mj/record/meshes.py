@@ -13,6 +13,7 @@ from collections.abc import Sequence
 
 import mujoco
 import numpy as np
+import numpy.typing as npt
 import trimesh
 
 # Facets of round primitives: enough to read as round at robot scale, few enough to keep the
@@ -63,7 +64,7 @@ def rest_poses(model: mujoco.MjModel, root_body: int) -> dict[int, tuple[np.ndar
     return poses
 
 
-def primitive(kind: int, size: Sequence[float]) -> trimesh.Trimesh | None:
+def primitive(kind: int, size: npt.ArrayLike) -> trimesh.Trimesh | None:
     """Mesh of a MuJoCo primitive in its own frame; None for planes, height fields, meshes, SDFs.
 
     MuJoCo sizes: sphere (r), capsule (r, half-length of the cylinder part), ellipsoid (three
@@ -86,7 +87,7 @@ def primitive(kind: int, size: Sequence[float]) -> trimesh.Trimesh | None:
     return None
 
 
-def shaded(kind: int, size: Sequence[float], mesh: trimesh.Trimesh) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def shaded(kind: int, size: npt.ArrayLike, mesh: trimesh.Trimesh) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Vertices (V, 3), faces (F, 3) and unit vertex normals (V, 3) of a geom's mesh, for display.
 
     Round surfaces get their exact normals (the gradient of the implicit surface), so they look

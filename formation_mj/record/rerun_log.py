@@ -21,6 +21,7 @@ import sys
 import uuid
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO
 
@@ -309,6 +310,7 @@ def _log_robots(rec: rr.RecordingStream, run: _Run, model: mujoco.MjModel, robot
             chassis = [g for g in robot_geoms(model, root, groups) if g not in turning] if parts else None
             _static(rec, f"{entity}/body", _mesh3d(robot_mesh(model, root, groups=groups, geoms=chassis)))
             for j, part in enumerate(parts):
+                assert angles is not None  # parts is empty without wheel angles
                 _log_wheel(rec, f"{entity}/wheels/{j}", run.t, model, part, angles[:, i, j])
         # the name floats above the robot and moves with it (a child of its moving frame)
         _static(rec, f"{entity}/label", rr.Points3D([[0.0, 0.0, LABEL_HEIGHT]], labels=[name], colors=[run.color(i)],
@@ -317,9 +319,15 @@ def _log_robots(rec: rr.RecordingStream, run: _Run, model: mujoco.MjModel, robot
         keep = np.isfinite(pos).all(axis=1) & np.isfinite(quat).all(axis=1)
         tk, pk, qk = run.t[keep], pos[keep], quat[keep]
         _send(rec, entity, tk,
-              lambda rows, pk=pk, qk=qk: rr.Transform3D.columns(translation=pk[rows], quaternion=qk[rows]))
+              partial(_transform_columns, translation=pk, quaternion_xyzw=qk))
         path = np.concatenate([pos[:, :2], np.full((run.n, 1), floor_z + FLOOR_LIFT)], axis=1)
         _log_growing_path(rec, f"world/paths/{_part(name)}", run.t, path, run.color(i))
+
+
+def _transform_columns(rows: slice, translation: np.ndarray, quaternion_xyzw: np.ndarray) -> Any:
+    import rerun as rr
+
+    return rr.Transform3D.columns(translation=translation[rows], quaternion=quaternion_xyzw[rows])
 
 
 def footprint_outline(model: mujoco.MjModel, chassis: int) -> np.ndarray | None:
@@ -472,7 +480,7 @@ def _log_flag(rec: rr.RecordingStream, entity: str, t: np.ndarray, flag: np.ndar
     flag = np.asarray(flag, dtype=bool)
     change = np.flatnonzero(np.diff(flag.astype(np.int8))) + 1
     idx = np.unique(np.concatenate([[0], change, [len(t) - 1]]))
-    _static(rec, entity, rr.SeriesLines(interpolation_mode=[rr.components.InterpolationMode.StepAfter]))
+    _static(rec, entity, rr.SeriesLines(interpolation_mode=rr.components.InterpolationMode.StepAfter))
     _send_scalars(rec, entity, t[idx], flag[idx].astype(float))
 
 
@@ -527,8 +535,10 @@ def _log_plots(rec: rr.RecordingStream, run: _Run) -> None:
     for key in run.traj:
         owner = _diag_owner(key, run.names)
         if owner is not None:
+            values = run.get(key)
+            assert values is not None  # key is one of run.traj's
             signal = key[len(f"diag/{owner}/"):]
-            _robot_series(rec, plot_entity(owner, "diag", *signal.split("/")), t, run.get(key),
+            _robot_series(rec, plot_entity(owner, "diag", *signal.split("/")), t, values,
                           run.color(run.names.index(owner)))
 
 
@@ -578,7 +588,7 @@ def _log_static_scene(rec: rr.RecordingStream, obstacles: Sequence[ObstacleSpec]
         height, label = float(ob.height), [ob.name]
         if ob.shape == "box":
             hx, hy, hz = (float(h) for h in ob.half_size)
-            archetype = rr.Boxes3D(half_sizes=[[hx, hy, hz]], centers=[[x, y, z + hz]],
+            archetype: rr.Boxes3D | rr.Cylinders3D = rr.Boxes3D(half_sizes=[[hx, hy, hz]], centers=[[x, y, z + hz]],
                                    quaternions=[_yaw_quat_xyzw(np.array(float(ob.yaw)))], colors=[OBSTACLE_COLOR],
                                    fill_mode="solid", labels=label)
         else:
