@@ -111,7 +111,7 @@ class NominalPlant:
         out = []
         for i, (p, s) in enumerate(zip(self.params, self.x, strict=True)):
             rates = p.rolling_rates(s[3:6])
-            out.append(RobotState(*s[:3], u=s[3], w=s[4], omega=s[5], wheel_rates=rates, steer=float(self.steer[i]),
+            out.append(RobotState(s[0], s[1], s[2], u=s[3], w=s[4], omega=s[5], wheel_rates=rates, steer=float(self.steer[i]),
                                   stamp=self.time))
         return out
 
@@ -273,7 +273,9 @@ class NominalPlant:
         """(n, 3) body accelerations from the world-frame loads at the chassis' centre of mass at
         headings (cos, sin): forward part / m_e; lateral part / m_e where the robot moves sideways
         (else the wheels take it); moment about the origin, the lever's included, / I_e."""
-        f_x, f_y, m_z = self.loads.T
+        loads = self.loads
+        assert loads is not None  # called only while loads are held
+        f_x, f_y, m_z = loads.T
         f_u, f_w = f_x * c + f_y * s, -f_x * s + f_y * c
         moment = m_z + self.chassis.x * f_w - self.chassis.y * f_u
         return np.column_stack([f_u / self._m_e, np.where(self._lateral, f_w / self._m_e, 0.0), moment / self._i_e])

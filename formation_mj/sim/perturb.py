@@ -149,6 +149,7 @@ class PhysicsEffects(_Loads):
     def _draw_and_apply(self) -> None:
         self._masses = None
         u = self.options.uncertainty
+        assert u is not None  # drawn only when the options have an uncertainty
         m = self.plant.model
         idx = select(u.robots, self.names, self.roles)
         self.factors = draw_factors(u, idx, len(self.names), self.rng)
@@ -226,6 +227,7 @@ class NominalEffects(_Loads):
 
     def _draw_and_apply(self) -> None:
         u = self.options.uncertainty
+        assert u is not None  # drawn only when the options have an uncertainty
         self.factors = draw_factors(u, select(u.robots, self.names, self.roles), len(self.names), self.rng)
         self.plant.set_inertia_factors(self.factors["mass"], self.factors["inertia"])
 
