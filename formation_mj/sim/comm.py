@@ -95,7 +95,7 @@ class Radio:
         self.failure, self.leader = failure, leader
         self.fallback = dict.fromkeys(links, False)
 
-    def step(self, t: float, states: list[RobotState]) -> dict[int, RobotState]:
+    def step(self, t: float, states: Sequence[RobotState]) -> dict[int, RobotState]:
         """The followed robot's state as each follower has it at time t."""
         out = {}
         for j, link in self.links.items():

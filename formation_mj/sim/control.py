@@ -88,9 +88,10 @@ def observations(loop: Rows, g: Group, t: float, states: StateList, refs: list[R
             neighbours[j] = StateMap(w.index, states)
         rb = loop.robots[i]
         ref = reference_of(loop, i, refs)
-        # views without the robot itself, built in O(1) per robot (100-robot scenes)
+        # views without the robot itself, built in O(1) per robot (100-robot scenes); a leader's
+        # goal is None in a world without a reference, which Observation.goal (control/base.py) omits
         out.append(Observation(
-            t=t, own=states[i], goal=rb.slot if rb.follows is not None else ref,
+            t=t, own=states[i], goal=rb.slot if rb.follows is not None else ref,  # type: ignore[arg-type]
             leader=leader_state(loop, i, states, refs, t, received),
             neighbours=Others(neighbours[j], rb.name), neighbour_slots=Others(w.slot_map, rb.name),
             obstacles=w.obstacles, reference=loop.refs.refs[loop.refs.of_row[i]] if rb.follows is None else None,
@@ -105,7 +106,9 @@ def leader_rows(loop: Rows, g: Group, states: StateList, refs: list[ReferenceSam
     if received is None and g.leaders.min() >= 0:
         return rows
     for j in np.nonzero(g.leaders < 0)[0]:
-        rows[j] = state_row(leader_state_from_reference(reference_of(loop, g.robots[j], refs), t))
+        ref = reference_of(loop, g.robots[j], refs)
+        assert ref is not None  # the followers of the virtual leader have its reference
+        rows[j] = state_row(leader_state_from_reference(ref, t))
     if received is not None:
         for j in np.nonzero(g.leaders >= 0)[0]:
             got = received.get(int(g.robots[j]))
@@ -121,7 +124,9 @@ def leader_state(loop: Rows, i: int, states: StateList, refs: list[ReferenceSamp
     if rb.follows is None:
         return None
     if rb.follows == VIRTUAL_LEADER:
-        return leader_state_from_reference(reference_of(loop, i, refs), t)
+        ref = reference_of(loop, i, refs)
+        assert ref is not None  # the followers of the virtual leader have its reference
+        return leader_state_from_reference(ref, t)
     if received is not None and i in received:
         return received[i]
     return states[loop.worlds[loop.world_of[i]].index[rb.follows]]

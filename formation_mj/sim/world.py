@@ -84,13 +84,15 @@ class World:
             self.radio = Radio(links, opts.communication, opts.leader_failure, self.leader, scenario.control_period,
                                rng(STREAM_RADIO))
         self.failure = opts.leader_failure
-        self.effects = None
-        if self.mujoco and (opts.uncertainty or opts.disturbances or opts.faults or opts.wheel_loss):
-            self.effects = PhysicsEffects(self.plant, opts, self.names, roles, rng(STREAM_UNCERTAINTY))
-        elif not self.mujoco:
+        self.effects: PhysicsEffects | NominalEffects | None = None
+        plant = self.plant
+        if isinstance(plant, MujocoPlant):  # self.mujoco
+            if opts.uncertainty or opts.disturbances or opts.faults or opts.wheel_loss:
+                self.effects = PhysicsEffects(plant, opts, self.names, roles, rng(STREAM_UNCERTAINTY))
+        else:
             refuse_on_plant(opts, "nominal", scenario.source)  # never ignored
             if opts.uncertainty or opts.disturbances:
-                self.effects = NominalEffects(self.plant, opts, self.names, roles, rng(STREAM_UNCERTAINTY))
+                self.effects = NominalEffects(plant, opts, self.names, roles, rng(STREAM_UNCERTAINTY))
 
     def apply_changes(self, k: int, t: float, slots: np.ndarray) -> None:
         """Formation changes due at step k into the batch's (rows, 4) `slots`; (l_d, psi_d) logged
@@ -100,6 +102,7 @@ class World:
             c = self.changes.pop(0)
             i = self.local[c.robot]
             rb = self.robots[i]
+            assert rb.slot is not None  # changes are of followers (scenario validation), which have slots
             rb.slot = self.slot_map[rb.name] = FormationSlot(rb.slot.leader, c.l_d, c.psi_d)
             slots[self.offset + i] = (c.l_d, c.psi_d, 0.0, 0.0)
             changed = True
