@@ -15,7 +15,7 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
@@ -24,11 +24,13 @@ from formation_mj.control.base import Command, LawFault, ReferenceSample, RobotS
 from formation_mj.control.laws.external import EXTERNAL
 from formation_mj.sim.control import Rows, control_group
 from formation_mj.sim.groups import DriveFailed, Group, build_banks, build_groups, drive_mujoco
+from formation_mj.sim.mujoco_plant import MujocoPlant
 from formation_mj.sim.mujoco_worlds import MujocoWorlds
+from formation_mj.sim.nominal import NominalPlant
 from formation_mj.sim.perturb import Disturbances, cut_motors
 from formation_mj.sim.recording import declared_keys, formation_errors, record_nominal_body, record_state
 from formation_mj.sim.references import References
-from formation_mj.sim.states import StateList
+from formation_mj.sim.states import StateList, StateMap
 from formation_mj.sim.world import World, WorldStates
 
 if TYPE_CHECKING:
@@ -71,6 +73,8 @@ class Loop:
     worlds share the control period and the number of steps; physics runs on `threads` threads.
     """
 
+    _prev: np.ndarray | None  # the measured rows of the step before (None before the first)
+
     def __init__(self, worlds: Sequence[World], *, progress: Callable[[float], None] | None = None, threads: int = 1,
                  open_ended: bool = False):
         self.worlds = list(worlds)
@@ -81,7 +85,8 @@ class Loop:
         _, _, self.n_steps = loop_key(first)
         self.mujoco = self.worlds[0].mujoco
         # the MuJoCo plants read and checked as one set of rows (sim/mujoco_worlds.py)
-        self.plants = MujocoWorlds([w.plant for w in self.worlds]) if self.mujoco else None
+        # self.mujoco: every world's plant is a MujocoPlant (loop_key: one plant for all worlds)
+        self.plants = MujocoWorlds(cast("list[MujocoPlant]", [w.plant for w in self.worlds])) if self.mujoco else None
         self._noisy = any(w.sensors for w in self.worlds)
         effects = [w.effects for w in self.worlds if w.effects is not None]
         self._disturbances = Disturbances(effects) if any(e.options.disturbances for e in effects) else None
@@ -104,7 +109,7 @@ class Loop:
         self.groups = build_groups(self.robots, leaders, sees, teams, self.n_steps)
         self.rerun_alone = False  # a law raised without naming its robot: the runner runs each world alone
         worlds = [self.worlds[j] for j in self.world_of]
-        self.banks = build_banks(self.groups, self.robots, [w.plant for w in worlds],
+        self.banks = build_banks(self.groups, self.robots, cast("list[MujocoPlant]", [w.plant for w in worlds]),
                                  [i - w.offset for i, w in enumerate(worlds)]) if self.mujoco else []
         # the nominal plants take a `Command` per robot: its group and row there
         self._command_rows: list[tuple[Group, int]] = [None] * len(self.robots)  # type: ignore[list-item]
@@ -227,7 +232,7 @@ class Loop:
     def _sense(self) -> tuple[np.ndarray, ...]:
         """(truth, rates, steer, measured) of every robot: the live worlds' plants now, a frozen
         world's last."""
-        if self.mujoco:
+        if self.plants is not None:  # self.mujoco
             truth, rates, steer = self.plants.state_arrays()
         else:
             parts = [w.plant.state_arrays() for w in self.worlds]
@@ -276,12 +281,14 @@ class Loop:
                 raise WorldFault(int(self.world_of[exc.row]), str(exc)) from None
         for w in live:
             if self.mujoco and w.failure is not None and w.failure.mode == "stop" and t + 1e-12 >= w.failure.t:
-                cut_motors(w.plant, w.leader)
+                plant = w.plant
+                assert isinstance(plant, MujocoPlant) and w.leader is not None  # self.mujoco; a leader fails
+                cut_motors(plant, w.leader)
             if w.effects is not None:
                 w.effects.before_step(t)
         if self._disturbances is not None:  # the loads of both plants, from one implementation
             self._disturbances.apply(t)
-        if self.mujoco:
+        if self.plants is not None:  # self.mujoco
             self._physics(live)
             self.plants.read()
             rows = self._live_rows()
@@ -291,9 +298,13 @@ class Loop:
                     w.fail(problem)
         else:
             for w in live:
-                w.plant.advance([Command(g.kind, g.command[j]) for g, j in self._command_rows[w.offset:w.rows.stop]],
-                                self.control_period, loads=getattr(w.effects, "loads", None))
-                if not np.isfinite(w.plant.x).all():
+                plant = w.plant
+                assert isinstance(plant, NominalPlant)  # not self.mujoco
+                # control_group has set every group's command (Group declares it optional)
+                plant.advance([Command(g.kind, g.command[j])  # type: ignore[index]
+                               for g, j in self._command_rows[w.offset:w.rows.stop]],
+                              self.control_period, loads=getattr(w.effects, "loads", None))
+                if not np.isfinite(plant.x).all():
                     w.fail("NaN or Inf in the nominal plant state")
         if not any(w.alive for w in self.worlds):
             raise _AllStopped
@@ -304,16 +315,25 @@ class Loop:
         thread steps one share of the worlds in turn: one task per thread and step."""
         if self._pool is None or len(live) == 1:
             for w in live:
-                w.plant.advance(self.control_period)
+                plant = w.plant
+                assert isinstance(plant, MujocoPlant)  # self.mujoco
+                plant.advance(self.control_period)
             return
         shares = [live[i::self._lanes] for i in range(min(self._lanes, len(live)))]
-        list(self._pool.map(lambda share: [w.plant.advance(self.control_period) for w in share], shares))
+        list(self._pool.map(self._advance_share, shares))
+
+    def _advance_share(self, share: Sequence[World]) -> None:
+        """mj_step over one control period in each world of one thread's share."""
+        for w in share:
+            plant = w.plant
+            assert isinstance(plant, MujocoPlant)  # self.mujoco
+            plant.advance(self.control_period)
 
     # -- control -------------------------------------------------------------------------------
     def _control(self, k: int, t: float, states: StateList, refs: list[ReferenceSample | None],
                  received: dict[int, RobotState] | None, external: Mapping[int, np.ndarray] | None) -> None:
         """Every law's command (or the external one) after input limits, into each group's `command`."""
-        neighbours: dict[int, object] = {}  # per world, built once per step by the first group that asks
+        neighbours: dict[int, StateMap] = {}  # per world, built once per step by the first group that asks
         for g in self.groups:
             try:
                 control_group(self._rows, g, k, t, states, refs, received, neighbours, external)
@@ -342,7 +362,7 @@ class Loop:
                 w.recorded = k
                 if w.radio is not None and w.radio.fallback:
                     arrays["fallback_active"][k, [w.offset + i for i in w.radio.fallback]] = list(w.radio.fallback.values())
-        if self.mujoco:
+        if self.plants is not None:  # self.mujoco
             live, plants = self._live_rows(), self.plants
             arrays["wheel_angle"][k, live] = plants.wheel_angles()[live]
             arrays["pos3"][k, live], arrays["quat"][k, live] = plants.pos3[live], plants.quat[live]
@@ -356,6 +376,7 @@ class Loop:
     def contacts(self, counts: np.ndarray) -> list[np.ndarray]:
         """MuJoCo: each world's chassis pairs touching now (body a, body b, depth); its robot-robot and
         robot-static pair counts into the (W, 2) `counts` (zero rows stay zero: a fresh array)."""
+        assert self.plants is not None  # MuJoCo only
         touching = self.plants.chassis_contacts()
         for j, (w, pairs) in enumerate(zip(self.worlds, touching, strict=True)):
             if len(pairs) and w.alive:
