@@ -45,7 +45,7 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING, Any, TypeVar
 
 from formation_mj import runner as _runner
-from formation_mj.control import registry as _registry
+from formation_mj.control import controllers as _controllers
 from formation_mj.control.base import (
     COMMAND_KINDS,
     BatchLaw,
@@ -58,9 +58,9 @@ from formation_mj.control.base import (
     ReferenceSample,
     RobotState,
 )
+from formation_mj.control.controllers import register_controller
 from formation_mj.control.geometry import l_psi, l_psi_rates, leader_frame_offset, rot, slot_position, wrap
 from formation_mj.control.reference import Reference
-from formation_mj.control.registry import register_controller
 from formation_mj.kinds import CAR_LIKE, OMNIDIRECTIONAL, UNICYCLE
 from formation_mj.params import MotorParams, RobotParams
 from formation_mj.plugins import ENTRY_POINT_GROUP, load_entry_points, load_plugins
@@ -154,8 +154,8 @@ def _with_entry_points(fn: _F) -> _F:
     return call  # type: ignore[return-value]
 
 
-get_controller = _with_entry_points(_registry.get_controller)
-all_controllers = _with_entry_points(_registry.all_controllers)
+get_controller = _with_entry_points(_controllers.get_controller)
+all_controllers = _with_entry_points(_controllers.all_controllers)
 load_scenario = _with_entry_points(_schema.load_scenario)
 parse_scenario = _with_entry_points(_schema.parse_scenario)
 run = _with_entry_points(_runner.run)

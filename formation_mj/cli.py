@@ -129,7 +129,7 @@ def cmd_record(args: argparse.Namespace) -> int:
 
 
 def cmd_list(args: argparse.Namespace) -> int:
-    from formation_mj.control.registry import all_controllers
+    from formation_mj.control.controllers import all_controllers
     from formation_mj.robots.types import ROBOT_TYPES
     from formation_mj.scenario.profiles import REFERENCE_TYPES
 

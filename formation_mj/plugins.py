@@ -31,7 +31,7 @@ import types
 from collections.abc import Sequence
 from pathlib import Path
 
-from formation_mj.control import registry
+from formation_mj.control import controllers
 from formation_mj.control.base import Controller
 from formation_mj.scenario.errors import ScenarioError
 
@@ -57,7 +57,7 @@ def load_plugins(paths: Sequence[str | Path]) -> list[types.ModuleType]:
     Raises:
         ScenarioError: a path is not an existing .py file, or the file raised while importing.
     """
-    registry.all_controllers()  # the built-ins first: a plugin law taking a built-in name fails as its own import
+    controllers.all_controllers()  # the built-ins first: a plugin law taking a built-in name fails as its own import
     modules = []
     for path in paths:
         p = Path(path).resolve()
@@ -90,7 +90,7 @@ def load_entry_points() -> None:
         ScenarioError: an entry point failed to import, or is neither a module nor a `Controller`
             subclass.
     """
-    registry.all_controllers()  # the built-ins first, as for plugin files
+    controllers.all_controllers()  # the built-ins first, as for plugin files
     for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP):
         _load_entry_point(ep)
 
@@ -102,9 +102,9 @@ def _load_entry_point(ep: importlib.metadata.EntryPoint) -> None:
     except (Exception, SystemExit) as exc:
         raise ScenarioError(f"{where} failed to import: {_describe(exc)}", ENTRY_POINT_GROUP) from None
     if isinstance(obj, type) and issubclass(obj, Controller):
-        if all(law is not obj for _, law in registry.CONTROLLERS.items()):
+        if all(law is not obj for _, law in controllers.CONTROLLERS.items()):
             try:
-                registry.register_controller(ep.name)(obj)
+                controllers.register_controller(ep.name)(obj)
             except ValueError as exc:
                 raise ScenarioError(f"{where}: {exc}", ENTRY_POINT_GROUP) from None
     elif not isinstance(obj, types.ModuleType):

@@ -13,9 +13,9 @@ import numpy as np
 
 from formation_mj.budget import check_run
 from formation_mj.control.base import FormationSlot, Obstacle
+from formation_mj.control.controllers import get_controller
 from formation_mj.control.laws.external import External, command_width
 from formation_mj.control.reference import Reference
-from formation_mj.control.registry import get_controller
 from formation_mj.params import RobotParams
 from formation_mj.robots.drive import DriveGains
 from formation_mj.robots.read_params import read_all_params

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from formation_mj import trajectory
-from formation_mj.control.registry import get_controller
+from formation_mj.control.controllers import get_controller
 from formation_mj.runner import run
 
 ROOT = Path(__file__).resolve().parents[1]

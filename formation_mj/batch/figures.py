@@ -232,7 +232,7 @@ def error_figure(runs: Sequence[Shown], title: str, width: float | None = None) 
 
 def command_channels(traj: Mapping[str, np.ndarray], i: int) -> tuple[Channel, ...]:
     """The channels of robot i's command: its law's declaration, else those of the command kind."""
-    from formation_mj.control.registry import get_controller
+    from formation_mj.control.controllers import get_controller
 
     width = _width(traj, i)
     kind = str(traj["command_kind"][i]) if "command_kind" in traj else ""
@@ -383,7 +383,7 @@ def _same_limits(axes: list) -> None:
 
 
 def _signal_unit(law: str, signal: str) -> str:
-    from formation_mj.control.registry import get_controller
+    from formation_mj.control.controllers import get_controller
 
     try:
         return get_controller(law).signal_units.get(signal, "–")

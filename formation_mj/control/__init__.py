@@ -2,5 +2,5 @@
 
 Its public names (`Controller`, `Command`, `Observation`, `register_controller`, ...) are
 exported once, by `formation_mj.api`; inside the package, import them from their modules
-(`control.base`, `control.registry`).
+(`control.base`, `control.controllers`).
 """

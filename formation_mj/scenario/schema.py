@@ -329,7 +329,7 @@ def validate(sc: Scenario) -> Scenario:
 
 def _law(name: str, key: str) -> Any:
     """The registered law `name`; unknown is an error at `key`."""
-    from formation_mj.control.registry import get_controller
+    from formation_mj.control.controllers import get_controller
 
     try:
         return get_controller(name)

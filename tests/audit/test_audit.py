@@ -8,7 +8,7 @@ import pytest
 from formation_mj.audit import MEASURES, Runner, load_claims, robots_of
 from formation_mj.audit.verdicts import BY_CONSTRUCTION, NOT_APPLICABLE, UNDECIDABLE, VERDICTS
 from formation_mj.audit.windows import window_gap
-from formation_mj.control.registry import get_controller
+from formation_mj.control.controllers import get_controller
 from formation_mj.scenario.errors import ScenarioError
 from formation_mj.scenario.options import select
 

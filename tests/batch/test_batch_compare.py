@@ -23,7 +23,7 @@ PLUGIN = '''
 import numpy as np
 
 from formation_mj.control.base import Command, Controller
-from formation_mj.control.registry import register_controller
+from formation_mj.control.controllers import register_controller
 from formation_mj.control.laws.l_psi_fl import LPsiFL
 
 

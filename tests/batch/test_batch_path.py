@@ -10,9 +10,9 @@ import tomllib
 
 from formation_mj.bench.measure import formation_scenario
 from formation_mj.control.base import Command, Controller, RobotState, StepLaws, batch_law
+from formation_mj.control.controllers import register_controller
 from formation_mj.control.laws.kanayama import Kanayama
 from formation_mj.control.laws.l_psi_fl import LPsiFL
-from formation_mj.control.registry import register_controller
 from formation_mj.robots.carlike_drive import CarlikeDrive
 from formation_mj.robots.drive import Drive, DriveGains
 from formation_mj.runner import prepare, run

@@ -9,7 +9,7 @@ import pytest
 from conftest import make_diffdrive
 
 from formation_mj.control.base import Controller
-from formation_mj.control.registry import all_controllers
+from formation_mj.control.controllers import all_controllers
 from formation_mj.robots.carlike_drive import CarlikeDrive
 from formation_mj.robots.drive import Drive
 

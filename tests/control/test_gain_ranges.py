@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pytest
 
+from formation_mj.control.controllers import all_controllers
 from formation_mj.control.gains import GainError, check_gains
-from formation_mj.control.registry import all_controllers
 
 SHIPPED = {n: law for n, law in all_controllers().items() if law.__module__.startswith("formation_mj.control.laws.")}
 

@@ -9,8 +9,8 @@ import pytest
 from helpers import make_diffdrive, run_nominal
 
 from formation_mj.control.base import Command, Controller, FormationSlot, Observation, RobotState
+from formation_mj.control.controllers import get_controller
 from formation_mj.control.geometry import leader_frame_offset
-from formation_mj.control.registry import get_controller
 
 DT = 1e-3
 D1 = 0.1  # seed 001's look-ahead distance d1 [m]

@@ -14,7 +14,7 @@ from helpers import make_diffdrive
 
 from formation_mj import api
 from formation_mj.control.base import BatchObservation, Controller, Observation, RobotState, StepLaws, batch_law
-from formation_mj.control.registry import CONTROLLERS, all_controllers, get_controller
+from formation_mj.control.controllers import CONTROLLERS, all_controllers, get_controller
 from formation_mj.runner import prepare
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -76,7 +76,7 @@ def test_every_shipped_law_is_one_class() -> None:
     from formation_mj.control.base import BatchLaw
 
     shipped = [cls for cls in all_controllers().values() if cls.__module__.startswith("formation_mj.control.laws.")]
-    assert len(shipped) == 15
+    assert len(shipped) == 16  # the 15 laws of the papers and `external` (the caller's commands)
     for cls in shipped:
         assert cls.array_form(), cls.name
         assert not {"step", "reset", "applied", "diagnostics"} & set(vars(cls)), cls.name

@@ -9,6 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from formation_mj.control.base import Observation, Obstacle, ReferenceSample
+from formation_mj.control.controllers import get_controller
 from formation_mj.control.obstacles import (
     AvoidanceDisc,
     HeadingRateEstimator,
@@ -23,7 +24,6 @@ from formation_mj.control.obstacles import (
     first_clear_time,
     modified_error,
 )
-from formation_mj.control.registry import get_controller
 from formation_mj.sim.nominal import NominalPlant
 
 OMEGA_SINE = 2 * np.pi * 0.3 / 4  # seed 000's sine: wavelength 4 m at 0.3 m/s

@@ -25,7 +25,7 @@ from formation_mj.control.base import (
     StepLaws,
     batch_law,
 )
-from formation_mj.control.registry import get_controller
+from formation_mj.control.controllers import get_controller
 
 DT = 1e-2
 BOX = np.array([6.0, 0.8])  # input limits on (F_u, M) or (v, omega): they bind now and then here

@@ -14,7 +14,7 @@ from helpers import make_diffdrive, make_omni, run_block
 from test_obstacles import line_reference, sine_reference
 
 from formation_mj.control.base import BatchObservation, FormationSlot, LawFault, Observation, Obstacle, RobotState
-from formation_mj.control.registry import get_controller
+from formation_mj.control.controllers import get_controller
 
 DT = 1e-2
 BOX = np.array([0.25, 0.2, 0.5])  # input limits on (u, w, omega) or (v, omega): they bind now and then

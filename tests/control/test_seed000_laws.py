@@ -19,10 +19,10 @@ from helpers import make_diffdrive, make_omni
 from test_obstacles import line_reference, sine_reference
 
 from formation_mj.control.base import Command, FormationSlot, Observation, Obstacle, ReferenceSample, RobotState
+from formation_mj.control.controllers import all_controllers, get_controller
 from formation_mj.control.geometry import rot, slot_position
 from formation_mj.control.laws.apf import point_velocity_commands, slot_states
 from formation_mj.control.obstacles import collision_radius
-from formation_mj.control.registry import all_controllers, get_controller
 from formation_mj.kinds import OMNIDIRECTIONAL, UNICYCLE
 from formation_mj.params import RobotParams
 from formation_mj.sim.nominal import NominalPlant, wrench_to_acceleration

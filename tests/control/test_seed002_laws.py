@@ -14,6 +14,7 @@ import pytest
 from helpers import make_diffdrive, make_omni, run_nominal
 
 from formation_mj.control.base import Command, Controller, FormationSlot, Observation, RobotState
+from formation_mj.control.controllers import get_controller
 from formation_mj.control.geometry import l_psi, wrap
 from formation_mj.control.lpsi_dynamics import (
     input_matrix,
@@ -22,7 +23,6 @@ from formation_mj.control.lpsi_dynamics import (
     lpsi_state,
     second_order_terms,
 )
-from formation_mj.control.registry import get_controller
 from formation_mj.sim.nominal import NominalPlant
 
 DT = 1e-3

@@ -16,6 +16,7 @@ from helpers import make_diffdrive
 
 from formation_mj.control.base import Command, FormationSlot, Observation, RobotState
 from formation_mj.control.chain import chain_reference_point
+from formation_mj.control.controllers import get_controller
 from formation_mj.control.geometry import rot, slot_position
 from formation_mj.control.laws.hgo_nn_backstepping import HGONNBackstepping
 from formation_mj.control.laws.shojaei_nn_of import ShojaeiNNOF, slot_reference
@@ -28,7 +29,6 @@ from formation_mj.control.output import (
     UnicycleDynamics,
     reference_point,
 )
-from formation_mj.control.registry import get_controller
 from formation_mj.kinds import CAR_LIKE, UNICYCLE
 from formation_mj.params import MotorParams, RobotParams
 from formation_mj.scenario.profiles import build_reference

@@ -18,7 +18,7 @@ from formation_mj.control.base import (
     Observation,
     RobotState,
 )
-from formation_mj.control.registry import get_controller
+from formation_mj.control.controllers import get_controller
 
 DT = 1e-3
 BOX = np.array([0.5 * np.pi, 15.0])  # seed 002's input limits |a|, |beta|: they bind now and then here

@@ -8,7 +8,7 @@ import pytest
 from helpers import make_diffdrive
 
 from formation_mj.control.base import BatchLaw, BatchObservation, ReferenceSample, StepLaws, batch_law
-from formation_mj.control.registry import get_controller
+from formation_mj.control.controllers import get_controller
 
 DT, STEPS = 0.02, 60
 # three robots of one law, each with its own gains (the first the defaults)

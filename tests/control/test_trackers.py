@@ -10,10 +10,10 @@ import pytest
 from helpers import make_diffdrive, run_nominal
 
 from formation_mj.control.base import Command, Observation, ReferenceSample, RobotState
+from formation_mj.control.controllers import get_controller
 from formation_mj.control.geometry import wrap
 from formation_mj.control.laws.dynamic_static_fl import DYNAMIC, STATIC, static_fl
 from formation_mj.control.laws.samson_nti import nti_gains
-from formation_mj.control.registry import get_controller
 
 Reference = Callable[[float], ReferenceSample]
 TRACKERS = ("samson_nti", "dynamic_fl", "dynamic_static_fl")

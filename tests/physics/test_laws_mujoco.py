@@ -22,8 +22,8 @@ import pytest
 import tomllib
 
 from formation_mj.control.base import Command, Observation, ReferenceSample, RobotState
+from formation_mj.control.controllers import get_controller
 from formation_mj.control.laws.ndob_smc import SURFACES
-from formation_mj.control.registry import get_controller
 from formation_mj.metrics import lumped_disturbance
 from formation_mj.robots.drive import Drive, DriveGains
 from formation_mj.runner import RunResult, prepare, run

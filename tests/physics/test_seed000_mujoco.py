@@ -27,8 +27,8 @@ import numpy as np
 import pytest
 
 from formation_mj.cli import main
+from formation_mj.control.controllers import get_controller
 from formation_mj.control.obstacles import collision_radius, detection_radius
-from formation_mj.control.registry import get_controller
 from formation_mj.runner import RunResult, obstacles_for_laws, run
 from formation_mj.scenario.options import Communication, Disturbance
 from formation_mj.scenario.schema import Scenario, load_scenario

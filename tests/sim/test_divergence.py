@@ -9,7 +9,7 @@ import pytest
 
 from formation_mj.cli import main
 from formation_mj.control.base import Command, Controller
-from formation_mj.control.registry import register_controller
+from formation_mj.control.controllers import register_controller
 from formation_mj.runner import run
 from formation_mj.scenario.schema import parse_scenario
 

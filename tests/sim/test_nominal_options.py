@@ -11,7 +11,7 @@ import tomllib
 
 from formation_mj.cli import main
 from formation_mj.control.base import Command, Controller
-from formation_mj.control.registry import register_controller
+from formation_mj.control.controllers import register_controller
 from formation_mj.kinds import OMNIDIRECTIONAL, UNICYCLE
 from formation_mj.runner import prepare, run
 from formation_mj.scenario.options import Options

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from formation_mj.control.base import Command, Controller
-from formation_mj.control.registry import register_controller
+from formation_mj.control.controllers import register_controller
 from formation_mj.kinds import OMNIDIRECTIONAL, UNICYCLE
 from formation_mj.runner import run
 from formation_mj.scenario.schema import load_scenario, parse_scenario

@@ -14,7 +14,7 @@ import pytest
 import tomllib
 
 from formation_mj.control.base import Command, Controller, Observation
-from formation_mj.control.registry import register_controller
+from formation_mj.control.controllers import register_controller
 from formation_mj.resources import scenario_dir
 from formation_mj.runner import RunResult, run, run_worlds
 from formation_mj.scenario.schema import parse_scenario

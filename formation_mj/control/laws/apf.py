@@ -15,10 +15,10 @@ from collections.abc import Sequence
 import numpy as np
 
 from formation_mj.control.base import BatchObservation, Controller, Obstacle
+from formation_mj.control.controllers import register_controller
 from formation_mj.control.gains import gain_rows, non_negative, positive
 from formation_mj.control.geometry import matvec, pair, pow2, rotations, wrap
 from formation_mj.control.obstacles import obstacle_radius
-from formation_mj.control.registry import register_controller
 from formation_mj.kinds import OMNIDIRECTIONAL, UNICYCLE
 
 

@@ -16,6 +16,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from formation_mj.control.base import BatchObservation, Controller, LawFault, Observation, Obstacle
+from formation_mj.control.controllers import register_controller
 from formation_mj.control.gains import flag, free, gain_rows, non_negative, positive
 from formation_mj.control.geometry import matvec, rotations
 from formation_mj.control.laws.apf import (
@@ -27,7 +28,6 @@ from formation_mj.control.laws.apf import (
     slot_states,
 )
 from formation_mj.control.obstacles import OBSTACLE_GAIN_RANGES, avoidance_discs, check_radii, in_band, total_gradient
-from formation_mj.control.registry import register_controller
 from formation_mj.kinds import OMNIDIRECTIONAL, UNICYCLE
 
 

@@ -17,6 +17,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from formation_mj.control.base import BatchObservation, Controller
+from formation_mj.control.controllers import register_controller
 from formation_mj.control.gains import GainRange, choice, flag, non_negative, positive
 from formation_mj.control.geometry import matvec
 from formation_mj.control.lpsi_dynamics import (
@@ -26,7 +27,6 @@ from formation_mj.control.lpsi_dynamics import (
     input_matrix_inverse,
     leader_matrix,
 )
-from formation_mj.control.registry import register_controller
 from formation_mj.control.switching import switch
 from formation_mj.params import RobotParams
 

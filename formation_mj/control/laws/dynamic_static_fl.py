@@ -14,10 +14,10 @@ from typing import Any, ClassVar
 import numpy as np
 
 from formation_mj.control.base import BatchObservation, Controller, ReferenceSample
+from formation_mj.control.controllers import register_controller
 from formation_mj.control.gains import GainRange, between, gain_rows, non_negative, positive
 from formation_mj.control.geometry import wrap
 from formation_mj.control.laws.dynamic_fl import DynamicFL, dfl_command, dfl_inputs, initial_speed
-from formation_mj.control.registry import register_controller
 from formation_mj.kinds import CAR_LIKE, OMNIDIRECTIONAL, UNICYCLE
 
 DYNAMIC, STATIC = 1.0, 0.0

@@ -14,8 +14,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from formation_mj.control.base import COMMAND_KINDS, BatchObservation, Controller, accepted_shapes
+from formation_mj.control.controllers import register_controller
 from formation_mj.control.gains import choice
-from formation_mj.control.registry import register_controller
 from formation_mj.kinds import KIND_NAMES
 
 ANY_ROLE = "any"

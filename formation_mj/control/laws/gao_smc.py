@@ -14,9 +14,9 @@ from typing import Any, ClassVar
 import numpy as np
 
 from formation_mj.control.base import BatchObservation, Controller
+from formation_mj.control.controllers import register_controller
 from formation_mj.control.gains import GainRange, non_negative, positive, rate
 from formation_mj.control.geometry import leader_frame_offset, pow2, wrap
-from formation_mj.control.registry import register_controller
 from formation_mj.control.switching import switch
 from formation_mj.kinds import CAR_LIKE, UNICYCLE
 

@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from formation_mj.control.base import BatchObservation
+from formation_mj.control.controllers import register_controller
 from formation_mj.control.gains import between, flag, gain_rows, non_negative, positive
 from formation_mj.control.geometry import matvec, rotations
 from formation_mj.control.laws.shojaei_nn_of import (
@@ -24,7 +25,6 @@ from formation_mj.control.laws.shojaei_nn_of import (
 )
 from formation_mj.control.nn import VelocityNetworks
 from formation_mj.control.observers import HighGainObserver
-from formation_mj.control.registry import register_controller
 
 
 @register_controller()

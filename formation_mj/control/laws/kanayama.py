@@ -13,9 +13,9 @@ from __future__ import annotations
 import numpy as np
 
 from formation_mj.control.base import BatchObservation, Controller, ReferenceSample
+from formation_mj.control.controllers import register_controller
 from formation_mj.control.gains import gain_rows, positive, rate
 from formation_mj.control.geometry import wrap
-from formation_mj.control.registry import register_controller
 from formation_mj.kinds import CAR_LIKE, OMNIDIRECTIONAL, UNICYCLE
 
 

@@ -11,9 +11,9 @@ from __future__ import annotations
 import numpy as np
 
 from formation_mj.control.base import BatchObservation, Controller
+from formation_mj.control.controllers import register_controller
 from formation_mj.control.gains import rate
 from formation_mj.control.geometry import l_psi_many, wrap
-from formation_mj.control.registry import register_controller
 
 
 @register_controller()

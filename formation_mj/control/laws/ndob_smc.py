@@ -16,6 +16,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from formation_mj.control.base import BatchObservation, Controller
+from formation_mj.control.controllers import register_controller
 from formation_mj.control.gains import GainRange, choice, free, non_negative
 from formation_mj.control.geometry import matvec, wrap
 from formation_mj.control.lpsi_dynamics import (
@@ -26,7 +27,6 @@ from formation_mj.control.lpsi_dynamics import (
     input_matrix_inverse,
 )
 from formation_mj.control.ndob import LPSI_A, SEED002_GAIN, lpsi_input_matrix, lpsi_observer
-from formation_mj.control.registry import register_controller
 from formation_mj.control.switching import LPSI_SMC_GAIN_RANGES, switch
 from formation_mj.params import RobotParams
 

@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from formation_mj.control.base import BatchObservation, Controller, Obstacle
+from formation_mj.control.controllers import register_controller
 from formation_mj.control.gains import flag, gain_rows, non_negative, positive, rate
 from formation_mj.control.geometry import matvec, rotations, wrap
 from formation_mj.control.laws.apf import norms
@@ -27,7 +28,6 @@ from formation_mj.control.obstacles import (
     desired_heading,
     modified_error,
 )
-from formation_mj.control.registry import register_controller
 from formation_mj.kinds import OMNIDIRECTIONAL
 
 TURN = np.array([-1.0, 1.0])  # (y, x) * TURN = (-y, x), the +90 deg rotation S, exactly

@@ -20,6 +20,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from formation_mj.control.base import BatchObservation, Controller, Obstacle
+from formation_mj.control.controllers import register_controller
 from formation_mj.control.gains import any_number, choice, gain_rows, non_negative, positive
 from formation_mj.control.geometry import leader_frame_offset, matvec, rot, wrap
 from formation_mj.control.laws.gao_smc import input_matrix, slot_offset_derivatives, switch_rows
@@ -33,7 +34,6 @@ from formation_mj.control.obstacles import (
     total_hessian,
 )
 from formation_mj.control.rbf import RBFSwitchingGain
-from formation_mj.control.registry import register_controller
 from formation_mj.kinds import OMNIDIRECTIONAL, UNICYCLE
 
 

@@ -13,9 +13,9 @@ from typing import Any, ClassVar
 import numpy as np
 
 from formation_mj.control.base import BatchObservation, Controller
+from formation_mj.control.controllers import register_controller
 from formation_mj.control.gains import GainRange, gain_rows, positive
 from formation_mj.control.laws.kanayama import pose_error
-from formation_mj.control.registry import register_controller
 from formation_mj.kinds import CAR_LIKE, OMNIDIRECTIONAL, UNICYCLE
 
 

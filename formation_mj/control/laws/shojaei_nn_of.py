@@ -22,6 +22,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from formation_mj.control.base import BatchObservation, Controller, FormationSlot, RobotState
+from formation_mj.control.controllers import register_controller
 from formation_mj.control.gains import between, flag, gain_rows, positive, rate
 from formation_mj.control.geometry import matvec, pair, rotations
 from formation_mj.control.laws.gao_smc import slot_offset_derivatives
@@ -37,7 +38,6 @@ from formation_mj.control.output import (
     solve,
     stacked,
 )
-from formation_mj.control.registry import register_controller
 from formation_mj.kinds import CAR_LIKE, UNICYCLE
 from formation_mj.params import RobotParams
 

@@ -13,10 +13,10 @@ from typing import Any, ClassVar
 import numpy as np
 
 from formation_mj.control.base import BatchObservation, Controller
+from formation_mj.control.controllers import register_controller
 from formation_mj.control.gains import GainRange, non_negative
 from formation_mj.control.geometry import matvec
 from formation_mj.control.lpsi_dynamics import channel_gains, formation_error, input_matrix_inverse
-from formation_mj.control.registry import register_controller
 from formation_mj.control.switching import LPSI_SMC_GAIN_RANGES, switch
 
 
