@@ -107,9 +107,8 @@ def plan_runs(files: Sequence[str], *, controllers: Mapping[str, Sequence[str]] 
                 _check_budget(sc, file, shared)
                 if check_start:
                     prepare(sc)
-                if not prov:
-                    prov = provenance(sc)
-                    code = code_version(prov, plugin_paths)
+                prov = prov or provenance(sc)  # the first variant's: every run of the batch shares them
+                code = code or code_version(prov, plugin_paths)
                 if seeds > 1 and seeds_change_nothing(sc, plant or sc.plant) and str(file) not in seedless:
                     seedless.append(str(file))
                 added = _seed_specs(shared, sc, str(file), text, laws, overrides, code, first=len(specs))

@@ -51,15 +51,20 @@ class WrongShape(Controller):
 
 def test_leaving_the_arena_fails_with_reason_and_keeps_trajectory(tmp_path, capsys):
     path = tmp_path / "small.toml"
-    path.write_text(GOOD.replace("half_size_m = [5.0, 5.0]", "half_size_m = [0.6, 0.6]"))
+    # the reference stays on the arena (x <= 0.5 m in 5 s; one that leaves it is refused as bad
+    # input), but f1's slot, 0.7 m from the leader at 120 deg, lies beyond y = 0.6 m
+    text = GOOD
+    for old, new in (("half_size_m = [5.0, 5.0]", "half_size_m = [0.6, 0.6]"), ("duration_s = 20.0", "duration_s = 5.0"),
+                     ("metrics_from_s = 10.0", "metrics_from_s = 2.0")):
+        text = text.replace(old, new)
+    path.write_text(text.replace("l_d = 0.12\npsi_d_deg = 120.0", "l_d = 0.7\npsi_d_deg = 120.0"))
     out = tmp_path / "out"
     assert main(["run", str(path), "--out", str(out), "--quiet"]) == 3
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["status"] == "failed"
-    assert "left the arena" in metrics["reason"]
+    assert "left the arena" in metrics["reason"] and "'f1'" in metrics["reason"]
     t = np.load(out / "trajectory.npz")["t"]
-    # the leader at 0.1 m/s from x = 0 crosses x = 0.6 after about 6 s, well before the 20 s end
-    assert 4.0 < t[-1] < 8.0
+    assert 0.5 < t[-1] < 5.0  # stopped where f1 crossed y = 0.6 m, before the end
     assert "left the arena" in capsys.readouterr().err
 
 
