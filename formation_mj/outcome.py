@@ -24,7 +24,7 @@ from formation_mj.scenario.effective import FILE_NAME as EFFECTIVE_FILE
 from formation_mj.scenario.effective import effective_toml
 from formation_mj.scenario.schema import Scenario
 from formation_mj.sim.groups import Robot
-from formation_mj.sim.loop import LoopResult
+from formation_mj.sim.recording import LoopResult
 
 
 @dataclass

@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from formation_mj.control.base import BatchObservation, Observation, ReferenceSample, RobotState
+from formation_mj.control.base import BatchObservation, LawFault, Observation, ReferenceSample, RobotState
 from formation_mj.scenario.schema import VIRTUAL_LEADER
 from formation_mj.sim.groups import Group
 from formation_mj.sim.states import Others, StateList, StateMap, leader_state_from_reference, state_row
@@ -64,6 +64,15 @@ def control_group(loop: Rows, g: Group, k: int, t: float, states: StateList, ref
         if s in diag:
             block[k] = diag[s]
     g.command = values
+
+
+def fault_message(robots: Sequence[Robot], g: Group, fault: LawFault, k: int, t: float) -> str:
+    """What went wrong with the law of one robot of group g at step k, naming law and robot."""
+    where = f"controller {g.name!r} of robot {robots[g.robots[fault.row]].name!r}"
+    if fault.error is not None:
+        exc = fault.error
+        return f"{where} raised {type(exc).__name__} at step {k} (t = {t:.3f} s): {exc}"
+    return f"{where} at step {k} (t = {t:.3f} s) returned {fault.returned}"
 
 
 def _with_external(values: np.ndarray, idx: np.ndarray, external: Mapping[int, np.ndarray]) -> np.ndarray:

@@ -5,16 +5,15 @@ drive layer -> plant; everything recorded into preallocated arrays (sim/recordin
 steps W worlds (sim/world.py) side by side: their robots' states are stacked into one set of
 rows, and every law runs through one array interface (`BatchLaw`) once per step for all the
 robots of one law, role, wheel count and drive class in all worlds, as the drive layer does.
-A run alone is a batch of one world. A world that diverges stops alone (its rows are frozen);
-a law that raises or returns a bad command fails its world, and the batch stops there for the
-runner to run the other worlds again (`interrupted`). The arrays up to the failure are kept.
+A run alone is a batch of one world. A world that diverges stops alone (its rows are frozen); a
+law that raises or returns a bad command fails its world, and the batch stops there for the runner
+to run the other worlds again (`interrupted`). The arrays up to the failure are kept.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, cast
 
 import numpy as np
@@ -22,16 +21,16 @@ import numpy as np
 from formation_mj import trajectory as layout
 from formation_mj.control.base import Command, LawFault, ReferenceSample, RobotState
 from formation_mj.control.laws.external import EXTERNAL
-from formation_mj.sim.control import Rows, control_group
+from formation_mj.sim.control import Rows, control_group, fault_message
 from formation_mj.sim.groups import DriveFailed, Group, build_banks, build_groups, drive_mujoco
 from formation_mj.sim.mujoco_plant import MujocoPlant
 from formation_mj.sim.mujoco_worlds import MujocoWorlds
 from formation_mj.sim.nominal import NominalPlant
 from formation_mj.sim.perturb import Disturbances, cut_motors
-from formation_mj.sim.recording import declared_keys, formation_errors, record_nominal_body, record_state
+from formation_mj.sim.recording import LoopResult, grow, record_nominal_body, record_state, world_result
 from formation_mj.sim.references import References
 from formation_mj.sim.states import StateList, StateMap
-from formation_mj.sim.world import World, WorldStates
+from formation_mj.sim.world import World, radio_states
 
 if TYPE_CHECKING:
     from formation_mj.scenario.schema import Scenario
@@ -55,15 +54,6 @@ class WorldFault(Exception):
         self.world = world
 
 
-@dataclass
-class LoopResult:
-    status: str
-    reason: str
-    arrays: dict[str, np.ndarray]
-    steps: int  # control steps completed (samples = steps + 1 unless failed at step 0)
-    extra: dict = field(default_factory=dict)
-
-
 class Loop:
     """Runs W worlds on their plants for their scenarios' duration at their control period.
 
@@ -84,8 +74,7 @@ class Loop:
         self.control_period = first.control_period
         _, _, self.n_steps = loop_key(first)
         self.mujoco = self.worlds[0].mujoco
-        # the MuJoCo plants read and checked as one set of rows (sim/mujoco_worlds.py)
-        # self.mujoco: every world's plant is a MujocoPlant (loop_key: one plant for all worlds)
+        # the MuJoCo plants (all or none: one plant per loop) read and checked as one set (sim/mujoco_worlds.py)
         self.plants = MujocoWorlds(cast("list[MujocoPlant]", [w.plant for w in self.worlds])) if self.mujoco else None
         self._noisy = any(w.sensors for w in self.worlds)
         effects = [w.effects for w in self.worlds if w.effects is not None]
@@ -97,10 +86,7 @@ class Loop:
         self.world_of = np.concatenate([np.full(len(w.robots), j) for j, w in enumerate(self.worlds)])
         self._arena = np.array([w.scenario.arena_half_size for w in self.worlds], float)[self.world_of]  # per row
         self._wheels = [r.params.n_wheels for r in self.robots]
-        self.slots = np.full((len(self.robots), 4), np.nan)  # l_d, psi_d, dl_d, dpsi_d of each follower
-        for i, rb in enumerate(self.robots):
-            if rb.slot is not None:
-                self.slots[i] = (rb.slot.l_d, rb.slot.psi_d, rb.slot.dl_d, rb.slot.dpsi_d)
+        self.slots = np.concatenate([w.slot_rows() for w in self.worlds])  # l_d, psi_d, dl_d, dpsi_d of each follower
         self.refs = References(self.worlds, self.n_steps, self.control_period)
         leaders = [i for w in self.worlds for i in w.leader_rows()]
         # robots that see a reference are grouped per distinct reference; the others across worlds
@@ -112,10 +98,8 @@ class Loop:
         self.banks = build_banks(self.groups, self.robots, cast("list[MujocoPlant]", [w.plant for w in worlds]),
                                  [i - w.offset for i, w in enumerate(worlds)]) if self.mujoco else []
         # the nominal plants take a `Command` per robot: its group and row there
-        self._command_rows: list[tuple[Group, int]] = [None] * len(self.robots)  # type: ignore[list-item]
-        for g in self.groups:
-            for j, i in enumerate(g.robots):
-                self._command_rows[i] = (g, j)
+        rows = {int(i): (g, j) for g in self.groups for j, i in enumerate(g.robots)}
+        self._command_rows: list[tuple[Group, int]] = [rows[i] for i in range(len(self.robots))]
 
     # -- the loop ------------------------------------------------------------------------------
     def run(self) -> list[LoopResult]:
@@ -148,37 +132,24 @@ class Loop:
         one control period and sense the next states. A failure ends the batch as `run` reports it."""
         try:
             self._control_step(external)
+            return
         except _AllStopped:
-            self._finish()
-        except RunFailed as exc:
-            for w in self.worlds:
-                if w.alive:
-                    w.fail(str(exc))
-            self._finish()
-        except WorldFault as fault:
-            self.rerun_alone = fault.world < 0
+            pass
+        except (RunFailed, WorldFault) as exc:  # a world's fault interrupts the others (the runner reruns them)
+            self.rerun_alone = isinstance(exc, WorldFault) and exc.world < 0
             for j, w in enumerate(self.worlds):
-                if j == fault.world and w.alive:
-                    w.fail(str(fault))
-                elif w.alive:
-                    w.fail("", status="interrupted")
-            self._finish()
+                if w.alive:
+                    failed = isinstance(exc, RunFailed) or j == exc.world
+                    w.fail(str(exc), "failed") if failed else w.fail("", status="interrupted")
         except BaseException:
             self._finish()
             raise
+        self._finish()
 
     def _grow(self) -> None:
         """An open-ended loop's records, one chunk (the scenario's samples) longer."""
-        more = self.n_steps + 1
-        for key, a in self.arrays.items():
-            fill = layout.LAYOUT[key].fill
-            self.arrays[key] = np.concatenate([a, np.full((more, *a.shape[1:]), fill, a.dtype)])
-        self.arrays["t"] = np.arange(self.capacity + more) * self.control_period
-        self._contacts = np.concatenate([self._contacts, np.zeros((more, *self._contacts.shape[1:]), np.int64)])
-        for g in self.groups:
-            for s, block in g.diag.items():
-                g.diag[s] = np.concatenate([block, np.full((more, block.shape[1]), np.nan)])
-        self.capacity += more
+        self._contacts = grow(self.arrays, self._contacts, self.groups, self.n_steps + 1, self.control_period)
+        self.capacity += self.n_steps + 1
 
     def _finish(self) -> None:
         self.done = True
@@ -204,7 +175,7 @@ class Loop:
             if len(self.refs) > 1:  # not every world's: each runs again alone and finds out
                 raise WorldFault(-1, reason) from None
             raise RunFailed(reason) from None
-        received = self._receive(t, states)
+        received = radio_states(self.worlds, t, states)
         self._control(k, t, states, refs, received, external)
         self._record(self.arrays, k, truth, rates, steer, refs)
         if k == self.end:
@@ -259,17 +230,6 @@ class Loop:
 
     def _stamp(self) -> float:
         return next((w.plant.time for w in self.worlds if w.alive), 0.0)
-
-    def _receive(self, t: float, states: StateList) -> dict[int, RobotState] | None:
-        """The followed robots' states as each follower's radio has them (batch rows); None when
-        no world has a radio."""
-        received: dict[int, RobotState] | None = None
-        for w in self.worlds:
-            if w.radio is not None:
-                got = w.radio.step(t, WorldStates(states, w.offset, len(w.robots)))
-                received = received if received is not None else {}
-                received.update({w.offset + i: s for i, s in got.items()})
-        return received
 
     def _advance(self, arrays: dict, k: int, t: float, states: StateList) -> None:
         """Drive the plants through one control period; a diverged plant stops its world."""
@@ -338,20 +298,13 @@ class Loop:
             try:
                 control_group(self._rows, g, k, t, states, refs, received, neighbours, external)
             except LawFault as fault:
-                raise WorldFault(int(self.world_of[g.robots[fault.row]]), self._fault_message(g, fault, k, t)) from None
+                raise WorldFault(int(self.world_of[g.robots[fault.row]]), fault_message(self.robots, g, fault, k, t)) from None
             except Exception as exc:  # a law's bug must fail this run, not the batch
                 names = ", ".join(repr(self.robots[i].name) for i in g.robots)
                 reason = f"controller {g.name!r} of robots {names} raised {type(exc).__name__} at step {k} (t = {t:.3f} s): {exc}"
                 if len(self.worlds) == 1:
                     raise RunFailed(reason) from None
                 raise WorldFault(-1, reason) from None  # which world is unknown: the runner runs each alone
-
-    def _fault_message(self, g: Group, fault: LawFault, k: int, t: float) -> str:
-        where = f"controller {g.name!r} of robot {self.robots[g.robots[fault.row]].name!r}"
-        if fault.error is not None:
-            exc = fault.error
-            return f"{where} raised {type(exc).__name__} at step {k} (t = {t:.3f} s): {exc}"
-        return f"{where} at step {k} (t = {t:.3f} s) returned {fault.returned}"
 
     # -- record --------------------------------------------------------------------------------
     def _record(self, arrays: dict, k: int, truth: np.ndarray, rates: np.ndarray, steer: np.ndarray,
@@ -385,38 +338,12 @@ class Loop:
         return touching
 
     def _result(self, j: int, w: World) -> LoopResult:
-        """World j's arrays: its rows, its wheels, cut after its last recorded step when it failed."""
-        arrays, n = self.arrays, self.capacity
-        wheels = max(rb.params.n_wheels for rb in w.robots)
-        own: dict[str, np.ndarray] = {}
-        for key, a in arrays.items():
-            axes = layout.LAYOUT[key].axes
-            if len(axes) > 1 and axes[1] == "R":
-                a = a[:, w.rows]
-                if len(axes) > 2 and axes[2] == "W":
-                    a = a[:, :, :wheels]
-            own[key] = a.copy()
-        own["robot_contacts"], own["obstacle_contacts"] = self._contacts[:, j, 0].copy(), self._contacts[:, j, 1].copy()
-        if self.refs.of_world[j] != 0:  # the loop records reference 0
-            own["reference"] = self.refs.column(self.refs.of_world[j], n)
+        """World j's arrays: its rows, its wheels, cut after its last recorded step."""
+        refs = self.refs
         leads = [i for i, rb in enumerate(w.robots) if rb.follows is None and rb.law.name != EXTERNAL]
-        for i, ref in zip(leads, [self.refs.of_row[w.offset + i] for i in leads], strict=True):
-            own["robot_reference"][:, i] = self.refs.column(ref, n)
-        for start, slots in w.slot_log:
-            own["l_d"][start:], own["psi_d"][start:] = slots[:, 0], slots[:, 1]
-        for g in self.groups:
-            for col, i in enumerate(g.robots):
-                if w.offset <= i < w.rows.stop:
-                    for s, block in g.diag.items():
-                        own[f"{layout.DIAG_PREFIX}{self.robots[i].name}/{s}"] = block[:, col].copy()
-        own = {key: own[key] for key in declared_keys(w.robots) if key in own}
-        keep = w.recorded + 1  # less than n when it failed, or an open-ended run stopped early
-        if keep < n:
-            own = {key: (a[:keep] if a.ndim and a.shape[0] == n else a) for key, a in own.items()}
-        # after the cut above: the events are a list of their own, not one row per sample
-        own["contact_events"] = np.concatenate([np.zeros((0, 4)), *w.contact_events])
-        formation_errors(own, w.robots, w.local, w.leader)
-        return LoopResult(w.status, w.reason, own, w.recorded)
+        columns = {"reference": refs.column(refs.of_world[j], self.capacity)} if refs.of_world[j] != 0 else {}
+        own = {i: refs.column(refs.of_row[w.offset + i], self.capacity) for i in leads}
+        return world_result(w, self.arrays, self._contacts[:, j], self.groups, columns, own)
 
 
 class _AllStopped(Exception):

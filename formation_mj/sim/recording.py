@@ -1,9 +1,11 @@
-"""The loop's preallocated trajectory arrays: allocation, one sample per control step, and the
-formation errors computed from the recorded poses after the run (README "Metrics")."""
+"""The loop's trajectory arrays: one sample per control step, an open-ended loop's records grown by
+a chunk, each world's arrays cut out of the batch's at the end (`LoopResult`), and the formation
+errors computed from the recorded poses (README "Metrics")."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -14,7 +16,17 @@ from formation_mj.control.geometry import wrap
 from formation_mj.scenario.schema import VIRTUAL_LEADER
 
 if TYPE_CHECKING:
-    from formation_mj.sim.groups import Robot
+    from formation_mj.sim.groups import Group, Robot
+    from formation_mj.sim.world import World
+
+
+@dataclass
+class LoopResult:
+    status: str
+    reason: str
+    arrays: dict[str, np.ndarray]
+    steps: int  # control steps completed (samples = steps + 1 unless failed at step 0)
+    extra: dict = field(default_factory=dict)
 
 
 def declared_keys(robots: Sequence[Robot]) -> list[str]:
@@ -71,3 +83,52 @@ def formation_errors(arrays: dict, robots: Sequence[Robot], index: dict[str, int
         arrays["bearing_error"][:, i] = np.where(l_d > 0, wrap(psi - psi_d), np.nan)
         arrays["slot"][:, i] = slot
         arrays["position_error"][:, i] = np.hypot(*(p - slot).T)
+
+
+def grow(arrays: dict[str, np.ndarray], contacts: np.ndarray, groups: Sequence[Group], more: int,
+         period: float) -> np.ndarray:
+    """The per-sample arrays (in place), the groups' diagnostics and the (n, W, 2) contact counts,
+    `more` samples longer, filled as allocated; returns the contact counts."""
+    for key, a in arrays.items():
+        arrays[key] = np.concatenate([a, np.full((more, *a.shape[1:]), layout.LAYOUT[key].fill, a.dtype)])
+    arrays["t"] = np.arange(len(arrays["t"])) * period
+    for g in groups:
+        for s, block in g.diag.items():
+            g.diag[s] = np.concatenate([block, np.full((more, block.shape[1]), np.nan)])
+    return np.concatenate([contacts, np.zeros((more, *contacts.shape[1:]), np.int64)])
+
+
+def world_result(w: World, arrays: Mapping[str, np.ndarray], contacts: np.ndarray, groups: Sequence[Group],
+                 columns: Mapping[str, np.ndarray], own_references: Mapping[int, np.ndarray]) -> LoopResult:
+    """World w's arrays out of the batch's: its rows and wheels, its (n, 2) `contacts`, `columns` that
+    replace the batch's (its reference), each leader's own reference by its index, its slots and
+    diagnostics, cut after its last recorded step, with the formation errors."""
+    n = len(arrays["t"])
+    wheels = max(rb.params.n_wheels for rb in w.robots)
+    own: dict[str, np.ndarray] = {}
+    for key, a in arrays.items():
+        axes = layout.LAYOUT[key].axes
+        if len(axes) > 1 and axes[1] == "R":
+            a = a[:, w.rows]
+            if len(axes) > 2 and axes[2] == "W":
+                a = a[:, :, :wheels]
+        own[key] = a.copy()
+    own["robot_contacts"], own["obstacle_contacts"] = contacts[:, 0].copy(), contacts[:, 1].copy()
+    own.update(columns)
+    for i, column in own_references.items():
+        own["robot_reference"][:, i] = column
+    for start, slots in w.slot_log:
+        own["l_d"][start:], own["psi_d"][start:] = slots[:, 0], slots[:, 1]
+    for g in groups:
+        for col, i in enumerate(g.robots):
+            if w.offset <= i < w.rows.stop:
+                for s, block in g.diag.items():
+                    own[f"{layout.DIAG_PREFIX}{w.robots[i - w.offset].name}/{s}"] = block[:, col].copy()
+    own = {key: own[key] for key in declared_keys(w.robots) if key in own}
+    keep = w.recorded + 1  # less than n when it failed, or an open-ended run stopped early
+    if keep < n:
+        own = {key: (a[:keep] if a.ndim and a.shape[0] == n else a) for key, a in own.items()}
+    # after the cut above: the events are a list of their own, not one row per sample
+    own["contact_events"] = np.concatenate([np.zeros((0, 4)), *w.contact_events])
+    formation_errors(own, w.robots, w.local, w.leader)
+    return LoopResult(w.status, w.reason, own, w.recorded)

@@ -109,5 +109,22 @@ class World:
         if changed or k == 0:
             self.slot_log.append((k, slots[self.rows, :2].copy()))
 
+    def slot_rows(self) -> np.ndarray:
+        """(n, 4) each robot's slot (l_d, psi_d, dl_d, dpsi_d); NaN for a robot without one."""
+        return np.array([(r.slot.l_d, r.slot.psi_d, r.slot.dl_d, r.slot.dpsi_d) if r.slot is not None else (np.nan,) * 4
+                         for r in self.robots], float).reshape(-1, 4)
+
     def fail(self, reason: str, status: str = "failed") -> None:
         self.status, self.reason, self.alive = status, reason, False
+
+
+def radio_states(worlds: Sequence[World], t: float, states: StateList) -> dict[int, RobotState] | None:
+    """The followed robots' states as each follower's radio has them, by batch row; None when no
+    world has a radio."""
+    received: dict[int, RobotState] | None = None
+    for w in worlds:
+        if w.radio is not None:
+            got = w.radio.step(t, WorldStates(states, w.offset, len(w.robots)))
+            received = received if received is not None else {}
+            received.update({w.offset + i: s for i, s in got.items()})
+    return received
