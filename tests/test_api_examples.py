@@ -24,7 +24,7 @@ import pytest
 
 from formation_mj import api, plugins
 from formation_mj.cli import main
-from formation_mj.control import registry
+from formation_mj.control import controllers as registry
 from formation_mj.registry import Registry
 from formation_mj.scenario import profiles
 
