@@ -24,7 +24,7 @@ import pytest
 
 from formation_mj import api, plugins
 from formation_mj.cli import main
-from formation_mj.control import controllers as registry
+from formation_mj.control import controllers
 from formation_mj.registry import Registry
 from formation_mj.scenario import profiles
 
@@ -61,9 +61,9 @@ def recorder(law_module):
             self.seen.setdefault(self.params.name, []).append((obs, cmd))
             return cmd
 
-    if "api_test_recorder" not in registry.CONTROLLERS:
+    if "api_test_recorder" not in controllers.CONTROLLERS:
         api.register_controller("api_test_recorder")(Recorder)
-    return registry.CONTROLLERS["api_test_recorder"]
+    return controllers.CONTROLLERS["api_test_recorder"]
 
 
 def behind_a_line_leader(law: str, *, speed: float = 0.1, l_d: float = 0.3, duration: float = 6.0,
@@ -308,7 +308,7 @@ def copy_of(reg: Registry) -> Registry:
 
 @pytest.fixture
 def clean_registry(monkeypatch):
-    monkeypatch.setattr(registry, "CONTROLLERS", copy_of(registry.CONTROLLERS))
+    monkeypatch.setattr(controllers, "CONTROLLERS", copy_of(controllers.CONTROLLERS))
     plugins.load_entry_points.cache_clear()  # the entry points of this test's fake distributions
     yield
     plugins.load_entry_points.cache_clear()
@@ -346,8 +346,8 @@ def test_entry_points_register_modules_and_classes(tmp_path, monkeypatch, clean_
     """, files)
     monkeypatch.syspath_prepend(str(tmp_path))
     api.load_entry_points()
-    assert registry.CONTROLLERS["api_test_ep_module"].__module__ == "fmj_api_test_ep.laws"
-    cls = registry.CONTROLLERS["api_test_ep_class"]
+    assert controllers.CONTROLLERS["api_test_ep_module"].__module__ == "fmj_api_test_ep.laws"
+    cls = controllers.CONTROLLERS["api_test_ep_class"]
     assert cls.__name__ == "EpClassLaw" and cls.name == "api_test_ep_class"
     api.load_entry_points()  # once per process: a second call changes nothing
 
