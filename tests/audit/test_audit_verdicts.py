@@ -35,6 +35,7 @@ def base_run(plant: str = "mujoco") -> Run:
         "pose": z3.copy(), "vel": z3.copy(), "command": z3.copy(), "reference": np.zeros((N, 3)),
         "l": np.full((N, 2), 0.1), "psi": np.full((N, 2), 1.0), "distance_error": z2.copy(),
         "bearing_error": z2.copy(), "position_error": z2.copy(), "tracking_error": np.zeros(N),
+        "robot_reference": np.where(np.arange(2)[None, :, None] == 0, 0.0, np.nan) * np.ones((N, 2, 3)),
         "motor_saturated": np.zeros((N, 2), bool), "input_saturated": np.zeros((N, 2), bool), "robot_contacts": np.zeros(N, int),
         "obstacle_contacts": np.zeros(N, int),
         **{f"diag/f1/{s}": np.zeros(N) for s in ("s1", "s2", "e1", "e2", "dhat1", "dhat2")},
