@@ -257,6 +257,7 @@ class StepLaws(BatchLaw):
                            or type(law).applied_rows is not BatchLaw.applied_rows]
 
     def reset_rows(self, obs: BatchObservation) -> None:
+        assert obs.per_robot is not None  # the loop gives every group its robots' observations
         for j, (law, o) in enumerate(zip(self.laws, obs.per_robot(), strict=True)):
             try:
                 law.reset(o)
@@ -264,6 +265,7 @@ class StepLaws(BatchLaw):
                 raise LawFault(j, exc) from exc
 
     def step_rows(self, obs: BatchObservation) -> np.ndarray:
+        assert obs.per_robot is not None  # the loop gives every group its robots' observations
         commands = self._commands = []
         for j, (law, o) in enumerate(zip(self.laws, obs.per_robot(), strict=True)):
             try:
@@ -294,9 +296,8 @@ class StepLaws(BatchLaw):
 
 def _check_command(row: int, shapes: dict[str, tuple[tuple[int, ...], ...]], cmd: object) -> None:
     """A `Command` of a shape the robot takes, finite; else `LawFault` saying what came back."""
-    values = cmd.values if isinstance(cmd, Command) else None
-    if isinstance(values, np.ndarray) and values.shape in shapes.get(cmd.kind, ()) and \
-            math.isfinite(float(values.sum())):
+    if isinstance(cmd, Command) and isinstance(cmd.values, np.ndarray) and \
+            cmd.values.shape in shapes.get(cmd.kind, ()) and math.isfinite(float(cmd.values.sum())):
         return  # the common case, checked cheaply every step
     if not isinstance(cmd, Command):
         raise LawFault(row, returned=f"{type(cmd).__name__}, not a Command")
@@ -499,10 +500,11 @@ def _one_row(obs: Observation) -> BatchObservation:
     steer = np.array([obs.own.steer])
     names = list(obs.neighbours)
     slot = lambda s: [np.nan] * 4 if s is None else [s.l_d, s.psi_d, s.dl_d, s.dpsi_d]  # noqa: E731
-    others = dict(neighbours=np.array([[row(obs.neighbours[n])[0] for n in names]]).reshape(1, len(names), 8),
-                  neighbour_slots=np.array([[slot(obs.neighbour_slots.get(n)) for n in names]]).reshape(1, len(names), 4))
+    nb = np.array([[row(obs.neighbours[n])[0] for n in names]]).reshape(1, len(names), 8)
+    nb_slots = np.array([[slot(obs.neighbour_slots.get(n)) for n in names]]).reshape(1, len(names), 4)
     if isinstance(goal, FormationSlot):
         return BatchObservation(obs.t, row(obs.own), row(obs.leader),
                                 np.array([[goal.l_d, goal.psi_d, goal.dl_d, goal.dpsi_d]]), steer=steer, per_robot=one,
-                                **others)
-    return BatchObservation(obs.t, row(obs.own), reference=goal, steer=steer, per_robot=one, **others)
+                                neighbours=nb, neighbour_slots=nb_slots)
+    return BatchObservation(obs.t, row(obs.own), reference=goal, steer=steer, per_robot=one,
+                            neighbours=nb, neighbour_slots=nb_slots)

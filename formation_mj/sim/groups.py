@@ -8,6 +8,7 @@ import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import cast
 
 import numpy as np
 
@@ -145,7 +146,9 @@ class Bank:
         self.rows = rows_of(self.robots)
 
     def command(self) -> np.ndarray:
-        return self.groups[0].command if len(self.groups) == 1 else np.concatenate([g.command for g in self.groups])
+        # every group has stepped (set its `command`) before the drive pass reads it
+        return cast(np.ndarray, self.groups[0].command) if len(self.groups) == 1 else \
+            np.concatenate(cast(list[np.ndarray], [g.command for g in self.groups]))
 
 
 def build_banks(groups: Sequence[Group], robots: Sequence[Robot], plant_of: Sequence[MujocoPlant],
@@ -193,6 +196,7 @@ def drive_mujoco(banks: Sequence[Bank], robots: Sequence[Robot], arrays: dict, k
         for plant, rows, actuators, servos in b.outputs:
             plant.ctrl[actuators] = volts[rows]
             if servos is not None:  # car-like robots: the servos' angle commands (NaN: hold the last)
+                assert steer is not None  # a car-like drive sets its steering command
                 send = ~np.isnan(steer[rows])
                 plant.ctrl[servos[send]] = steer[rows][send]
         arrays["torque_request"][k, sel, :w] = tau

@@ -12,7 +12,7 @@ One implementation on arrays serves every robot of the law at once, each row its
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any, ClassVar
+from typing import Any, ClassVar, cast
 
 import numpy as np
 
@@ -95,12 +95,13 @@ class Defoort2SMC(Controller):
     def twisting_gains(self) -> tuple[float, float]:
         """(alpha_M, alpha_m) of the variant run."""
         fallback = self.gains["variant"] == "fallback"
-        return tuple(float(a) for a in self.gains["fallback_gains" if fallback else "literal_gains"])
+        pair = tuple(float(a) for a in self.gains["fallback_gains" if fallback else "literal_gains"])
+        return cast("tuple[float, float]", pair)  # the gains name (alpha_M, alpha_m)
 
     command_kind, command_width = "acceleration", 2
 
     def setup(self) -> None:
-        laws = self.members
+        laws = cast("tuple[Defoort2SMC, ...]", self.members)  # a block's members are of its class
         n = len(laws)
         self.d = np.array([law.params.lookahead for law in laws], float)
         self.period = np.array([[law.control_period] for law in laws])
@@ -136,6 +137,7 @@ class Defoort2SMC(Controller):
         model_based = ~(self.fallback | self.lumped)
         if model_based.any():
             lead, own = obs.leader, obs.own
+            assert lead is not None  # a follower group always gets its leaders' rows
             model = drift(fe.state, lead[:, 3], lead[:, 5], own[:, 3], own[:, 5], self.d)
             model = model + matvec(leader_matrix(fe.state), np.ascontiguousarray(lead[:, 6:8]))
             u = np.where(model_based[:, None], matvec(G_inv, nu - model), u)

@@ -74,11 +74,13 @@ class DynamicFL(Controller):
         self.e = (self.xi, self.xi)
 
     def reset_rows(self, obs: BatchObservation) -> None:
+        assert obs.reference is not None  # a leader group always gets the reference
         self.xi = initial_speed(obs.own, obs.reference)
         self.e = (np.zeros(len(self.xi)), np.zeros(len(self.xi)))
 
     def step_rows(self, obs: BatchObservation) -> np.ndarray:
         ref, own, xi = obs.reference, obs.own, self.xi
+        assert ref is not None  # a leader group always gets the reference
         x, y, c, s = own[:, 0], own[:, 1], np.cos(own[:, 2]), np.sin(own[:, 2])
         self.e = (ref.p[0] - x, ref.p[1] - y)
         u1, u2 = dfl_inputs(ref, x, y, c, s, xi, self.row_gains)

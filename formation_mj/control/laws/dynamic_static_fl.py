@@ -77,6 +77,7 @@ class DynamicStaticFL(Controller):
 
     def reset_rows(self, obs: BatchObservation) -> None:
         n = len(obs.own)
+        assert obs.reference is not None  # a leader group always gets the reference
         self.xi = initial_speed(obs.own, obs.reference)
         self.mode = np.full(n, DYNAMIC)
         self.last, self.offset, self.t_switch = None, np.zeros((n, 2)), np.full(n, -np.inf)
@@ -84,6 +85,7 @@ class DynamicStaticFL(Controller):
 
     def step_rows(self, obs: BatchObservation) -> np.ndarray:
         ref, own, g, xi = obs.reference, obs.own, self.row_gains, self.xi
+        assert ref is not None  # a leader group always gets the reference
         x, y, theta = own[:, 0], own[:, 1], own[:, 2]
         c, s = np.cos(theta), np.sin(theta)
         self.e = (ref.p[0] - x, ref.p[1] - y)

@@ -90,6 +90,7 @@ class GaoSMC(Controller):
 
     def step_rows(self, obs: BatchObservation) -> np.ndarray:
         own, lead, d, k = obs.own, obs.leader, self.d, self.k
+        assert lead is not None and obs.slots is not None  # a follower group always gets its leaders' rows and slots
         l_star, dl_star, ddl_star = slot_offset_derivatives(obs.slots)
         e = l_star - leader_frame_offset(lead[:, :3], own[:, :3], d)
         beta = wrap(own[:, 2] - lead[:, 2])

@@ -11,6 +11,8 @@ of one (`Controller.step`).
 
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
 
 from formation_mj.control.base import BatchObservation
@@ -70,7 +72,7 @@ class HGONNBackstepping(OutputFeedbackBase):
 
     def setup(self) -> None:
         laws = self.members
-        self.channel = block_channel(laws)
+        self.channel = block_channel(cast("tuple[OutputFeedbackBase, ...]", laws))  # a block's members are of its class
         self.command_kind = self.channel.kind
         self.K1, self.K2 = (g[:, None] for g in gain_rows(laws, "K1", "K2"))
         self.gamma_W, self.sigma_W = gain_rows(laws, "gamma_W", "sigma_W")
@@ -98,6 +100,7 @@ class HGONNBackstepping(OutputFeedbackBase):
         self._started = True
         h_dot_hat = self.observer.h_dot
 
+        assert obs.leader is not None and obs.slots is not None  # a follower group always gets its leaders' rows and slots
         h_d, hd_dot, hd_ddot = slot_references(obs.leader, obs.slots)
         z1 = h - h_d
         alpha1 = hd_dot - self.K1 * z1

@@ -49,6 +49,7 @@ class Kanayama(Controller):
 
     def step_rows(self, obs: BatchObservation) -> np.ndarray:
         ref, own = obs.reference, obs.own
+        assert ref is not None  # a leader group always gets the reference
         e1, e2, e3 = pose_error(ref, own[:, 0], own[:, 1], own[:, 2])
         self.e = (e1, e2, e3)
         v = ref.v * np.cos(e3) + self.k_x * e1

@@ -39,6 +39,7 @@ class LPsiFL(Controller):
 
     def step_rows(self, obs: BatchObservation) -> np.ndarray:
         lead, slot = obs.leader, obs.slots
+        assert lead is not None and slot is not None  # a follower group always gets its leaders' rows and slots
         l, psi, g = l_psi_many(lead[:, :3], obs.own[:, :3], self.d)
         self.l, self.psi = l, psi
         v_i, w_i = lead[:, 3], lead[:, 5]

@@ -84,7 +84,8 @@ class NdobSMC(Controller):
         self._pending: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self._ready = False
         self._t = 0.0
-        self._psi = self._psi_unwrapped = np.zeros(n)
+        self._psi: float | np.ndarray = np.zeros(n)  # `FormationError` psi, (n,) in a block
+        self._psi_unwrapped: float | np.ndarray = self._psi
 
     def reset_rows(self, obs: BatchObservation) -> None:
         fe = formation_error(obs, self.d)

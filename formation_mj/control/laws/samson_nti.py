@@ -51,6 +51,7 @@ class SamsonNTI(Controller):
 
     def step_rows(self, obs: BatchObservation) -> np.ndarray:
         ref, own = obs.reference, obs.own
+        assert ref is not None  # a leader group always gets the reference
         e1, e2, e3 = pose_error(ref, own[:, 0], own[:, 1], own[:, 2])
         self.e = (e1, e2, e3)
         k1, k2, k3 = nti_gains(self.zeta, self.b, ref.v, ref.omega)
