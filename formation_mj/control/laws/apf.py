@@ -11,10 +11,11 @@ implementation on arrays serves every follower of the law at once (`step_rows`);
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import cast
 
 import numpy as np
 
-from formation_mj.control.base import BatchObservation, Controller, Obstacle
+from formation_mj.control.base import BatchObservation, Controller, FormationSlot, Obstacle
 from formation_mj.control.controllers import register_controller
 from formation_mj.control.gains import gain_rows, non_negative, positive
 from formation_mj.control.geometry import matvec, pair, pow2, rotations, wrap
@@ -130,7 +131,7 @@ class APF(Controller):
                 )
 
     @classmethod
-    def stackable(cls, laws: Sequence[APF]) -> bool:
+    def stackable(cls, laws: Sequence[Controller]) -> bool:
         # one command width per block: omni and unicycle robots never share a group (holonomy keys it)
         return len({law.params.holonomic for law in laws}) == 1
 
@@ -147,6 +148,7 @@ class APF(Controller):
     def reset_rows(self, obs: BatchObservation) -> None:
         """The obstacles and which rows' leader is the reference (then a repulsor of its own), fixed
         for a run."""
+        assert obs.per_robot is not None  # the loop gives every group its robots' observations
         seen = obs.per_robot()
         most = max((len(o.obstacles) for o in seen), default=0)
         n = len(seen)
@@ -158,13 +160,14 @@ class APF(Controller):
                 self.centres[j, k], self.radii[j, k] = np.asarray(ob.center, float)[:2], obstacle_radius(ob)
                 self.seen_obstacle[j, k] = True
         # a leader that is not one of the robots (the reference) repels as one, after them
-        self.leader_apart = np.array([o.goal.leader not in o.neighbours for o in seen])
+        self.leader_apart = np.array([cast(FormationSlot, o.goal).leader not in o.neighbours for o in seen])  # followers
         self._ready = True
 
     def step_rows(self, obs: BatchObservation) -> np.ndarray:
         if not self._ready:
             self.reset_rows(obs)
         own, lead = obs.own, obs.leader
+        assert lead is not None and obs.slots is not None and obs.neighbours is not None  # a follower group always gets these
         p, big_p = own[:, :2], lookahead_points(own, self.d)
         s, ds = slot_states(lead, obs.slots)
         rep = np.zeros_like(p)
@@ -173,7 +176,8 @@ class APF(Controller):
             gap = norms(p - c) - self.radii[:, k] - self.body
             rep += repulsion(p, c, gap, self.k_rep, self.rho0, self.rho_min, self.seen_obstacle[:, k])
         others = [obs.neighbours[:, m, :2] for m in range(obs.neighbours.shape[1])]
-        for q, acts in [*((q, True) for q in others), (lead[:, :2], self.leader_apart)]:
+        pairs: list[tuple[np.ndarray, np.ndarray | bool]] = [*((q, True) for q in others), (lead[:, :2], self.leader_apart)]
+        for q, acts in pairs:
             # neighbours are taken to be the same size as this robot
             rep += repulsion(p, q, norms(p - q) - 2.0 * self.body, self.k_rep, self.rho0_robot, self.rho_min, acts)
         self.error, self.repulsion = norms(big_p - s), norms(rep)

@@ -12,10 +12,11 @@ rbf_dsmc_omni so the centre keeps r_c; |V| <= v_max.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import cast
 
 import numpy as np
 
-from formation_mj.control.base import BatchObservation, Controller, LawFault, Observation, Obstacle
+from formation_mj.control.base import BatchObservation, Controller, FormationSlot, LawFault, Observation, Obstacle
 from formation_mj.control.controllers import register_controller
 from formation_mj.control.gains import flag, free, gain_rows, non_negative, positive
 from formation_mj.control.geometry import matvec, rotations
@@ -64,11 +65,12 @@ class Consensus(Controller):
         if self.gains["neighbours"] is not None:
             return [n for n in self.gains["neighbours"] if n != self.params.name]
         return sorted(
-            n for n, s in obs.neighbour_slots.items() if s.leader == obs.goal.leader and n != self.params.name
+            n for n, s in obs.neighbour_slots.items()
+            if s.leader == cast(FormationSlot, obs.goal).leader and n != self.params.name  # a follower's goal is its slot
         )
 
     @classmethod
-    def stackable(cls, laws: Sequence[Consensus]) -> bool:
+    def stackable(cls, laws: Sequence[Controller]) -> bool:
         # one command width per block: omni and unicycle robots never share a group (holonomy keys it)
         return len({law.params.holonomic for law in laws}) == 1
 
@@ -82,8 +84,10 @@ class Consensus(Controller):
 
     def reset_rows(self, obs: BatchObservation) -> None:
         """The graph (whom each row listens to) and the obstacles, fixed for a run."""
+        assert obs.per_robot is not None  # the loop gives every group its robots' observations
         seen = obs.per_robot()
-        listened = [self._columns(j, law, o) for j, (law, o) in enumerate(zip(self.members, seen, strict=True))]
+        laws = cast("tuple[Consensus, ...]", self.members)  # a block's members are of its class
+        listened = [self._columns(j, law, o) for j, (law, o) in enumerate(zip(laws, seen, strict=True))]
         most = max(map(len, listened), default=0)
         # listen[j, q]: the neighbour column of row j's q-th term (-1: row j has fewer terms)
         self.listen = np.array([cols + [-1] * (most - len(cols)) for cols in listened], int).reshape(len(seen), most)
@@ -106,6 +110,8 @@ class Consensus(Controller):
         if not self._ready:
             self.reset_rows(obs)
         own, lead, n = obs.own, obs.leader, len(obs.own)
+        assert lead is not None and obs.slots is not None  # a follower group always gets these
+        assert obs.neighbours is not None and obs.neighbour_slots is not None  # `uses_neighbours`
         r = rotations(lead[:, 2])
         s, ds = slot_states(lead, obs.slots)
         big_p = lookahead_points(own, self.d)

@@ -16,6 +16,7 @@ fixed for a run: the block takes them from its robots' first `Observation`s (`pe
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import cast
 
 import numpy as np
 
@@ -144,7 +145,7 @@ class RBFDSMCOmni(Controller):
     command_width = 2
 
     @classmethod
-    def stackable(cls, laws: Sequence[RBFDSMCOmni]) -> bool:
+    def stackable(cls, laws: Sequence[Controller]) -> bool:
         """Robots of different variants or node counts run each alone: one block cannot mix them
         (one command kind, one network shape)."""
         return len({law.gains["variant"] for law in laws}) == 1 and len({len(law.gains["centres"]) for law in laws}) == 1
@@ -152,7 +153,7 @@ class RBFDSMCOmni(Controller):
     @property
     def rbf_weights(self) -> np.ndarray:
         """(2, n_nodes) this robot's RBF weights C_i (the robot run alone, as a block of one)."""
-        return self._alone().rbf.weights[0]
+        return cast(RBFDSMCOmni, self._alone()).rbf.weights[0]  # a block of this class
 
     def setup(self) -> None:
         """One RBF network, PI integral and filter per row, of one variant."""
@@ -196,6 +197,7 @@ class RBFDSMCOmni(Controller):
     def step_rows(self, obs: BatchObservation) -> np.ndarray:
         if not self._ready:
             self.reset_rows(obs)
+        assert obs.leader is not None and obs.slots is not None  # a follower group always gets these
         model = OffsetModel(obs.leader, obs.own, obs.slots, self.d)
         e_mod = self._modified_error(obs.own, model)
         surface, values = self._variant_a(obs.own, model, e_mod) if self.variant_a else self._variant_b(model, e_mod)
