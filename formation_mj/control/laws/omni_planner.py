@@ -12,6 +12,8 @@ position and the heading-rate estimate; the command is computed on arrays.
 
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
 
 from formation_mj.control.base import BatchObservation, Controller, Obstacle
@@ -86,6 +88,7 @@ class OmniPlanner(Controller):
     def reset_rows(self, obs: BatchObservation) -> None:
         """Each row's discs, reference clock (started at t) and rate estimate; the obstacles and the
         `Reference` are the robots' own, fixed for a run."""
+        assert obs.per_robot is not None  # the loop gives every group its robots' observations
         seen = obs.per_robot()
         self.references = [o.reference for o in seen]
         self.freeze, self.rate = [], []
@@ -104,11 +107,12 @@ class OmniPlanner(Controller):
         p = own[:, :2]
         rows = []  # each row's (tau, frozen, collision, E', reference sample)
         for j, (freeze, reference, law) in enumerate(zip(self.freeze, self.references, self.members, strict=True)):
-            tau = freeze.update(p[j], law.control_period, reference)
+            tau_j = freeze.update(p[j], law.control_period, reference)
             # Without a reference function there is no clock to stop: the sample at t is used.
-            ref = reference(tau) if reference is not None else obs.reference
-            e_mod, hit = modified_error(p[j], ref.p, freeze.discs, self.phi[j])
-            rows.append((tau, freeze.frozen, hit, e_mod, ref))
+            ref = reference(tau_j) if reference is not None else obs.reference
+            assert ref is not None  # a leader group always gets the reference
+            e_j, hit_j = modified_error(p[j], ref.p, freeze.discs, self.phi[j])
+            rows.append((tau_j, freeze.frozen, hit_j, e_j, ref))
         tau, frozen, hit, e_mod = (np.array(column) for column in list(zip(*rows, strict=True))[:4])
         refs = [r[4] for r in rows]
         ref_p, ref_dp = np.array([r.p[:2] for r in refs], float), np.array([r.dp[:2] for r in refs], float)
@@ -125,7 +129,7 @@ class OmniPlanner(Controller):
         body = matvec(rotations(own[:, 2]).transpose(0, 2, 1), v)
         self._signals = {
             "tau": tau, "frozen": frozen.astype(float), "collision": hit.astype(float), "error": norms(error),
-            "beta_w": desired_heading(e_mod),
+            "beta_w": cast(np.ndarray, desired_heading(e_mod)),  # of (n, 2) rows: (n,)
             "beta_w_rate": np.array([r.update(obs.t, e_mod[j]) for j, r in enumerate(self.rate)]),
         }
         return np.concatenate([body, omega[:, None]], axis=1)
