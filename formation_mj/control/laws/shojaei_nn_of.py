@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import copy
 from collections.abc import Mapping, Sequence
-from typing import Any, NamedTuple
+from typing import Any, ClassVar, NamedTuple, cast
 
 import numpy as np
 
@@ -88,7 +88,7 @@ class UnicycleChannel:
             raise ValueError(f"robot {params.name!r}: seed 003 needs a look-ahead d > 0 (det Φ = d)")
         self.output = DiffDriveOutput(reference_point(params.lookahead, 0.0, 0.0))
         self.dynamics = UnicycleDynamics(params)
-        self.tau_max = tau_max
+        self.tau_max: float | np.ndarray = tau_max  # a float per robot, (n,) in a stacked channel
 
     @classmethod
     def stack(cls, channels: Sequence[UnicycleChannel]) -> UnicycleChannel:
@@ -105,7 +105,7 @@ class UnicycleChannel:
         """h of one robot (a channel built for one)."""
         return self.point(np.array([own.x, own.y, own.theta]), own.steer)
 
-    def point(self, pose: np.ndarray, steer: np.ndarray) -> np.ndarray:
+    def point(self, pose: np.ndarray, steer: float | np.ndarray) -> np.ndarray:
         return self.output.h(pose)
 
     def velocities(self, theta: np.ndarray, steer: np.ndarray, h_dot: np.ndarray) -> np.ndarray:
@@ -131,7 +131,7 @@ class UnicycleChannel:
 
     def limit(self, steer: np.ndarray, u: np.ndarray, dt: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(applied u, was anything cut (n,), command values)."""
-        tau = self.tau_max[:, None]
+        tau = cast(np.ndarray, self.tau_max)[:, None]  # a stacked channel's (n,)
         clipped = np.clip(u, -tau, tau)
         return clipped, np.any(clipped != u, axis=-1), clipped
 
@@ -160,11 +160,11 @@ class CarLikeChannel:
         self.output = CarLikeOutput(reference_point(max(params.lookahead - steer_arm, 0.0), 0.0, 0.0),
                                     params.wheelbase, steer_arm)
         self.dynamics = CarLikeDynamics(params)
-        self.tau_max = tau_max
+        self.tau_max: float | np.ndarray = tau_max  # a float per robot, (n,) in a stacked channel
         self.axle_max = params.n_wheels * tau_max
         self.accel_max = float(steer_accel_max)
         self.wheelbase, self.rate_limit, self.steer_limit = params.wheelbase, params.steer_rate_limit, params.steer_limit
-        self.rate = 0.0  # the steering-rate command in force (the extension's state)
+        self.rate: float | np.ndarray = 0.0  # the steering-rate command in force (the extension's state)
 
     @classmethod
     def stack(cls, channels: Sequence[CarLikeChannel]) -> CarLikeChannel:
@@ -182,7 +182,7 @@ class CarLikeChannel:
         """h of one robot (a channel built for one)."""
         return self.point(np.array([own.x, own.y, own.theta]), own.steer)
 
-    def point(self, pose: np.ndarray, steer: np.ndarray) -> np.ndarray:
+    def point(self, pose: np.ndarray, steer: float | np.ndarray) -> np.ndarray:
         return self.output.h(pose, steer)
 
     def velocities(self, theta: np.ndarray, steer: np.ndarray, h_dot: np.ndarray) -> np.ndarray:
@@ -234,7 +234,7 @@ class OutputFeedbackBase(Controller):
     """
 
     role = "follower"
-    kinds = (UNICYCLE,)
+    kinds: ClassVar[tuple[str, ...]] = (UNICYCLE,)
 
     def __init__(self, params: RobotParams, gains: Mapping[str, Any] | None = None, *, control_period: float):
         super().__init__(params, gains, control_period=control_period)
@@ -252,7 +252,8 @@ def block_channel(laws: Sequence[OutputFeedbackBase]) -> UnicycleChannel | CarLi
     if len(classes) > 1:
         names = ", ".join(f"{law.params.name} ({type(law.channel).__name__})" for law in laws)
         raise ValueError(f"{laws[0].name}: one block cannot mix car-like and diff-drive robots: {names}")
-    return classes.pop().stack([law.channel for law in laws])
+    channels: Any = [law.channel for law in laws]  # all of the one class `stack` belongs to (checked above)
+    return classes.pop().stack(channels)
 
 
 class _ObserverInput(NamedTuple):
@@ -320,7 +321,7 @@ class ShojaeiNNOF(OutputFeedbackBase):
 
     def setup(self) -> None:
         laws = self.members
-        self.channel = block_channel(laws)
+        self.channel = block_channel(cast("tuple[OutputFeedbackBase, ...]", laws))  # a block's members are of its class
         self.command_kind = self.channel.kind
         self.Lambda, self.K, self.eps, self.gamma_a, self.a_max = (
             g[:, None] for g in gain_rows(laws, "Lambda", "K", "eps", "gamma_a", "a_max"))
@@ -348,6 +349,7 @@ class ShojaeiNNOF(OutputFeedbackBase):
         ch, own, steer = self.channel, obs.own, steer_rows(obs)
         theta = own[:, 2]
         h = ch.point(own[:, :3], steer)
+        assert obs.leader is not None and obs.slots is not None  # a follower group always gets these
         h_d, hd_dot, hd_ddot = slot_references(obs.leader, obs.slots)
         e = h - h_d
         z_hat = self.observer.z_hat
@@ -394,6 +396,7 @@ class ShojaeiNNOF(OutputFeedbackBase):
 
     def _propagate_observer(self) -> None:
         p = self._pending
+        assert p is not None  # called only with an input pending
         self.observer.step(p.h, matvec(p.gain, p.u) + p.f_hat, self.period[:, None])
         self._pending = None
 
