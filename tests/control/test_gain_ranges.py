@@ -20,8 +20,8 @@ def _errors(law, gains) -> list[GainError]:
     return found
 
 
-def test_fifteen_shipped_laws():
-    assert len(SHIPPED) == 15
+def test_sixteen_shipped_laws():
+    assert len(SHIPPED) == 16  # the papers' 15 and `external` (the caller's commands)
 
 
 @pytest.mark.parametrize("name", sorted(SHIPPED))
