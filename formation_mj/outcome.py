@@ -17,7 +17,7 @@ from formation_mj import trajectory as layout
 from formation_mj.metrics import compute_metrics, extra_metrics, formation_metrics
 from formation_mj.params import RobotParams
 from formation_mj.prepare import Prepared
-from formation_mj.record.files import atomic_write_text, write_json, write_npz
+from formation_mj.record.files import WriteError, atomic_write_text, write_json, write_npz
 from formation_mj.record.video import VideoSpec
 from formation_mj.safety import Bodies, annotate, contact_metrics
 from formation_mj.scenario.effective import FILE_NAME as EFFECTIVE_FILE
@@ -108,12 +108,19 @@ def write_files(res: RunResult, *, rerun: str | Path | None = None, video: str |
                 video_spec: VideoSpec | None = None) -> None:
     """The run's rerun recording and its video (`record.video`: MuJoCo must have been imported with an
     offscreen GL backend, see `video.select_backend`), each where asked."""
-    if rerun is not None:
-        write_rerun(res, rerun)
-    if video is not None:
-        from formation_mj.record.video import render_video
+    from formation_mj.record.video import render_video
 
-        render_video(video, res.trajectory, res.model, video_spec or VideoSpec())
+    writers = ((rerun, lambda p: write_rerun(res, p)),
+               (video, lambda p: render_video(p, res.trajectory, res.model, video_spec or VideoSpec())))
+    for path, write in writers:
+        if path is None:
+            continue
+        try:
+            write(path)
+        except WriteError:
+            raise
+        except OSError as exc:  # the recording's and video's own writers: a full disk, a file-size limit
+            raise WriteError(Path(path), exc) from None
 
 
 def write_rerun(res: RunResult, path: str | Path) -> Path:

@@ -84,3 +84,24 @@ def test_lines_come_every_interval_even_while_no_update_arrives():
     n = len(stream.times)
     time.sleep(0.3)
     assert len(stream.times) == n  # closed: silent
+
+
+def test_the_figures_phase_of_a_batch_prints_progress_lines_too(monkeypatch, capsys):
+    """After the runs, a batch's figures and reports took about 25 s without a line; now the
+    progress lines go on while they are written."""
+    import contextlib
+    import time
+    from types import SimpleNamespace
+
+    from formation_mj import progress as progress_module
+    from formation_mj.batch import compare
+
+    monkeypatch.setattr(progress_module, "LINE_INTERVAL_S", 0.05)
+    monkeypatch.setattr(compare, "make_engine", lambda *a: contextlib.nullcontext())
+    monkeypatch.setattr(compare, "run_batch", lambda *a, **k: "result")
+    monkeypatch.setattr(compare, "write_reports", lambda *a, **k: time.sleep(0.3))
+    plan = SimpleNamespace(seedless=[], not_applicable=[], specs=[], provenance={})
+    assert compare.run_plan(plan, "unused", title="t") == "result"
+    lines = [line for line in capsys.readouterr().err.splitlines() if line.startswith("figures and reports:")]
+    assert len(lines) >= 4, lines  # one every 0.05 s over the 0.3 s of figures
+    assert lines[-1] == "figures and reports: 1/1 reports done, ETA 0 s"

@@ -12,6 +12,7 @@ from formation_mj.batch.engine import make_engine
 from formation_mj.batch.execute import BatchResult, run_batch
 from formation_mj.batch.plan import Plan, plan_runs
 from formation_mj.batch.report import write_reports
+from formation_mj.progress import progress as make_progress
 
 
 def run_plan(plan: Plan, out: str | Path, *, title: str, engine: str = "local", jobs: int = 1,
@@ -30,7 +31,14 @@ def run_plan(plan: Plan, out: str | Path, *, title: str, engine: str = "local", 
     with make_engine(engine, jobs, scheduler) as eng:
         result = run_batch(plan.specs, out, eng, provenance=plan.provenance, force=force, progress=progress, echo=echo,
                            worlds=worlds, threads=threads)
-    write_reports(plan, result, out, title, formats=figure_formats, figure_width=figure_width)
+    # the figures of a large batch take tens of seconds: progress lines go on meanwhile
+    bar = make_progress(1, "reports", "figures and reports", enabled=progress)
+    try:
+        write_reports(plan, result, out, title, formats=figure_formats, figure_width=figure_width)
+    finally:
+        if bar is not None:
+            bar.update(1)
+            bar.close()
     return result
 
 

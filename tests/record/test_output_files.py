@@ -46,3 +46,17 @@ def test_a_failed_write_leaves_neither_file_nor_temporary(tmp_path):
     with pytest.raises(RuntimeError):
         atomic_write(tmp_path / "x.bin", boom)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_recording_that_cannot_be_written_is_a_write_error_naming_it(tmp_path):
+    """The recording's own writer failing (here: its folder is a file) is the one-line WriteError
+    every output gives, naming the file, not the writer's traceback."""
+    from formation_mj.outcome import write_files
+    from formation_mj.record.files import WriteError
+    from formation_mj.runner import run
+
+    res = run("triangle_line", plant="nominal", duration=0.1)
+    blocker = tmp_path / "not_a_folder"
+    blocker.write_text("")
+    with pytest.raises(WriteError, match=r"cannot write .*not_a_folder/run\.rrd"):
+        write_files(res, rerun=blocker / "run.rrd")
