@@ -37,6 +37,7 @@ from formation_mj.sim.loop import Loop, loop_key
 from formation_mj.sim.mujoco_plant import MujocoPlant, quiet_warnings
 from formation_mj.sim.nominal import NominalPlant
 from formation_mj.sim.recording import formation_errors
+from formation_mj.sim.world import World
 
 # What `Sample` holds besides the recorded keys it shares with the trajectory (formation_mj/trajectory.py
 # declares those, with their units): the axes gain a leading `W` (worlds).
@@ -134,41 +135,93 @@ class Simulation:
                 raise ValueError(f"scenario {sc.name!r} cannot share a loop with {first.name!r}: the worlds of one "
                                  "Simulation need one plant, control period and duration")
         self.threads, self.progress, self.on_start, self.open_ended = threads, progress, on_start, open_ended
-        self._loop: Loop | None = None
+        # where each world runs: (its loop, its index there). All worlds share one loop until a reset
+        # of some of them, which starts those in a loop of their own, at their own time 0 (`reset`)
+        self._place: list[tuple[Loop, int]] = []
+        self._loops: list[Loop] = []
+        self._prepared: list[tuple[Prepared, Any]] = []
+        self._external: list[tuple[int, int]] = []  # (world, robot) of every robot whose law is external
         self.wall_s = 0.0  # seconds spent stepping since the last reset
 
     # -- episode -------------------------------------------------------------------------------
-    def reset(self, seed: int | None = None) -> Sample:
-        """Every world from its start; with `seed`, world j runs with seed `seed + j` from now on
-        (start jitter, noise and perturbations drawn anew). Returns the first sample."""
+    def reset(self, seed: int | None = None, worlds: Sequence[int] | None = None) -> Sample:
+        """Every world from its start, or only `worlds` (indices): those start a new episode at their
+        own time 0, with their own reference sampling, while the others go on untouched. With `seed`,
+        world j runs with seed `seed + j` from now on (start jitter, noise and perturbations drawn
+        anew). Returns the sample after the reset.
+
+        Raises:
+            ValueError: a world index out of range, or `worlds` before the first full reset.
+        """
+        W = len(self.scenarios)
+        if worlds is None:
+            targets = list(range(W))
+        else:
+            targets = sorted({int(j) for j in worlds})
+            bad = [j for j in targets if not 0 <= j < W]
+            if bad:
+                raise ValueError(f"reset(worlds=...): world {bad[0]} does not exist; expected indices 0..{W - 1}")
+            if not self._place and targets:
+                raise ValueError("reset(worlds=...) needs a first reset() of every world")
         if seed is not None:
-            self.scenarios = [replace(sc, seed=int(seed) + j) for j, sc in enumerate(self.scenarios)]
-        worlds, self._prepared = [], []
-        offset = 0
-        for sc in self.scenarios:
-            world, prep, bodies = make_world(sc, offset)
-            worlds.append(world)
-            self._prepared.append((prep, bodies))
+            for j in targets:
+                self.scenarios[j] = replace(self.scenarios[j], seed=int(seed) + j)
+        if not targets:
+            return self.observe()
+        made, prepared, offset = [], [], 0
+        for j in targets:
+            world, prep, bodies = make_world(self.scenarios[j], offset)
+            made.append(world)
+            prepared.append((prep, bodies))
             offset += len(world.robots)
-        self._loop = loop = Loop(worlds, progress=self.progress, threads=self.threads, open_ended=self.open_ended)
+        loop = Loop(made, progress=self.progress, threads=self.threads, open_ended=self.open_ended)
         if self.on_start is not None:
-            for w in worlds:
+            for w in made:
                 self.on_start(w.plant)
-        self._external = [i for i, rb in enumerate(loop.robots) if rb.law.name == EXTERNAL]
-        self.wall_s = 0.0
+        if worlds is None:
+            for old in self._loops:
+                old.close()
+            self._place, self._prepared, self._loops = [(loop, 0)] * W, [(None, None)] * W, []  # type: ignore[list-item]
+            self.wall_s = 0.0
+        for i, j in enumerate(targets):
+            if self._place[j][0] is not loop:  # the world leaves its loop: frozen there, never stepped again
+                before, at = self._place[j]
+                before.worlds[at].fail("", status="reset")
+            self._place[j], self._prepared[j] = (loop, i), prepared[i]
+        # a loop none of whose worlds is placed there any more is dropped
+        placed = {id(lp) for lp, _ in self._place}
+        for old in self._loops:
+            if id(old) not in placed:
+                old.close()
+        self._loops = [lp for lp in self._loops if id(lp) in placed] + [loop]
+        self._external = [(j, i) for j in range(W) for i, rb in enumerate(self._world(j).robots)
+                          if rb.law.name == EXTERNAL]
         loop.start()
         return self.observe()
 
     @property
     def loop(self) -> Loop:
-        if self._loop is None:
+        """The one loop of every world (until a reset of some worlds gives those a loop of their own)."""
+        if not self._loops:
             raise RuntimeError("call reset() before stepping or observing the Simulation")
-        return self._loop
+        if len(self._loops) > 1:
+            raise RuntimeError("the worlds run in several loops since a reset of some of them")
+        return self._loops[0]
+
+    def _world(self, j: int) -> World:
+        loop, i = self._placed(j)
+        return loop.worlds[i]
+
+    def _placed(self, j: int) -> tuple[Loop, int]:
+        if not self._place:
+            raise RuntimeError("call reset() before stepping or observing the Simulation")
+        return self._place[j]
 
     @property
     def done(self) -> bool:
-        """No step is left: the last control instant is recorded, or every world has stopped."""
-        return self.loop.done
+        """No step is left: every world's last control instant is recorded, or it has stopped."""
+        self._placed(0)
+        return all(lp.done for lp in self._loops)
 
     @property
     def worlds(self) -> int:
@@ -180,23 +233,28 @@ class Simulation:
         `commands` by robot name: a `Command`, or the values of the robot's own command kind,
         (width,) in every world or (W, width) one row per world (a row of NaN: that world's robot
         runs its law); or by command kind: (W, R, width) arrays, a row of NaN where a robot takes
-        none. A robot whose law is `external` needs one every step.
+        none. A robot whose law is `external` needs one every step. A world whose episode has ended
+        (while others go on after a partial reset) is not stepped, and its commands are not used.
 
         Raises:
             CommandError: a command for an unknown robot, of a kind or shape its drive does not
                 take, not finite, or missing for an external robot.
             RuntimeError: the Simulation is done (or was never reset).
         """
-        loop = self.loop
-        if loop.done:
+        if self.done:
             raise RuntimeError("the Simulation is done: call reset() to run it again")
         external = self._commands(commands or {})
-        if loop.k == loop.capacity:  # an open-ended run's records grow by a chunk, within the budget
-            for sc in self.scenarios:
-                check_budget(replace(sc, duration=(loop.capacity + loop.n_steps) * loop.control_period), False)
+        for loop in self._loops:
+            if not loop.done and loop.k == loop.capacity:  # an open-ended run's records grow by a chunk
+                for lp, i in self._place:
+                    if lp is loop:
+                        sc = lp.worlds[i].scenario
+                        check_budget(replace(sc, duration=(loop.capacity + loop.n_steps) * loop.control_period), False)
         start = time.perf_counter()
         with quiet_warnings():
-            loop.step(external or None)
+            for loop in self._loops:
+                if not loop.done:
+                    loop.step(external.get(id(loop)) or None)
         self.wall_s += time.perf_counter() - start
         return self.observe()
 
@@ -209,16 +267,17 @@ class Simulation:
         """
         if self.open_ended:
             raise ValueError("an open-ended Simulation has no end to run to: call step() until you stop")
-        if self._loop is None:
+        if not self._place:
             self.reset()
-        loop = self.loop
         if self._external:
-            rb = loop.robots[self._external[0]]
-            raise CommandError(f"robot {rb.name!r} is external and needs a command every step: drive it with step()")
+            j, i = self._external[0]
+            raise CommandError(f"robot {self._world(j).names[i]!r} is external and needs a command every step: "
+                               "drive it with step()")
         start = time.perf_counter()
         with quiet_warnings():
-            while not loop.done:
-                loop.step()
+            for loop in self._loops:
+                while not loop.done:
+                    loop.step()
         self.wall_s += time.perf_counter() - start
         return self
 
@@ -226,7 +285,7 @@ class Simulation:
     def statuses(self) -> list[str]:
         """Each world's status: ok (running or finished), failed, or interrupted (another world's law
         failed without naming its robot and stopped the loop: run it again)."""
-        return [w.status for w in self.loop.worlds]
+        return [self._world(j).status for j in range(self.worlds)]
 
     def result(self, out: Paths = None, *, rerun: Paths = None, video: Paths = None, video_spec: VideoSpec | None = None,
                worlds: Sequence[int] | None = None) -> list[RunResult]:
@@ -234,11 +293,12 @@ class Simulation:
         Each of `out` (folders: metrics.json, trajectory.npz, the effective scenario.toml), `rerun`
         (.rrd recordings) and `video` (.mp4) names one path per world returned, and writes there
         what `run` writes."""
-        loop = self.loop
-        wall = self.wall_s / len(loop.worlds)  # each world's share of the loop's time
-        results = [result_of(self.scenarios[j], res, loop.worlds[j].robots, *self._prepared[j], wall)
-                   for j, res in enumerate(loop.results())
-                   if worlds is None or j in worlds]
+        wall = self.wall_s / self.worlds  # each world's share of the loops' time
+        results = []
+        for j in range(self.worlds) if worlds is None else worlds:
+            loop, i = self._placed(j)
+            results.append(result_of(self.scenarios[j], loop.result(i), loop.worlds[i].robots, *self._prepared[j],
+                                     wall))
         folders, recordings, videos = (_per_world(p, len(results), what) for p, what in
                                        ((out, "output folders"), (rerun, "recordings"), (video, "videos")))
         for res, folder, recording, mp4 in zip(results, folders, recordings, videos, strict=True):
@@ -250,64 +310,66 @@ class Simulation:
     @property
     def prepared(self) -> list[Prepared]:
         """What was prepared for each world (compiled model, robot parameters, reference)."""
-        self.loop  # noqa: B018 (raises before the first reset)
+        self._placed(0)  # raises before the first reset
         return [p for p, _ in self._prepared]
 
     # -- commands ------------------------------------------------------------------------------
-    def _commands(self, commands: Mapping[str, Any]) -> dict[int, np.ndarray]:
-        """The commands as robot row -> values, each checked against its robot's drive."""
-        loop = self.loop
-        out: dict[int, np.ndarray] = {}
+    def _commands(self, commands: Mapping[str, Any]) -> dict[int, dict[int, np.ndarray]]:
+        """The commands as loop (its id) -> robot row there -> values, each checked against its
+        robot's drive; a world that is not stepped any more takes none."""
+        out: dict[int, dict[int, np.ndarray]] = {}
+        names = {n for j in range(self.worlds) for n in self._world(j).names} if commands else set()
         for key, value in commands.items():
-            if key in COMMAND_KINDS and not any(key in w.local for w in loop.worlds):
+            if key in COMMAND_KINDS and key not in names:
                 self._by_kind(key, value, out)
             else:
                 self._by_name(key, value, out)
-        missing = [i for i in self._external if i not in out and loop.worlds[loop.world_of[i]].alive]
-        if missing:
-            i = missing[0]
-            raise CommandError(f"robot {loop.robots[i].name!r} (world {int(loop.world_of[i])}) is external and needs "
-                               f"a command every step; none given at step {loop.k}")
+        for j, local in self._external:
+            loop, i = self._placed(j)
+            w = loop.worlds[i]
+            if not loop.done and w.alive and w.offset + local not in out.get(id(loop), {}):
+                raise CommandError(f"robot {w.names[local]!r} (world {j}) is external and needs a command every "
+                                   f"step; none given at step {loop.k}")
         return out
 
-    def _by_name(self, name: str, value: Any, out: dict[int, np.ndarray]) -> None:
-        loop = self.loop
-        rows = [w.index[name] for w in loop.worlds if name in w.index]
-        if not rows:
-            known = sorted({n for w in loop.worlds for n in w.names})
+    def _by_name(self, name: str, value: Any, out: dict[int, dict[int, np.ndarray]]) -> None:
+        worlds = [j for j in range(self.worlds) if name in self._world(j).index]
+        if not worlds:
+            known = sorted({n for j in range(self.worlds) for n in self._world(j).names})
             raise CommandError(f"no robot named {name!r}; expected one of {', '.join(known)}")
         kind = None
         if isinstance(value, Command):
             kind, value = value.kind, value.values
         values = np.asarray(value, float)
         if values.ndim == 1:
-            values = np.broadcast_to(values, (len(rows), len(values)))
-        if values.ndim != 2 or values.shape[0] != len(rows):
-            raise CommandError(f"robot {name!r}: expected values of shape (width,) or ({len(rows)}, width), "
+            values = np.broadcast_to(values, (len(worlds), len(values)))
+        if values.ndim != 2 or values.shape[0] != len(worlds):
+            raise CommandError(f"robot {name!r}: expected values of shape (width,) or ({len(worlds)}, width), "
                                f"got shape {np.shape(value)}")
-        for i, row in zip(rows, values, strict=True):
+        for j, row in zip(worlds, values, strict=True):
             if not np.isnan(row).all():
-                out[i] = self._checked(i, kind, row)
+                self._put(j, self._world(j).local[name], kind, row, out)
 
-    def _by_kind(self, kind: str, value: Any, out: dict[int, np.ndarray]) -> None:
-        loop = self.loop
+    def _by_kind(self, kind: str, value: Any, out: dict[int, dict[int, np.ndarray]]) -> None:
         values = np.asarray(value, float)
-        most = max(len(w.robots) for w in loop.worlds)
-        if values.ndim != 3 or values.shape[:2] != (len(loop.worlds), most):
-            raise CommandError(f"{kind} commands: expected an array of shape ({len(loop.worlds)}, {most}, width), "
+        most = max(len(self._world(j).robots) for j in range(self.worlds))
+        if values.ndim != 3 or values.shape[:2] != (self.worlds, most):
+            raise CommandError(f"{kind} commands: expected an array of shape ({self.worlds}, {most}, width), "
                                f"got shape {values.shape}")
-        for w, block in zip(loop.worlds, values, strict=True):
-            for local, row in enumerate(block[:len(w.robots)]):
+        for j, block in enumerate(values):
+            for local, row in enumerate(block[:len(self._world(j).robots)]):
                 if not np.isnan(row).all():
-                    out[w.offset + local] = self._checked(w.offset + local, kind, row)
+                    self._put(j, local, kind, row, out)
 
-    def _checked(self, i: int, kind: str | None, values: np.ndarray) -> np.ndarray:
-        """Robot row i's command values, if its drive takes them this step; else `CommandError`."""
-        loop = self.loop
+    def _put(self, j: int, local: int, kind: str | None, values: np.ndarray,
+             out: dict[int, dict[int, np.ndarray]]) -> None:
+        """World j's robot `local` gets `values`, if its drive takes them; else `CommandError`."""
+        loop, at = self._placed(j)
+        i = loop.worlds[at].offset + local
         rb = loop.robots[i]
         group = next(g for g in loop.groups if i in g.robots)
         own = group.law.command_kind or None  # "" before a `StepLaws` law has learnt its kind
-        where = f"robot {rb.name!r} (world {int(loop.world_of[i])})"
+        where = f"robot {rb.name!r} (world {j})"
         if kind is not None and kind not in COMMAND_KINDS:
             raise CommandError(f"{where}: unknown command kind {kind!r}; expected one of {', '.join(COMMAND_KINDS)}")
         kind = kind or own
@@ -320,33 +382,36 @@ class Simulation:
             raise CommandError(f"{where}: expected a {kind} command of {width} values, got shape {values.shape}")
         if not np.isfinite(values).all():
             raise CommandError(f"{where}: a non-finite {kind} command {values.tolist()}")
-        return values
+        out.setdefault(id(loop), {})[i] = values
 
     # -- observation ---------------------------------------------------------------------------
     def observe(self) -> Sample:
-        """The worlds now: the states the last step ended in (the trajectory's next sample)."""
-        loop = self.loop
-        truth, rates, steer, _ = loop.sensed
-        k, period = loop.k, loop.control_period
-        most = max(len(w.robots) for w in loop.worlds)
-        wheels = rates.shape[1]
+        """The worlds now: the states the last step ended in (the trajectory's next sample); each
+        world at its own time (worlds reset apart run on their own clocks)."""
+        W = self.worlds
+        worlds = [self._world(j) for j in range(W)]
+        most = max(len(w.robots) for w in worlds)
+        wheels = max(lp.sensed[1].shape[1] for lp in self._loops)
         per_robot = {"pose": 3, "vel": 3, "wheel_rate": wheels, "steer": 0, "l": 0, "psi": 0, "l_d": 0, "psi_d": 0,
                      "distance_error": 0, "bearing_error": 0, "position_error": 0, "slot": 2, "leader_frame": 3}
-        W = len(loop.worlds)
         values: dict[str, np.ndarray] = {key: np.full((W, most, *((n,) if n else ())), np.nan)
                                          for key, n in per_robot.items()}
-        values["t"] = np.full(W, k * period)
+        values["t"] = np.array([self._placed(j)[0].k * self._placed(j)[0].control_period for j in range(W)])
         values["reference"] = np.full((W, 3), np.nan)
         values["tracking_error"] = np.full(W, np.nan)
-        values["status"] = np.array([w.status for w in loop.worlds])
-        contacts = np.zeros((len(loop.worlds), 2), np.int64)
-        if loop.mujoco:
-            loop.contacts(contacts)
+        values["status"] = np.array([w.status for w in worlds])
         values["robot_contacts"], values["obstacle_contacts"] = np.zeros(W, np.int64), np.zeros(W, np.int64)
         values["min_clearance_m"] = np.full(W, np.nan)
-        for j, w in enumerate(loop.worlds):
+        contacts = {}
+        for loop in self._loops:
+            if loop.mujoco:
+                contacts[id(loop)] = np.zeros((len(loop.worlds), 2), np.int64)
+                loop.contacts(contacts[id(loop)])
+        for j, w in enumerate(worlds):
+            loop, i = self._placed(j)
+            truth, rates, steer, _ = loop.sensed
             n, rows = len(w.robots), w.rows
-            ref = loop.refs.at(loop.refs.of_world[j], k)
+            ref = loop.refs.at(loop.refs.of_world[i], loop.k)
             own = {"pose": truth[None, rows, :3], "reference": np.full((1, 3), np.nan),
                    "l_d": loop.slots[None, rows, 0], "psi_d": loop.slots[None, rows, 1]}
             if ref is not None:
@@ -358,20 +423,21 @@ class Simulation:
             for key in ("l", "psi", "l_d", "psi_d", "distance_error", "bearing_error", "position_error", "slot"):
                 values[key][j, :n] = own[key][0]
             values["pose"][j, :n], values["vel"][j, :n] = truth[rows, :3], truth[rows, 3:6]
-            values["wheel_rate"][j, :n], values["steer"][j, :n] = rates[rows], steer[rows]
+            values["wheel_rate"][j, :n, :rates.shape[1]], values["steer"][j, :n] = rates[rows], steer[rows]
             values["reference"][j], values["tracking_error"][j] = own["reference"][0], own["tracking_error"][0]
             values["leader_frame"][j, :n] = _leader_frame(w, truth[rows, :3], own["reference"][0])
-            self._safety(j, truth[rows, :3], contacts if loop.mujoco else None, values)
-        return Sample(values, tuple(tuple(w.names) for w in loop.worlds))
+            counts = contacts.get(id(loop))
+            self._safety(j, truth[rows, :3], None if counts is None else counts[i], values)
+        return Sample(values, tuple(tuple(w.names) for w in worlds))
 
     def _safety(self, j: int, pose: np.ndarray, contacts: np.ndarray | None, values: dict[str, np.ndarray]) -> None:
-        """World j's contacts now (MuJoCo's contact list, or overlapping footprints on the nominal
-        plant, as the recorded run counts them) and its smallest footprint clearance."""
+        """World j's contacts now (`contacts`: MuJoCo's robot and obstacle pair counts; None: overlapping
+        footprints on the nominal plant, as the recorded run counts them) and its smallest clearance."""
         bodies: Bodies = self._prepared[j][1]
         clear = clearances(pose[None], bodies)[0]
         values["min_clearance_m"][j] = np.nanmin(clear) if np.isfinite(clear).any() else np.nan
         if contacts is not None:
-            values["robot_contacts"][j], values["obstacle_contacts"][j] = contacts[j]
+            values["robot_contacts"][j], values["obstacle_contacts"][j] = contacts
         else:
             pairs = bodies.pairs()[clear < 0]
             robot = int(np.count_nonzero(pairs[:, 1] < bodies.n_robots))

@@ -316,3 +316,79 @@ def test_open_ended_growth_is_held_to_the_budget(monkeypatch) -> None:
     with pytest.raises(ScenarioError, match="robot-steps"):
         for _ in range(20):
             sim.step()
+
+
+def _jittered():
+    data = _data()
+    data["start_jitter"] = {"position_m": 0.01, "heading_deg": 2.0, "robots": "all"}
+    return parse_scenario(data, name="jittered")
+
+
+def _same_run(a, b) -> None:
+    """Two results with the same trajectory, key by key, bit for bit."""
+    assert a.trajectory.keys() == b.trajectory.keys()
+    for key, value in a.trajectory.items():
+        nan = np.issubdtype(np.asarray(value).dtype, np.floating)
+        assert np.array_equal(value, b.trajectory[key], equal_nan=nan), key
+
+
+@pytest.mark.parametrize("plant", PLANTS)
+def test_a_reset_of_some_worlds_leaves_the_others_as_they_were(plant: str) -> None:
+    """8 worlds of one loop; 3 of them are reset with a new seed halfway. The other 5 end bit for bit
+    as without the reset; each reset world starts its own episode at its own time 0 and runs it to
+    its end, its reference sampled from its own start: the run alone of its new seed."""
+    from dataclasses import replace
+
+    sc, duration, seeds = _jittered(), 0.6, list(range(8))
+    plain = Simulation(sc, plant=plant, duration=duration, seeds=seeds)
+    plain.reset()
+    plain.run()
+    sim = Simulation(sc, plant=plant, duration=duration, seeds=seeds)
+    sim.reset()
+    for _ in range(25):
+        sim.step()
+    sample = sim.reset(seed=100, worlds=[1, 4, 6])
+    reset = [1, 4, 6]
+    assert np.array_equal(sample.t[reset], np.zeros(3))
+    assert np.allclose(sample.t[[0, 2, 3, 5, 7]], 25 * sc.control_period)
+    steps = 0
+    while not sim.done:
+        sim.step()
+        steps += 1
+    assert steps == round(duration / sc.control_period) + 1  # the reset worlds' whole episode, its last instant too
+    ended = sim.result()
+    for j, (res, before) in enumerate(zip(ended, plain.result(), strict=True)):
+        if j in reset:
+            _same_run(res, run(replace(sc, seed=100 + j), plant=plant, duration=duration))
+        else:
+            _same_run(res, before)
+    assert sim.statuses == ["ok"] * 8
+
+
+def test_after_a_partial_reset_only_the_live_worlds_step_and_take_commands() -> None:
+    """Once the worlds that were not reset reach their end, stepping goes on for the reset ones; an
+    external robot of an ended world needs no command, and each world's time is its own."""
+    data = _external_only()
+    sim = Simulation(parse_scenario(data, name="own"), plant="nominal", duration=0.1, seeds=[0, 1])
+    hold = np.array([0.05, 0.0])
+    names = sim.reset().names[0]
+    for _ in range(4):
+        sim.step({n: hold for n in names})
+    sim.reset(worlds=[1])
+    for _ in range(7):  # world 0 records its last instant (its 11th step), world 1 is at 7 steps
+        sample = sim.step({n: hold for n in names})
+    assert np.allclose(sample.t, [0.1, 0.07])
+    sample = sim.step({n: np.array([[np.nan, np.nan], [0.05, 0.0]]) for n in names})  # world 0 ended
+    assert np.allclose(sample.t, [0.1, 0.08])
+    with pytest.raises(CommandError, match=r"world 1\) is external"):
+        sim.step({})
+
+
+def test_bad_partial_resets() -> None:
+    sim = Simulation("triangle_line", plant="nominal", duration=0.05, seeds=[0, 1])
+    with pytest.raises(ValueError, match="first reset"):
+        sim.reset(worlds=[0])
+    sim.reset()
+    with pytest.raises(ValueError, match="world 2 does not exist"):
+        sim.reset(worlds=[2])
+    assert np.array_equal(sim.reset(worlds=[]).t, [0.0, 0.0])

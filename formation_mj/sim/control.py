@@ -31,6 +31,7 @@ class Rows:
     refs: References
     slots: np.ndarray
     arrays: dict[str, np.ndarray]
+    stopped: np.ndarray | None = None  # (rows,) rows of the worlds that have stopped; None while all run
 
 
 def control_group(loop: Rows, g: Group, k: int, t: float, states: StateList, refs: list[ReferenceSample | None],
@@ -57,7 +58,7 @@ def control_group(loop: Rows, g: Group, k: int, t: float, states: StateList, ref
     values = np.asarray(law.step_rows(obs), float)
     if external:
         values = _with_external(values, idx, external)
-    values = g.limit(values, loop.arrays, k, loop.robots)
+    values = g.limit(values, loop.arrays, k, loop.robots, None if loop.stopped is None else loop.stopped[idx])
     law.applied_rows(values)
     diag = law.diagnostics_rows()
     for s, block in g.diag.items():

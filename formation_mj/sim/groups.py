@@ -80,14 +80,21 @@ class Group:
             self._bounds[key] = (-b, b) if np.isfinite(b).any() else None
         return self._bounds[key]
 
-    def limit(self, values: np.ndarray, arrays: dict, k: int, robots: Sequence[Robot]) -> np.ndarray:
-        """The law's block checked (shape, finite), cut to the robots' input limits and recorded."""
+    def limit(self, values: np.ndarray, arrays: dict, k: int, robots: Sequence[Robot],
+              stopped: np.ndarray | None = None) -> np.ndarray:
+        """The law's block checked (shape, finite), cut to the robots' input limits and recorded.
+        `stopped`: (rows,) robots of worlds that have stopped, whose commands are never applied:
+        not checked (a frozen world's law must not fail the others), and zero."""
         idx, kind, width = self.robots, self.law.command_kind, self.law.command_width
         if values.shape != (len(idx), width):
             raise LawFault(0, returned=f"a {kind} command block of shape {values.shape}")
         if not math.isfinite(float(values.sum())):
-            j = int(np.nonzero(~np.isfinite(values).all(axis=1))[0][0])
-            raise LawFault(j, returned=f"a non-finite command {values[j].tolist()}")
+            bad = ~np.isfinite(values).all(axis=1)
+            live = bad if stopped is None else bad & ~stopped
+            if live.any():
+                j = int(np.nonzero(live)[0][0])
+                raise LawFault(j, returned=f"a non-finite command {values[j].tolist()}")
+            values = np.where(bad[:, None], 0.0, values)
         if kind != self.kind:  # `StepLaws` learns its kind from the first commands
             self.kind = kind
             for i in idx:

@@ -142,24 +142,24 @@ class Loop:
                     failed = isinstance(exc, RunFailed) or j == exc.world
                     w.fail(str(exc), "failed") if failed else w.fail("", status="interrupted")
         except BaseException:
-            self._finish()
+            self.close()
             raise
-        self._finish()
+        self.close()
 
     def _grow(self) -> None:
         """An open-ended loop's records, one chunk (the scenario's samples) longer."""
         self._contacts = grow(self.arrays, self._contacts, self.groups, self.n_steps + 1, self.control_period)
         self.capacity += self.n_steps + 1
 
-    def _finish(self) -> None:
-        self.done = True
-        if self._pool is not None:
-            self._pool.shutdown()
-            self._pool = None
+    def close(self) -> None:
+        """No step is left: the threads are given back (the records stay)."""
+        self.done, pool, self._pool = True, self._pool, None
+        if pool is not None:
+            pool.shutdown()
 
     def results(self) -> list[LoopResult]:
         """One result per world, in order (the samples recorded so far)."""
-        return [self._result(j, w) for j, w in enumerate(self.worlds)]
+        return [self.result(j) for j in range(len(self.worlds))]
 
     def _control_step(self, external: Mapping[int, np.ndarray] | None) -> None:
         k, period = self.k, self.control_period
@@ -179,7 +179,7 @@ class Loop:
         self._control(k, t, states, refs, received, external)
         self._record(self.arrays, k, truth, rates, steer, refs)
         if k == self.end:
-            self._finish()
+            self.close()
             return
         self._advance(self.arrays, k, t, states)
         self.k = k + 1
@@ -274,10 +274,7 @@ class Loop:
         the GIL, and the worlds share nothing, so the result does not depend on the threads. Each
         thread steps one share of the worlds in turn: one task per thread and step."""
         if self._pool is None or len(live) == 1:
-            for w in live:
-                plant = w.plant
-                assert isinstance(plant, MujocoPlant)  # self.mujoco
-                plant.advance(self.control_period)
+            self._advance_share(live)
             return
         shares = [live[i::self._lanes] for i in range(min(self._lanes, len(live)))]
         list(self._pool.map(self._advance_share, shares))
@@ -294,6 +291,8 @@ class Loop:
                  received: dict[int, RobotState] | None, external: Mapping[int, np.ndarray] | None) -> None:
         """Every law's command (or the external one) after input limits, into each group's `command`."""
         neighbours: dict[int, StateMap] = {}  # per world, built once per step by the first group that asks
+        alive = [w.alive for w in self.worlds]
+        self._rows.stopped = None if all(alive) else ~np.array(alive)[self.world_of]
         for g in self.groups:
             try:
                 control_group(self._rows, g, k, t, states, refs, received, neighbours, external)
@@ -337,9 +336,9 @@ class Loop:
                 counts[j] = robot_pair, len(pairs) - robot_pair
         return touching
 
-    def _result(self, j: int, w: World) -> LoopResult:
+    def result(self, j: int) -> LoopResult:
         """World j's arrays: its rows, its wheels, cut after its last recorded step."""
-        refs = self.refs
+        refs, w = self.refs, self.worlds[j]
         leads = [i for i, rb in enumerate(w.robots) if rb.follows is None and rb.law.name != EXTERNAL]
         columns = {"reference": refs.column(refs.of_world[j], self.capacity)} if refs.of_world[j] != 0 else {}
         own = {i: refs.column(refs.of_row[w.offset + i], self.capacity) for i in leads}
