@@ -22,7 +22,7 @@ from formation_mj.robots.robot_type import (
     register_robot_type,
 )
 
-BUILTIN = ("diffdrive", "omni", "carlike")  # modules, in registration order (`formation-mj list`'s)
+BUILTIN = ("diffdrive", "omni", "carlike", "gternal")  # modules, in registration order (`formation-mj list`'s)
 for _module in BUILTIN:
     importlib.import_module(f"formation_mj.robots.{_module}")
 
