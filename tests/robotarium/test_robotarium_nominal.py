@@ -91,7 +91,8 @@ def test_outputs_are_written_when_the_object_is_closed_without_debug(tmp_path):
     assert summary["iterations"] == 3
     assert summary["counts"]["robots_too_close"] == 3  # 0.1 m apart: one pair at each step
     assert summary["counts"]["robot_contacts"] == 3  # chassis of 0.11 m overlap on the nominal plant
-    assert np.load(tmp_path / "o" / "robotarium.npz")["poses"].shape == (3, 3, 2)
+    with np.load(tmp_path / "o" / "robotarium.npz") as f:
+        assert f["poses"].shape == (3, 3, 2)
 
 
 def test_outputs_are_written_when_the_interpreter_exits(tmp_path):

@@ -30,7 +30,8 @@ def test_encoders_count_the_wheel_angle_and_the_gyro_reads_the_yaw_rate(tmp_path
     r = Robotarium(number_of_robots=1, initial_conditions=np.zeros((3, 1)), out=tmp_path)
     seen = drive(r, 120, lambda k: np.array([[0.15 * np.sin(0.05 * k)], [2.0 * np.cos(0.07 * k)]]))
     r.close()
-    traj = np.load(tmp_path / "trajectory.npz")
+    with np.load(tmp_path / "trajectory.npz") as f:
+        traj = dict(f)
     angle = traj["wheel_angle"][:, 0, :]  # (n, 2) left, right
     enc = np.array([s["encoders"][:, 0] for s in seen])  # after step j: the state of sample j + 1
     assert enc.dtype == np.int32
