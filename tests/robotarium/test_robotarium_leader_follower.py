@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from lf_script import INITIAL, N, STEPS, run, spacing_errors
+from lf_script import INITIAL, STEPS, N, run, spacing_errors
 
 from formation_mj.robotarium import Robotarium
 
