@@ -47,7 +47,8 @@ def walls(obstacles: np.ndarray | None) -> list[dict]:
 
 def scenario(poses: np.ndarray, obstacles: np.ndarray | None, seed: int, timestep: float) -> Scenario:
     """The scenario whose control period is TIME_STEP, a whole number of physics steps `timestep`."""
-    robots = [{"name": name, "type": "gternal", "pose": [float(x), float(y), float(th)], "controller": "external"}
+    robots = [{"name": name, "type": "gternal", "pose": [float(x), float(y), math.atan2(math.sin(th), math.cos(th))],
+               "controller": "external"}
               for name, (x, y, th) in zip(robot_names(poses.shape[1]), poses.T, strict=True)]
     data = {"description": "a Robotarium script on MuJoCo physics (formation_mj.robotarium)", "seed": seed,
             "duration_s": STEPS_PER_CHUNK * C.TIME_STEP, "timestep_s": timestep, "control_period_s": C.TIME_STEP,

@@ -24,29 +24,30 @@ def clip_norm(dxi: np.ndarray, top: float) -> np.ndarray:
     return dxi * np.minimum(1.0, top / np.maximum(norms, 1e-12))
 
 
-def qp_project(u_nom: np.ndarray, A: np.ndarray, b: np.ndarray, sweeps: int = 400) -> np.ndarray:
-    """argmin ||u - u_nom||^2 subject to A u <= b, by Hildreth's dual coordinate ascent."""
-    lam = np.zeros(len(b))
-    u = u_nom.copy()
-    norms = (A * A).sum(axis=1)
-    for _ in range(sweeps):
-        for k in range(len(b)):
-            step = max(-lam[k], (A[k] @ u - b[k]) / norms[k])
-            lam[k] += step
-            u -= step * A[k]
-    return u
+def qp_project(u_nom: np.ndarray, A: np.ndarray, b: np.ndarray, iterations: int = 300) -> np.ndarray:
+    """argmin ||u - u_nom||^2 subject to A u <= b: accelerated projected gradient on the dual
+    (lambda >= 0 minimising 1/2 lambda' A A' lambda + lambda' (b - A u_nom)), u = u_nom - A' lambda."""
+    G, c = A @ A.T, A @ u_nom - b
+    step = 1.0 / max(np.linalg.eigvalsh(G)[-1], 1e-12)
+    lam = y = np.zeros(len(b))
+    t = 1.0
+    for _ in range(iterations):
+        new = np.maximum(0.0, y - step * (G @ y - c))
+        t_next = (1 + np.sqrt(1 + 4 * t * t)) / 2
+        y, lam, t = new + (t - 1) / t_next * (new - lam), new, t_next
+    return u_nom - A.T @ lam
 
 
-def si_barrier(dxi: np.ndarray, points: np.ndarray, safety: float, gamma: float = 100.0) -> np.ndarray:
+def si_barrier(dxi: np.ndarray, points: np.ndarray, safety: float, gamma: float = 100.0, near: float = 0.5) -> np.ndarray:
     """Velocities of the points nearest `dxi` that keep each pair at least `safety` apart:
-    h = |p_i - p_j|^2 - safety^2, -2 (p_i - p_j).(u_i - u_j) <= gamma h^3."""
+    h = |p_i - p_j|^2 - safety^2, -2 (p_i - p_j).(u_i - u_j) <= gamma h^3, for the pairs nearer than `near`."""
     n = points.shape[1]
     rows, bounds = [], []
     for i in range(n - 1):
         for j in range(i + 1, n):
             e = points[:, i] - points[:, j]
             h = e @ e - safety ** 2
-            if h > 1.0:
+            if e @ e > near ** 2:
                 continue  # far apart: the constraint cannot bind this step
             row = np.zeros(2 * n)
             row[2 * i:2 * i + 2], row[2 * j:2 * j + 2] = -2 * e, 2 * e
