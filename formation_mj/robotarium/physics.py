@@ -52,6 +52,7 @@ class PhysicsPlant:
             self._show()
 
     def _show(self) -> None:
+        assert self.viewer is not None
         self.viewer.sync()
         if self.real_time:  # the viewer is paced to TIME_STEP of wall time per step
             lag = C.TIME_STEP - (time.perf_counter() - self._last_wall)

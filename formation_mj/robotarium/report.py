@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Mapping
+from typing import Any
 from pathlib import Path
 
 import numpy as np
@@ -50,5 +51,5 @@ def write(folder: Path, errors: Mapping[str, int], iterations: int, plant: str, 
     summary = {"plant": plant, "iterations": iterations, "time_s": iterations * C.TIME_STEP,
                "counts": {k: int(errors.get(k, 0)) for k in COUNTS}, "debug": debug_text(errors, iterations)}
     (folder / "robotarium.json").write_text(json.dumps(summary, indent=2) + "\n")
-    arrays = {k: np.array(v, float) for k, v in history.items()}
+    arrays: dict[str, Any] = {k: np.array(v, float) for k, v in history.items()}
     np.savez(folder / "robotarium.npz", **arrays)
