@@ -49,6 +49,11 @@ CONTRACTS = {
         files=("carlike.xml",), scenes=("scene.xml",), wheels=("wheel_rear_left", "wheel_rear_right"),
         motors=("motor_rear_left", "motor_rear_right"), ground=("wheel_rear_left", "wheel_rear_right", "wheel_front"),
         extra_sensors=("steer_pos",), extra_actuators=("steer",)),
+    "gternal": Contract(
+        files=("gternal.xml",), scenes=("scene.xml",), wheels=("wheel_left", "wheel_right"),
+        motors=("motor_left", "motor_right"), ground=("wheel_left", "wheel_right", "caster"),
+        extra_sensors=("wheel_left_pos", "wheel_right_pos", "imu_acc", "imu_gyro", "imu_mag",
+                       *(f"tof_{j}" for j in range(7)))),
 }
 ROBOT_FILES = [(robot, f) for robot, c in CONTRACTS.items() for f in c.files]
 SCENES = [(robot, f) for robot, c in CONTRACTS.items() for f in c.scenes]

@@ -15,8 +15,8 @@
         </default>
       </default>
       <default class="wheel">
-        <!-- Reflected rotor inertia N^2 J_rotor = 100.37^2 * 3e-9 on the joint (README: "Motor"). -->
-        <joint type="hinge" axis="0 1 0" armature="3.022e-5" damping="1e-5" frictionloss="0"/>
+        <!-- Reflected rotor inertia N^2 J_rotor = 100.37^2 * 3e-9 = 3.02224107e-5 on the joint (README: "Motor"). -->
+        <joint type="hinge" axis="0 1 0" armature="3.02224107e-5" damping="1e-5" frictionloss="0"/>
         <!-- A sphere of the wheel radius: one contact point on the wheel plane (diffdrive README, "Why a sphere wheel"). -->
         <geom type="sphere" size="0.016 0.003" zaxis="0 1 0" mass="0.005" group="3" contype="0" conaffinity="1"/>
         <default class="wheel_visual">
@@ -25,7 +25,7 @@
       </default>
       <default class="caster">
         <!-- Frictionless ball caster: priority 1 makes its condim/friction win over the floor's. -->
-        <geom type="sphere" size="0.005" pos="-0.04 0 -0.011" condim="1" priority="1" friction="0 0 0"
+        <geom type="sphere" size="0.006" pos="-0.04 0 -0.01" condim="1" priority="1" friction="0 0 0"
               group="3" contype="0" conaffinity="1"/>
         <default class="caster_visual">
           <geom group="2" contype="0" conaffinity="0" condim="3" priority="0" material="gternal_tyre"/>
