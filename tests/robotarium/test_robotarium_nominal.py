@@ -103,3 +103,23 @@ def test_outputs_are_written_when_the_interpreter_exits(tmp_path):
               "r.get_poses(); r.step()\n")
     subprocess.run([sys.executable, "-c", script], check=True)
     assert json.loads((tmp_path / "robotarium.json").read_text())["iterations"] == 1
+
+
+def readings(tmp_path, seed: int) -> np.ndarray:
+    r = Robotarium(number_of_robots=2, initial_conditions=np.array([[0.0, 0.5], [0.0, 0.0], [0.0, 1.0]]),
+                   plant="nominal", out=tmp_path / str(seed), onboard_sensors={"seed": seed})
+    rows = []
+    for _ in range(20):
+        r.get_poses()
+        r.set_velocities(np.arange(2), np.array([[0.1, 0.05], [0.5, -1.0]]))
+        r.step()
+        rows.append(np.concatenate([r.get_encoders().ravel(), r.get_accelerations().ravel(), r.get_gyros().ravel(),
+                                    r.get_magnetic_fields().ravel(), r.get_orientations()]))
+    r.close()
+    return np.array(rows)
+
+
+def test_the_noise_stream_is_seeded(tmp_path):
+    first, again, other = readings(tmp_path / "a", 3), readings(tmp_path / "b", 3), readings(tmp_path / "c", 4)
+    np.testing.assert_array_equal(first, again)
+    assert np.abs(first - other).max() > 0.01
