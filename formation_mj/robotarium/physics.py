@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import json
 import time
 from pathlib import Path
 from typing import Any
@@ -60,9 +61,14 @@ class PhysicsPlant:
                 time.sleep(lag)
             self._last_wall = time.perf_counter()
 
-    def write(self, folder: Path, recording: bool) -> None:
-        """metrics.json, trajectory.npz and scenario.toml in `folder`; robotarium.rrd when `recording`."""
+    def write(self, folder: Path, recording: bool, counts: dict[str, Any]) -> None:
+        """metrics.json (with the Robotarium's `counts` under `robotarium`), trajectory.npz and
+        scenario.toml in `folder`; robotarium.rrd when `recording`."""
         self.sim.result(out=folder, rerun=folder / "robotarium.rrd" if recording else None)
+        metrics = folder / "metrics.json"
+        data = json.loads(metrics.read_text())
+        data["robotarium"] = counts
+        metrics.write_text(json.dumps(data, indent=2) + "\n")
 
     def close(self) -> None:
         if self.viewer is not None:

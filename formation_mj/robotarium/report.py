@@ -44,12 +44,17 @@ def debug_text(errors: Mapping[str, int], iterations: int) -> str:
     return "\n".join(lines)
 
 
+def summary_of(errors: Mapping[str, int], iterations: int, plant: str) -> dict[str, Any]:
+    """The counts (every key of `COUNTS`), the steps, their time and the report text."""
+    return {"plant": plant, "iterations": iterations, "time_s": iterations * C.TIME_STEP,
+            "counts": {k: int(errors.get(k, 0)) for k in COUNTS}, "debug": debug_text(errors, iterations)}
+
+
 def write(folder: Path, errors: Mapping[str, int], iterations: int, plant: str, history: Mapping[str, list]) -> None:
     """robotarium.json (the counts, steps and report) and robotarium.npz (per script step: the poses
     `get_poses` returned, the commands set before and after the threshold)."""
     folder.mkdir(parents=True, exist_ok=True)
-    summary = {"plant": plant, "iterations": iterations, "time_s": iterations * C.TIME_STEP,
-               "counts": {k: int(errors.get(k, 0)) for k in COUNTS}, "debug": debug_text(errors, iterations)}
+    summary = summary_of(errors, iterations, plant)
     (folder / "robotarium.json").write_text(json.dumps(summary, indent=2) + "\n")
     arrays: dict[str, Any] = {k: np.array(v, float) for k, v in history.items()}
     np.savez(folder / "robotarium.npz", **arrays)

@@ -197,7 +197,8 @@ class Robotarium(Constants):
         self._closed = True
         report.write(self.out, self._errors, self._iteration, self.plant_name, self._history)
         if self._physics is not None:
-            self._physics.write(self.out, recording=self.show_figure and self._physics.viewer is None)
+            self._physics.write(self.out, self.show_figure and self._physics.viewer is None,
+                                report.summary_of(self._errors, self._iteration, self.plant_name))
             self._physics.close()
         atexit.unregister(self.close)
 

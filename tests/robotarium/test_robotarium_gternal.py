@@ -3,6 +3,7 @@ README; its sensors sit where the constants say; `show_figure` without a display
 
 from __future__ import annotations
 
+import json
 import os
 import sys
 
@@ -54,4 +55,6 @@ def test_show_figure_without_a_display_writes_a_recording(tmp_path, monkeypatch)
     r.step()
     r.close()
     assert os.path.getsize(tmp_path / "robotarium.rrd") > 0
-    assert (tmp_path / "trajectory.npz").is_file() and (tmp_path / "metrics.json").is_file()
+    assert (tmp_path / "trajectory.npz").is_file()
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert metrics["robotarium"]["iterations"] == 1 and metrics["robotarium"]["counts"]["robot_contacts"] == 0
