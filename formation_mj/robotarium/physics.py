@@ -13,6 +13,7 @@ import numpy as np
 from formation_mj.robotarium import scene
 from formation_mj.robotarium.constants import Constants as C
 from formation_mj.robotarium.sensors import MujocoSensors, Truth
+from formation_mj.scenario.errors import ScenarioError
 from formation_mj.simulation import Sample, Simulation
 from formation_mj.viewer import has_display
 
@@ -23,11 +24,15 @@ class PhysicsPlant:
     """Robots on MuJoCo physics; `poses` (3, N) and `contacts` (robot pairs, robot-wall pairs) now."""
 
     def __init__(self, poses: np.ndarray, obstacles: np.ndarray | None, seed: int, viewer: bool, real_time: bool):
-        self.scenario = scene.scenario(poses, obstacles, seed, PHYSICS_TIMESTEP)
-        self.names = scene.robot_names(poses.shape[1])
         plants: list[Any] = []
-        self.sim = Simulation(self.scenario, open_ended=True, on_start=plants.append)
-        sample = self.sim.reset()
+        try:
+            self.scenario = scene.scenario(poses, obstacles, seed, PHYSICS_TIMESTEP)
+            self.sim = Simulation(self.scenario, open_ended=True, on_start=plants.append)
+            sample = self.sim.reset()
+        except ScenarioError as exc:  # robot i is robots[i]: the column of initial_conditions
+            raise AssertionError(f"Initial conditions cannot be placed on physics: {exc.message} "
+                                 f"({exc.key.replace('robots[', 'column ').replace('].pose', '')})") from None
+        self.names = scene.robot_names(poses.shape[1])
         self.plant = plants[0]
         self.sensors = MujocoSensors(self.plant.model, self.names)
         import mujoco  # the field set above must reach the sensors before the first reading

@@ -85,3 +85,13 @@ def test_the_first_poses_are_the_initial_conditions_on_physics(tmp_path):
     r = Robotarium(number_of_robots=2, initial_conditions=ic, out=tmp_path)
     np.testing.assert_allclose(r.get_poses(), ic, atol=1e-12)
     r.close()
+
+
+@pytest.mark.parametrize(("ic", "obstacles", "message"), [
+    (np.array([[0.0, 0.05], [0.0, 0.0], [0.0, 0.0]]), None, r"starts inside robot 'robot_0' .*\(column 1\)"),
+    (np.zeros((3, 1)), np.array([[[0.0, 0.0], [-1.0, 1.0]]]), r"starts inside obstacle .*\(column 0\)"),
+    (np.array([[5.0], [0.0], [0.0]]), None, r"outside the arena.*\(column 0\)"),
+])
+def test_initial_conditions_the_physics_cannot_place_fail_naming_the_column(tmp_path, ic, obstacles, message):
+    with pytest.raises(AssertionError, match="Initial conditions cannot be placed on physics: .*" + message):
+        Robotarium(number_of_robots=ic.shape[1], initial_conditions=ic, obstacles=obstacles, out=tmp_path)
