@@ -179,13 +179,12 @@ class Simulation:
             for w in made:
                 self.on_start(w.plant)
         if worlds is None:
-            for old in self._loops:
-                old.close()
-            self._place, self._prepared, self._loops = [(loop, 0)] * W, [(None, None)] * W, []  # type: ignore[list-item]
             self.wall_s = 0.0
+        if not self._place:  # the first reset: every world is in this loop
+            self._place, self._prepared = [(loop, j) for j in range(W)], list(prepared)
         for i, j in enumerate(targets):
-            if self._place[j][0] is not loop:  # the world leaves its loop: frozen there, never stepped again
-                before, at = self._place[j]
+            before, at = self._place[j]
+            if before is not loop:  # the world leaves its loop: frozen there, never stepped again
                 before.worlds[at].fail("", status="reset")
             self._place[j], self._prepared[j] = (loop, i), prepared[i]
         # a loop none of whose worlds is placed there any more is dropped
@@ -196,6 +195,11 @@ class Simulation:
         self._loops = [lp for lp in self._loops if id(lp) in placed] + [loop]
         self._external = [(j, i) for j in range(W) for i, rb in enumerate(self._world(j).robots)
                           if rb.law.name == EXTERNAL]
+        alike: dict[tuple, list[int]] = {}  # worlds with the same bodies: their clearances in one evaluation
+        for j, (_, b) in enumerate(self._prepared):
+            key = b.names, b.kinds, tuple((f.vertices.tobytes(), f.radius) for f in b.footprints)
+            alike.setdefault(key, []).append(j)
+        self._alike = list(alike.values())
         loop.start()
         return self.observe()
 
@@ -396,7 +400,9 @@ class Simulation:
                      "distance_error": 0, "bearing_error": 0, "position_error": 0, "slot": 2, "leader_frame": 3}
         values: dict[str, np.ndarray] = {key: np.full((W, most, *((n,) if n else ())), np.nan)
                                          for key, n in per_robot.items()}
-        values["t"] = np.array([self._placed(j)[0].k * self._placed(j)[0].control_period for j in range(W)])
+        # each world's own time: its loop's clock while it runs, its last recorded instant once stopped
+        values["t"] = np.array([(lp.k if w.alive else max(w.recorded, 0)) * lp.control_period
+                                for w, (lp, _) in zip(worlds, self._place, strict=True)])
         values["reference"] = np.full((W, 3), np.nan)
         values["tracking_error"] = np.full(W, np.nan)
         values["status"] = np.array([w.status for w in worlds])
@@ -407,6 +413,7 @@ class Simulation:
             if loop.mujoco:
                 contacts[id(loop)] = np.zeros((len(loop.worlds), 2), np.int64)
                 loop.contacts(contacts[id(loop)])
+        placed: list[tuple[np.ndarray, np.ndarray | None]] = []  # each world's poses and contact counts
         for j, w in enumerate(worlds):
             loop, i = self._placed(j)
             truth, rates, steer, _ = loop.sensed
@@ -427,21 +434,26 @@ class Simulation:
             values["reference"][j], values["tracking_error"][j] = own["reference"][0], own["tracking_error"][0]
             values["leader_frame"][j, :n] = _leader_frame(w, truth[rows, :3], own["reference"][0])
             counts = contacts.get(id(loop))
-            self._safety(j, truth[rows, :3], None if counts is None else counts[i], values)
+            placed.append((truth[rows, :3], None if counts is None else counts[i]))
+        self._safety(placed, values)
         return Sample(values, tuple(tuple(w.names) for w in worlds))
 
-    def _safety(self, j: int, pose: np.ndarray, contacts: np.ndarray | None, values: dict[str, np.ndarray]) -> None:
-        """World j's contacts now (`contacts`: MuJoCo's robot and obstacle pair counts; None: overlapping
-        footprints on the nominal plant, as the recorded run counts them) and its smallest clearance."""
-        bodies: Bodies = self._prepared[j][1]
-        clear = clearances(pose[None], bodies)[0]
-        values["min_clearance_m"][j] = np.nanmin(clear) if np.isfinite(clear).any() else np.nan
-        if contacts is not None:
-            values["robot_contacts"][j], values["obstacle_contacts"][j] = contacts
-        else:
-            pairs = bodies.pairs()[clear < 0]
-            robot = int(np.count_nonzero(pairs[:, 1] < bodies.n_robots))
-            values["robot_contacts"][j], values["obstacle_contacts"][j] = robot, len(pairs) - robot
+    def _safety(self, placed: list[tuple[np.ndarray, np.ndarray | None]], values: dict[str, np.ndarray]) -> None:
+        """Each world's contacts now (its MuJoCo robot and obstacle pair counts; None: overlapping
+        footprints on the nominal plant, as the recorded run counts them) and its smallest footprint
+        clearance; the worlds with the same bodies in one evaluation (it costs per pair, not per world)."""
+        for js in self._alike:
+            bodies: Bodies = self._prepared[js[0]][1]
+            clear = clearances(np.stack([placed[j][0] for j in js]), bodies)
+            for j, row in zip(js, clear, strict=True):
+                values["min_clearance_m"][j] = np.nanmin(row) if np.isfinite(row).any() else np.nan
+                contacts = placed[j][1]
+                if contacts is not None:
+                    values["robot_contacts"][j], values["obstacle_contacts"][j] = contacts
+                else:
+                    pairs = bodies.pairs()[row < 0]
+                    robot = int(np.count_nonzero(pairs[:, 1] < bodies.n_robots))
+                    values["robot_contacts"][j], values["obstacle_contacts"][j] = robot, len(pairs) - robot
 
 
 def _per_world(paths: Paths, n: int, what: str) -> list[str | Path | None]:
