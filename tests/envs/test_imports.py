@@ -24,4 +24,4 @@ def test_import_formation_mj_imports_no_rl_package() -> None:
 
 
 def test_the_check_sees_them_when_the_envs_are_imported() -> None:
-    assert _loaded("import formation_mj.envs.follower") == ["gymnasium"]
+    assert _loaded("import formation_mj.envs.parallel, formation_mj.envs.dm") == list(RL)
