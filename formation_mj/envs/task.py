@@ -10,6 +10,7 @@ has the worlds first (W, ...): a single environment is W = 1.
 from __future__ import annotations
 
 import copy
+import inspect
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -191,6 +192,9 @@ class Task:
         `seed`, world j runs with seed `seed + j` as `Simulation.reset` says."""
         if worlds is None:
             self.sample = self.sim.reset(seed=seed)
+        elif not partial_resets():
+            raise NotImplementedError("resetting some worlds while the others go on needs Simulation.reset(worlds=...), "
+                                      "which this formation-mj lacks: reset every world")
         else:
             self.sample = self.sim.reset(seed=seed, worlds=list(worlds))  # type: ignore[call-arg]
         return self.sample
@@ -279,6 +283,11 @@ class Task:
         touching = self.contact(obs)
         return {a: {"t": s.t.astype(float), "slot_error_m": np.hypot(o[:, 0], o[:, 1]), "contact": touching[a]}
                 for a, o in obs.items()}
+
+
+def partial_resets() -> bool:
+    """Whether `Simulation.reset` resets some worlds alone (`worlds=`)."""
+    return "worlds" in inspect.signature(Simulation.reset).parameters
 
 
 def _in_frame(pose: np.ndarray, frame: np.ndarray) -> np.ndarray:
