@@ -10,7 +10,6 @@ has the worlds first (W, ...): a single environment is W = 1.
 from __future__ import annotations
 
 import copy
-import inspect
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -167,6 +166,8 @@ class Task:
         self.duration, self.period = first.duration, first.control_period
         self.names = [r.name for r in first.robots]
         self.local = {a: self.names.index(a) for a in self.agents}
+        self.n_steps = round(self.duration / self.period)
+        self.steps = np.zeros(self.sim.worlds, int)
         self._bind(self.sim.reset())
 
     @property
@@ -188,15 +189,11 @@ class Task:
 
     # -- episode -------------------------------------------------------------------------------
     def reset(self, seed: int | None = None, worlds: Sequence[int] | None = None) -> Sample:
-        """Every world (or those of `worlds`, `Simulation.reset(worlds=...)`) from its start; with
-        `seed`, world j runs with seed `seed + j` as `Simulation.reset` says."""
-        if worlds is None:
-            self.sample = self.sim.reset(seed=seed)
-        elif not partial_resets():
-            raise NotImplementedError("resetting some worlds while the others go on needs Simulation.reset(worlds=...), "
-                                      "which this formation-mj lacks: reset every world")
-        else:
-            self.sample = self.sim.reset(seed=seed, worlds=list(worlds))  # type: ignore[call-arg]
+        """Every world (or only those of `worlds`, which start again at their own time 0 while the
+        others go on: `Simulation.reset(worlds=...)`) from its start; with `seed`, world j runs with
+        seed `seed + j` as `Simulation.reset` says."""
+        self.sample = self.sim.reset(seed=seed, worlds=None if worlds is None else list(worlds))
+        self.steps[slice(None) if worlds is None else list(worlds)] = 0
         return self.sample
 
     def step(self, actions: dict[str, np.ndarray]) -> Sample:
@@ -206,13 +203,22 @@ class Task:
             low, high = self.action_bounds[a]
             values = np.asarray(actions[a], float).reshape(self.worlds, len(low))
             commands[a] = np.clip(np.nan_to_num(values, nan=0.0), low, high)
+        running = (self.sample.status == "ok") & (self.steps < self.n_steps)
         self.sample = self.sim.step(commands)
+        # each world's own clock: the steps it completed (a step in which it failed is not one, as a
+        # world alone counts it; in a loop of several the failed world's `Sample.t` goes on)
+        self.steps += running & (self.sample.status == "ok")
         return self.sample
 
+    @property
+    def t(self) -> np.ndarray:
+        """(W,) each world's time in its episode [s]."""
+        return self.steps * self.period
+
     # -- what the agents see -------------------------------------------------------------------
-    def observe(self, sample: Sample | None = None) -> dict[str, np.ndarray]:
-        """Each agent's (W, dim) observations (`observation_fields`), within their bounds."""
-        s = self.sample if sample is None else sample
+    def observe(self) -> dict[str, np.ndarray]:
+        """Each agent's (W, dim) observations of the last sample (`observation_fields`), within their bounds."""
+        s = self.sample
         clear = clearances(s.pose, self.bodies)  # (W, P) every pair's footprint clearance
         out = {}
         for a in self.agents:
@@ -237,18 +243,20 @@ class Task:
             near = np.min(mine, axis=1, initial=CLEARANCE_CAP_M) if mine.size else np.full(len(pose), CLEARANCE_CAP_M)
             steer = np.nan_to_num(s.steer[:, i]) if p.steered else np.zeros(len(pose))
             obs = np.column_stack([body_err, frame, form, vel, lead_vel, s.wheel_rate[:, i, :p.n_wheels], steer,
-                                   np.minimum(near, CLEARANCE_CAP_M), np.clip(self.duration - s.t, 0.0, self.duration)])
+                                   np.minimum(near, CLEARANCE_CAP_M), np.clip(self.duration - self.t, 0.0, self.duration)])
             low, high = self.observation_bounds[a]
             out[a] = np.clip(np.nan_to_num(obs), low, high)
         return out
 
     def _references(self, s: Sample, i: int) -> np.ndarray:
-        """(W, 5) the reference robot i tracks (its own, else its world's) now: x, y, theta, v, omega."""
-        loop = self.sim.loop
+        """(W, 5) the reference robot i tracks (its own, else its world's) at each world's own time:
+        x, y, theta, v, omega."""
         out = np.zeros((self.worlds, 5))
-        for j, w in enumerate(loop.worlds):
-            r = loop.refs.at(loop.refs.of_row[w.offset + i], round(float(s.t[j]) / self.period))
-            if r is not None:
+        name = self.names[i]
+        for j, (sc, prep) in enumerate(zip(self.sim.scenarios, self.sim.prepared, strict=True)):
+            ref = sc.robot_references.get(name, prep.reference)
+            if ref is not None:
+                r = ref.sample(float(self.t[j]))
                 out[j] = r.p[0], r.p[1], r.theta, r.v, r.omega
         return out
 
@@ -256,9 +264,9 @@ class Task:
         """Each agent's (W,) flag: its footprint overlaps another body's (clearance < 0)."""
         return {a: o[:, CLEARANCE_COLUMN] < 0.0 for a, o in obs.items()}
 
-    def rewards(self, obs: dict[str, np.ndarray], sample: Sample | None = None) -> dict[str, np.ndarray]:
+    def rewards(self, obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         """Each agent's (W,) rewards: -|slot_error| [m] - `collision_penalty` in contact, or the user's."""
-        s = self.sample if sample is None else sample
+        s = self.sample
         out = {}
         touching = self.contact(obs)
         for a, o in obs.items():
@@ -268,26 +276,20 @@ class Task:
                 out[a] = -np.hypot(o[:, 0], o[:, 1]) - self.collision_penalty * touching[a]
         return out
 
-    def ends(self, sample: Sample | None = None) -> tuple[np.ndarray, np.ndarray]:
+    def ends(self) -> tuple[np.ndarray, np.ndarray]:
         """(terminated, truncated), each (W,): a world that failed (diverged, left the arena, a law
         failed) terminates; one at the scenario's duration, or interrupted by another's failure, is
         truncated."""
-        s = self.sample if sample is None else sample
+        s = self.sample
         failed = s.status == "failed"
-        truncated = ~failed & ((s.t >= self.duration - 0.5 * self.period) | (s.status == "interrupted"))
+        truncated = ~failed & ((self.steps >= self.n_steps) | (s.status == "interrupted"))
         return failed, truncated
 
-    def info(self, obs: dict[str, np.ndarray], sample: Sample | None = None) -> dict[str, dict[str, Any]]:
+    def info(self, obs: dict[str, np.ndarray]) -> dict[str, dict[str, Any]]:
         """Each agent's info of world 0..W-1 as arrays: time [s], slot error [m], contact."""
-        s = self.sample if sample is None else sample
         touching = self.contact(obs)
-        return {a: {"t": s.t.astype(float), "slot_error_m": np.hypot(o[:, 0], o[:, 1]), "contact": touching[a]}
+        return {a: {"t": self.t.astype(float), "slot_error_m": np.hypot(o[:, 0], o[:, 1]), "contact": touching[a]}
                 for a, o in obs.items()}
-
-
-def partial_resets() -> bool:
-    """Whether `Simulation.reset` resets some worlds alone (`worlds=`)."""
-    return "worlds" in inspect.signature(Simulation.reset).parameters
 
 
 def _in_frame(pose: np.ndarray, frame: np.ndarray) -> np.ndarray:

@@ -10,7 +10,6 @@ from gymnasium.utils.env_checker import data_equivalence
 from gymnasium.vector import AutoresetMode, SyncVectorEnv
 
 from formation_mj.envs.follower import FollowerEnv
-from formation_mj.envs.task import partial_resets
 from formation_mj.envs.vector import FollowerVectorEnv
 from formation_mj.resources import scenario_path
 from formation_mj.scenario.schema import parse_scenario, parse_toml
@@ -73,7 +72,6 @@ def _small_arena():
     return parse_scenario(data, name="small")
 
 
-@pytest.mark.skipif(not partial_resets(), reason="needs Simulation.reset(worlds=...)")
 @pytest.mark.parametrize("mode", list(AutoresetMode))
 def test_a_failed_world_resets_alone(mode: AutoresetMode) -> None:
     """World 0's follower drives out of a 0.6 m arena and fails (terminated) while the others go
@@ -83,15 +81,6 @@ def test_a_failed_world_resets_alone(mode: AutoresetMode) -> None:
     actions[:, 0, 0] = -2.4
     flags = _drive(vec, sync, actions, mode)
     assert any(flags)
-
-
-def test_partial_reset_without_simulation_support_is_refused() -> None:
-    if partial_resets():
-        pytest.skip("Simulation.reset(worlds=...) is there")
-    vec = FollowerVectorEnv("triangle_line", num_envs=2, duration=0.1, autoreset_mode=AutoresetMode.DISABLED)
-    vec.reset()
-    with pytest.raises(NotImplementedError, match=r"Simulation.reset\(worlds=...\)"):
-        vec.reset(options={"reset_mask": np.array([True, False])})
 
 
 def test_bad_masks_and_stepping_an_ended_world_are_refused() -> None:
