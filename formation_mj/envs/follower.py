@@ -75,7 +75,7 @@ class FollowerEnv(gym.Env):
         return (obs[self.agent][0], float(reward), bool(terminated[0]), bool(truncated[0]),
                 _one(self.task.info(obs)[self.agent]))
 
-    def render(self) -> np.ndarray | None:  # type: ignore[override]
+    def render(self) -> np.ndarray | None:
         """The world now (the last recorded instant) as an (height, width, 3) uint8 frame."""
         if self.render_mode is None:
             return None

@@ -47,10 +47,10 @@ class FormationParallelEnv(ParallelEnv):
         self.state_space = spaces.Box(-np.inf, np.inf, (n,), np.float64)
         self.render_mode, self.render_size = render_mode, tuple(render_size)
 
-    def observation_space(self, agent: str) -> spaces.Box:  # type: ignore[override]
+    def observation_space(self, agent: str) -> spaces.Box:
         return self._observation[agent]
 
-    def action_space(self, agent: str) -> spaces.Box:  # type: ignore[override]
+    def action_space(self, agent: str) -> spaces.Box:
         return self._action[agent]
 
     def reset(self, seed: int | None = None, options: dict | None = None) -> tuple[dict, dict]:

@@ -90,8 +90,8 @@ class FollowerVectorEnv(VectorEnv):
             raise RuntimeError(f"worlds {np.flatnonzero(pending).tolist()} ended: reset them with "
                                "reset(options={'reset_mask': ...}) before stepping (autoreset is disabled)")
         if self.autoreset_mode == AutoresetMode.NEXT_STEP and pending.all():
-            obs, info = self.reset()
-            return obs, np.zeros(self.num_envs), np.zeros(self.num_envs, bool), np.zeros(self.num_envs, bool), info
+            first, reset_info = self.reset()
+            return first, np.zeros(self.num_envs), np.zeros(self.num_envs, bool), np.zeros(self.num_envs, bool), reset_info
         self.task.step({self.agent: np.asarray(actions, float)})
         if self.autoreset_mode == AutoresetMode.NEXT_STEP and pending.any():
             self._reset_worlds(pending)  # the finished worlds were not stepped: they start again instead
