@@ -14,6 +14,7 @@ from gymnasium import spaces
 from formation_mj.envs.render import render_world
 from formation_mj.envs.task import COLLISION_PENALTY, RewardFn, Task
 from formation_mj.scenario.schema import Scenario
+from formation_mj.simulation import Simulation
 
 
 def box(bounds: tuple[np.ndarray, np.ndarray]) -> spaces.Box:
@@ -82,7 +83,7 @@ class FollowerEnv(gym.Env):
         return render_world(self.task.sim, 0, self.render_size)
 
     @property
-    def simulation(self):
+    def simulation(self) -> Simulation:
         """The `Simulation` underneath (its `result()` is the episode's trajectory and metrics)."""
         return self.task.sim
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import copy
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -138,7 +138,9 @@ def external_scenario(sc: Scenario, agents: Sequence[str], action: str) -> Scena
     for robot in data["robots"]:
         if robot["name"] in agents:
             robot["controller"], robot["gains"] = EXTERNAL, {"command": action}
-    return parse_scenario(data, name=sc.name, source=sc.source, text=sc.text)
+    parsed = parse_scenario(data, name=sc.name, source=sc.source, text=sc.text)
+    # what `run`'s overrides change on a parsed scenario (prepare.with_overrides) is kept
+    return replace(parsed, plant=sc.plant, seed=sc.seed, duration=sc.duration, metrics_from=sc.metrics_from)
 
 
 class Task:

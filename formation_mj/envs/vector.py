@@ -24,6 +24,7 @@ from formation_mj.envs.render import render_world
 from formation_mj.envs.task import COLLISION_PENALTY, RewardFn, Task
 from formation_mj.prepare import as_scenario
 from formation_mj.scenario.schema import Scenario
+from formation_mj.simulation import Simulation
 
 
 class FollowerVectorEnv(VectorEnv):
@@ -126,7 +127,7 @@ class FollowerVectorEnv(VectorEnv):
         return tuple(render_world(self.task.sim, j, self.render_size) for j in range(self.num_envs))
 
     @property
-    def simulation(self):
+    def simulation(self) -> Simulation:
         """The `Simulation` underneath (one world per environment)."""
         return self.task.sim
 

@@ -119,3 +119,17 @@ def test_bad_agents_are_refused() -> None:
         parallel_env("triangle_line", ["f9"])
     with pytest.raises(ValueError, match="expected 'followers', 'all' or a list"):
         parallel_env("triangle_line", "leaders")
+
+
+def test_a_scenarios_overrides_are_kept() -> None:
+    """A Scenario changed in Python (plant, seed, duration) keeps those changes once its agent is
+    made external."""
+    from dataclasses import replace
+
+    from formation_mj.scenario.schema import load_scenario
+
+    sc = replace(load_scenario("triangle_line"), plant="nominal", seed=7, duration=0.3, metrics_from=0.1)
+    env = FollowerEnv(sc, "f1")
+    made = env.simulation.scenarios[0]
+    assert (made.plant, made.seed, made.duration, made.metrics_from) == ("nominal", 7, 0.3, 0.1)
+    assert made.robot("f1").controller == "external" and made.robot("f2").controller == "l_psi_fl"
