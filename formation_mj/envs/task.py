@@ -19,9 +19,10 @@ import numpy as np
 
 from formation_mj.control.geometry import wrap
 from formation_mj.control.laws.external import EXTERNAL
+from formation_mj.footprint import signed_distance
 from formation_mj.params import RobotParams
 from formation_mj.prepare import as_scenario
-from formation_mj.safety import Bodies, bodies_of, clearances
+from formation_mj.safety import Bodies, bodies_of
 from formation_mj.scenario.schema import VIRTUAL_LEADER, Limits, Scenario, parse_scenario
 from formation_mj.simulation import Sample, Simulation
 
@@ -185,8 +186,6 @@ class Task:
         self.action_bounds = {a: action_bounds(self.params[a], self.spec[a].limits, self.action) for a in self.agents}
         self.observation_bounds = {a: observation_bounds(self.params[a].n_wheels, self.duration) for a in self.agents}
         self.bodies: Bodies = bodies_of(prep.model, prep.params, [o.name for o in sc.obstacles])
-        pairs = self.bodies.pairs()
-        self._pairs = {a: (pairs == self.local[a]).any(axis=1) for a in self.agents}
         self.sample = sample
 
     # -- episode -------------------------------------------------------------------------------
@@ -221,7 +220,6 @@ class Task:
     def observe(self) -> dict[str, np.ndarray]:
         """Each agent's (W, dim) observations of the last sample (`observation_fields`), within their bounds."""
         s = self.sample
-        clear = clearances(s.pose, self.bodies)  # (W, P) every pair's footprint clearance
         out = {}
         for a in self.agents:
             i, p, spec = self.local[a], self.params[a], self.spec[a]
@@ -241,8 +239,7 @@ class Task:
                 form = np.column_stack([s.distance_error[:, i], np.nan_to_num(s.bearing_error[:, i])])
             c, sn = np.cos(pose[:, 2]), np.sin(pose[:, 2])
             body_err = np.column_stack([c * err[:, 0] + sn * err[:, 1], -sn * err[:, 0] + c * err[:, 1]])
-            mine = clear[:, self._pairs[a]]
-            near = np.min(mine, axis=1, initial=CLEARANCE_CAP_M) if mine.size else np.full(len(pose), CLEARANCE_CAP_M)
+            near = self._clearance(s.pose, i)
             steer = np.nan_to_num(s.steer[:, i]) if p.steered else np.zeros(len(pose))
             obs = np.column_stack([body_err, frame, form, vel, lead_vel, s.wheel_rate[:, i, :p.n_wheels], steer,
                                    np.minimum(near, CLEARANCE_CAP_M), np.clip(self.duration - self.t, 0.0, self.duration)])
@@ -261,6 +258,19 @@ class Task:
                 r = ref.sample(float(self.t[j]))
                 out[j] = r.p[0], r.p[1], r.theta, r.v, r.omega
         return out
+
+    def _clearance(self, pose: np.ndarray, i: int) -> np.ndarray:
+        """(W,) robot i's smallest footprint clearance to every other body (the metrics' signed
+        distance, `safety.clearances`, of robot i's pairs only), at most `CLEARANCE_CAP_M`."""
+        b = self.bodies
+        fps = b.footprints
+        mine = fps[i].placed(pose[:, i])
+        near = np.full(len(pose), CLEARANCE_CAP_M)
+        for k, fp in enumerate(fps):
+            if k != i:
+                other = fp.placed(pose[:, k]) if k < b.n_robots else fp.vertices[None]
+                near = np.fmin(near, signed_distance(mine, fps[i].radius, other, fp.radius))
+        return near
 
     def contact(self, obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         """Each agent's (W,) flag: its footprint overlaps another body's (clearance < 0)."""
