@@ -56,6 +56,9 @@ def run_bench(quick: bool, *, log: Any = None) -> dict[str, Any]:
     from formation_mj.bench.worlds import measure_all_worlds
 
     worlds = measure_all_worlds(quick, note)
+    from formation_mj.bench.vector_env import measure_vector_env
+
+    vector_env = measure_vector_env(quick, note)
     note("bench: batch throughput")
     batch = measure_batch(plan.batch_runs, plan.batch_duration, plan.batch_repeats)
     import formation_mj
@@ -75,6 +78,7 @@ def run_bench(quick: bool, *, log: Any = None) -> dict[str, Any]:
         "cases": cases,
         "variants": variants,
         "worlds": worlds,
+        "vector_env": vector_env,
         "batch": batch,
         "skipped": skipped,
     }
@@ -148,6 +152,9 @@ def targets(result: dict[str, Any]) -> list[dict[str, Any]]:
 
     for name, limit, value, at_least in worlds_targets(result.get("worlds", []), result["batch"]["machine_efficiency"]):
         add(name, limit, value, at_least=at_least)
+    env = result.get("vector_env")
+    if env is not None:
+        add(f"vector env step / Simulation.step, {env['worlds']} worlds x {env['robots']} robots", 1.15, env["ratio"])
     return out
 
 
@@ -174,6 +181,11 @@ def format_table(result: dict[str, Any]) -> str:
     from formation_mj.bench.worlds import format_worlds
 
     lines.extend(format_worlds(result.get("worlds", [])))
+    env = result.get("vector_env")
+    if env is not None:
+        lines.append(f"vector env: {env['worlds']} worlds x {env['robots']} diff-drive robots at {env['control_hz']} Hz, "
+                     f"f1 driven: env {env['env'] * 1e3:.2f} ms, Simulation.step {env['simulation'] * 1e3:.2f} ms, "
+                     f"laws alone {env['laws'] * 1e3:.2f} ms per control step (env / Simulation {env['ratio']:.3f})")
     for row in result["skipped"]:
         lines.append(f"skipped: {row['robot_type']} x {row['robots']} {row['variant'] or ''}: {row['reason']}")
     b = result["batch"]

@@ -170,7 +170,6 @@ class Task:
         self.names = [r.name for r in first.robots]
         self.local = {a: self.names.index(a) for a in self.agents}
         self.n_steps = round(self.duration / self.period)
-        self.steps = np.zeros(self.sim.worlds, int)
         self._bind(self.sim.reset())
 
     @property
@@ -194,7 +193,6 @@ class Task:
         others go on: `Simulation.reset(worlds=...)`) from its start; with `seed`, world j runs with
         seed `seed + j` as `Simulation.reset` says."""
         self.sample = self.sim.reset(seed=seed, worlds=None if worlds is None else list(worlds))
-        self.steps[slice(None) if worlds is None else list(worlds)] = 0
         return self.sample
 
     def step(self, actions: dict[str, np.ndarray]) -> Sample:
@@ -204,17 +202,18 @@ class Task:
             low, high = self.action_bounds[a]
             values = np.asarray(actions[a], float).reshape(self.worlds, len(low))
             commands[a] = np.clip(np.nan_to_num(values, nan=0.0), low, high)
-        running = (self.sample.status == "ok") & (self.steps < self.n_steps)
         self.sample = self.sim.step(commands)
-        # each world's own clock: the steps it completed (a step in which it failed is not one, as a
-        # world alone counts it; in a loop of several the failed world's `Sample.t` goes on)
-        self.steps += running & (self.sample.status == "ok")
         return self.sample
 
     @property
     def t(self) -> np.ndarray:
-        """(W,) each world's time in its episode [s]."""
-        return self.steps * self.period
+        """(W,) each world's time in its episode [s] (a stopped world's: its last recorded instant)."""
+        return self.sample.t
+
+    @property
+    def steps(self) -> np.ndarray:
+        """(W,) the control steps each world has completed in its episode."""
+        return np.rint(self.sample.t / self.period).astype(int)
 
     # -- what the agents see -------------------------------------------------------------------
     def observe(self) -> dict[str, np.ndarray]:

@@ -93,6 +93,11 @@ def test_quick_bench_writes_the_documented_json(tmp_path, capsys) -> None:
     assert worlds and all(set(r) >= ROW_KEYS | {"worlds", "control_hz", "threads"} for r in worlds)
     assert {r["threads"] for r in worlds} == {1, 2} and max(r["worlds"] for r in worlds) > 1
 
+    env = result["vector_env"]  # the rl extra is part of the test extra
+    assert env["ratio"] == pytest.approx(env["env"] / env["simulation"])
+    assert all(math.isfinite(env[k]) and env[k] > 0 for k in ("env", "simulation", "laws"))
+    assert any(t["target"].startswith("vector env step") for t in result["targets"])
+
     batch = result["batch"]
     assert batch["runs"] >= 1
     for key in ("workers_1_runs_per_s", "workers_2_runs_per_s", "efficiency"):

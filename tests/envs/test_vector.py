@@ -97,7 +97,7 @@ def test_bad_masks_and_stepping_an_ended_world_are_refused() -> None:
 
 
 def test_the_bench_timing_runs() -> None:
-    from formation_mj.envs.bench import vector_env_timing
+    from formation_mj.bench.vector_env import vector_env_timing
 
     out = vector_env_timing(worlds=2, robots=3, steps=3, repeats=1)
     assert out["env"] > 0 and out["simulation"] > 0 and out["laws"] > 0

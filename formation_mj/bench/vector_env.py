@@ -1,6 +1,7 @@
-"""What the environment layer costs over the `Simulation` it steps (for `formation-mj bench`):
-`FollowerVectorEnv.step` against `Simulation.step` with the same commands, and against the
-Simulation stepped with the laws alone, on W worlds of the bench's diff-drive formation."""
+"""`formation-mj bench`'s vector-env row: what the environment layer costs over the `Simulation` it
+steps. `FollowerVectorEnv.step` against `Simulation.step` with the same commands, and against the
+Simulation stepped with the laws alone, on W worlds of the bench's diff-drive formation. Needs the
+`rl` extra (gymnasium); the bench skips the row, saying why, without it."""
 
 from __future__ import annotations
 
@@ -52,3 +53,17 @@ def vector_env_timing(worlds: int = 16, robots: int = 5, control_hz: int = 100, 
     out.update(worlds=worlds, robots=robots, control_hz=control_hz, steps=steps, repeats=repeats,
                ratio=out["env"] / out["simulation"])
     return out
+
+
+def measure_vector_env(quick: bool, note: Any) -> dict[str, Any] | None:
+    """The bench row (16 worlds x 5 robots at 100 Hz, 200 steps, median of 5; quick: 2 worlds x 3
+    robots, 5 steps, 2 repeats), or None without gymnasium (noted)."""
+    try:
+        import gymnasium  # noqa: F401
+    except ImportError:
+        note("bench: vector env skipped: gymnasium is not installed (pip install formation-mj[rl])")
+        return None
+    note("bench: vector env")
+    if quick:
+        return vector_env_timing(worlds=2, robots=3, steps=5, repeats=2)
+    return vector_env_timing()
