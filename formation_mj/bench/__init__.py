@@ -183,9 +183,15 @@ def format_table(result: dict[str, Any]) -> str:
     lines.extend(format_worlds(result.get("worlds", [])))
     env = result.get("vector_env")
     if env is not None:
+        from formation_mj.bench.worlds import find_row
+
+        same = find_row(result.get("worlds", []), "diffdrive", env["worlds"], env["control_hz"])
+        raw = "" if same is None or same["robots"] != env["robots"] else \
+            f", raw stepping {same['raw_s_per_sim_s'] / env['control_hz'] * 1e3:.2f} ms (the worlds row's)"
         lines.append(f"vector env: {env['worlds']} worlds x {env['robots']} diff-drive robots at {env['control_hz']} Hz, "
                      f"f1 driven: env {env['env'] * 1e3:.2f} ms, Simulation.step {env['simulation'] * 1e3:.2f} ms, "
-                     f"laws alone {env['laws'] * 1e3:.2f} ms per control step (env / Simulation {env['ratio']:.3f})")
+                     f"laws alone {env['laws'] * 1e3:.2f} ms{raw} per control step (env / Simulation "
+                     f"{env['ratio']:.3f})")
     for row in result["skipped"]:
         lines.append(f"skipped: {row['robot_type']} x {row['robots']} {row['variant'] or ''}: {row['reason']}")
     b = result["batch"]

@@ -144,14 +144,14 @@ def measure_all_worlds(quick: bool, note: Any) -> list[dict[str, Any]]:
     return rows
 
 
-def _find(rows: list[dict[str, Any]], robot_type: str, worlds: int, hz: int, threads: int = 1) -> dict | None:
+def find_row(rows: list[dict[str, Any]], robot_type: str, worlds: int, hz: int, threads: int = 1) -> dict | None:
     return next((r for r in rows if "scenario" not in r and (r["robot_type"], r["worlds"], r["control_hz"],
                                                              r["threads"]) == (robot_type, worlds, hz, threads)), None)
 
 
 def worlds_targets(rows: list[dict[str, Any]], machine_efficiency: float) -> list[tuple[str, float, float | None, bool]]:
     """(target, limit, measured, at_least) of the batched-worlds targets measured in `rows`."""
-    dd, dd_k, omni = _find(rows, "diffdrive", 16, 100), _find(rows, "diffdrive", 16, 1000), _find(rows, "omni", 16, 100)
+    dd, dd_k, omni = find_row(rows, "diffdrive", 16, 100), find_row(rows, "diffdrive", 16, 1000), find_row(rows, "omni", 16, 100)
     out: list[tuple[str, float, Any, bool]] = [
            ("overhead, 5 diff-drive robots x 16 worlds, 100 Hz", 1.10, dd and dd["overhead"], False),
            ("overhead, 5 diff-drive robots x 16 worlds, 1 kHz", 1.5, dd_k and dd_k["overhead"], False),
@@ -162,7 +162,7 @@ def worlds_targets(rows: list[dict[str, Any]], machine_efficiency: float) -> lis
         row = next((r for r in rows if r.get("scenario") == name and r["worlds"] == SCENARIO_WORLDS), None)
         out.append((f"overhead, {name} x {SCENARIO_WORLDS} seeds", 1.5, row and row["overhead"], False))
     two = next((r for r in rows if r["threads"] == 2), None)
-    one = two and _find(rows, "diffdrive", two["worlds"], 100)
+    one = two and find_row(rows, "diffdrive", two["worlds"], 100)
     if one and two:
         p = one["loop_python_s_per_sim_s"] / one["full_s_per_sim_s"]  # the serial (Python) share
         bound = min(2.0 * machine_efficiency, 1.0 / (p + (1.0 - p) / 2.0))
