@@ -57,8 +57,13 @@ class KindCapabilities:
 
     @property
     def steered(self) -> bool:
-        """The robot turns by steering a wheel."""
+        """The robot turns by steering a wheel (steerability at least 1: car-like, steered unicycle, two-steer)."""
         return is_steered(self.kind)
+
+    @property
+    def carlike(self) -> bool:
+        """The robot is Campion's (1,1): one steered axle, the bicycle model's geometry."""
+        return self.kind == CAR_LIKE
 
 
 def kind_name(kind: str) -> str:

@@ -230,7 +230,7 @@ class CarLikeDynamics:
     """
 
     def __init__(self, params: RobotParams):
-        if not params.steered:
+        if not params.carlike:
             raise ValueError(f"car-like dynamics need a carlike robot, {params.name} is {params.robot_type}")
         self.B = np.diag([1.0 / (params.wheel_radius * params.mass_effective), 1.0])
 

@@ -88,7 +88,7 @@ def action_bounds(params: RobotParams, limits: Limits, action: str) -> tuple[np.
 
     wheel_torque: the torque its motors deliver at rest, min(N K I_max, N K V_max / R) [N m].
     velocity: (v, omega), or (u, w, omega) for a holonomic robot: along each axis alone, the speed
-    at which the fastest wheel reaches its no-load speed; a steered robot's yaw rate is that of its
+    at which the fastest wheel reaches its no-load speed; a car-like robot's yaw rate is that of its
     full steering at top speed; the robot's scenario `limits` cap both [m/s, rad/s].
     """
     if action == "wheel_torque":
@@ -101,7 +101,7 @@ def action_bounds(params: RobotParams, limits: Limits, action: str) -> tuple[np.
     for a in axes:
         rates = np.abs(params.rolling_rates(np.eye(3)[a]))
         top.append(params.max_wheel_speed / float(rates.max()) if rates.max() > 0 else np.inf)
-    if params.steered:
+    if params.carlike:
         top[-1] = top[0] * np.tan(params.steer_limit) / params.wheelbase
     caps = [limits.v_max] * (len(axes) - 1) + [limits.omega_max]
     high = np.minimum(np.array(top, float), caps)

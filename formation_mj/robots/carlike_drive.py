@@ -38,7 +38,7 @@ class CarlikeDrive(Drive):
                  gains: DriveGains | Sequence[DriveGains | None] | None = None, *, control_period: float):
         super().__init__(params, gains, control_period=control_period)
         for p in self.params:
-            if not p.steered or p.wheelbase <= 0.0:
+            if not p.carlike or p.wheelbase <= 0.0:
                 raise ValueError(f"CarlikeDrive drives car-like robots with a wheelbase, not {p.name!r}")
         ps = self.params
         self.wheelbase = np.array([x.wheelbase for x in ps])

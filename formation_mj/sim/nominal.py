@@ -90,7 +90,7 @@ class NominalPlant:
         # over the current hold, the forward acceleration, and the integrated yaw-rate reference
         # of acceleration commands (as the drive's)
         self.steer = np.zeros(n)
-        self._carlike = np.array([p.steered for p in self.params])
+        self._carlike = np.array([p.carlike for p in self.params])
         self._wheelbase = np.array([p.wheelbase for p in self.params])[self._carlike]
         self._steer_rate = np.zeros(n)
         self._accel = np.zeros(n)
