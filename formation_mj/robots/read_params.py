@@ -13,7 +13,7 @@ from collections.abc import Callable
 import mujoco
 import numpy as np
 
-from formation_mj.footprint import chassis_geoms, geom_outline, union
+from formation_mj.footprint import Footprint, chassis_geoms, geom_outline, union
 from formation_mj.params import MotorParams, RobotParams
 from formation_mj.robots.types import get_robot_type
 
@@ -103,9 +103,10 @@ def read_params(model: mujoco.MjModel, prefix: str, robot_type: str, *, data: mu
         raise ValueError(f"robot {name!r}: no actuators named '{prefix}motor*'")
     positions, axes, radii, spin = _wheels(model, data, actuators, o_rot, local)
     look = model.site(f"{prefix}lookahead").id
-    chassis_geom = model.geom(f"{prefix}chassis").id
+    chassis_geom = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"{prefix}chassis")
     steered = get_robot_type(robot_type).steered
     wheelbase, steer_limit, steer_rate = _steering(model, data, prefix, local) if steered else (0.0, 0.0, 0.0)
+    footprint = union([geom_outline(model, data, g, local) for g in chassis_geoms(model, root)])
     return RobotParams(
         name=name,
         robot_type=robot_type,
@@ -118,13 +119,19 @@ def read_params(model: mujoco.MjModel, prefix: str, robot_type: str, *, data: mu
         wheel_axes=np.array(axes),
         wheel_spin_inertia=float(np.mean(spin)),
         lookahead=float(local(data.site_xpos[look])[0]),
-        body_radius=float(model.geom_size[chassis_geom, 0]),
+        # a file robot has no `chassis` geom: the footprint's circumradius about the origin
+        body_radius=float(model.geom_size[chassis_geom, 0]) if chassis_geom >= 0 else circumradius(footprint),
         motor=motor_params(model, actuators[0]),
         wheelbase=wheelbase,
         steer_limit=steer_limit,
         steer_rate_limit=steer_rate,
-        footprint=union([geom_outline(model, data, g, local) for g in chassis_geoms(model, root)]),
+        footprint=footprint,
     )
+
+
+def circumradius(footprint: Footprint) -> float:
+    """Radius of the smallest disc about the origin that holds the footprint [m]."""
+    return float(np.max(np.linalg.norm(footprint.vertices, axis=1)) + footprint.radius)
 
 
 Local = Callable[[np.ndarray], np.ndarray]  # a world point -> (x, y) in the robot's origin frame

@@ -25,6 +25,7 @@ from formation_mj.robots.robot_type import (
 BUILTIN = ("diffdrive", "omni", "carlike")  # modules, in registration order (`formation-mj list`'s)
 for _module in BUILTIN:
     importlib.import_module(f"formation_mj.robots.{_module}")
+importlib.import_module("formation_mj.robots.file_types")  # the generic types of file robots, after the built-ins
 
 __all__ = [
     "COMMON_KEYS",

@@ -28,6 +28,7 @@ from formation_mj.control.laws.external import EXTERNAL
 from formation_mj.control.reference import Reference
 from formation_mj.paths import check_name, sanitise_name
 from formation_mj.resources import scenario_path
+from formation_mj.robots.file_robot import FileRobot
 from formation_mj.robots.types import ROBOT_TYPES
 from formation_mj.scenario.checks import check_changes_distinct, check_reference_in_arena, check_slot
 from formation_mj.scenario.errors import ScenarioError
@@ -47,6 +48,7 @@ from formation_mj.scenario.fields import (
     require_table,
     table_array,
 )
+from formation_mj.scenario.file_robots import FILE_KEYS, parse_file_robot
 from formation_mj.scenario.options import Options, parse_options
 
 if TYPE_CHECKING:
@@ -84,6 +86,7 @@ class RobotSpec:
     drive: Mapping[str, Any] = field(default_factory=dict)
     velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)  # initial (u, w, omega), body frame
     reference: Mapping[str, Any] | None = None  # a leader's own reference table (else the scenario's)
+    robot_file: FileRobot | None = None  # a robot from its own MJCF/URDF file (robots/file_robot.py)
 
     @property
     def role(self) -> str:
@@ -274,7 +277,8 @@ def parse_structure(data: Mapping[str, Any], *, name: str = "scenario", source: 
         raise ScenarioError("expected an array of robot tables ([[robots]]) with at least one robot", "robots")
     check_robot_count(len(robots_raw))
     check_run(duration, timestep, period, len(robots_raw))
-    robots = [_parse_robot(r, f"robots[{i}]", ROBOT_TYPES) for i, r in enumerate(robots_raw)]
+    base = Path(source).parent if source != "<scenario>" else Path.cwd()  # file robots' files are relative to it
+    robots = [_parse_robot(r, f"robots[{i}]", ROBOT_TYPES, base) for i, r in enumerate(robots_raw)]
     reference = _check_relations(robots, data.get("reference"))
     names = [r.name for r in robots]
     changes = _parse_changes(data.get("formation_changes", []), names, robots)
@@ -397,16 +401,17 @@ def _check_relations(robots: list[RobotSpec], reference: Any) -> Mapping[str, An
     return reference
 
 
-def _parse_robot(raw: Any, path: str, robot_types: Registry[RobotType]) -> RobotSpec:
+def _parse_robot(raw: Any, path: str, robot_types: Registry[RobotType], base: Path) -> RobotSpec:
     r = require_table(raw, path)
-    check_keys(r, ROBOT_KEYS, path)
+    check_keys(r, [*ROBOT_KEYS, *FILE_KEYS], path)
     name = check_name(get_str(r, "name", path), join(path, "name"))
     if name == VIRTUAL_LEADER:
         raise ScenarioError(f"{VIRTUAL_LEADER!r} is reserved for the virtual leader; expected another name",
                             join(path, "name"))
-    rtype = get_str(r, "type", path, choices=tuple(robot_types))
+    robot_file = parse_file_robot(r, path, base) if "file" in r else None
+    rtype = robot_file.type_name if robot_file else get_str(r, "type", path, choices=tuple(robot_types))
     preset = get_str(r, "preset", path, "default", choices=tuple(robot_types[rtype].presets))
-    fidelity = get_str(r, "fidelity", path, "fast", choices=robot_types[rtype].fidelities)
+    fidelity = get_str(r, "fidelity", path, "fast", choices=robot_types[rtype].fidelities) if robot_file is None else ""
     pose = get_pose(r, "pose", path)
     follows = get_str(r, "follows", path, None)
     l_d = psi_d = 0.0
@@ -446,7 +451,7 @@ def _parse_robot(raw: Any, path: str, robot_types: Registry[RobotType]) -> Robot
     return RobotSpec(
         name=name, robot_type=rtype, preset=preset, pose=pose, controller=get_str(r, "controller", path),
         follows=follows, l_d=l_d, psi_d=psi_d, fidelity=fidelity, gains=dict(get_table(r, "gains", path, {})),
-        limits=limits, drive=drive_gains, velocity=velocity, reference=reference,
+        limits=limits, drive=drive_gains, velocity=velocity, reference=reference, robot_file=robot_file,
     )
 
 

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import mujoco
 
+from formation_mj.robots.file_robot import load_file_robot
 from formation_mj.robots.types import get_robot_type
 from formation_mj.scenario.options import FloorPatch
 from formation_mj.scenario.schema import ObstacleSpec, RobotSpec
@@ -72,7 +73,10 @@ def build_arena(spec: ArenaSpec, *, sparse: bool = False) -> mujoco.MjSpec:
 
 
 def load_robot(placement: RobotSpec) -> mujoco.MjSpec:
-    """The robot file with its preset applied and its free joint removed (names not yet prefixed)."""
+    """The robot file with its preset applied and its free joint removed (names not yet prefixed);
+    a file robot's own file under the robot-file contract (robots/file_robot.py)."""
+    if placement.robot_file is not None:
+        return load_file_robot(placement.robot_file).spec
     rtype = get_robot_type(placement.robot_type)
     if placement.fidelity not in rtype.files:
         raise KeyError(f"unknown fidelity {placement.fidelity!r} for {rtype.name}; known: {', '.join(rtype.files)}")

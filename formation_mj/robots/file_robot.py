@@ -1,0 +1,406 @@
+"""Robots from a user's own MJCF or URDF file, brought under the robot-file contract on the parsed spec.
+
+A file robot names its file, its drive class and its wheel joints (`FileRobot`); `load_file_robot`
+parses the file with MuJoCo (`MjSpec.from_file` reads MJCF and URDF), checks the mapping, and edits
+the spec into what the shipped robots give (assets/mjcf/*/README.md), so that everything downstream
+(robots/read_params.py, the plant, the metrics) reads it as it reads a shipped robot:
+- the chassis (the one top-level body, or the body named by `chassis`) is renamed `chassis`, its free
+  joint removed, and placed so that the origin sits at the attach frame with the wheels on the floor;
+- the file's world geoms (floors), lights and sensors are removed (the arena has its own);
+- `origin` and `lookahead` sites are added: the origin at the midpoint of the driven wheels' axle
+  (left-wheel centroid to right-wheel centroid), forward perpendicular to that axle, the look-ahead
+  point on the forward axis at the footprint's front edge (`LOOKAHEAD_RULE`); each can be given;
+- the file's actuators on the wheel joints are removed and formation-mj's voltage-driven DC motors
+  (`motor_<joint>`, in `<general>` voltage form, robots/overrides.py `set_motor`) put on them;
+- collision bits are set as in the shipped robots: chassis shell contype 2 / conaffinity 3 with
+  friction (condim 3), wheels and floor supports (casters) conaffinity 1 only; each change is listed;
+- mesh, texture and height-field files are resolved relative to the robot file; one outside the
+  robot file's folder is refused.
+Everything else (mass, inertia, wheel radius, track, footprint) is read back from the compiled
+model by robots/read_params.py, never typed here.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from formation_mj.robots.overrides import MOTOR_KEYS, set_motor
+
+DRIVE_CLASSES = ("differential",)
+ACTUATIONS = ("dc_motor",)
+SUFFIXES = (".xml", ".mjcf", ".urdf")
+SHELL_CONTYPE, SHELL_CONAFFINITY = 2, 3  # the shipped chassis: touches other chassis, obstacles, walls
+FLOOR_ONLY = (0, 1)  # wheels and casters: touch the floor (contype 1) only
+GROUND_TOLERANCE = 1e-3  # a chassis geom reaching this close to the floor is a support (caster) [m]
+LOOKAHEAD_RULE = "the footprint's front edge on the forward axis"
+
+
+class RobotFileError(ValueError):
+    """A robot file or its mapping is unusable: one line naming the file, the key and what was found."""
+
+    def __init__(self, file: Path | str, key: str, found: str):
+        self.file, self.key, self.found = str(file), key, found
+        super().__init__(f"{file}: {key}: {found}")
+
+
+@dataclass(frozen=True)
+class FileRobot:
+    """A robot file and its mapping (the scenario keys of docs/own-robots.md).
+
+    Attributes:
+        file: the MJCF or URDF file (absolute).
+        drive_class: "differential".
+        left, right: the wheel joints driving each side.
+        motor: the DC-motor constants (`MOTOR_KEYS`, motor side).
+        chassis: the chassis body; None: the file's one top-level body.
+        origin: (x, y) of the origin in the chassis frame [m]; None: the driven axle's midpoint.
+        lookahead: distance of the look-ahead point ahead of the origin [m]; None: `LOOKAHEAD_RULE`.
+        heading: forward direction in the chassis frame [rad]; None: perpendicular to the axle.
+    """
+
+    file: Path
+    drive_class: str
+    left: tuple[str, ...]
+    right: tuple[str, ...]
+    motor: Mapping[str, float] = field(default_factory=dict)
+    chassis: str | None = None
+    origin: tuple[float, float] | None = None
+    lookahead: float | None = None
+    heading: float | None = None
+
+    @property
+    def type_name(self) -> str:
+        """The registered generic robot type of its drive class (robots/file_types.py)."""
+        return f"file_{self.drive_class}"
+
+    @property
+    def wheels(self) -> tuple[str, ...]:
+        return (*self.left, *self.right)
+
+
+@dataclass(frozen=True)
+class Loaded:
+    """The spec under the contract, and the changes made to the file's collision settings."""
+
+    spec: mujoco.MjSpec
+    changes: tuple[str, ...]
+    lookahead_rule: str
+
+
+def load_file_robot(robot: FileRobot) -> Loaded:
+    """The robot file as a spec under the robot-file contract (module docstring).
+
+    Raises:
+        RobotFileError: the file cannot be parsed or compiled, or the mapping does not fit it.
+    """
+    spec = _parse(robot.file)
+    chassis = _chassis(spec, robot)
+    _strip_world(spec, chassis)
+    wheel_bodies = _check_wheels(spec, robot)
+    _resolve_assets(spec, robot.file)
+    changes = _remove_wheel_actuators(spec, robot)
+    geometry = _Geometry(_compile(spec, robot.file, "file"), robot, wheel_bodies)
+    changes += _fix_collisions(spec, chassis, wheel_bodies, geometry)
+    rule = _place(spec, chassis, robot, geometry)
+    _add_motors_and_sensors(spec, robot)
+    _compile(spec, robot.file, "motor")  # what the motor constants or the edits break fails here, named
+    return Loaded(spec, tuple(changes), rule)
+
+
+def _parse(path: Path) -> mujoco.MjSpec:
+    if path.suffix.lower() not in SUFFIXES:
+        raise RobotFileError(path, "file", f"expected an MJCF (.xml) or URDF (.urdf) file, got {path.suffix or 'no suffix'!r}")
+    if not path.is_file():
+        raise RobotFileError(path, "file", "no such file")
+    try:
+        spec = mujoco.MjSpec.from_file(str(path))
+    except Exception as exc:  # MuJoCo's parser raises ValueError with the file's line
+        raise RobotFileError(path, "file", f"MuJoCo rejects it: {_first_line(exc)}") from None
+    spec.compiler.fusestatic = False  # a URDF's root link is static until the free joint: keep it a body
+    _compile(spec, path, "file")
+    return spec
+
+
+def _compile(spec: mujoco.MjSpec, path: Path, key: str) -> mujoco.MjModel:
+    try:
+        return spec.compile()
+    except Exception as exc:
+        raise RobotFileError(path, key, f"MuJoCo's compiler rejects it: {_first_line(exc)}") from None
+
+
+def _first_line(exc: Exception) -> str:
+    text = str(exc).strip().splitlines()
+    return text[0] if text else type(exc).__name__
+
+
+def _chassis(spec: mujoco.MjSpec, robot: FileRobot) -> mujoco.MjsBody:
+    tops = list(spec.worldbody.bodies)
+    if robot.chassis is not None:
+        body = spec.body(robot.chassis)
+        if body is None:
+            raise RobotFileError(robot.file, "chassis", f"no body {robot.chassis!r}; top-level bodies: "
+                                 f"{', '.join(b.name or '(unnamed)' for b in tops)}")
+        if robot.chassis not in [b.name for b in tops]:
+            raise RobotFileError(robot.file, "chassis", f"body {robot.chassis!r} is not a top-level body of the file")
+    elif len(tops) != 1:
+        raise RobotFileError(robot.file, "chassis", f"the file has {len(tops)} top-level bodies; name the chassis")
+    else:
+        body = tops[0]
+    clash = spec.body("chassis")
+    if clash is not None and clash.name != body.name:
+        raise RobotFileError(robot.file, "chassis", "another body is named 'chassis'; name it as the chassis")
+    if not np.allclose(body.quat, [1.0, 0.0, 0.0, 0.0]) or body.alt.type != mujoco.mjtOrientation.mjORIENTATION_QUAT:
+        raise RobotFileError(robot.file, "chassis", f"body {body.name!r} is rotated in the file; expected it upright")
+    body.name = "chassis"
+    for i, sub in enumerate(body.find_all(mujoco.mjtObj.mjOBJ_BODY)):
+        if not sub.name:  # the collision pass finds each body's geoms in the model by its name
+            sub.name = f"body_{i}"
+            if spec.body(sub.name) is not sub and len([b for b in spec.bodies if b.name == sub.name]) > 1:
+                raise RobotFileError(robot.file, "chassis", f"body name {sub.name!r} is taken; name the file's bodies")
+    for joint in list(body.joints):
+        if joint.type == mujoco.mjtJoint.mjJNT_FREE:
+            spec.delete(joint)
+    return body
+
+
+def _strip_world(spec: mujoco.MjSpec, chassis: mujoco.MjsBody) -> None:
+    """Floors, lights and other top-level bodies of the file are not the robot's; its sensors name
+    elements the contract's own sensors replace."""
+    for element in [*spec.worldbody.geoms, *spec.worldbody.lights, *spec.worldbody.sites, *spec.worldbody.cameras]:
+        spec.delete(element)
+    for body in list(spec.worldbody.bodies):
+        if body.name != chassis.name:
+            spec.delete(body)
+    for sensor in list(spec.sensors):
+        spec.delete(sensor)
+
+
+def _check_wheels(spec: mujoco.MjSpec, robot: FileRobot) -> dict[str, mujoco.MjsBody]:
+    """Wheel joint -> its body; each joint must exist, be a hinge under the chassis, be named once and
+    carry a collision geom."""
+    key = "wheels"
+    if not robot.left or not robot.right:
+        raise RobotFileError(robot.file, key, "expected at least one wheel joint on each side (left, right)")
+    seen: dict[str, str] = {}
+    bodies = {}
+    for side, names in (("left", robot.left), ("right", robot.right)):
+        for name in names:
+            where = f"{key}.{side}"
+            if name in seen:
+                raise RobotFileError(robot.file, where, f"joint {name!r} is given twice ({seen[name]} and {side})")
+            seen[name] = side
+            joint = spec.joint(name)
+            if joint is None:
+                hinges = [j.name for j in spec.joints if j.type == mujoco.mjtJoint.mjJNT_HINGE and j.name]
+                raise RobotFileError(robot.file, where, f"no joint {name!r}; hinge joints in the file: "
+                                     f"{', '.join(hinges) or 'none'}")
+            if joint.type != mujoco.mjtJoint.mjJNT_HINGE:
+                raise RobotFileError(robot.file, where, f"joint {name!r} is a {_joint_kind(joint)} joint, expected a hinge")
+            body = joint.parent
+            if not any(_collides(g) for g in body.geoms):
+                raise RobotFileError(robot.file, where, f"joint {name!r} moves body {body.name!r}, which has no "
+                                     "collision geom (a wheel needs one to roll on)")
+            bodies[name] = body
+            _name_wheel_geom(spec, body)
+    return bodies
+
+
+def _name_wheel_geom(spec: mujoco.MjSpec, body: mujoco.MjsBody) -> None:
+    """The contract names a wheel's round geom as its body (read_params takes its radius from it);
+    a wheel of another shape keeps its name and is measured by how far it reaches below the hub."""
+    if spec.geom(body.name) is not None:
+        return
+    for geom in body.geoms:
+        if _collides(geom) and geom.type in (mujoco.mjtGeom.mjGEOM_CYLINDER, mujoco.mjtGeom.mjGEOM_SPHERE):
+            geom.name = body.name
+            return
+
+
+def _joint_kind(joint: mujoco.MjsJoint) -> str:
+    return str(joint.type).rsplit("_", 1)[-1].lower()
+
+
+def _collides(geom: mujoco.MjsGeom) -> bool:
+    return bool(geom.contype or geom.conaffinity)
+
+
+def _resolve_assets(spec: mujoco.MjSpec, path: Path) -> None:
+    """Mesh, texture and height-field files as absolute paths inside the robot file's folder: the
+    scene compiles from elsewhere. MuJoCo keeps only a URDF mesh's file name (its `package://`
+    path is dropped), so a URDF's meshes are looked up beside the file (or in its meshdir)."""
+    folder = path.parent.resolve()
+    for kind, elements, subdir in (("mesh", spec.meshes, spec.meshdir), ("texture", spec.textures, spec.texturedir),
+                                   ("hfield", spec.hfields, spec.meshdir)):
+        for element in elements:
+            if not element.file:
+                continue
+            target = (folder / (subdir or "") / element.file).resolve()
+            if not target.is_relative_to(folder):
+                raise RobotFileError(path, kind, f"{element.file!r} lies outside the robot file's folder {folder}")
+            if not target.is_file():
+                raise RobotFileError(path, kind, f"no file {target}")
+            element.file = str(target)
+    spec.meshdir = spec.texturedir = ""
+
+
+def _remove_wheel_actuators(spec: mujoco.MjSpec, robot: FileRobot) -> list[str]:
+    changes = []
+    for act in list(spec.actuators):
+        if act.trntype == mujoco.mjtTrn.mjTRN_JOINT and act.target in robot.wheels:
+            changes.append(f"removed the file's actuator {act.name or '(unnamed)'!r} on wheel joint {act.target!r} "
+                           "(dc_motor drives it)")
+            spec.delete(act)
+        elif act.name.startswith("motor"):
+            raise RobotFileError(robot.file, "actuation", f"actuator {act.name!r} is on no wheel joint but its name "
+                                 "starts with 'motor', the prefix of formation-mj's wheel motors; rename it")
+    return changes
+
+
+class _Geometry:
+    """The file's geometry at qpos0, in the chassis frame: wheel centres, ground height, geom bottoms."""
+
+    def __init__(self, model: mujoco.MjModel, robot: FileRobot, wheel_bodies: Mapping[str, mujoco.MjsBody]):
+        data = mujoco.MjData(model)
+        mujoco.mj_kinematics(model, data)
+        chassis = model.body("chassis").id
+        self.rot, self.pos = data.xmat[chassis].reshape(3, 3), data.xpos[chassis].copy()
+        self.model, self.data = model, data
+        self.left = np.mean([self._local(data.xanchor[model.joint(j).id]) for j in robot.left], axis=0)
+        self.right = np.mean([self._local(data.xanchor[model.joint(j).id]) for j in robot.right], axis=0)
+        wheel_ids = {model.body(b.name).id for b in wheel_bodies.values() if b.name} | {
+            int(model.jnt_bodyid[model.joint(j).id]) for j in robot.wheels}
+        self.wheel_geoms = [g for g in range(model.ngeom) if model.geom_bodyid[g] in wheel_ids and _collides_m(model, g)]
+        self.ground = min(self.bottom(g) for g in self.wheel_geoms)
+
+    def _local(self, p: np.ndarray) -> np.ndarray:
+        return self.rot.T @ (np.asarray(p) - self.pos)
+
+    def bottom(self, g: int) -> float:
+        """Lowest z of geom g's bounding box, in the chassis frame."""
+        rot = self.rot.T @ self.data.geom_xmat[g].reshape(3, 3)
+        centre, half = self.model.geom_aabb[g, :3], self.model.geom_aabb[g, 3:]
+        z_row = rot[2]
+        return float(self._local(self.data.geom_xpos[g])[2] + z_row @ centre - np.abs(z_row) @ half)
+
+    def chassis_geom_ids(self) -> list[int]:
+        chassis = self.model.body("chassis").id
+        start, count = int(self.model.body_geomadr[chassis]), int(self.model.body_geomnum[chassis])
+        return list(range(start, start + count)) if start >= 0 else []
+
+
+def _collides_m(model: mujoco.MjModel, g: int) -> bool:
+    return bool(model.geom_contype[g] or model.geom_conaffinity[g])
+
+
+def _fix_collisions(spec: mujoco.MjSpec, chassis: mujoco.MjsBody, wheel_bodies: Mapping[str, mujoco.MjsBody],
+                    geometry: _Geometry) -> list[str]:
+    """Collision bits as the shipped robots have them (module docstring); the list of changes made.
+
+    A colliding geom is a wheel's (on a wheel body), a floor support's (reaching the floor: a caster,
+    frictionless like the shipped caster when it is welded to the chassis), or the chassis shell's
+    (on the chassis or a body welded to it); geoms on other jointed bodies are left as they are."""
+    changes: list[str] = []
+    wheels = {b.name for b in wheel_bodies.values()}
+    for body in [chassis, *chassis.find_all(mujoco.mjtObj.mjOBJ_BODY)]:
+        start = int(geometry.model.body(body.name).geomadr[0])
+        welded = body.name != chassis.name and not list(body.joints)
+        for offset, geom in enumerate(body.geoms):
+            if not _collides(geom):
+                continue
+            if body.name in wheels:
+                _set_bits(geom, FLOOR_ONLY, "wheel", changes)
+                _set_condim(geom, 3, "wheel", "a frictionless wheel cannot drive", changes)
+            elif geometry.bottom(start + offset) <= geometry.ground + GROUND_TOLERANCE:
+                _set_bits(geom, FLOOR_ONLY, "floor support (caster)", changes)
+                if welded or body.name == chassis.name:
+                    _set_condim(geom, 1, "caster", "a caster fixed to the chassis slides on the floor", changes)
+                    geom.priority, geom.friction = 1, [0.0, 0.0, 0.0]  # its condim 1 wins over the floor's 3
+            elif welded or body.name == chassis.name:
+                _set_bits(geom, (SHELL_CONTYPE, SHELL_CONAFFINITY), "chassis shell", changes)
+                _set_condim(geom, 3, "chassis", "a frictionless shell slides through other robots' contacts", changes)
+    return changes
+
+
+def _set_condim(geom: mujoco.MjsGeom, condim: int, role: str, why: str, changes: list[str]) -> None:
+    if int(geom.condim) != condim and (condim == 1 or int(geom.condim) == 1):
+        changes.append(f"{role} geom {_label(geom)}: condim {int(geom.condim)} -> {condim} ({why})")
+        geom.condim = condim
+
+
+def _label(geom: mujoco.MjsGeom) -> str:
+    return repr(geom.name) if geom.name else f"(unnamed, in body {geom.parent.name!r})"
+
+
+def _set_bits(geom: mujoco.MjsGeom, bits: tuple[int, int], role: str, changes: list[str]) -> None:
+    before = (int(geom.contype), int(geom.conaffinity))
+    if before != bits:
+        geom.contype, geom.conaffinity = bits
+        changes.append(f"{role} geom {_label(geom)}: contype/conaffinity {before[0]}/{before[1]} -> {bits[0]}/{bits[1]}")
+
+
+def _place(spec: mujoco.MjSpec, chassis: mujoco.MjsBody, robot: FileRobot, geometry: _Geometry) -> str:
+    """Add the origin and look-ahead sites; place the chassis so that the origin is the attach frame
+    (the start pose) with the wheels on the floor. Returns how the look-ahead distance was chosen."""
+    axle = geometry.left - geometry.right
+    if np.hypot(axle[0], axle[1]) < 1e-9:
+        raise RobotFileError(robot.file, "wheels", "the left and right wheels sit at the same place: no track")
+    mid = (geometry.left + geometry.right) / 2.0
+    ox, oy = robot.origin if robot.origin is not None else (float(mid[0]), float(mid[1]))
+    heading = robot.heading if robot.heading is not None else math.atan2(-axle[0], axle[1])
+    c, s = math.cos(heading), math.sin(heading)
+    if robot.lookahead is not None:
+        d, rule = robot.lookahead, "given"
+    else:
+        d, rule = _front_edge(geometry, (ox, oy), (c, s), robot), LOOKAHEAD_RULE
+    z = float(mid[2])
+    quat = [math.cos(heading / 2), 0.0, 0.0, math.sin(heading / 2)]
+    chassis.add_site(name="origin", pos=[ox, oy, z], quat=quat, size=[0.004, 0, 0], group=5)
+    chassis.add_site(name="lookahead", pos=[ox + d * c, oy + d * s, z], quat=quat, size=[0.004, 0, 0], group=5)
+    # the chassis in the attach frame: the inverse of the origin's planar pose, lifted onto the floor
+    chassis.pos = [-(c * ox + s * oy), -(-s * ox + c * oy), -geometry.ground]
+    chassis.quat = [math.cos(-heading / 2), 0.0, 0.0, math.sin(-heading / 2)]
+    return rule
+
+
+def _front_edge(geometry: _Geometry, origin: tuple[float, float], forward: tuple[float, float],
+                robot: FileRobot) -> float:
+    """How far the chassis shell reaches ahead of the origin (its geoms' bounding boxes)."""
+    model, data = geometry.model, geometry.data
+    reach = 0.0
+    for g in geometry.chassis_geom_ids():
+        if not (_collides_m(model, g) and geometry.bottom(g) > geometry.ground + GROUND_TOLERANCE):
+            continue
+        rot = geometry.rot.T @ data.geom_xmat[g].reshape(3, 3)
+        centre = geometry._local(data.geom_xpos[g]) + rot @ model.geom_aabb[g, :3]
+        direction = np.array([forward[0], forward[1], 0.0])
+        ahead = float(direction @ centre[:3]) - (forward[0] * origin[0] + forward[1] * origin[1])
+        reach = max(reach, ahead + float(np.abs(rot.T @ direction) @ model.geom_aabb[g, 3:]))
+    if reach <= 0.0:
+        raise RobotFileError(robot.file, "lookahead", "the chassis has no collision geom ahead of the origin; give it")
+    return reach
+
+
+def _add_motors_and_sensors(spec: mujoco.MjSpec, robot: FileRobot) -> None:
+    """formation-mj's wheel motors (left wheels first, in the mapping's order) and the contract's sensors."""
+    missing = sorted(set(MOTOR_KEYS) - set(robot.motor))
+    if missing:
+        raise RobotFileError(robot.file, "motor", f"missing {', '.join(missing)}; expected a table of {', '.join(MOTOR_KEYS)}")
+    for joint in robot.wheels:
+        spec.add_actuator(name=f"motor_{joint}", target=joint, trntype=mujoco.mjtTrn.mjTRN_JOINT,
+                          gaintype=mujoco.mjtGain.mjGAIN_FIXED, biastype=mujoco.mjtBias.mjBIAS_AFFINE,
+                          ctrllimited=mujoco.mjtLimited.mjLIMITED_TRUE, forcelimited=mujoco.mjtLimited.mjLIMITED_TRUE)
+    set_motor(spec, robot.motor)
+    site = mujoco.mjtObj.mjOBJ_SITE
+    spec.add_sensor(name="pos", type=mujoco.mjtSensor.mjSENS_FRAMEPOS, objtype=site, objname="origin")
+    spec.add_sensor(name="quat", type=mujoco.mjtSensor.mjSENS_FRAMEQUAT, objtype=site, objname="origin")
+    spec.add_sensor(name="vel", type=mujoco.mjtSensor.mjSENS_VELOCIMETER, objtype=site, objname="origin")
+    spec.add_sensor(name="gyro", type=mujoco.mjtSensor.mjSENS_GYRO, objtype=site, objname="origin")
+    for joint in robot.wheels:
+        spec.add_sensor(name=f"{joint}_vel", type=mujoco.mjtSensor.mjSENS_JOINTVEL, objtype=mujoco.mjtObj.mjOBJ_JOINT,
+                        objname=joint)

@@ -1,0 +1,62 @@
+"""The scenario keys of a file robot (docs/own-robots.md): `file`, `drive_class`, `wheels`,
+`actuation`, `motor`, and optionally `chassis`, `origin`, `lookahead`, `heading_deg`.
+
+The robot file is loaded and its mapping checked here, at parse time, so that a bad mapping is
+the one-line scenario error of every other bad key (exit 2), before anything is composed.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from formation_mj.robots.file_robot import ACTUATIONS, DRIVE_CLASSES, FileRobot, RobotFileError, load_file_robot
+from formation_mj.robots.overrides import MOTOR_KEYS
+from formation_mj.scenario.errors import ScenarioError
+from formation_mj.scenario.fields import check_keys, get_float, get_str, get_table, get_vector, join
+
+FILE_KEYS = ["file", "drive_class", "wheels", "actuation", "motor", "chassis", "origin", "lookahead", "heading_deg"]
+REFUSED_BESIDE_FILE = ("type", "preset", "fidelity")
+
+
+def parse_file_robot(r: Mapping[str, Any], path: str, base: Path) -> FileRobot:
+    """The `FileRobot` of a scenario robot with `file`; `base` is the scenario file's folder."""
+    for key in REFUSED_BESIDE_FILE:
+        if key in r:
+            raise ScenarioError(f"a file robot takes no {key!r}: its file is the robot (drop {key!r} or 'file')",
+                                join(path, key))
+    file = (base / get_str(r, "file", path)).resolve()
+    drive_class = get_str(r, "drive_class", path, choices=DRIVE_CLASSES)
+    get_str(r, "actuation", path, "dc_motor", choices=ACTUATIONS)
+    wheels = get_table(r, "wheels", path)
+    wpath = join(path, "wheels")
+    check_keys(wheels, ["left", "right"], wpath)
+    sides = {side: _names(wheels, side, wpath) for side in ("left", "right")}
+    motor = get_table(r, "motor", path)
+    mpath = join(path, "motor")
+    check_keys(motor, list(MOTOR_KEYS), mpath)
+    missing = [k for k in MOTOR_KEYS if k not in motor]
+    if missing:
+        raise ScenarioError(f"missing {', '.join(missing)}; expected a table of {', '.join(MOTOR_KEYS)}", mpath)
+    robot = FileRobot(
+        file=file, drive_class=drive_class, left=sides["left"], right=sides["right"],
+        motor={k: get_float(motor, k, mpath, positive=True) for k in MOTOR_KEYS},
+        chassis=get_str(r, "chassis", path, None),
+        origin=get_vector(r, "origin", path, 2) if "origin" in r else None,
+        lookahead=get_float(r, "lookahead", path, positive=True) if "lookahead" in r else None,
+        heading=math.radians(get_float(r, "heading_deg", path)) if "heading_deg" in r else None,
+    )
+    try:
+        load_file_robot(robot)
+    except RobotFileError as exc:
+        raise ScenarioError(f"{exc.file}: {exc.found}", join(path, exc.key)) from None
+    return robot
+
+
+def _names(table: Mapping[str, Any], side: str, path: str) -> tuple[str, ...]:
+    value = table.get(side)
+    if not isinstance(value, list) or not value or not all(isinstance(v, str) and v for v in value):
+        raise ScenarioError(f"expected a list of wheel joint names, got {value!r}", join(path, side))
+    return tuple(value)

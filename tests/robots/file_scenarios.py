@@ -1,0 +1,41 @@
+"""Scenario text for the file-robot tests: `triangle_line`'s job (a Kanayama leader on a straight
+line, two `l_psi_fl` followers at +-120 deg) with every robot from one test robot file."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+FILES = Path(__file__).parent / "files"
+MOTOR = "{ k = 0.01, resistance = 1.0, gear = 20.0, v_max = 12.0, i_max = 2.0, rotor_inertia = 1e-6 }"
+
+# robot file -> (left wheel joints, right wheel joints)
+ROBOTS = {
+    "caster_bot.xml": (["left_hinge"], ["right_hinge"]),
+    "skid_bot.xml": (["fl_joint", "rl_joint"], ["fr_joint", "rr_joint"]),
+    "urdf_bot.urdf": (["left_wheel_joint"], ["right_wheel_joint"]),
+}
+
+
+def robot_keys(file: str) -> str:
+    left, right = ROBOTS[file]
+    return (f'file = "{(FILES / file).as_posix()}"\ndrive_class = "differential"\n'
+            f"wheels = {{ left = {left}, right = {right} }}\nmotor = {MOTOR}\n").replace("'", '"')
+
+
+def triangle(file: str, slot: float, duration: float = 20.0) -> str:
+    """The triangle job with slots at `slot` [m]; followers start on their slots' side of the leader."""
+    rows = []
+    poses = {"leader": (0.0, 0.0, 0.0), "f1": (slot * math.cos(2.1) - 0.05, slot * math.sin(2.1) + 0.03, 0.2),
+             "f2": (slot * math.cos(-2.1) - 0.05, slot * math.sin(-2.1) - 0.03, -0.2)}
+    for name, (x, y, yaw) in poses.items():
+        rows.append(f'[[robots]]\nname = "{name}"\n{robot_keys(file)}pose = [{x:.4f}, {y:.4f}, {yaw}]\n')
+        if name == "leader":
+            rows[-1] += 'controller = "kanayama"\n'
+        else:
+            rows[-1] += (f'controller = "l_psi_fl"\nfollows = "leader"\nl_d = {slot:.4f}\n'
+                         f'psi_d_deg = {120.0 if name == "f1" else -120.0}\n')
+    return (f"duration_s = {duration}\ntimestep_s = 0.001\ncontrol_period_s = 0.01\nmetrics_from_s = {duration / 2}\n"
+            'seed = 0\n[arena]\nhalf_size_m = [5.0, 5.0]\n[reference]\ntype = "line"\nstart = [0.0, 0.0]\n'
+            'heading = 0.0\nspeed = 0.1\n' + "\n".join(rows)
+            + "[controllers.kanayama]\nk_x = 10.0\nk_y = 64.0\nk_theta = 16.0\n[controllers.l_psi_fl]\nalpha1 = 2.0\n")
