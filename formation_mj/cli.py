@@ -13,7 +13,7 @@ import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-from typing import NoReturn
+from typing import Any, NoReturn
 
 from formation_mj import cli_args
 from formation_mj.cli_args import add_command, add_controller, add_plugin, add_scenarios
@@ -97,8 +97,49 @@ def cmd_validate(args: argparse.Namespace) -> int:
     controllers = cli_args.one_law_per_role(args.controller)
     for path in args.scenario:
         sc = load_scenario(path, controllers=controllers)
-        build_robots(sc, prepare(sc).params)
+        params = prepare(sc).params
+        build_robots(sc, params)
         print(f"{path}: ok ({len(sc.robots)} robots, {sc.duration:g} s, plant {sc.plant})")
+        _print_file_robots(sc, params)
+    return 0
+
+
+def _print_file_robots(sc: Any, params: Sequence[Any]) -> None:
+    """What was read from each file robot's file (docs/own-robots.md)."""
+    from formation_mj.robots.file_robot import load_file_robot
+    from formation_mj.scene.inspect_robot import describe
+
+    for robot, p in zip(sc.robots, params, strict=True):
+        if robot.robot_file is not None:
+            loaded = load_file_robot(robot.robot_file)
+            print(f"  {robot.name}: {robot.robot_file.file}")
+            for line in describe(p, loaded.changes, loaded.lookahead_rule):
+                print(f"    {line}")
+
+
+# motor constants `inspect` assumes when none are given (they change only the printed no-load speed)
+INSPECT_MOTOR = "k=0.01,resistance=1.0,gear=20.0,v_max=12.0,i_max=2.0,rotor_inertia=1e-6"
+
+
+def cmd_inspect(args: argparse.Namespace) -> int:
+    from formation_mj.robots.file_robot import FileRobot, RobotFileError
+    from formation_mj.scene.inspect_robot import describe, inspect_robot
+
+    try:
+        motor = {k: float(v) for k, v in (item.split("=", 1) for item in args.motor.split(","))}
+    except ValueError:
+        raise ScenarioError(f"expected key=value pairs of numbers, got {args.motor!r}", "--motor") from None
+    robot = FileRobot(file=Path(args.robot_file).resolve(), drive_class=args.drive,
+                      left=tuple(n for n in args.left.split(",") if n), right=tuple(n for n in args.right.split(",") if n),
+                      motor=motor, chassis=args.chassis, lookahead=args.lookahead)
+    try:
+        params, changes, rule = inspect_robot(robot)
+    except RobotFileError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    print(f"{robot.file}: {args.drive}, left {', '.join(robot.left)}, right {', '.join(robot.right)}")
+    for line in describe(params, changes, rule):
+        print(f"  {line}")
     return 0
 
 
@@ -167,7 +208,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="formation-mj", description="MuJoCo testbed for leader-follower formation control.")
     p.add_argument("--version", action="version", version=f"formation-mj {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser, metavar="COMMAND")
-    for add in (_add_run, _add_validate, _add_export, _add_record, _add_list, _add_audit):
+    for add in (_add_run, _add_validate, _add_inspect, _add_export, _add_record, _add_list, _add_audit):
         add(sub)
     batch_cli.add_commands(sub)
     return p
@@ -223,6 +264,21 @@ def _add_record(sub: argparse._SubParsersAction) -> None:
 def _add_list(sub: argparse._SubParsersAction) -> None:
     add_plugin(add_command(sub, "list", cmd_list, "scenarios, robot types and presets, controllers, reference profiles",
                            "List shipped scenarios, robot types and presets, controllers, reference profiles."))
+
+
+def _add_inspect(sub: argparse._SubParsersAction) -> None:
+    from formation_mj.robots.file_robot import DRIVE_CLASSES
+
+    i = add_command(sub, "inspect", cmd_inspect, "print what formation-mj reads from a robot's own MJCF or URDF file",
+                    "Print what formation-mj reads from a robot file: mass, inertia, wheel radius, track, footprint, "
+                    "origin, look-ahead, and each change made to its collision settings (docs/own-robots.md).")
+    i.add_argument("robot_file", metavar="ROBOT_FILE", help="the robot's MJCF (.xml) or URDF (.urdf) file")
+    i.add_argument("--drive", choices=DRIVE_CLASSES, default="differential", help="drive class (default differential)")
+    i.add_argument("--left", required=True, metavar="A,B", help="the left wheels' joint names, comma-separated")
+    i.add_argument("--right", required=True, metavar="C,D", help="the right wheels' joint names, comma-separated")
+    i.add_argument("--chassis", metavar="BODY", help="the chassis body (default: the file's one top-level body)")
+    i.add_argument("--lookahead", type=float, metavar="M", help="look-ahead distance [m] (default: the footprint's front edge)")
+    i.add_argument("--motor", default=INSPECT_MOTOR, metavar="K=V,...", help=f"DC-motor constants (default {INSPECT_MOTOR})")
 
 
 def _add_audit(sub: argparse._SubParsersAction) -> None:
