@@ -113,7 +113,7 @@ def _print_file_robots(sc: Any, params: Sequence[Any]) -> None:
         if robot.robot_file is not None:
             loaded = load_file_robot(robot.robot_file)
             print(f"  {robot.name}: {robot.robot_file.file}")
-            for line in describe(p, loaded.changes, loaded.lookahead_rule):
+            for line in describe(p, loaded):
                 print(f"    {line}")
 
 
@@ -133,12 +133,12 @@ def cmd_inspect(args: argparse.Namespace) -> int:
                       left=tuple(n for n in args.left.split(",") if n), right=tuple(n for n in args.right.split(",") if n),
                       motor=motor, chassis=args.chassis, lookahead=args.lookahead)
     try:
-        params, changes, rule = inspect_robot(robot)
+        params, loaded = inspect_robot(robot)
     except RobotFileError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     print(f"{robot.file}: {args.drive}, left {', '.join(robot.left)}, right {', '.join(robot.right)}")
-    for line in describe(params, changes, rule):
+    for line in describe(params, loaded):
         print(f"  {line}")
     return 0
 

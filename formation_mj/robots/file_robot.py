@@ -91,6 +91,8 @@ class Loaded:
     spec: mujoco.MjSpec
     changes: tuple[str, ...]
     lookahead_rule: str
+    origin: tuple[float, float]  # in the file's chassis frame [m]
+    heading: float  # forward in the file's chassis frame [rad]
 
 
 def load_file_robot(robot: FileRobot) -> Loaded:
@@ -107,10 +109,10 @@ def load_file_robot(robot: FileRobot) -> Loaded:
     changes = _remove_wheel_actuators(spec, robot)
     geometry = _Geometry(_compile(spec, robot.file, "file"), robot, wheel_bodies)
     changes += _fix_collisions(spec, chassis, wheel_bodies, geometry)
-    rule = _place(spec, chassis, robot, geometry)
+    rule, origin, heading = _place(spec, chassis, robot, geometry)
     _add_motors_and_sensors(spec, robot)
     _compile(spec, robot.file, "motor")  # what the motor constants or the edits break fails here, named
-    return Loaded(spec, tuple(changes), rule)
+    return Loaded(spec, tuple(changes), rule, origin, heading)
 
 
 def _parse(path: Path) -> mujoco.MjSpec:
@@ -344,15 +346,17 @@ def _set_bits(geom: mujoco.MjsGeom, bits: tuple[int, int], role: str, changes: l
         changes.append(f"{role} geom {_label(geom)}: contype/conaffinity {before[0]}/{before[1]} -> {bits[0]}/{bits[1]}")
 
 
-def _place(spec: mujoco.MjSpec, chassis: mujoco.MjsBody, robot: FileRobot, geometry: _Geometry) -> str:
+def _place(spec: mujoco.MjSpec, chassis: mujoco.MjsBody, robot: FileRobot,
+           geometry: _Geometry) -> tuple[str, tuple[float, float], float]:
     """Add the origin and look-ahead sites; place the chassis so that the origin is the attach frame
-    (the start pose) with the wheels on the floor. Returns how the look-ahead distance was chosen."""
+    (the start pose) with the wheels on the floor. Returns how the look-ahead distance was chosen,
+    the origin and the heading in the file's chassis frame."""
     axle = geometry.left - geometry.right
     if np.hypot(axle[0], axle[1]) < 1e-9:
         raise RobotFileError(robot.file, "wheels", "the left and right wheels sit at the same place: no track")
     mid = (geometry.left + geometry.right) / 2.0
     ox, oy = robot.origin if robot.origin is not None else (float(mid[0]), float(mid[1]))
-    heading = robot.heading if robot.heading is not None else math.atan2(-axle[0], axle[1])
+    heading = robot.heading if robot.heading is not None else math.atan2(-axle[0], axle[1]) + 0.0  # no -0
     c, s = math.cos(heading), math.sin(heading)
     if robot.lookahead is not None:
         d, rule = robot.lookahead, "given"
@@ -365,7 +369,7 @@ def _place(spec: mujoco.MjSpec, chassis: mujoco.MjsBody, robot: FileRobot, geome
     # the chassis in the attach frame: the inverse of the origin's planar pose, lifted onto the floor
     chassis.pos = [-(c * ox + s * oy), -(-s * ox + c * oy), -geometry.ground]
     chassis.quat = [math.cos(-heading / 2), 0.0, 0.0, math.sin(-heading / 2)]
-    return rule
+    return rule, (float(ox), float(oy)), heading
 
 
 def _front_edge(geometry: _Geometry, origin: tuple[float, float], forward: tuple[float, float],

@@ -119,14 +119,20 @@ def read_params(model: mujoco.MjModel, prefix: str, robot_type: str, *, data: mu
         wheel_axes=np.array(axes),
         wheel_spin_inertia=float(np.mean(spin)),
         lookahead=float(local(data.site_xpos[look])[0]),
-        # a file robot has no `chassis` geom: the footprint's circumradius about the origin
-        body_radius=float(model.geom_size[chassis_geom, 0]) if chassis_geom >= 0 else circumradius(footprint),
+        body_radius=_body_radius(model, chassis_geom, footprint),
         motor=motor_params(model, actuators[0]),
         wheelbase=wheelbase,
         steer_limit=steer_limit,
         steer_rate_limit=steer_rate,
         footprint=footprint,
     )
+
+
+def _body_radius(model: mujoco.MjModel, chassis_geom: int, footprint: Footprint | None) -> float:
+    """The `chassis` geom's radius; a file robot has none: its footprint's circumradius about the origin."""
+    if chassis_geom >= 0:
+        return float(model.geom_size[chassis_geom, 0])
+    return circumradius(footprint) if footprint is not None else 0.0
 
 
 def circumradius(footprint: Footprint) -> float:

@@ -14,6 +14,7 @@ ROBOTS = {
     "caster_bot.xml": (["left_hinge"], ["right_hinge"]),
     "skid_bot.xml": (["fl_joint", "rl_joint"], ["fr_joint", "rr_joint"]),
     "urdf_bot.urdf": (["left_wheel_joint"], ["right_wheel_joint"]),
+    "sideways_bot.xml": (["jl"], ["jr"]),
 }
 
 

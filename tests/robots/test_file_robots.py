@@ -23,7 +23,8 @@ from tests.robots.file_scenarios import FILES, ROBOTS, robot_keys, triangle
 
 MOTOR = {"k": 0.01, "resistance": 1.0, "gear": 20.0, "v_max": 12.0, "i_max": 2.0, "rotor_inertia": 1e-6}
 # the values written in each file: total mass [kg], wheel radius [m], track [m]
-WRITTEN = {"caster_bot.xml": (1.25, 0.04, 0.2), "skid_bot.xml": (3.8, 0.05, 0.26), "urdf_bot.urdf": (2.6, 0.06, 0.3)}
+WRITTEN = {"caster_bot.xml": (1.25, 0.04, 0.2), "skid_bot.xml": (3.8, 0.05, 0.26), "urdf_bot.urdf": (2.6, 0.06, 0.3),
+           "sideways_bot.xml": (1.0, 0.03, 0.16)}
 
 
 def file_robot(file: str, **kw) -> FileRobot:
@@ -34,7 +35,7 @@ def file_robot(file: str, **kw) -> FileRobot:
 
 @pytest.mark.parametrize("file", list(ROBOTS))
 def test_inspect_reads_what_the_file_says(file: str) -> None:
-    params, _, _ = inspect_robot(file_robot(file))
+    params, _ = inspect_robot(file_robot(file))
     mass, radius, track = WRITTEN[file]
     assert params.mass == pytest.approx(mass, rel=1e-9)
     assert params.wheel_radius == pytest.approx(radius, rel=1e-9)
@@ -45,17 +46,28 @@ def test_inspect_reads_what_the_file_says(file: str) -> None:
     assert np.allclose(np.abs(params.wheel_axes[:, 0]), 1.0)
 
 
+def test_origin_and_heading_follow_the_axle_and_can_be_given() -> None:
+    """sideways_bot's file has forward along -y and the axle 0.03 m off its body origin."""
+    params, loaded = inspect_robot(file_robot("sideways_bot.xml"))
+    assert loaded.origin == pytest.approx((0.0, 0.03)) and math.degrees(loaded.heading) == pytest.approx(-90.0)
+    assert params.lookahead == pytest.approx(0.07)  # the plate's front edge, 0.07 m ahead of the axle
+    assert params.com_offset == pytest.approx(-(0.8 * 0.05 + 0.2 * 0.03) + 0.03)
+    given, loaded = inspect_robot(file_robot("sideways_bot.xml", origin=(0.0, 0.0), heading=-math.pi / 2))
+    assert loaded.origin == (0.0, 0.0) and given.com_offset == pytest.approx(-(0.8 * 0.05 + 0.2 * 0.03))
+
+
 def test_collision_changes_are_listed_and_wheels_are_not_chassis() -> None:
-    params, changes, rule = inspect_robot(file_robot("caster_bot.xml"))
+    params, loaded = inspect_robot(file_robot("caster_bot.xml"))
+    changes, rule = loaded.changes, loaded.lookahead_rule
     assert any("removed the file's actuator 'left_servo'" in c for c in changes)
     assert any("'shell': contype/conaffinity 0/1 -> 2/3" in c for c in changes)
     # the footprint is the shell box alone (0.1 x 0.07 half sizes), not the wheels 0.1 m out
     assert np.abs(params.footprint.vertices).max(axis=0) == pytest.approx([0.1, 0.07])
     assert params.lookahead == pytest.approx(0.1) and "front edge" in rule
-    _, skid_changes, _ = inspect_robot(file_robot("skid_bot.xml"))
-    assert any("condim 1 -> 3" in c for c in skid_changes)
-    given, _, rule = inspect_robot(file_robot("caster_bot.xml", lookahead=0.05))
-    assert given.lookahead == pytest.approx(0.05) and rule == "given"
+    _, skid = inspect_robot(file_robot("skid_bot.xml"))
+    assert any("condim 1 -> 3" in c for c in skid.changes)
+    given, loaded = inspect_robot(file_robot("caster_bot.xml", lookahead=0.05))
+    assert given.lookahead == pytest.approx(0.05) and loaded.lookahead_rule == "given"
 
 
 def _held(file: str, volts: tuple[float, float], seconds: float = 3.0) -> tuple[float, float, float, float]:
@@ -80,7 +92,7 @@ def _held(file: str, volts: tuple[float, float], seconds: float = 3.0) -> tuple[
 def test_constant_wheel_command_rolls_at_the_read_radius(file: str) -> None:
     """3 s of 3 V on every wheel: the body speed is within 2 % of r times the wheel rate, with r as read;
     the right wheels of skid_bot turn about -y, so their voltage is negated to roll forward."""
-    params, _, _ = inspect_robot(file_robot(file))
+    params, _ = inspect_robot(file_robot(file))
     sign = -1.0 if file == "skid_bot.xml" else 1.0
     u, _, left, right = _held(file, (3.0, sign * 3.0))
     drive = params.wheel_axes[:, 0]
@@ -93,7 +105,7 @@ def test_skid_steer_turns_in_place_with_scrub() -> None:
     """Opposite voltages on skid_bot's sides: it turns in place at a rate between 15 % and 50 % of
     the no-slip rate r (w_R - w_L) / track: the wheels scrub sideways (wheelbase 0.2 m, track 0.26 m,
     tyre friction 1) and slip along their rims (measured: 23 %)."""
-    params, _, _ = inspect_robot(file_robot("skid_bot.xml"))
+    params, _ = inspect_robot(file_robot("skid_bot.xml"))
     u, omega, left, right = _held("skid_bot.xml", (-3.0, -3.0))  # left backward, right (axis -y) forward
     kinematic = params.wheel_radius * (-right - left) / 0.26
     assert abs(u) < 0.02
@@ -110,7 +122,7 @@ def _write(tmp_path: Path, text: str, name: str = "s.toml") -> Path:
 def test_triangle_line_holds_with_file_robots(file: str, tmp_path: Path) -> None:
     """triangle_line's job with slots at 2.5 x the footprint's circumradius: every follower ends within 2 cm
     of its slot and no robot touches another."""
-    params, _, _ = inspect_robot(file_robot(file))
+    params, _ = inspect_robot(file_robot(file))
     slot = 2.5 * float(np.max(np.linalg.norm(params.footprint.vertices, axis=1)) + params.footprint.radius)
     res = run(load_scenario(_write(tmp_path, triangle(file, slot))))
     assert res.ok, res.reason
