@@ -267,13 +267,12 @@ def _add_list(sub: argparse._SubParsersAction) -> None:
 
 
 def _add_inspect(sub: argparse._SubParsersAction) -> None:
-    from formation_mj.robots.file_robot import DRIVE_CLASSES
-
     i = add_command(sub, "inspect", cmd_inspect, "print what formation-mj reads from a robot's own MJCF or URDF file",
                     "Print what formation-mj reads from a robot file: mass, inertia, wheel radius, track, footprint, "
                     "origin, look-ahead, and each change made to its collision settings (docs/own-robots.md).")
     i.add_argument("robot_file", metavar="ROBOT_FILE", help="the robot's MJCF (.xml) or URDF (.urdf) file")
-    i.add_argument("--drive", choices=DRIVE_CLASSES, default="differential", help="drive class (default differential)")
+    # the drive class is checked by the robot file's loader: building the parser imports no MuJoCo
+    i.add_argument("--drive", default="differential", metavar="CLASS", help="drive class: differential (the default)")
     i.add_argument("--left", required=True, metavar="A,B", help="the left wheels' joint names, comma-separated")
     i.add_argument("--right", required=True, metavar="C,D", help="the right wheels' joint names, comma-separated")
     i.add_argument("--chassis", metavar="BODY", help="the chassis body (default: the file's one top-level body)")

@@ -101,6 +101,9 @@ def load_file_robot(robot: FileRobot) -> Loaded:
     Raises:
         RobotFileError: the file cannot be parsed or compiled, or the mapping does not fit it.
     """
+    if robot.drive_class not in DRIVE_CLASSES:
+        raise RobotFileError(robot.file, "drive_class", f"unknown drive class {robot.drive_class!r}; "
+                             f"expected one of {', '.join(DRIVE_CLASSES)}")
     spec = _parse(robot.file)
     chassis = _chassis(spec, robot)
     _strip_world(spec, chassis)

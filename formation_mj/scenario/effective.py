@@ -5,9 +5,9 @@ A parsed `Scenario` keeps the validated TOML data it was built from (`Scenario.d
 keys (angles in degrees, offsets, comments aside) survive, and writes into it every value the
 runner may have changed after parsing (`--seed`, `--duration` and the metrics window it moves,
 `--plant`) and the top-level defaults, so the file no longer depends on this version's defaults.
-Scenario files hold no file paths today; plugin files, which a scenario can only name laws of,
-are listed with their SHA-256 in the header comment, since a scenario file is data and never
-loads code itself.
+The only file paths a scenario holds are file robots' robot files, written absolute here; plugin
+files, which a scenario can only name laws of, are listed with their SHA-256 in the header
+comment, since a scenario file is data and never loads code itself.
 """
 
 from __future__ import annotations
@@ -35,6 +35,9 @@ def effective_data(sc: Scenario) -> dict[str, Any]:
     arena.update(half_size_m=list(sc.arena_half_size), walls=sc.walls)
     data["arena"] = arena
     for raw, spec in zip(data.get("robots", []), sc.robots, strict=True):
+        if spec.robot_file is not None:  # the run folder is elsewhere: the robot file by its absolute path
+            raw["file"] = spec.robot_file.file.as_posix()
+            continue
         raw.setdefault("preset", spec.preset)
         raw.setdefault("fidelity", spec.fidelity)
     return data

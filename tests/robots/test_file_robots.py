@@ -215,3 +215,45 @@ def test_validate_prints_what_it_read(capsys, tmp_path: Path) -> None:
     assert main(["validate", str(_write(tmp_path, triangle("urdf_bot.urdf", 0.41, duration=1.0)))]) == 0
     out = capsys.readouterr().out
     assert "mass 2.6 kg" in out and "radius 0.06 m, track 0.3 m" in out and "changed: caster geom" in out
+
+
+def test_the_effective_scenario_runs_again_bit_for_bit_from_the_run_folder(tmp_path: Path) -> None:
+    """A robot file given relative to its scenario is written absolute into the run's scenario.toml."""
+    (tmp_path / "robots").mkdir()
+    (tmp_path / "robots" / "caster_bot.xml").write_text((FILES / "caster_bot.xml").read_text())
+    text = triangle("caster_bot.xml", 0.31, duration=1.0)
+    text = text.replace((FILES / "caster_bot.xml").as_posix(), "robots/caster_bot.xml")
+    path = _write(tmp_path, text)
+    assert main(["run", str(path), "--out", str(tmp_path / "a")]) == 0
+    assert main(["run", str(tmp_path / "a" / "scenario.toml"), "--out", str(tmp_path / "b")]) == 0
+    a, b = np.load(tmp_path / "a" / "trajectory.npz"), np.load(tmp_path / "b" / "trajectory.npz")
+    assert np.array_equal(a["pose"], b["pose"])
+
+
+CUBE_OBJ = "".join(f"v {x} {y} {z}\n" for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)) + (
+    "f 1 3 4 2\nf 5 6 8 7\nf 1 2 6 5\nf 3 7 8 4\nf 1 5 7 3\nf 2 4 8 6\n")
+
+
+def _mesh_bot(tmp_path: Path, mesh_file: str) -> Path:
+    """caster_bot with its shell as a mesh (a 0.2 x 0.14 x 0.04 m box) in meshes/ under `meshdir`."""
+    (tmp_path / "meshes").mkdir(exist_ok=True)
+    (tmp_path / "meshes" / "shell.obj").write_text(CUBE_OBJ)
+    text = (FILES / "caster_bot.xml").read_text()
+    text = text.replace('<option timestep="0.002"/>', f'<compiler meshdir="meshes"/>\n  <asset><mesh name="shell" '
+                        f'file="{mesh_file}" scale="0.1 0.07 0.02"/></asset>')
+    text = text.replace('type="box" size="0.1 0.07 0.02"', 'type="mesh" mesh="shell"')
+    path = tmp_path / "bot" / "mesh_bot.xml" if mesh_file.startswith("..") else tmp_path / "mesh_bot.xml"
+    path.parent.mkdir(exist_ok=True)
+    path.write_text(text)
+    return path
+
+
+def test_meshes_resolve_relative_to_the_robot_file_and_outside_is_refused(capsys, tmp_path: Path) -> None:
+    path = _mesh_bot(tmp_path, "shell.obj")
+    robot = FileRobot(file=path, drive_class="differential", left=("left_hinge",), right=("right_hinge",), motor=MOTOR)
+    params, _ = inspect_robot(robot)  # compiled from the test's working directory, not the file's
+    assert np.abs(params.footprint.vertices).max(axis=0) == pytest.approx([0.1, 0.07])
+    outside = _mesh_bot(tmp_path, "../../outside.obj")
+    (tmp_path / "outside.obj").write_text(CUBE_OBJ)
+    code, line = _inspect_line(capsys, str(outside), "--left", "left_hinge", "--right", "right_hinge")
+    assert code == 2 and ": mesh: " in line and "outside the robot file's folder" in line
