@@ -180,7 +180,7 @@ def cmd_list(args: argparse.Namespace) -> int:
         print(f"  {p.stem}")
     print("\nRobot types and presets:")
     for _, rt in ROBOT_TYPES.items():
-        print(f"  {rt.name} {rt.kind}: {rt.description}; fidelity: {', '.join(rt.fidelities)}")
+        print(f"  {rt.name} {rt.kind}: {rt.description}; fidelity: {', '.join(rt.fidelities) or 'none (a scenario names its file)'}")
         for name, preset in rt.presets.items():
             print(f"    {name:10s} {preset.description}")
     print("\nControllers:")
