@@ -105,16 +105,23 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
 
 def _print_file_robots(sc: Any, params: Sequence[Any]) -> None:
-    """What was read from each file robot's file (docs/own-robots.md)."""
+    """What was read from each file robot's file (docs/own-robots.md), once per file and mapping."""
     from formation_mj.robots.file_robot import load_file_robot
     from formation_mj.scene.inspect_robot import describe
 
+    groups: list[tuple[Any, Any, list[str]]] = []  # (mapping, its first robot's params, robot names)
     for robot, p in zip(sc.robots, params, strict=True):
-        if robot.robot_file is not None:
-            loaded = load_file_robot(robot.robot_file)
-            print(f"  {robot.name}: {robot.robot_file.file}")
-            for line in describe(p, loaded):
-                print(f"    {line}")
+        if robot.robot_file is None:
+            continue
+        same = [g for g in groups if g[0] == robot.robot_file]
+        if same:
+            same[0][2].append(robot.name)
+        else:
+            groups.append((robot.robot_file, p, [robot.name]))
+    for mapping, p, names in groups:
+        print(f"  {', '.join(names)}: {mapping.file}")
+        for line in describe(p, load_file_robot(mapping)):
+            print(f"    {line}")
 
 
 # motor constants `inspect` assumes when none are given (they change only the printed no-load speed)
@@ -180,7 +187,8 @@ def cmd_list(args: argparse.Namespace) -> int:
         print(f"  {p.stem}")
     print("\nRobot types and presets:")
     for _, rt in ROBOT_TYPES.items():
-        print(f"  {rt.name} {rt.kind}: {rt.description}; fidelity: {', '.join(rt.fidelities) or 'none (a scenario names its file)'}")
+        fidelities = ", ".join(rt.fidelities) or "none (a scenario names its file)"
+        print(f"  {rt.name} {rt.kind}: {rt.description}; fidelity: {fidelities}")
         for name, preset in rt.presets.items():
             print(f"    {name:10s} {preset.description}")
     print("\nControllers:")

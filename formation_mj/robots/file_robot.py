@@ -110,7 +110,7 @@ def load_file_robot(robot: FileRobot) -> Loaded:
     wheel_bodies = _check_wheels(spec, robot)
     _resolve_assets(spec, robot.file)
     changes = _remove_wheel_actuators(spec, robot)
-    geometry = _Geometry(_compile(spec, robot.file, "file"), robot, wheel_bodies)
+    geometry = _Geometry(_compile(spec, robot.file, "file"), robot)
     changes += _fix_collisions(spec, chassis, wheel_bodies, geometry)
     rule, origin, heading = _place(spec, chassis, robot, geometry)
     _add_motors_and_sensors(spec, robot)
@@ -165,9 +165,9 @@ def _chassis(spec: mujoco.MjSpec, robot: FileRobot) -> mujoco.MjsBody:
     body.name = "chassis"
     for i, sub in enumerate(body.find_all(mujoco.mjtObj.mjOBJ_BODY)):
         if not sub.name:  # the collision pass finds each body's geoms in the model by its name
+            if spec.body(f"body_{i}") is not None:
+                raise RobotFileError(robot.file, "chassis", f"body name 'body_{i}' is taken; name the file's bodies")
             sub.name = f"body_{i}"
-            if spec.body(sub.name) is not sub and len([b for b in spec.bodies if b.name == sub.name]) > 1:
-                raise RobotFileError(robot.file, "chassis", f"body name {sub.name!r} is taken; name the file's bodies")
     for joint in list(body.joints):
         if joint.type == mujoco.mjtJoint.mjJNT_FREE:
             spec.delete(joint)
@@ -270,7 +270,7 @@ def _remove_wheel_actuators(spec: mujoco.MjSpec, robot: FileRobot) -> list[str]:
 class _Geometry:
     """The file's geometry at qpos0, in the chassis frame: wheel centres, ground height, geom bottoms."""
 
-    def __init__(self, model: mujoco.MjModel, robot: FileRobot, wheel_bodies: Mapping[str, mujoco.MjsBody]):
+    def __init__(self, model: mujoco.MjModel, robot: FileRobot):
         data = mujoco.MjData(model)
         mujoco.mj_kinematics(model, data)
         chassis = model.body("chassis").id
@@ -278,13 +278,14 @@ class _Geometry:
         self.model, self.data = model, data
         self.left = np.mean([self._local(data.xanchor[model.joint(j).id]) for j in robot.left], axis=0)
         self.right = np.mean([self._local(data.xanchor[model.joint(j).id]) for j in robot.right], axis=0)
-        wheel_ids = {model.body(b.name).id for b in wheel_bodies.values() if b.name} | {
-            int(model.jnt_bodyid[model.joint(j).id]) for j in robot.wheels}
+        wheel_ids = {int(model.jnt_bodyid[model.joint(j).id]) for j in robot.wheels}
         self.wheel_geoms = [g for g in range(model.ngeom) if model.geom_bodyid[g] in wheel_ids and _collides_m(model, g)]
         self.ground = min(self.bottom(g) for g in self.wheel_geoms)
 
     def _local(self, p: np.ndarray) -> np.ndarray:
         return self.rot.T @ (np.asarray(p) - self.pos)
+
+    local = _local
 
     def bottom(self, g: int) -> float:
         """Lowest z of geom g's bounding box, in the chassis frame."""
@@ -384,7 +385,7 @@ def _front_edge(geometry: _Geometry, origin: tuple[float, float], forward: tuple
         if not (_collides_m(model, g) and geometry.bottom(g) > geometry.ground + GROUND_TOLERANCE):
             continue
         rot = geometry.rot.T @ data.geom_xmat[g].reshape(3, 3)
-        centre = geometry._local(data.geom_xpos[g]) + rot @ model.geom_aabb[g, :3]
+        centre = geometry.local(data.geom_xpos[g]) + rot @ model.geom_aabb[g, :3]
         direction = np.array([forward[0], forward[1], 0.0])
         ahead = float(direction @ centre[:3]) - (forward[0] * origin[0] + forward[1] * origin[1])
         reach = max(reach, ahead + float(np.abs(rot.T @ direction) @ model.geom_aabb[g, 3:]))
