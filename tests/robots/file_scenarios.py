@@ -7,7 +7,10 @@ import math
 from pathlib import Path
 
 FILES = Path(__file__).parent / "files"
-MOTOR = "{ k = 0.01, resistance = 1.0, gear = 20.0, v_max = 12.0, i_max = 2.0, rotor_inertia = 1e-6 }"
+MOTOR = "{{ k = 0.01, resistance = 1.0, gear = {gear}, v_max = 12.0, i_max = 2.0, rotor_inertia = 1e-6 }}"
+# the 3.8 kg skid-steer base needs 1 N m per wheel to break its tyres' scrub in a turn (about
+# 4 x 9.3 N x 0.1 m = 3.7 N m against 4 x 0.4 / 0.05 x 0.13 = 4.2 N m at gear 20): gear 50
+GEAR = {"skid_bot.xml": 50.0}
 
 # robot file -> (left wheel joints, right wheel joints)
 ROBOTS = {
@@ -21,7 +24,8 @@ ROBOTS = {
 def robot_keys(file: str) -> str:
     left, right = ROBOTS[file]
     return (f'file = "{(FILES / file).as_posix()}"\ndrive_class = "differential"\n'
-            f"wheels = {{ left = {left}, right = {right} }}\nmotor = {MOTOR}\n").replace("'", '"')
+            f"wheels = {{ left = {left}, right = {right} }}\nmotor = {MOTOR.format(gear=GEAR.get(file, 20.0))}\n"
+            ).replace("'", '"')
 
 
 def triangle(file: str, slot: float, duration: float = 20.0) -> str:
