@@ -29,7 +29,7 @@ def parse_file_robot(r: Mapping[str, Any], path: str, base: Path) -> FileRobot:
                                 join(path, key))
     file = (base / get_str(r, "file", path)).resolve()
     drive_class = get_str(r, "drive_class", path, choices=DRIVE_CLASSES)
-    get_str(r, "actuation", path, "dc_motor", choices=ACTUATIONS)
+    _check_actuation(get_str(r, "actuation", path, "dc_motor"), file, join(path, "actuation"))
     wheels = get_table(r, "wheels", path)
     wpath = join(path, "wheels")
     check_keys(wheels, ["left", "right"], wpath)
@@ -53,6 +53,16 @@ def parse_file_robot(r: Mapping[str, Any], path: str, base: Path) -> FileRobot:
     except RobotFileError as exc:
         raise ScenarioError(f"{exc.file}: {exc.found}", join(path, exc.key)) from None
     return robot
+
+
+def _check_actuation(actuation: str, file: Path, path: str) -> None:
+    if actuation in ACTUATIONS:
+        return
+    if actuation == "model":
+        why = ("a URDF has no actuators (MuJoCo's URDF import creates none)" if file.suffix.lower() == ".urdf"
+               else "the file's own actuators are not commanded yet")
+        raise ScenarioError(f"{file}: actuation 'model' is refused: {why}; expected 'dc_motor' with a motor table", path)
+    raise ScenarioError(f"expected one of {', '.join(ACTUATIONS)}, got {actuation!r}", path)
 
 
 def _names(table: Mapping[str, Any], side: str, path: str) -> tuple[str, ...]:

@@ -257,3 +257,27 @@ def test_meshes_resolve_relative_to_the_robot_file_and_outside_is_refused(capsys
     (tmp_path / "outside.obj").write_text(CUBE_OBJ)
     code, line = _inspect_line(capsys, str(outside), "--left", "left_hinge", "--right", "right_hinge")
     assert code == 2 and ": mesh: " in line and "outside the robot file's folder" in line
+
+
+@pytest.mark.parametrize(("file", "why"), [("urdf_bot.urdf", "a URDF has no actuators"),
+                                           ("caster_bot.xml", "not commanded yet")])
+def test_model_actuation_is_refused_with_the_reason(capsys, tmp_path: Path, file: str, why: str) -> None:
+    text = triangle(file, 0.4, duration=1.0).replace('drive_class = "differential"',
+                                                      'drive_class = "differential"\nactuation = "model"', 1)
+    assert main(["validate", str(_write(tmp_path, text))]) == 2
+    line = capsys.readouterr().err.strip()
+    assert "robots[0].actuation" in line and why in line and file in line
+
+
+def test_the_chassis_is_named_when_the_file_has_several_top_level_bodies(capsys, tmp_path: Path) -> None:
+    text = (FILES / "caster_bot.xml").read_text().replace(
+        '    <body name="base"', '    <body name="marker" pos="1 1 0.1"><geom type="box" size="0.05 0.05 0.05"/></body>\n'
+        '    <body name="base"')
+    path = tmp_path / "two.xml"
+    path.write_text(text)
+    code, line = _inspect_line(capsys, str(path), "--left", "left_hinge", "--right", "right_hinge")
+    assert code == 2 and ": chassis: " in line and "2 top-level bodies" in line
+    robot = FileRobot(file=path, drive_class="differential", left=("left_hinge",), right=("right_hinge",), motor=MOTOR,
+                      chassis="base")
+    params, _ = inspect_robot(robot)
+    assert params.mass == pytest.approx(1.25)  # the marker body is not the robot's
