@@ -107,6 +107,7 @@ def load_file_robot(robot: FileRobot) -> Loaded:
     spec = _parse(robot.file)
     chassis = _chassis(spec, robot)
     _strip_world(spec, chassis)
+    _check_reserved(spec, robot)
     wheel_bodies = _check_wheels(spec, robot)
     _resolve_assets(spec, robot.file)
     changes = _remove_wheel_actuators(spec, robot)
@@ -114,7 +115,7 @@ def load_file_robot(robot: FileRobot) -> Loaded:
     changes += _fix_collisions(spec, chassis, wheel_bodies, geometry)
     rule, origin, heading = _place(spec, chassis, robot, geometry)
     _add_motors_and_sensors(spec, robot)
-    _compile(spec, robot.file, "motor")  # what the motor constants or the edits break fails here, named
+    _compile(spec, robot.file, "file", " with formation-mj's sites, motors and sensors added")  # e.g. a site named 'origin'
     return Loaded(spec, tuple(changes), rule, origin, heading)
 
 
@@ -132,11 +133,11 @@ def _parse(path: Path) -> mujoco.MjSpec:
     return spec
 
 
-def _compile(spec: mujoco.MjSpec, path: Path, key: str) -> mujoco.MjModel:
+def _compile(spec: mujoco.MjSpec, path: Path, key: str, after: str = "") -> mujoco.MjModel:
     try:
         return spec.compile()
     except Exception as exc:
-        raise RobotFileError(path, key, f"MuJoCo's compiler rejects it: {_first_line(exc)}") from None
+        raise RobotFileError(path, key, f"MuJoCo's compiler rejects it{after}: {_first_line(exc)}") from None
 
 
 def _first_line(exc: Exception) -> str:
@@ -184,6 +185,20 @@ def _strip_world(spec: mujoco.MjSpec, chassis: mujoco.MjsBody) -> None:
             spec.delete(body)
     for sensor in list(spec.sensors):
         spec.delete(sensor)
+
+
+RESERVED_SITES = ("origin", "lookahead")  # what `_place` adds
+RESERVED_CAMERAS = ("chase",)  # scene/look.py's chase camera
+
+
+def _check_reserved(spec: mujoco.MjSpec, robot: FileRobot) -> None:
+    """The names formation-mj adds to the robot must be free in the file."""
+    for name in RESERVED_SITES:
+        if spec.site(name) is not None:
+            raise RobotFileError(robot.file, "file", f"a site is named {name!r}, a name formation-mj adds; rename it")
+    for name in RESERVED_CAMERAS:
+        if spec.camera(name) is not None:
+            raise RobotFileError(robot.file, "file", f"a camera is named {name!r}, a name formation-mj adds; rename it")
 
 
 def _check_wheels(spec: mujoco.MjSpec, robot: FileRobot) -> dict[str, mujoco.MjsBody]:
