@@ -34,6 +34,8 @@ def effective_data(sc: Scenario) -> dict[str, Any]:
     arena = dict(data.get("arena", {}))
     arena.update(half_size_m=list(sc.arena_half_size), walls=sc.walls)
     data["arena"] = arena
+    if sc.safety_filter is not None:  # every setting spelled out: a filtered run is its own result
+        data["safety"] = {**data.get("safety", {}), "filter": sc.safety_filter.as_data()}
     for raw, spec in zip(data.get("robots", []), sc.robots, strict=True):
         raw.setdefault("preset", spec.preset)
         raw.setdefault("fidelity", spec.fidelity)

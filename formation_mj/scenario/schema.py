@@ -47,6 +47,7 @@ from formation_mj.scenario.fields import (
     require_table,
     table_array,
 )
+from formation_mj.scenario.filter_spec import FilterSpec, parse_filter
 from formation_mj.scenario.options import Options, parse_options
 
 if TYPE_CHECKING:
@@ -135,6 +136,7 @@ class Scenario:
     options: Options = field(default_factory=Options)  # uncertainty, disturbances, sensors, communication, faults
     fail_on_collision: bool = False  # [safety]: a run whose robots touch exits 4 (unless expected)
     expected_contact: str | None = None  # [safety]: why contact is the point of this scenario
+    safety_filter: FilterSpec | None = None  # [safety] filter: the commands pass a safety filter
     allow_unstable_gains: str | None = None  # why this study runs gains outside the ranges their laws' proofs need
     source: str = "<scenario>"
     text: str = ""
@@ -282,7 +284,8 @@ def parse_structure(data: Mapping[str, Any], *, name: str = "scenario", source: 
     _check_distances(robots, changes, obstacles, (half[0], half[1]))
     options = parse_options({k: data[k] for k in OPTION_KEYS if k in data}, names)
     safety = get_table(data, "safety", "", {})
-    check_keys(safety, ["fail_on_collision", "expected_contact"], "safety")
+    check_keys(safety, ["fail_on_collision", "expected_contact", "filter"], "safety")
+    spec = parse_filter(safety["filter"], names, [o.name for o in obstacles]) if "filter" in safety else None
     expected = get_str(safety, "expected_contact", "safety", None)
     if expected is not None and not expected.strip():
         raise ScenarioError("expected a non-empty reason (why contact is the point of this scenario)",
@@ -295,7 +298,7 @@ def parse_structure(data: Mapping[str, Any], *, name: str = "scenario", source: 
         arena_half_size=(half[0], half[1]), walls=get_bool(arena, "walls", "arena", False),
         controllers={k: dict(v) for k, v in controllers.items()}, formation_changes=changes, obstacles=obstacles,
         options=options, fail_on_collision=get_bool(safety, "fail_on_collision", "safety", False),
-        expected_contact=expected, allow_unstable_gains=allow_unstable, source=source, text=text,
+        expected_contact=expected, safety_filter=spec, allow_unstable_gains=allow_unstable, source=source, text=text,
         data=copy.deepcopy(dict(data)),
     )
 

@@ -4,7 +4,7 @@ limits and the diagnostics; and each robot's `Observation` for laws that run rob
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -12,6 +12,7 @@ import numpy as np
 from formation_mj.control.base import BatchObservation, LawFault, Observation, ReferenceSample, RobotState
 from formation_mj.scenario.schema import VIRTUAL_LEADER
 from formation_mj.sim.groups import Group
+from formation_mj.sim.safety_filter import LoopFilter
 from formation_mj.sim.states import Others, StateList, StateMap, leader_state_from_reference, state_row
 
 if TYPE_CHECKING:
@@ -31,6 +32,7 @@ class Rows:
     refs: References
     slots: np.ndarray
     arrays: dict[str, np.ndarray]
+    safety: LoopFilter | None = field(default=None, init=False)  # built at the first step
 
 
 def control_group(loop: Rows, g: Group, k: int, t: float, states: StateList, refs: list[ReferenceSample | None],
@@ -64,6 +66,15 @@ def control_group(loop: Rows, g: Group, k: int, t: float, states: StateList, ref
         if s in diag:
             block[k] = diag[s]
     g.command = values
+
+
+def filter_commands(loop: Rows, groups: Sequence[Group], k: int, states: StateList) -> None:
+    """The safety filter: after every group's input limits and before the drive, the commands of
+    each world whose scenario asks for it pass its filter (sim/safety_filter.py); others untouched."""
+    if loop.safety is None:
+        loop.safety = LoopFilter(loop.worlds, groups, loop.worlds[0].scenario.control_period)
+    if loop.safety.filters:
+        loop.safety.apply(k, states, loop.arrays, loop.robots)
 
 
 def fault_message(robots: Sequence[Robot], g: Group, fault: LawFault, k: int, t: float) -> str:

@@ -21,7 +21,7 @@ import numpy as np
 from formation_mj import trajectory as layout
 from formation_mj.control.base import Command, LawFault, ReferenceSample, RobotState
 from formation_mj.control.laws.external import EXTERNAL
-from formation_mj.sim.control import Rows, control_group, fault_message
+from formation_mj.sim.control import Rows, control_group, fault_message, filter_commands
 from formation_mj.sim.groups import DriveFailed, Group, build_banks, build_groups, drive_mujoco
 from formation_mj.sim.mujoco_plant import MujocoPlant
 from formation_mj.sim.mujoco_worlds import MujocoWorlds
@@ -305,6 +305,7 @@ class Loop:
                 if len(self.worlds) == 1:
                     raise RunFailed(reason) from None
                 raise WorldFault(-1, reason) from None  # which world is unknown: the runner runs each alone
+        filter_commands(self._rows, self.groups, k, states)
 
     # -- record --------------------------------------------------------------------------------
     def _record(self, arrays: dict, k: int, truth: np.ndarray, rates: np.ndarray, steer: np.ndarray,

@@ -1,0 +1,122 @@
+"""The barrier constraints of one world at one step, G u >= b on the stacked commands u of its
+filtered robots (docs/safety-filter.md §2-§3).
+
+For robots i, j with barrier points p_i, p_j and safe distance D, h = |p_i - p_j|^2 - D^2. A
+first-order robot (velocity command) keeps h' >= -gamma h + 2 |dp| e (e: the measured tracking
+error of its drive); a second-order robot (acceleration, wrench, wheel torque) keeps
+h'' + 2 gamma h' + gamma^2 h >= 0. A pair of mixed orders writes one row per order, each with the
+other robot moving at its measured velocity; a robot that is not filtered is such a moving
+obstacle to everyone. Obstacles are discs (a box: its circumscribed disc), walls are half-planes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from formation_mj.cbf.points import FIRST, SECOND, Point
+
+
+@dataclass
+class Rows:
+    """G u >= b, with h of each row and the robots each row involves."""
+
+    G: np.ndarray
+    b: np.ndarray
+    h: np.ndarray
+    robots: list[tuple[int, ...]]
+
+
+def columns(points: Sequence[Point]) -> list[slice | None]:
+    """Each robot's columns in the stacked command vector (None: not filtered)."""
+    out: list[slice | None] = []
+    start = 0
+    for pt in points:
+        if pt.level:
+            width = pt.J.shape[1]
+            out.append(slice(start, start + width))
+            start += width
+        else:
+            out.append(None)
+    return out
+
+
+def world_rows(points: Sequence[Point], safe: np.ndarray, gain: float, errors: np.ndarray,
+               discs: Sequence[tuple[np.ndarray, np.ndarray]], walls: tuple[float, float] | None,
+               radii: np.ndarray) -> Rows:
+    """All constraints of one world: every pair (safe[i, j]: their safe distance; NaN: not
+    covered), every robot against each disc (centre, each robot's safe distance from it) and the walls
+    at +-walls (each robot's `radii` plus the margin from them)."""
+    cols = columns(points)
+    n_var = sum(pt.J.shape[1] for pt in points if pt.level)
+    G, b, h, who = [], [], [], []
+    n = len(points)
+    for i in range(n):
+        for j in range(i + 1, n):
+            if np.isnan(safe[i, j]) or not (points[i].level or points[j].level):
+                continue
+            for level in {points[i].level, points[j].level} - {0}:
+                g, bb, hh = _pair(points, cols, n_var, i, j, level, safe[i, j], gain, errors)
+                G.append(g), b.append(bb), h.append(hh), who.append((i, j))
+        if not points[i].level:
+            continue
+        for centre, dist in discs:
+            g, bb, hh = _static(points[i], cols[i], n_var, centre, float(dist[i]), gain, errors[i])
+            G.append(g), b.append(bb), h.append(hh), who.append((i,))
+        if walls is not None:
+            for axis in (0, 1):
+                for sign in (1.0, -1.0):
+                    g, bb, hh = _wall(points[i], cols[i], n_var, axis, sign, walls[axis] - radii[i], gain, errors[i])
+                    G.append(g), b.append(bb), h.append(hh), who.append((i,))
+    return Rows(np.array(G).reshape(len(G), n_var), np.array(b, float), np.array(h, float), who)
+
+
+def _pair(points: Sequence[Point], cols: Sequence[slice | None], n_var: int, i: int, j: int, level: int,
+          dist: float, gain: float, errors: np.ndarray) -> tuple[np.ndarray, float, float]:
+    """One row of pair (i, j) for the robots of `level` (the other one: a moving obstacle)."""
+    a, c = points[i], points[j]
+    dp, dv = a.p - c.p, a.v - c.v
+    h = float(dp @ dp - dist * dist)
+    hdot = float(2.0 * dp @ dv)
+    g = np.zeros(n_var)
+    bound = 0.0
+    for pt, col, sign in ((a, cols[i], 1.0), (c, cols[j], -1.0)):
+        if pt.level == level and col is not None:
+            g[col] = sign * 2.0 * (dp @ pt.J)
+            if level == SECOND:
+                bound -= sign * 2.0 * float(dp @ pt.c)
+    if level == FIRST:
+        # the other robot's velocity is a constant: h' = 2 dp . (J_i u_i - v_j) (or -i, +j)
+        for pt, sign in ((a, 1.0), (c, -1.0)):
+            if pt.level != FIRST:
+                bound -= sign * 2.0 * float(dp @ pt.v)
+        norm = float(np.sqrt(dp @ dp))
+        bound += -gain * h + 2.0 * norm * sum(errors[k] for k, pt in ((i, a), (j, c)) if pt.level == FIRST)
+    else:
+        bound += -2.0 * float(dv @ dv) - 2.0 * gain * hdot - gain * gain * h
+    return g, bound, h
+
+
+def _static(pt: Point, col: slice | None, n_var: int, centre: np.ndarray, dist: float, gain: float,
+            error: float) -> tuple[np.ndarray, float, float]:
+    """One robot against a disc: the pair row with a partner at rest."""
+    dp = pt.p - centre
+    h = float(dp @ dp - dist * dist)
+    g = np.zeros(n_var)
+    g[col] = 2.0 * (dp @ pt.J)
+    if pt.level == FIRST:
+        return g, -gain * h + 2.0 * float(np.sqrt(dp @ dp)) * error, h
+    return g, -2.0 * float(pt.v @ pt.v) - 2.0 * float(dp @ pt.c) - 4.0 * gain * float(dp @ pt.v) - gain * gain * h, h
+
+
+def _wall(pt: Point, col: slice | None, n_var: int, axis: int, sign: float, reach: float, gain: float,
+          error: float) -> tuple[np.ndarray, float, float]:
+    """One robot against the wall at sign * (reach + its radius) on `axis`: h = reach - sign p."""
+    h = float(reach - sign * pt.p[axis])
+    g = np.zeros(n_var)
+    g[col] = -sign * pt.J[axis]
+    if pt.level == FIRST:
+        return g, -gain * h + error, h
+    return g, sign * float(pt.c[axis]) + 2.0 * gain * sign * float(pt.v[axis]) - gain * gain * h, h

@@ -1,0 +1,71 @@
+"""`[safety] filter = { ... }`: the safety filter a scenario runs with (docs/safety-filter.md §6)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from formation_mj.scenario.errors import ScenarioError
+from formation_mj.scenario.fields import check_keys, get_bool, get_float, get_str, require_table
+
+FILTER_TYPES = ("cbf",)
+FILTER_KEYS = ["type", "gain_per_s", "margin_m", "point_ahead_m", "robots", "obstacles", "walls"]
+PATH = "safety.filter"
+
+
+@dataclass(frozen=True)
+class FilterSpec:
+    """The filter's settings: its type, the class-K gain gamma [1/s], the margin beyond the
+    footprints [m], how far ahead of a unicycle's axle its barrier point lies [m] (None: its
+    look-ahead d; 0: the axle, the footprint's own disc, braking only), the robots it filters
+    (None: all), the obstacles it keeps them from (None: all) and whether the arena's walls are
+    barriers."""
+
+    type: str = "cbf"
+    gain: float = 2.0
+    margin: float = 0.01
+    point_ahead: float | None = None
+    robots: tuple[str, ...] | None = None
+    obstacles: tuple[str, ...] | None = None
+    walls: bool = True
+
+    def as_data(self) -> dict[str, Any]:
+        """The table as the effective scenario writes it (every setting spelled out)."""
+        out: dict[str, Any] = {"type": self.type, "gain_per_s": self.gain, "margin_m": self.margin, "walls": self.walls}
+        if self.point_ahead is not None:
+            out["point_ahead_m"] = self.point_ahead
+        if self.robots is not None:
+            out["robots"] = list(self.robots)
+        out["obstacles"] = True if self.obstacles is None else list(self.obstacles)
+        return out
+
+
+def parse_filter(raw: Any, robots: Sequence[str], obstacles: Sequence[str]) -> FilterSpec:
+    """The `[safety] filter` table, its robot and obstacle names checked against the scenario's."""
+    table = require_table(raw, PATH)
+    check_keys(table, FILTER_KEYS, PATH)
+    names = _names(table, "robots", robots, "robot")
+    covered = table.get("obstacles", True)
+    if isinstance(covered, bool):
+        obstacle_names: tuple[str, ...] | None = None if covered else ()
+    else:
+        obstacle_names = _names(table, "obstacles", obstacles, "obstacle")
+    return FilterSpec(type=get_str(table, "type", PATH, "cbf", choices=FILTER_TYPES),
+                      gain=get_float(table, "gain_per_s", PATH, 2.0, positive=True),
+                      margin=get_float(table, "margin_m", PATH, 0.01, non_negative=True),
+                      point_ahead=get_float(table, "point_ahead_m", PATH, None, non_negative=True),
+                      robots=names, obstacles=obstacle_names, walls=get_bool(table, "walls", PATH, True))
+
+
+def _names(table: Mapping[str, Any], key: str, known: Sequence[str], what: str) -> tuple[str, ...] | None:
+    if key not in table:
+        return None
+    value = table[key]
+    path = f"{PATH}.{key}"
+    if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+        raise ScenarioError(f"expected a list of {what} names" + (" or true/false" if key == "obstacles" else ""), path)
+    for v in value:
+        if v not in known:
+            raise ScenarioError(f"unknown {what} {v!r}; expected one of {', '.join(known) or '(none)'}", path)
+    return tuple(value)

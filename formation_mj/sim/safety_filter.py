@@ -1,0 +1,88 @@
+"""The loop's safety filter (docs/safety-filter.md): each filtered world's `WorldFilter` built from
+its scenario's `[safety] filter`, and the pass, after every group's input limits and before the
+drive layer, that filters the commands of each such world and records what it did."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from formation_mj.cbf.points import cover_radius, offset
+from formation_mj.cbf.world_filter import WorldFilter
+
+if TYPE_CHECKING:
+    from formation_mj.sim.groups import Group, Robot
+    from formation_mj.sim.states import StateList
+    from formation_mj.sim.world import World
+
+
+def world_filter(w: World, period: float) -> WorldFilter | None:
+    """World w's filter from its scenario (None: not filtered). Car-like robots are never filtered
+    (docs/safety-filter.md §5): they stay barriers to the others, moving at their measured velocity."""
+    spec = w.scenario.safety_filter
+    if spec is None:
+        return None
+    params = [rb.params for rb in w.robots]
+    names = [rb.name for rb in w.robots]
+    covered = np.array([(spec.robots is None or n in spec.robots) and not p.steered for n, p in zip(names, params, strict=True)])
+    ahead = np.array([offset(p, spec.point_ahead) for p in params])
+    radii = np.array([cover_radius(p, d) for p, d in zip(params, ahead, strict=True)])
+    safe = radii[:, None] + radii[None, :] + spec.margin
+    np.fill_diagonal(safe, np.nan)
+    safe[~covered[:, None] & ~covered[None, :]] = np.nan
+    discs = [(np.asarray(o.center, float)[:2], radii + _obstacle_radius(o) + spec.margin) for o in w.obstacles
+             if spec.obstacles is None or o.name in spec.obstacles]
+    walls = w.scenario.arena_half_size if spec.walls and w.scenario.walls else None
+    return WorldFilter(params, ahead, covered, safe, discs, walls, radii + spec.margin, spec.gain, period)
+
+
+def _obstacle_radius(o) -> float:
+    """A disc's radius, a box's circumscribed one (conservative)."""
+    return float(o.radius) if o.radius > 0 else float(np.hypot(*o.half_size[:2]))
+
+
+class LoopFilter:
+    """The filters of a loop's worlds (those whose scenario asks for one) and where each robot row's
+    command lives (its group and row there)."""
+
+    def __init__(self, worlds: Sequence[World], groups: Sequence[Group], period: float):
+        self.filters = [(w, f) for w in worlds if (f := world_filter(w, period)) is not None]
+        self.where = {int(i): (g, j) for g in groups for j, i in enumerate(g.robots)}
+        self.period = period
+
+    def apply(self, k: int, states: StateList, arrays: dict, robots: Sequence[Robot]) -> None:
+        """Filter the groups' commands of step k in every live filtered world; record the result;
+        tell each law whose command changed what is applied now."""
+        touched: dict[int, Group] = {}
+        for w, f in self.filters:
+            if not w.alive:
+                continue
+            rows = range(w.rows.start, w.rows.stop)
+            spots = [self.where[i] for i in rows]
+            kinds = [g.kind for g, _ in spots]
+            u_hat = [g.command[j] for g, j in spots]  # type: ignore[index]  # every group has stepped
+            bounds = [_bounds(g, j) for g, j in spots]
+            out = f.filter(kinds, u_hat, states.rows[w.rows], [states.rates[i] for i in rows], bounds)
+            for i, (g, j), cmd, changed in zip(rows, spots, out.commands, out.changed, strict=True):
+                if changed:
+                    if id(g) not in touched:  # the law's own array may be its state: write into a copy
+                        g.command, touched[id(g)] = np.array(g.command, float), g
+                    g.command[j] = cmd  # type: ignore[index]
+                    arrays["command"][k, i, :len(cmd)] = cmd
+            arrays["filter_changed"][k, w.rows] = out.changed
+            arrays["filter_deviation"][k, w.rows] = out.deviation
+            arrays["filter_deviation_acc"][k, w.rows] = out.deviation_acc
+            arrays["filter_fallback"][k, w.rows] = out.fallback
+        for g in touched.values():
+            g.law.applied_rows(g.command)
+
+
+def _bounds(g: Group, j: int) -> tuple[np.ndarray, np.ndarray]:
+    """Row j's input limits of the group's command kind ((-inf, inf) where it has none)."""
+    width = g.law.command_width
+    b = g.bounds(g.kind, width)
+    if b is None:
+        return np.full(width, -np.inf), np.full(width, np.inf)
+    return b[0][j], b[1][j]
