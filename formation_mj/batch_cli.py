@@ -130,6 +130,8 @@ def _run(kind: str, args: argparse.Namespace) -> int:
         check_output_dir(args.video_dir, "--video-dir")
         video = dict(video_dir=args.video_dir, video_spec=video_spec(args, "--video-dir"))
     controllers = parse_controllers(args.controller)
+    filters = cli_args.safety_filter_values(args.safety_filter)
+    variants = [("safety.filter.type", filters)] if filters else []  # a sweep parameter: run ids and resume keys
     if args.out:
         check_output_dir(args.out, "--out")
     common = dict(seeds=args.seeds, controllers=controllers, jobs=jobs, worlds=args.worlds, threads=args.threads,
@@ -143,12 +145,12 @@ def _run(kind: str, args: argparse.Namespace) -> int:
             from formation_mj.batch.compare import compare
 
             out = Path(args.out) if args.out else safe_join(DEFAULT_ROOT, "compare")
-            plan, result = compare(args.scenario, out, **common)
+            plan, result = compare(args.scenario, out, params=variants, **common)
         else:
             from formation_mj.batch.keypath import parse_param
             from formation_mj.batch.sweep import sweep
 
-            params = [parse_param(p) for p in args.param or ()]
+            params = [parse_param(p) for p in args.param or ()] + variants
             out = Path(args.out) if args.out else safe_join(DEFAULT_ROOT, f"sweep_{sanitise_name(Path(args.scenario).stem)}")
             plan, result = sweep(args.scenario, out, params=params, **common)
     except EngineUnavailable as exc:
@@ -167,6 +169,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 def _common(p: argparse.ArgumentParser) -> None:
     add_controller(p, "--controllers", single=False)
+    cli_args.add_safety_filter(p, single=False)
     p.add_argument("--seeds", type=cli_args.positive_int, default=1, metavar="N",
                    help="runs per combination; run i uses the scenario seed + i")
     p.add_argument("--jobs", type=cli_args.positive_int, metavar="N",

@@ -57,10 +57,13 @@ def cmd_run(args: argparse.Namespace) -> int:
     out = check_output_dir(args.out, "--out") if args.out else None
     rerun = check_output_file(args.rerun, "--rerun") if args.rerun else None
     _load_plugins(args.plugin)
-    sc = load_scenario(args.scenario, controllers=cli_args.one_law_per_role(args.controller))
+    sc = load_scenario(args.scenario, controllers=cli_args.one_law_per_role(args.controller),
+                       safety_filter=args.safety_filter)
     if args.duration is not None:
         cli_args.check_duration(args.duration, sc)
-    out = out or safe_join(DEFAULT_ROOT, sc.name, key="name")
+    # a run with --safety-filter never writes over the folder of the file's own choice
+    out = out or safe_join(DEFAULT_ROOT, sc.name + (f"_filter_{args.safety_filter}" if args.safety_filter else ""),
+                           key="name")
     if args.viewer:
         from formation_mj.viewer import run_with_viewer
 
@@ -184,6 +187,7 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
     r.add_argument("--seed", type=cli_args.seed, metavar="N", help="random seed, >= 0 (default: the scenario's)")
     r.add_argument("--plant", choices=("mujoco", "nominal"), help="physics or the papers' nominal model")
     add_controller(r, single=True)
+    cli_args.add_safety_filter(r, single=True)
     r.add_argument("--rerun", type=cli_args.path, metavar="FILE.rrd", help="also write a rerun recording")
     r.add_argument("--video", type=cli_args.path, metavar="FILE.mp4", help="also render the run offscreen into an H.264 video")
     r.add_argument("--viewer", action="store_true", help="watch the live simulation in MuJoCo's viewer (needs a display)")

@@ -97,6 +97,31 @@ def add_plugin(p: argparse.ArgumentParser, note: str = "") -> None:
     p.add_argument("--plugin", action="append", metavar="FILE.py", help=PLUGIN_HELP + note)
 
 
+def add_safety_filter(p: argparse.ArgumentParser, *, single: bool) -> None:
+    """`--safety-filter`: the safety filter of docs/safety-filter.md on (`cbf`) or off (`none`)."""
+    if single:
+        p.add_argument("--safety-filter", choices=("cbf", "none"),
+                       help="run with the safety filter (cbf) or without it (none) whatever the file says; "
+                            "the default output folder gets the suffix _filter_<type>")
+    else:
+        p.add_argument("--safety-filter", metavar="cbf[,none]",
+                       help="run every variant with the safety filter (cbf), without it (none), or both as "
+                            "variants (cbf,none): the sweep parameter safety.filter.type")
+
+
+def safety_filter_values(value: str | None) -> list[str]:
+    """The variants of `--safety-filter cbf,none` (empty: the files' own)."""
+    if value is None:
+        return []
+    values = [v.strip() for v in value.split(",")]
+    for v in values:
+        if v not in ("cbf", "none"):
+            raise ScenarioError(f"unknown value {v!r}; expected cbf, none or cbf,none", "--safety-filter")
+    if len(set(values)) != len(values):
+        raise ScenarioError(f"{value!r} names a value twice; expected cbf, none or cbf,none", "--safety-filter")
+    return values
+
+
 def add_controller(p: argparse.ArgumentParser, *aliases: str, single: bool) -> None:
     what = ("law NAME for every robot of ROLE (leader or follower)" if single else
             "laws compared for every robot of ROLE (leader or follower); repeatable; default: the file's")

@@ -14,6 +14,7 @@ import numpy as np
 
 import formation_mj
 from formation_mj import trajectory as layout
+from formation_mj.cbf.report import filter_summary, robot_filter_metrics
 from formation_mj.metrics import compute_metrics, extra_metrics, formation_metrics
 from formation_mj.params import RobotParams
 from formation_mj.prepare import Prepared
@@ -61,7 +62,14 @@ def run_metrics(sc: Scenario, status: str, reason: str, traj: dict[str, np.ndarr
     extras = extra_metrics(traj, names, sc.metrics_from, limits=[r.limits for r in sc.robots])
     for name, extra in extras.items():
         robot_metrics[name].update(extra)
-    safety = contact_metrics(traj, sc.expected_contact)
+    # with the safety filter on, no contact is expected: every one counts (docs/safety-filter.md)
+    safety = contact_metrics(traj, None if sc.safety_filter else sc.expected_contact)
+    filtered = None
+    if sc.safety_filter is not None:
+        per_robot = robot_filter_metrics(traj, names, sc.control_period)
+        for name, values in per_robot.items():
+            robot_metrics[name].update(values)
+        filtered = filter_summary(traj, per_robot, sc.safety_filter.as_data())
     return {
         "scenario": sc.name,
         "status": status,
@@ -75,6 +83,7 @@ def run_metrics(sc: Scenario, status: str, reason: str, traj: dict[str, np.ndarr
         "robots": robot_metrics,
         "formation": formation_metrics(traj, sc.obstacles),
         **safety,
+        **({"safety_filter": filtered} if filtered is not None else {}),
         "provenance": provenance(sc),
         "allow_unstable_gains": sc.allow_unstable_gains,  # the study's reason for gains outside their ranges
     }

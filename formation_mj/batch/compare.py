@@ -6,6 +6,7 @@ from __future__ import annotations
 import sys
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 from formation_mj.batch import WORLDS
 from formation_mj.batch.engine import make_engine
@@ -43,6 +44,7 @@ def run_plan(plan: Plan, out: str | Path, *, title: str, engine: str = "local", 
 
 
 def compare(files: Sequence[str], out: str | Path, *, controllers: Mapping[str, Sequence[str]] | None = None,
+            params: Sequence[tuple[str, Sequence[Any]]] = (),
             seeds: int = 1, jobs: int = 1, duration: float | None = None, plant: str | None = None,
             plugins: Sequence[str] = (), rerun_dir: str | None = None, engine: str = "local",
             video_dir: str | None = None, video_spec: tuple[str, int, int, int] = ("top", 640, 480, 30),
@@ -55,6 +57,7 @@ def compare(files: Sequence[str], out: str | Path, *, controllers: Mapping[str, 
         files: scenario files.
         out: results folder; what it already holds for the same runs is reused.
         controllers: role -> laws to compare (absent role: each file's own choice).
+        params: (key path, values) varied for every file as well (`--safety-filter cbf,none`).
         seeds: runs per combination; run i uses the scenario's seed + i.
         jobs: worker processes (or Dask workers of a LocalCluster).
         duration, plant: overrides for every run.
@@ -74,7 +77,7 @@ def compare(files: Sequence[str], out: str | Path, *, controllers: Mapping[str, 
         ScenarioError: bad input (nothing has run).
         EngineUnavailable: the engine cannot run here.
     """
-    plan = plan_runs(files, controllers=controllers, seeds=seeds, plant=plant, duration=duration, plugins=plugins,
+    plan = plan_runs(files, controllers=controllers, params=params, seeds=seeds, plant=plant, duration=duration, plugins=plugins,
                      rerun_dir=rerun_dir, video_dir=video_dir, video_spec=video_spec)
     result = run_plan(plan, out, title="formation-mj compare", engine=engine, jobs=jobs, scheduler=scheduler,
                       force=force, progress=progress, echo=echo, figure_formats=figure_formats, worlds=worlds,

@@ -51,6 +51,9 @@ def flatten_metrics(metrics: Mapping[str, Any]) -> dict[str, Any]:
     if "contacts" in metrics:
         out["min_clearance_m"] = metrics.get("min_clearance_m")
         out["expected_contact"] = metrics.get("expected_contact")
+    for key, value in (metrics.get("safety_filter") or {}).items():  # the world's totals of the filter
+        if isinstance(value, int | float) and not isinstance(value, bool):
+            out[f"safety_filter.{key}"] = value
     return out
 
 

@@ -2,11 +2,13 @@
 filtered robots (docs/safety-filter.md §2-§3).
 
 For robots i, j with barrier points p_i, p_j and safe distance D, h = |p_i - p_j|^2 - D^2. A
-first-order robot (velocity command) keeps h' >= -gamma h + 2 |dp| e (e: the measured tracking
-error of its drive); a second-order robot (acceleration, wrench, wheel torque) keeps
-h'' + 2 gamma h' + gamma^2 h >= 0. A pair of mixed orders writes one row per order, each with the
-other robot moving at its measured velocity; a robot that is not filtered is such a moving
-obstacle to everyone. Obstacles are discs (a box: its circumscribed disc), walls are half-planes.
+first-order robot (velocity command) keeps h' >= -gamma h + max(0, -2 dp . (e_i - e_j)) (e: the
+tracking error of its drive over the last period, the point's measured velocity minus the one
+its command asked for: counted where it would bring the robots closer); a second-order robot
+(acceleration, wrench, wheel torque) keeps h'' + 2 gamma h' + gamma^2 h >= 0. A pair of mixed
+orders writes one row per order, each with the other robot moving at its measured velocity; a
+robot that is not filtered is such a moving obstacle to everyone. Obstacles are discs (a box:
+its circumscribed disc), walls are half-planes.
 """
 
 from __future__ import annotations
@@ -51,25 +53,32 @@ def world_rows(points: Sequence[Point], safe: np.ndarray, gain: float, errors: n
     at +-walls (each robot's `radii` plus the margin from them)."""
     cols = columns(points)
     n_var = sum(pt.J.shape[1] for pt in points if pt.level)
-    G, b, h, who = [], [], [], []
+    G: list[np.ndarray] = []
+    b: list[float] = []
+    h: list[float] = []
+    who: list[tuple[int, ...]] = []
+
+    def add(row: tuple[np.ndarray, float, float], robots: tuple[int, ...]) -> None:
+        G.append(row[0])
+        b.append(row[1])
+        h.append(row[2])
+        who.append(robots)
+
     n = len(points)
     for i in range(n):
         for j in range(i + 1, n):
             if np.isnan(safe[i, j]) or not (points[i].level or points[j].level):
                 continue
             for level in {points[i].level, points[j].level} - {0}:
-                g, bb, hh = _pair(points, cols, n_var, i, j, level, safe[i, j], gain, errors)
-                G.append(g), b.append(bb), h.append(hh), who.append((i, j))
+                add(_pair(points, cols, n_var, i, j, level, safe[i, j], gain, errors), (i, j))
         if not points[i].level:
             continue
         for centre, dist in discs:
-            g, bb, hh = _static(points[i], cols[i], n_var, centre, float(dist[i]), gain, errors[i])
-            G.append(g), b.append(bb), h.append(hh), who.append((i,))
+            add(_static(points[i], cols[i], n_var, centre, float(dist[i]), gain, errors[i]), (i,))
         if walls is not None:
             for axis in (0, 1):
                 for sign in (1.0, -1.0):
-                    g, bb, hh = _wall(points[i], cols[i], n_var, axis, sign, walls[axis] - radii[i], gain, errors[i])
-                    G.append(g), b.append(bb), h.append(hh), who.append((i,))
+                    add(_wall(points[i], cols[i], n_var, axis, sign, walls[axis] - radii[i], gain, errors[i]), (i,))
     return Rows(np.array(G).reshape(len(G), n_var), np.array(b, float), np.array(h, float), who)
 
 
@@ -92,31 +101,31 @@ def _pair(points: Sequence[Point], cols: Sequence[slice | None], n_var: int, i: 
         for pt, sign in ((a, 1.0), (c, -1.0)):
             if pt.level != FIRST:
                 bound -= sign * 2.0 * float(dp @ pt.v)
-        norm = float(np.sqrt(dp @ dp))
-        bound += -gain * h + 2.0 * norm * sum(errors[k] for k, pt in ((i, a), (j, c)) if pt.level == FIRST)
+        lag = sum((sign * errors[k] for k, pt, sign in ((i, a, 1.0), (j, c, -1.0)) if pt.level == FIRST), np.zeros(2))
+        bound += -gain * h + max(0.0, -2.0 * float(dp @ lag))
     else:
         bound += -2.0 * float(dv @ dv) - 2.0 * gain * hdot - gain * gain * h
     return g, bound, h
 
 
 def _static(pt: Point, col: slice | None, n_var: int, centre: np.ndarray, dist: float, gain: float,
-            error: float) -> tuple[np.ndarray, float, float]:
+            error: np.ndarray) -> tuple[np.ndarray, float, float]:
     """One robot against a disc: the pair row with a partner at rest."""
     dp = pt.p - centre
     h = float(dp @ dp - dist * dist)
     g = np.zeros(n_var)
     g[col] = 2.0 * (dp @ pt.J)
     if pt.level == FIRST:
-        return g, -gain * h + 2.0 * float(np.sqrt(dp @ dp)) * error, h
+        return g, -gain * h + max(0.0, -2.0 * float(dp @ error)), h
     return g, -2.0 * float(pt.v @ pt.v) - 2.0 * float(dp @ pt.c) - 4.0 * gain * float(dp @ pt.v) - gain * gain * h, h
 
 
 def _wall(pt: Point, col: slice | None, n_var: int, axis: int, sign: float, reach: float, gain: float,
-          error: float) -> tuple[np.ndarray, float, float]:
+          error: np.ndarray) -> tuple[np.ndarray, float, float]:
     """One robot against the wall at sign * (reach + its radius) on `axis`: h = reach - sign p."""
     h = float(reach - sign * pt.p[axis])
     g = np.zeros(n_var)
     g[col] = -sign * pt.J[axis]
     if pt.level == FIRST:
-        return g, -gain * h + error, h
+        return g, -gain * h + max(0.0, sign * float(error[axis])), h
     return g, sign * float(pt.c[axis]) + 2.0 * gain * sign * float(pt.v[axis]) - gain * gain * h, h

@@ -4,7 +4,6 @@ Each world has its own filter and numbers, so a world in a batch is filtered as 
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -14,8 +13,6 @@ from formation_mj.cbf import qp
 from formation_mj.cbf.barriers import columns, world_rows
 from formation_mj.cbf.points import FIRST, SECOND, Point, point, torque_bounds
 from formation_mj.params import RobotParams
-
-TRACKING_MEMORY_S = 0.5  # the measured tracking error's peak decays with this time constant
 
 
 @dataclass
@@ -42,8 +39,7 @@ class WorldFilter:
         self.params, self.ahead, self.covered, self.safe = list(params), ahead, covered, safe
         self.discs, self.walls, self.wall_radii = discs, walls, wall_radii
         self.gain, self.period = gain, period
-        self._decay = math.exp(-period / TRACKING_MEMORY_S)
-        self.errors = np.zeros(len(self.params))
+        self.errors = np.zeros((len(self.params), 2))  # first-order robots' tracking errors of the point [m/s]
         self._last: list[np.ndarray | None] = [None] * len(self.params)
 
     def filter(self, kinds: Sequence[str], u_hat: Sequence[np.ndarray], rows: np.ndarray,
@@ -89,13 +85,12 @@ class WorldFilter:
         return out
 
     def _track(self, points: Sequence[Point]) -> None:
-        """The first-order robots' tracking error: the point's measured velocity against the one
-        its last command asked for, as a peak that decays over TRACKING_MEMORY_S."""
+        """The first-order robots' tracking error: the point's measured velocity minus the one its
+        last command asked for (the drive's lag over the last period, taken to hold for the next)."""
         for i, pt in enumerate(points):
             last = self._last[i]
-            if pt.level == FIRST and last is not None and len(last) == pt.J.shape[1]:
-                err = float(np.linalg.norm(pt.v - pt.J @ last))
-                self.errors[i] = max(err, self._decay * self.errors[i])
+            ok = pt.level == FIRST and last is not None and len(last) == pt.J.shape[1]
+            self.errors[i] = pt.v - pt.J @ last if ok and last is not None else 0.0
 
     def _remember(self, commands: Sequence[np.ndarray], points: Sequence[Point]) -> None:
         self._last = [np.array(u, float) if pt.level == FIRST else None for u, pt in zip(commands, points, strict=True)]
@@ -119,7 +114,9 @@ class WorldFilter:
             low, high = torque_bounds(self.params[i], rates[i][:pt.T.shape[0]])
             block = np.zeros((pt.T.shape[0], n_var))
             block[:, col] = pt.T
-            T.append(block), lo.append(low - pt.t0), hi.append(high - pt.t0)
+            T.append(block)
+            lo.append(low - pt.t0)
+            hi.append(high - pt.t0)
         if not T:
             return np.zeros((0, n_var)), np.zeros(0), np.zeros(0)
         return np.vstack(T), np.concatenate(lo), np.concatenate(hi)

@@ -9,7 +9,7 @@ from typing import Any
 from formation_mj.scenario.errors import ScenarioError
 from formation_mj.scenario.fields import check_keys, get_bool, get_float, get_str, require_table
 
-FILTER_TYPES = ("cbf",)
+FILTER_TYPES = ("cbf", "none")  # none: the filter off (a variant of compare and sweep)
 FILTER_KEYS = ["type", "gain_per_s", "margin_m", "point_ahead_m", "robots", "obstacles", "walls"]
 PATH = "safety.filter"
 
@@ -41,8 +41,23 @@ class FilterSpec:
         return out
 
 
-def parse_filter(raw: Any, robots: Sequence[str], obstacles: Sequence[str]) -> FilterSpec:
-    """The `[safety] filter` table, its robot and obstacle names checked against the scenario's."""
+def set_filter(data: dict[str, Any], kind: str) -> None:
+    """`--safety-filter KIND`: set `[safety] filter.type` in a raw scenario mapping (its other
+    settings kept)."""
+    if kind not in FILTER_TYPES:
+        raise ScenarioError(f"unknown value {kind!r}; expected one of {', '.join(FILTER_TYPES)}", "--safety-filter")
+    safety = data.setdefault("safety", {})
+    if not isinstance(safety, dict):
+        raise ScenarioError("expected a table", "safety")
+    table = safety.setdefault("filter", {})
+    if not isinstance(table, dict):
+        raise ScenarioError("expected a table", PATH)
+    table["type"] = kind
+
+
+def parse_filter(raw: Any, robots: Sequence[str], obstacles: Sequence[str]) -> FilterSpec | None:
+    """The `[safety] filter` table, its robot and obstacle names checked against the scenario's;
+    None for `type = "none"`."""
     table = require_table(raw, PATH)
     check_keys(table, FILTER_KEYS, PATH)
     names = _names(table, "robots", robots, "robot")
@@ -51,7 +66,10 @@ def parse_filter(raw: Any, robots: Sequence[str], obstacles: Sequence[str]) -> F
         obstacle_names: tuple[str, ...] | None = None if covered else ()
     else:
         obstacle_names = _names(table, "obstacles", obstacles, "obstacle")
-    return FilterSpec(type=get_str(table, "type", PATH, "cbf", choices=FILTER_TYPES),
+    kind = get_str(table, "type", PATH, "cbf", choices=FILTER_TYPES)
+    if kind == "none":
+        return None
+    return FilterSpec(type=kind,
                       gain=get_float(table, "gain_per_s", PATH, 2.0, positive=True),
                       margin=get_float(table, "margin_m", PATH, 0.01, non_negative=True),
                       point_ahead=get_float(table, "point_ahead_m", PATH, None, non_negative=True),

@@ -47,7 +47,7 @@ from formation_mj.scenario.fields import (
     require_table,
     table_array,
 )
-from formation_mj.scenario.filter_spec import FilterSpec, parse_filter
+from formation_mj.scenario.filter_spec import FilterSpec, parse_filter, set_filter
 from formation_mj.scenario.options import Options, parse_options
 
 if TYPE_CHECKING:
@@ -182,12 +182,14 @@ ROBOT_KEYS = [
 ]
 
 
-def load_scenario(path: str | Path, *, controllers: Mapping[str, str] | None = None) -> Scenario:
+def load_scenario(path: str | Path, *, controllers: Mapping[str, str] | None = None,
+                  safety_filter: str | None = None) -> Scenario:
     """Read and validate a scenario file.
 
     Args:
         controllers: role (`leader` / `follower`) -> law name, replacing the file's choice for
             every robot of that role (the CLI's `--controller follower=apf`).
+        safety_filter: `[safety] filter.type` to run with (`--safety-filter cbf`, or `none`: off).
     """
     p = scenario_path(path)
     try:
@@ -209,6 +211,8 @@ def load_scenario(path: str | Path, *, controllers: Mapping[str, str] | None = N
     data = parse_toml(text, str(p))
     if controllers:
         set_controllers(data, controllers)
+    if safety_filter is not None:
+        set_filter(data, safety_filter)
     try:
         return parse_scenario(data, name=p.stem, source=str(p), text=text)
     except ScenarioError as exc:

@@ -76,6 +76,7 @@ class LoopFilter:
             arrays["filter_deviation_acc"][k, w.rows] = out.deviation_acc
             arrays["filter_fallback"][k, w.rows] = out.fallback
         for g in touched.values():
+            assert g.command is not None  # set above
             g.law.applied_rows(g.command)
 
 
