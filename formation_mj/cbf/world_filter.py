@@ -31,14 +31,15 @@ class WorldFilter:
     """One world's robots: their parameters, which are filtered (`covered`), the safe distance of
     every pair (`safe`, NaN where not covered), the discs (centre, safe distance of each robot's
     point from it: (n,) array), the walls' half sizes (None: no walls) with each robot's reach,
-    the class-K gain [1/s], the control period [s] and each robot's barrier point offset d [m]."""
+    the class-K gain [1/s], the control period [s], each robot's barrier point offset d [m] and
+    the turn [rad] of the right-hand rule (0: none)."""
 
     def __init__(self, params: Sequence[RobotParams], ahead: np.ndarray, covered: np.ndarray, safe: np.ndarray,
                  discs: Sequence[tuple[np.ndarray, np.ndarray]], walls: tuple[float, float] | None,
-                 wall_radii: np.ndarray, gain: float, period: float):
+                 wall_radii: np.ndarray, gain: float, period: float, turn: float = 0.0):
         self.params, self.ahead, self.covered, self.safe = list(params), ahead, covered, safe
         self.discs, self.walls, self.wall_radii = discs, walls, wall_radii
-        self.gain, self.period = gain, period
+        self.gain, self.period, self.turn = gain, period, turn
         self.errors = np.zeros((len(self.params), 2))  # first-order robots' tracking errors of the point [m/s]
         self._last: list[np.ndarray | None] = [None] * len(self.params)
 
@@ -64,7 +65,8 @@ class WorldFilter:
             return out
         involved = sorted({i for k in np.nonzero(violated)[0] for i in rows_.robots[k] if cols[i] is not None})
         box = self._box(cols, bounds, n_var)
-        x = qp.solve(stacked, rows_.G, rows_.b, *box, *self._torque_rows(points, cols, involved, rates, n_var))
+        target = self._turned(stacked, points, cols, involved)
+        x = qp.solve(target, rows_.G, rows_.b, *box, *self._torque_rows(points, cols, involved, rates, n_var))
         if x is None:
             out.failed = True
             for i in involved:
@@ -83,6 +85,22 @@ class WorldFilter:
             out.deviation_acc[i] = float(acc @ acc)
         self._remember(out.commands, points)
         return out
+
+    def _turned(self, stacked: np.ndarray, points: Sequence[Point], cols: Sequence[slice | None],
+                involved: Sequence[int]) -> np.ndarray:
+        """The program's target: the laws' commands, with the right-hand rule where it is on: the
+        point velocity that each first-order robot the barriers hold back asks for, turned
+        clockwise by `turn` (docs/safety-filter.md §4). Only the target moves, not the barriers."""
+        if not self.turn:
+            return stacked
+        c, s = np.cos(self.turn), np.sin(self.turn)
+        clockwise = np.array([[c, s], [-s, c]])
+        target = stacked.copy()
+        for i in involved:
+            pt, col = points[i], cols[i]
+            if pt.level == FIRST and col is not None:
+                target[col] = np.linalg.pinv(pt.J) @ (clockwise @ (pt.J @ stacked[col]))
+        return target
 
     def _track(self, points: Sequence[Point]) -> None:
         """The first-order robots' tracking error: the point's measured velocity minus the one its

@@ -10,7 +10,7 @@ from formation_mj.scenario.errors import ScenarioError
 from formation_mj.scenario.fields import check_keys, get_bool, get_float, get_str, require_table
 
 FILTER_TYPES = ("cbf", "none")  # none: the filter off (a variant of compare and sweep)
-FILTER_KEYS = ["type", "gain_per_s", "margin_m", "point_ahead_m", "robots", "obstacles", "walls"]
+FILTER_KEYS = ["type", "gain_per_s", "margin_m", "point_ahead_m", "turn_deg", "robots", "obstacles", "walls"]
 PATH = "safety.filter"
 
 
@@ -19,13 +19,14 @@ class FilterSpec:
     """The filter's settings: its type, the class-K gain gamma [1/s], the margin beyond the
     footprints [m], how far ahead of a unicycle's axle its barrier point lies [m] (None: its
     look-ahead d; 0: the axle, the footprint's own disc, braking only), the robots it filters
-    (None: all), the obstacles it keeps them from (None: all) and whether the arena's walls are
-    barriers."""
+    (None: all), the obstacles it keeps them from (None: all), whether the arena's walls are
+    barriers, and the turn of the right-hand rule [deg] (0: off)."""
 
     type: str = "cbf"
     gain: float = 2.0
     margin: float = 0.01
     point_ahead: float | None = None
+    turn_deg: float = 0.0
     robots: tuple[str, ...] | None = None
     obstacles: tuple[str, ...] | None = None
     walls: bool = True
@@ -33,6 +34,8 @@ class FilterSpec:
     def as_data(self) -> dict[str, Any]:
         """The table as the effective scenario writes it (every setting spelled out)."""
         out: dict[str, Any] = {"type": self.type, "gain_per_s": self.gain, "margin_m": self.margin, "walls": self.walls}
+        if self.turn_deg:
+            out["turn_deg"] = self.turn_deg
         if self.point_ahead is not None:
             out["point_ahead_m"] = self.point_ahead
         if self.robots is not None:
@@ -73,7 +76,15 @@ def parse_filter(raw: Any, robots: Sequence[str], obstacles: Sequence[str]) -> F
                       gain=get_float(table, "gain_per_s", PATH, 2.0, positive=True),
                       margin=get_float(table, "margin_m", PATH, 0.01, non_negative=True),
                       point_ahead=get_float(table, "point_ahead_m", PATH, None, non_negative=True),
+                      turn_deg=_turn(table),
                       robots=names, obstacles=obstacle_names, walls=get_bool(table, "walls", PATH, True))
+
+
+def _turn(table: Mapping[str, Any]) -> float:
+    turn = get_float(table, "turn_deg", PATH, 0.0)
+    if not 0.0 <= turn < 90.0:
+        raise ScenarioError(f"expected a turn in [0, 90) degrees, got {turn:g}", f"{PATH}.turn_deg")
+    return turn
 
 
 def _names(table: Mapping[str, Any], key: str, known: Sequence[str], what: str) -> tuple[str, ...] | None:

@@ -35,7 +35,8 @@ def world_filter(w: World, period: float) -> WorldFilter | None:
     discs = [(np.asarray(o.center, float)[:2], radii + _obstacle_radius(o) + spec.margin) for o in w.obstacles
              if spec.obstacles is None or o.name in spec.obstacles]
     walls = w.scenario.arena_half_size if spec.walls and w.scenario.walls else None
-    return WorldFilter(params, ahead, covered, safe, discs, walls, radii + spec.margin, spec.gain, period)
+    return WorldFilter(params, ahead, covered, safe, discs, walls, radii + spec.margin, spec.gain, period,
+                       np.radians(spec.turn_deg))
 
 
 def _obstacle_radius(o) -> float:

@@ -141,7 +141,23 @@ def test_a_filtered_world_in_a_batch_is_the_world_alone() -> None:
     ({"robots": ["c"]}, "safety.filter.robots: unknown robot 'c'"),
     ({"type": "apf"}, "safety.filter.type: unknown value 'apf'"),
     ({"obstacles": "all"}, "safety.filter.obstacles: expected a list of obstacle names or true/false"),
+    ({"turn_deg": 90}, r"safety.filter.turn_deg: expected a turn in \[0, 90\) degrees, got 90"),
 ])
 def test_bad_filter_settings_name_the_key(settings: dict, message: str) -> None:
     with pytest.raises(ScenarioError, match=message):
         parse_scenario(head_on("velocity", filtered=True, **settings), name="head_on")
+
+
+def test_the_right_hand_rule_lets_a_symmetric_pair_pass_without_contact() -> None:
+    """Exactly head-on, the barrier alone holds the pair nose to nose (a deadlock); turning the target
+    clockwise (turn_deg) lets them pass each other, still without contact."""
+    data = head_on("velocity", filtered=True, y=0.0)
+    data["duration_s"] = 8.0
+    [stuck] = drive(data, "nominal")
+    x = stuck.trajectory["pose"][:, :, 0]
+    assert (x[:, 0] < x[:, 1]).all() and not stuck.metrics["collision"]
+    data["safety"]["filter"]["turn_deg"] = 15.0
+    [passed] = drive(data, "nominal")
+    x = passed.trajectory["pose"][:, :, 0]
+    assert x[-1, 0] > x[-1, 1] and not passed.metrics["collision"]
+    assert np.nanmin(passed.trajectory["min_clearance_m"]) > 0.0
