@@ -82,6 +82,23 @@ def world_rows(points: Sequence[Point], safe: np.ndarray, gain: float, errors: n
     return Rows(np.array(G).reshape(len(G), n_var), np.array(b, float), np.array(h, float), who)
 
 
+def shared(rows: Rows, cols: Sequence[slice | None]) -> Rows:
+    """The decentralised form: each row that binds several filtered robots split into one row per
+    robot, each with its own terms and an equal share of the bound (the shares add up to the row:
+    if each robot keeps its own, the pair's barrier holds)."""
+    G, b, h, who = [], [], [], []
+    for g, bound, value, robots in zip(rows.G, rows.b, rows.h, rows.robots, strict=True):
+        mine = [i for i in robots if (col := cols[i]) is not None and np.any(g[col] != 0.0)]
+        if len(mine) <= 1:
+            G.append(g), b.append(bound), h.append(value), who.append(robots)  # type: ignore[func-returns-value]
+            continue
+        for i in mine:
+            own = np.zeros_like(g)
+            own[cols[i]] = g[cols[i]]
+            G.append(own), b.append(bound / len(mine)), h.append(value), who.append((i,))  # type: ignore[func-returns-value]
+    return Rows(np.array(G).reshape(len(G), rows.G.shape[1]), np.array(b, float), np.array(h, float), who)
+
+
 def _pair(points: Sequence[Point], cols: Sequence[slice | None], n_var: int, i: int, j: int, level: int,
           dist: float, gain: float, errors: np.ndarray) -> tuple[np.ndarray, float, float]:
     """One row of pair (i, j) for the robots of `level` (the other one: a moving obstacle)."""

@@ -24,7 +24,8 @@ class Point:
     """One robot at one step: its barrier point p, its velocity v = p', the order of its barrier
     (0: not filtered, a moving obstacle), the command map J (2, m) and drift c (2,), and for second
     order the command -> body acceleration map A, the command -> wheel torque map T (with offset t0)
-    and the body velocities `body` that A's accelerations change."""
+    and the body velocities `body` that A's accelerations change; for first order, T maps the
+    command to the wheel rates it needs."""
 
     p: np.ndarray
     v: np.ndarray
@@ -67,8 +68,9 @@ def point(params: RobotParams, kind: str, width: int, row: np.ndarray, d: float)
     body = np.column_stack([e, n, np.zeros(2)]) if holo else np.column_stack([e, d * n])
     if level == 0 or (kind == "wheel_torque" and width != params.n_wheels):
         return Point(p, v, 0, np.zeros((2, width)), np.zeros(2))
-    if level == FIRST:
-        return Point(p, v, FIRST, body, np.zeros(2))
+    if level == FIRST:  # T: the wheel rates the velocities need (the rolling map B^T, params.py)
+        rolling = params.wheel_matrix.T[:, [0, 1, 2] if holo else [0, 2]]
+        return Point(p, v, FIRST, body, np.zeros(2), None, rolling, np.zeros(params.n_wheels))
     # second order: the body acceleration a the command sets, and its wheel torques
     exerted = slice(None) if holo else slice(None, None, 2)
     inertia = np.array([params.mass_effective, params.mass_effective, params.inertia_effective])[exerted]

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from formation_mj.cbf import qp
-from formation_mj.cbf.barriers import columns, world_rows
+from formation_mj.cbf.barriers import Rows, columns, shared, world_rows
 from formation_mj.cbf.points import FIRST, SECOND, Point, point, torque_bounds
 from formation_mj.params import RobotParams
 
@@ -32,14 +32,16 @@ class WorldFilter:
     every pair (`safe`, NaN where not covered), the discs (centre, safe distance of each robot's
     point from it: (n,) array), the walls' half sizes (None: no walls) with each robot's reach,
     the class-K gain [1/s], the control period [s], each robot's barrier point offset d [m] and
-    the turn [rad] of the right-hand rule (0: none)."""
+    the turn [rad] of the right-hand rule (0: none), and the form: one program for all (centralised)
+    or one per robot with each pair's barrier shared (decentralised)."""
 
     def __init__(self, params: Sequence[RobotParams], ahead: np.ndarray, covered: np.ndarray, safe: np.ndarray,
                  discs: Sequence[tuple[np.ndarray, np.ndarray]], walls: tuple[float, float] | None,
-                 wall_radii: np.ndarray, gain: float, period: float, turn: float = 0.0):
+                 wall_radii: np.ndarray, gain: float, period: float, turn: float = 0.0,
+                 decentralised: bool = False):
         self.params, self.ahead, self.covered, self.safe = list(params), ahead, covered, safe
         self.discs, self.walls, self.wall_radii = discs, walls, wall_radii
-        self.gain, self.period, self.turn = gain, period, turn
+        self.gain, self.period, self.turn, self.decentralised = gain, period, turn, decentralised
         self.errors = np.zeros((len(self.params), 2))  # first-order robots' tracking errors of the point [m/s]
         self._last: list[np.ndarray | None] = [None] * len(self.params)
 
@@ -59,22 +61,19 @@ class WorldFilter:
             return out
         stacked = np.concatenate([u_hat[i] for i in range(n) if cols[i] is not None])
         rows_ = world_rows(points, self.safe, self.gain, self.errors, self.discs, self.walls, self.wall_radii)
+        if self.decentralised:
+            rows_ = shared(rows_, cols)
         violated = rows_.G @ stacked < rows_.b
         if not violated.any():  # safe already: passed on bit for bit, no solve
             self._remember(out.commands, points)
             return out
         involved = sorted({i for k in np.nonzero(violated)[0] for i in rows_.robots[k] if cols[i] is not None})
-        box = self._box(cols, bounds, n_var)
         target = self._turned(stacked, points, cols, involved)
-        x = qp.solve(target, rows_.G, rows_.b, *box, *self._torque_rows(points, cols, involved, rates, n_var))
-        if x is None:
-            out.failed = True
+        if self.decentralised:
             for i in involved:
-                out.commands[i], out.fallback[i] = self._brake(i, points[i], u_hat[i], bounds[i], rates[i]), True
+                self._program([i], target, rows_, points, cols, bounds, rates, u_hat, out)
         else:
-            for i, col in enumerate(cols):
-                if col is not None:
-                    out.commands[i] = x[col]
+            self._program(involved, target, rows_, points, cols, bounds, rates, u_hat, out)
         for i, col in enumerate(cols):
             if col is None:
                 continue
@@ -85,6 +84,35 @@ class WorldFilter:
             out.deviation_acc[i] = float(acc @ acc)
         self._remember(out.commands, points)
         return out
+
+    def _program(self, involved: Sequence[int], target: np.ndarray, rows: Rows, points: Sequence[Point],
+                 cols: Sequence[slice | None], bounds: Sequence[tuple[np.ndarray, np.ndarray]],
+                 rates: Sequence[np.ndarray], u_hat: Sequence[np.ndarray], out: Outcome) -> None:
+        """One program into `out`: centralised, over every filtered robot's command with every row
+        (the torque rows of the robots `involved`); decentralised, `involved` is one robot, with
+        its own rows. Infeasible or failed: the robots `involved` brake."""
+        n_var = len(target)
+        G, b, keep = rows.G, rows.b, np.arange(n_var)
+        torques, t_low, t_high = self._torque_rows(points, cols, involved, rates, n_var)
+        low, high = self._box(cols, bounds, n_var)
+        if self.decentralised:
+            col = cols[involved[0]]
+            keep = np.arange(n_var)[col]
+            mine = [k for k, who in enumerate(rows.robots) if who == (involved[0],)]
+            G, b = rows.G[mine][:, keep], rows.b[mine]
+            torques, low, high = torques[:, keep], low[keep], high[keep]
+        x = qp.solve(target[keep], G, b, low, high, torques, t_low, t_high)
+        if x is None:
+            out.failed = True
+            for i in involved:
+                out.commands[i], out.fallback[i] = self._brake(i, points[i], u_hat[i], bounds[i], rates[i]), True
+            return
+        if self.decentralised:
+            out.commands[involved[0]] = x
+            return
+        for i, col in enumerate(cols):
+            if col is not None:
+                out.commands[i] = x[col]
 
     def _turned(self, stacked: np.ndarray, points: Sequence[Point], cols: Sequence[slice | None],
                 involved: Sequence[int]) -> np.ndarray:
@@ -123,13 +151,19 @@ class WorldFilter:
 
     def _torque_rows(self, points: Sequence[Point], cols: Sequence[slice | None], involved: Sequence[int],
                      rates: Sequence[np.ndarray], n_var: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The wheel-torque limits of the second-order robots the barriers involve, as rows on u."""
+        """The motors' limits of the robots the barriers involve, as rows on u: a second-order
+        robot's wheel torques within what the motors deliver now, a first-order robot's wheel rates
+        within the no-load speed (the fastest the motors turn them)."""
         T, lo, hi = [], [], []
         for i in involved:
             pt, col = points[i], cols[i]
-            if pt.level != SECOND or pt.T is None or pt.t0 is None or col is None:
+            if pt.T is None or pt.t0 is None or col is None:
                 continue
-            low, high = torque_bounds(self.params[i], rates[i][:pt.T.shape[0]])
+            if pt.level == SECOND:
+                low, high = torque_bounds(self.params[i], rates[i][:pt.T.shape[0]])
+            else:
+                high = np.full(pt.T.shape[0], self.params[i].max_wheel_speed)
+                low = -high
             block = np.zeros((pt.T.shape[0], n_var))
             block[:, col] = pt.T
             T.append(block)

@@ -10,7 +10,8 @@ from formation_mj.scenario.errors import ScenarioError
 from formation_mj.scenario.fields import check_keys, get_bool, get_float, get_str, require_table
 
 FILTER_TYPES = ("cbf", "none")  # none: the filter off (a variant of compare and sweep)
-FILTER_KEYS = ["type", "gain_per_s", "margin_m", "point_ahead_m", "turn_deg", "robots", "obstacles", "walls"]
+FORMS = ("centralised", "decentralised")
+FILTER_KEYS = ["type", "form", "gain_per_s", "margin_m", "point_ahead_m", "turn_deg", "robots", "obstacles", "walls"]
 PATH = "safety.filter"
 
 
@@ -20,20 +21,23 @@ class FilterSpec:
     footprints [m], how far ahead of a unicycle's axle its barrier point lies [m] (None: its
     look-ahead d; 0: the axle, the footprint's own disc, braking only), the robots it filters
     (None: all), the obstacles it keeps them from (None: all), whether the arena's walls are
-    barriers, and the turn of the right-hand rule [deg] (0: off)."""
+    barriers, the turn of the right-hand rule [deg] (0: off), and the form: one program per
+    world (centralised) or one per robot with each pair's barrier shared (decentralised)."""
 
     type: str = "cbf"
     gain: float = 2.0
     margin: float = 0.01
     point_ahead: float | None = None
     turn_deg: float = 0.0
+    form: str = "centralised"
     robots: tuple[str, ...] | None = None
     obstacles: tuple[str, ...] | None = None
     walls: bool = True
 
     def as_data(self) -> dict[str, Any]:
         """The table as the effective scenario writes it (every setting spelled out)."""
-        out: dict[str, Any] = {"type": self.type, "gain_per_s": self.gain, "margin_m": self.margin, "walls": self.walls}
+        out: dict[str, Any] = {"type": self.type, "form": self.form, "gain_per_s": self.gain, "margin_m": self.margin,
+                               "walls": self.walls}
         if self.turn_deg:
             out["turn_deg"] = self.turn_deg
         if self.point_ahead is not None:
@@ -76,7 +80,7 @@ def parse_filter(raw: Any, robots: Sequence[str], obstacles: Sequence[str]) -> F
                       gain=get_float(table, "gain_per_s", PATH, 2.0, positive=True),
                       margin=get_float(table, "margin_m", PATH, 0.01, non_negative=True),
                       point_ahead=get_float(table, "point_ahead_m", PATH, None, non_negative=True),
-                      turn_deg=_turn(table),
+                      turn_deg=_turn(table), form=get_str(table, "form", PATH, "centralised", choices=FORMS),
                       robots=names, obstacles=obstacle_names, walls=get_bool(table, "walls", PATH, True))
 
 

@@ -36,7 +36,7 @@ def world_filter(w: World, period: float) -> WorldFilter | None:
              if spec.obstacles is None or o.name in spec.obstacles]
     walls = w.scenario.arena_half_size if spec.walls and w.scenario.walls else None
     return WorldFilter(params, ahead, covered, safe, discs, walls, radii + spec.margin, spec.gain, period,
-                       np.radians(spec.turn_deg))
+                       np.radians(spec.turn_deg), spec.form == "decentralised")
 
 
 def _obstacle_radius(o) -> float:

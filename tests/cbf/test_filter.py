@@ -141,6 +141,7 @@ def test_a_filtered_world_in_a_batch_is_the_world_alone() -> None:
     ({"robots": ["c"]}, "safety.filter.robots: unknown robot 'c'"),
     ({"type": "apf"}, "safety.filter.type: unknown value 'apf'"),
     ({"obstacles": "all"}, "safety.filter.obstacles: expected a list of obstacle names or true/false"),
+    ({"form": "central"}, "safety.filter.form: unknown value 'central'"),
     ({"turn_deg": 90}, r"safety.filter.turn_deg: expected a turn in \[0, 90\) degrees, got 90"),
 ])
 def test_bad_filter_settings_name_the_key(settings: dict, message: str) -> None:
@@ -161,3 +162,20 @@ def test_the_right_hand_rule_lets_a_symmetric_pair_pass_without_contact() -> Non
     x = passed.trajectory["pose"][:, :, 0]
     assert x[-1, 0] > x[-1, 1] and not passed.metrics["collision"]
     assert np.nanmin(passed.trajectory["min_clearance_m"]) > 0.0
+
+
+@pytest.mark.parametrize("plant", ["nominal", "mujoco"])
+def test_the_decentralised_form_stops_the_pair_short_of_contact(plant: str) -> None:
+    """Each robot solves its own program with half of each pair's barrier (h' >= -gamma h / 2 each):
+    a robot that stands still keeps its half by standing still, so only the one driving at it is
+    held back, at half the rate of the centralised barrier, and it stops short of contact."""
+    data = head_on("velocity", filtered=True, point_ahead_m=0.0, form="decentralised")
+    [res] = drive(data, plant, {"a": [0.3, 0.0], "b": [0.0, 0.0]})
+    assert res.ok and not res.metrics["collision"]
+    assert np.nanmin(res.trajectory["min_clearance_m"]) > 0.0
+    assert not res.trajectory["filter_changed"][:, 1].any() and res.trajectory["filter_changed"][:, 0].any()
+    assert res.trajectory["vel"][-1, 0, 0] < 0.15  # a is held back from its 0.3 m/s
+    data["safety"]["filter"]["form"] = "centralised"  # there b backs off too, and a keeps more speed
+    [joint] = drive(data, plant, {"a": [0.3, 0.0], "b": [0.0, 0.0]})
+    assert joint.trajectory["filter_changed"][:, 1].any() and joint.trajectory["vel"][-1, 0, 0] > res.trajectory["vel"][-1, 0, 0]
+    assert res.metrics["safety_filter"]["settings"]["form"] == "decentralised"
