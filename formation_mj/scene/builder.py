@@ -31,6 +31,8 @@ from formation_mj.scene import look
 OBSTACLE_RGBA = (0.8, 0.3, 0.2, 1.0)
 
 
+WALL_HALF_THICKNESS = 0.02  # [m] the arena's walls are boxes centred on +-half_size: their inner faces 0.02 m inside
+
 @dataclass(frozen=True)
 class ArenaSpec:
     half_size: tuple[float, float] = (10.0, 10.0)
@@ -62,9 +64,10 @@ def build_arena(spec: ArenaSpec, *, sparse: bool = False) -> mujoco.MjSpec:
     arena.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[hx, hy, 0.05], material="grid",
                              contype=1, conaffinity=1, friction=list(spec.floor_friction))
     if spec.walls:
+        t = WALL_HALF_THICKNESS
         for i, (pos, size) in enumerate(
-            [((0, hy, 0.1), (hx, 0.02, 0.1)), ((0, -hy, 0.1), (hx, 0.02, 0.1)),
-             ((hx, 0, 0.1), (0.02, hy, 0.1)), ((-hx, 0, 0.1), (0.02, hy, 0.1))]
+            [((0, hy, 0.1), (hx, t, 0.1)), ((0, -hy, 0.1), (hx, t, 0.1)),
+             ((hx, 0, 0.1), (t, hy, 0.1)), ((-hx, 0, 0.1), (t, hy, 0.1))]
         ):
             arena.worldbody.add_geom(name=f"wall_{i}", type=mujoco.mjtGeom.mjGEOM_BOX, pos=list(pos), size=list(size),
                                      contype=1, conaffinity=2, rgba=[0.5, 0.5, 0.5, 1])

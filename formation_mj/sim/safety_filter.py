@@ -11,6 +11,7 @@ import numpy as np
 
 from formation_mj.cbf.points import cover_radius, offset
 from formation_mj.cbf.world_filter import WorldFilter
+from formation_mj.scene.builder import WALL_HALF_THICKNESS
 
 if TYPE_CHECKING:
     from formation_mj.sim.groups import Group, Robot
@@ -34,7 +35,9 @@ def world_filter(w: World, period: float) -> WorldFilter | None:
     safe[~covered[:, None] & ~covered[None, :]] = np.nan
     discs = [(np.asarray(o.center, float)[:2], radii + _obstacle_radius(o) + spec.margin) for o in w.obstacles
              if spec.obstacles is None or o.name in spec.obstacles]
-    walls = w.scenario.arena_half_size if spec.walls and w.scenario.walls else None
+    half = w.scenario.arena_half_size
+    # the walls' inner faces (scene/builder.py)
+    walls = (half[0] - WALL_HALF_THICKNESS, half[1] - WALL_HALF_THICKNESS) if spec.walls and w.scenario.walls else None
     return WorldFilter(params, ahead, covered, safe, discs, walls, radii + spec.margin, spec.gain, period,
                        np.radians(spec.turn_deg), spec.form == "decentralised")
 

@@ -179,3 +179,24 @@ def test_the_decentralised_form_stops_the_pair_short_of_contact(plant: str) -> N
     [joint] = drive(data, plant, {"a": [0.3, 0.0], "b": [0.0, 0.0]})
     assert joint.trajectory["filter_changed"][:, 1].any() and joint.trajectory["vel"][-1, 0, 0] > res.trajectory["vel"][-1, 0, 0]
     assert res.metrics["safety_filter"]["settings"]["form"] == "decentralised"
+
+
+@pytest.mark.parametrize("plant", ["nominal", "mujoco"])
+@pytest.mark.parametrize("kind", ["velocity", "acceleration"])
+def test_a_robot_driven_at_an_obstacle_and_at_a_wall_stops_short(plant: str, kind: str) -> None:
+    """Robot a drives at a cylinder, robot b at the arena's wall (+x): both stop short with the filter,
+    and both touch without it."""
+    def data(filtered: bool) -> dict:
+        d = head_on(kind, filtered=filtered, point_ahead_m=0.0)
+        d["arena"] = {"half_size_m": [1.0, 1.5], "walls": True}
+        d["robots"][0]["pose"] = [-0.5, -0.5, 0.0]
+        d["robots"][1]["pose"] = [0.4, 0.5, 0.0]
+        d["obstacles"] = [{"name": "post", "shape": "cylinder", "pos": [0.2, -0.5], "radius": 0.1}]
+        return d
+
+    [free] = drive(data(False), plant)
+    [safe] = drive(data(True), plant)
+    assert free.metrics["collision"] and free.metrics["contacts"]["robot_obstacle"]["steps"] > 0
+    assert free.metrics["contacts"]["robot_wall"]["steps"] > 0
+    assert not safe.metrics["collision"], safe.metrics["contacts"]
+    assert 0.0 < np.nanmin(safe.trajectory["min_clearance_m"]) < 0.06
