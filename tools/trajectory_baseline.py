@@ -146,7 +146,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--duration", type=float, default=None, help="seconds per run (default: each scenario's own)")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--models-only", action="store_true", help="only the compiled models (seconds, not minutes)")
-    ap.add_argument("--allow-new", action="store_true", help="keys absent from the baseline are not differences")
+    ap.add_argument("--allow-new", action="store_true", help="keys and runs absent from the baseline are not differences")
     ap.add_argument("--worlds", type=int, default=1, help="compare: each run as this many worlds of one loop, each "
                     "compared with the baseline")
     ap.add_argument("--stepped", action="store_true", help="compare: through a Simulation stepped without commands")
@@ -162,6 +162,10 @@ def main(argv: list[str] | None = None) -> int:
             if args.mode == "save":
                 np.savez(path, **each[0])
                 print(f"saved {key}", flush=True)
+                continue
+            if not path.exists():  # a scenario or robot the baseline does not have: new, like a new key
+                failed += not args.allow_new
+                print(f"{key}: new (not in the baseline)", flush=True)
                 continue
             with np.load(path) as saved:
                 base = dict(saved)
