@@ -200,6 +200,12 @@ class Simulation:
             key = b.names, b.kinds, tuple((f.vertices.tobytes(), f.radius) for f in b.footprints)
             alike.setdefault(key, []).append(j)
         self._alike = list(alike.values())
+        formations: dict[tuple, list[int]] = {}  # worlds of one formation: their errors in one evaluation
+        for j in range(W):
+            w = self._world(j)
+            shape = tuple((rb.name, rb.follows, rb.params.lookahead) for rb in w.robots), w.leader
+            formations.setdefault(shape, []).append(j)
+        self._formations = list(formations.values())
         loop.start()
         return self.observe()
 
@@ -419,22 +425,26 @@ class Simulation:
             truth, rates, steer, _ = loop.sensed
             n, rows = len(w.robots), w.rows
             ref = loop.refs.at(loop.refs.of_world[i], loop.k)
-            own = {"pose": truth[None, rows, :3], "reference": np.full((1, 3), np.nan),
-                   "l_d": loop.slots[None, rows, 0], "psi_d": loop.slots[None, rows, 1]}
             if ref is not None:
-                own["reference"][0] = (ref.p[0], ref.p[1], ref.theta)
-            for key in ("l", "psi", "distance_error", "bearing_error", "position_error"):
-                own[key] = np.full((1, n), np.nan)
-            own["slot"], own["tracking_error"] = np.full((1, n, 2), np.nan), np.full(1, np.nan)
-            formation_errors(own, w.robots, w.local, w.leader)  # the metrics' own definitions
-            for key in ("l", "psi", "l_d", "psi_d", "distance_error", "bearing_error", "position_error", "slot"):
-                values[key][j, :n] = own[key][0]
+                values["reference"][j] = (ref.p[0], ref.p[1], ref.theta)
+            values["l_d"][j, :n], values["psi_d"][j, :n] = loop.slots[rows, 0], loop.slots[rows, 1]
             values["pose"][j, :n], values["vel"][j, :n] = truth[rows, :3], truth[rows, 3:6]
             values["wheel_rate"][j, :n, :rates.shape[1]], values["steer"][j, :n] = rates[rows], steer[rows]
-            values["reference"][j], values["tracking_error"][j] = own["reference"][0], own["tracking_error"][0]
-            values["leader_frame"][j, :n] = _leader_frame(w, truth[rows, :3], own["reference"][0])
+            values["leader_frame"][j, :n] = _leader_frame(w, truth[rows, :3], values["reference"][j])
             counts = contacts.get(id(loop))
             placed.append((truth[rows, :3], None if counts is None else counts[i]))
+        for js in self._formations:  # the worlds of one formation: their errors in one evaluation
+            first, m = worlds[js[0]], len(js)
+            n = len(first.robots)
+            own = {"pose": values["pose"][js, :n], "reference": values["reference"][js],
+                   "l_d": values["l_d"][js, :n], "psi_d": values["psi_d"][js, :n],
+                   "slot": np.full((m, n, 2), np.nan), "tracking_error": np.full(m, np.nan)}
+            for key in ("l", "psi", "distance_error", "bearing_error", "position_error"):
+                own[key] = np.full((m, n), np.nan)
+            formation_errors(own, first.robots, first.local, first.leader)  # the metrics' own definitions
+            for key in ("l", "psi", "distance_error", "bearing_error", "position_error", "slot"):
+                values[key][js, :n] = own[key]
+            values["tracking_error"][js] = own["tracking_error"]
         self._safety(placed, values)
         return Sample(values, tuple(tuple(w.names) for w in worlds))
 
