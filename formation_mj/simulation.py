@@ -48,6 +48,8 @@ SAMPLE_ONLY: tuple[layout.Key, ...] = (
     layout.Key("leader_frame", ("R", 3), "float64", "m, m, rad",
                "each follower's pose in the frame of the robot (or virtual leader) it follows; NaN for leaders"),
     layout.Key("status", (), "str", "-", "ok, failed or interrupted"),
+    layout.Key("clearance", ("R",), "float64", "m",
+               "each robot's smallest footprint clearance to any other body; NaN where it has none to touch"),
 )
 
 
@@ -414,6 +416,7 @@ class Simulation:
         values["status"] = np.array([w.status for w in worlds])
         values["robot_contacts"], values["obstacle_contacts"] = np.zeros(W, np.int64), np.zeros(W, np.int64)
         values["min_clearance_m"] = np.full(W, np.nan)
+        values["clearance"] = np.full((W, most), np.nan)
         contacts = {}
         for loop in self._loops:
             if loop.mujoco:
@@ -455,6 +458,11 @@ class Simulation:
         for js in self._alike:
             bodies: Bodies = self._prepared[js[0]][1]
             clear = clearances(np.stack([placed[j][0] for j in js]), bodies)
+            pairs = bodies.pairs()
+            for r in range(bodies.n_robots):  # each robot's pairs: the nearest of them
+                mine = clear[:, (pairs[:, 0] == r) | (pairs[:, 1] == r)]
+                if mine.shape[1]:
+                    values["clearance"][js, r] = mine.min(axis=1)
             for j, row in zip(js, clear, strict=True):
                 values["min_clearance_m"][j] = np.nanmin(row) if np.isfinite(row).any() else np.nan
                 contacts = placed[j][1]

@@ -19,10 +19,8 @@ import numpy as np
 
 from formation_mj.control.geometry import wrap
 from formation_mj.control.laws.external import EXTERNAL
-from formation_mj.footprint import signed_distance
 from formation_mj.params import RobotParams
 from formation_mj.prepare import as_scenario
-from formation_mj.safety import Bodies, bodies_of
 from formation_mj.scenario.schema import VIRTUAL_LEADER, Limits, Scenario, parse_scenario
 from formation_mj.simulation import Sample, Simulation
 
@@ -177,14 +175,13 @@ class Task:
         return self.sim.worlds
 
     def _bind(self, sample: Sample) -> None:
-        """What the mapping needs of the compiled worlds: parameters, bounds, bodies that can touch."""
+        """What the mapping needs of the compiled worlds: parameters and bounds."""
         prep = self.sim.prepared[0]
         sc = self.sim.scenarios[0]
         self.params = {a: prep.params[self.local[a]] for a in self.agents}
         self.spec = {a: sc.robot(a) for a in self.agents}
         self.action_bounds = {a: action_bounds(self.params[a], self.spec[a].limits, self.action) for a in self.agents}
         self.observation_bounds = {a: observation_bounds(self.params[a].n_wheels, self.duration) for a in self.agents}
-        self.bodies: Bodies = bodies_of(prep.model, prep.params, [o.name for o in sc.obstacles])
         self.sample = sample
 
     # -- episode -------------------------------------------------------------------------------
@@ -238,7 +235,7 @@ class Task:
                 form = np.column_stack([s.distance_error[:, i], np.nan_to_num(s.bearing_error[:, i])])
             c, sn = np.cos(pose[:, 2]), np.sin(pose[:, 2])
             body_err = np.column_stack([c * err[:, 0] + sn * err[:, 1], -sn * err[:, 0] + c * err[:, 1]])
-            near = self._clearance(s.pose, i)
+            near = np.nan_to_num(s.clearance[:, i], nan=CLEARANCE_CAP_M)  # the Simulation's, the metrics' distance
             steer = np.nan_to_num(s.steer[:, i]) if p.steered else np.zeros(len(pose))
             obs = np.column_stack([body_err, frame, form, vel, lead_vel, s.wheel_rate[:, i, :p.n_wheels], steer,
                                    np.minimum(near, CLEARANCE_CAP_M), np.clip(self.duration - self.t, 0.0, self.duration)])
@@ -257,19 +254,6 @@ class Task:
                 r = ref.sample(float(self.t[j]))
                 out[j] = r.p[0], r.p[1], r.theta, r.v, r.omega
         return out
-
-    def _clearance(self, pose: np.ndarray, i: int) -> np.ndarray:
-        """(W,) robot i's smallest footprint clearance to every other body (the metrics' signed
-        distance, `safety.clearances`, of robot i's pairs only), at most `CLEARANCE_CAP_M`."""
-        b = self.bodies
-        fps = b.footprints
-        mine = fps[i].placed(pose[:, i])
-        near = np.full(len(pose), CLEARANCE_CAP_M)
-        for k, fp in enumerate(fps):
-            if k != i:
-                other = fp.placed(pose[:, k]) if k < b.n_robots else fp.vertices[None]
-                near = np.fmin(near, signed_distance(mine, fps[i].radius, other, fp.radius))
-        return near
 
     def contact(self, obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         """Each agent's (W,) flag: its footprint overlaps another body's (clearance < 0)."""

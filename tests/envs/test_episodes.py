@@ -77,10 +77,12 @@ def test_observations_are_the_recorded_trajectory() -> None:
     assert np.allclose(obs[:n, col["formation_error"]],
                        np.column_stack([traj["distance_error"][:, i], traj["bearing_error"][:, i]]), atol=1e-12)
     assert np.allclose(obs[:n, col["time_left"]][:, 0], 0.5 - traj["t"])
-    from formation_mj.safety import clearances  # the metrics' clearance, every pair
+    from formation_mj.safety import bodies_of, clearances  # the metrics' clearance, every pair
 
-    pairs = env.task.bodies.pairs()
-    mine = clearances(traj["pose"], env.task.bodies)[:, (pairs == i).any(axis=1)]
+    prep, sc = env.task.sim.prepared[0], env.task.sim.scenarios[0]
+    bodies = bodies_of(prep.model, prep.params, [o.name for o in sc.obstacles])
+    pairs = bodies.pairs()
+    mine = clearances(traj["pose"], bodies)[:, (pairs == i).any(axis=1)]
     assert np.array_equal(obs[:n, col["clearance"]][:, 0], np.minimum(mine.min(axis=1), 1.0))
     assert 0.05 < obs[0, col["clearance"]][0] < 0.3  # f1 starts about 0.15 m from its nearest neighbour
 
