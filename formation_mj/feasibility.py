@@ -19,7 +19,7 @@ HEADROOM = 0.7
 
 
 def on_slot_poses(sc: Scenario, lookahead: dict[str, float]) -> dict[str, tuple[float, float, float]]:
-    """Start poses with zero error: the leader on its reference, followers on their slots."""
+    """Start poses with zero error: each leader on its reference, followers on their slots."""
     ref = sc.leader_reference.sample(0.0) if sc.leader_reference is not None else None
     poses: dict[str, tuple[float, float, float]] = {}
     if ref is not None:
@@ -27,8 +27,13 @@ def on_slot_poses(sc: Scenario, lookahead: dict[str, float]) -> dict[str, tuple[
     pending = list(sc.robots)
     while pending:
         for r in list(pending):
-            if r.follows is None:
-                poses[r.name] = poses[VIRTUAL_LEADER]
+            if r.follows is None:  # on its own reference, else on the scenario's, else where it is put
+                own = sc.robot_references.get(r.name)
+                if own is not None:
+                    start = own.sample(0.0)
+                    poses[r.name] = (float(start.p[0]), float(start.p[1]), float(start.theta))
+                else:
+                    poses[r.name] = poses.get(VIRTUAL_LEADER, r.pose)
             elif r.follows in poses:
                 x, y, th = poses[r.follows]
                 px, py = x + r.l_d * math.cos(th + r.psi_d), y + r.l_d * math.sin(th + r.psi_d)
