@@ -3,8 +3,10 @@ no row is more than 5 % slower than the parent.
 
 Each row runs in a fresh process with the checkout's own code (PYTHONPATH), in the order A B B A
 per round so that a drift of the machine's load hits both alike; the figure is the loop's wall
-time per simulated second (`wall_time_s` of the run, composition and metrics excluded), and each
-row reports the median of the rounds and the ratio B / A of the medians. Rows are the bench's
+time per simulated second (`wall_time_s` of the run, composition and metrics excluded; the fastest
+of `REPEATS` runs in the process), and each row reports the median of the rounds and the ratio
+B / A of the medians. `wall_time_s` of a commit before 0d34f91 also counts the loop's start (the
+records' allocation and the first sensing), a few ms per run. Rows are the bench's
 cases (robot type : robots : control period) and its worlds rows (: worlds).
 
     python tools/ab_bench.py ../parent .          # A = the parent checkout, B = this one
@@ -25,10 +27,12 @@ from pathlib import Path
 ROWS = ("diffdrive:3:0.01", "diffdrive:5:0.01", "diffdrive:20:0.01", "omni:3:0.01", "omni:5:0.01",
         "diffdrive:5:0.001", "omni:5:0.001", "diffdrive:5:0.01:16", "diffdrive:5:0.001:16")
 DURATION = 2.0  # simulated seconds per row
+REPEATS = 3  # runs per process, the fastest counted
 
 CHILD = """
 import sys
 rt, n, period, worlds, duration = sys.argv[1], int(sys.argv[2]), float(sys.argv[3]), int(sys.argv[4]), float(sys.argv[5])
+REPEATS = int(sys.argv[6])
 try:  # this checkout's bench helpers (they moved from batch/ to bench/)
     from formation_mj.bench.measure import formation_scenario
     from formation_mj.bench.worlds import world_scenarios
@@ -37,13 +41,16 @@ except ImportError:
     from formation_mj.batch.bench_worlds import world_scenarios
 from formation_mj.runner import run, run_worlds
 from formation_mj.scenario.schema import parse_scenario
-if worlds:
-    results = run_worlds(world_scenarios(rt, n, worlds, duration=duration, control_period=period))
-else:
-    data = formation_scenario(rt, n, duration=duration, control_period=period)
-    results = [run(parse_scenario(data, name=data["name"]))]
-assert all(r.ok for r in results), [r.reason for r in results]
-print(sum(r.metrics["wall_time_s"] for r in results) / duration)
+best = float("inf")
+for _ in range(REPEATS):  # the fastest of a few: a burst of other work on the machine only slows a run
+    if worlds:
+        results = run_worlds(world_scenarios(rt, n, worlds, duration=duration, control_period=period))
+    else:
+        data = formation_scenario(rt, n, duration=duration, control_period=period)
+        results = [run(parse_scenario(data, name=data["name"]))]
+    assert all(r.ok for r in results), [r.reason for r in results]
+    best = min(best, sum(r.metrics["wall_time_s"] for r in results) / duration)
+print(best)
 """
 
 
@@ -51,7 +58,8 @@ def measure(checkout: Path, row: str) -> float:
     """Loop wall seconds per simulated second of one row, in a fresh process of `checkout`."""
     rt, n, period, *worlds = row.split(":")
     env = {**os.environ, "PYTHONPATH": str(checkout.resolve()), "OPENBLAS_NUM_THREADS": "1"}
-    out = subprocess.run([sys.executable, "-c", CHILD, rt, n, period, worlds[0] if worlds else "0", str(DURATION)],
+    out = subprocess.run([sys.executable, "-c", CHILD, rt, n, period, worlds[0] if worlds else "0", str(DURATION),
+                          str(REPEATS)],
                          env=env, capture_output=True, text=True, check=True, cwd=checkout)
     return float(out.stdout.strip().splitlines()[-1])
 
