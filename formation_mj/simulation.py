@@ -197,19 +197,24 @@ class Simulation:
         self._loops = [lp for lp in self._loops if id(lp) in placed] + [loop]
         self._external = [(j, i) for j in range(W) for i, rb in enumerate(self._world(j).robots)
                           if rb.law.name == EXTERNAL]
-        alike: dict[tuple, list[int]] = {}  # worlds with the same bodies: their clearances in one evaluation
+        self._group_worlds()
+        loop.start()
+        return self.observe()
+
+    def _group_worlds(self) -> None:
+        """The worlds `observe` evaluates together: those with the same bodies (their clearances) and
+        those of one formation (their errors), each group in one call."""
+        alike: dict[tuple, list[int]] = {}
         for j, (_, b) in enumerate(self._prepared):
             key = b.names, b.kinds, tuple((f.vertices.tobytes(), f.radius) for f in b.footprints)
             alike.setdefault(key, []).append(j)
         self._alike = list(alike.values())
-        formations: dict[tuple, list[int]] = {}  # worlds of one formation: their errors in one evaluation
-        for j in range(W):
+        formations: dict[tuple, list[int]] = {}
+        for j in range(self.worlds):
             w = self._world(j)
             shape = tuple((rb.name, rb.follows, rb.params.lookahead) for rb in w.robots), w.leader
             formations.setdefault(shape, []).append(j)
         self._formations = list(formations.values())
-        loop.start()
-        return self.observe()
 
     @property
     def loop(self) -> Loop:
