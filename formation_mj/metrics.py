@@ -271,7 +271,7 @@ def formation_metrics(traj: Mapping[str, np.ndarray], obstacles: Sequence[Any] =
     Args:
         traj: the trajectory arrays; uses `pose` (n, R, 3), `body_radius` (R,), `robot_contacts`
             and `obstacle_contacts` (n,).
-        obstacles: objects with `pos` (x, y) and `footprint_radius` (the Scenario's `.obstacles`).
+        obstacles: the Scenario's `.obstacles` (their `gap`: a box's own footprint, not its circle).
     """
     pos = np.asarray(traj["pose"], float)[:, :, :2]
     radius = np.asarray(traj["body_radius"], float)
@@ -286,9 +286,7 @@ def formation_metrics(traj: Mapping[str, np.ndarray], obstacles: Sequence[Any] =
     for key in ("robot_contacts", "obstacle_contacts"):
         out[key] = int(np.count_nonzero(np.asarray(traj[key]) > 0)) if key in traj else 0
     if obstacles:
-        centres = np.array([o.pos[:2] for o in obstacles], float)
-        rho = np.array([o.footprint_radius for o in obstacles], float)
-        gap = np.linalg.norm(pos[:, :, None, :] - centres[None, None], axis=-1) - radius[None, :, None] - rho
+        gap = np.stack([o.gap(pos) for o in obstacles], axis=-1) - radius[None, :, None]
         out["min_obstacle_clearance_m"] = float(np.nanmin(gap)) if np.isfinite(gap).any() else float("nan")
     else:
         out["min_obstacle_clearance_m"] = None

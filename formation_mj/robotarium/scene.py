@@ -11,7 +11,6 @@ from formation_mj.robotarium.constants import Constants as C
 from formation_mj.scenario.schema import Scenario, parse_scenario
 
 WALL_THICKNESS = 0.002  # m: the segments of `obstacles` become boxes this thick (their faces 1 mm off the line)
-WALL_PIECE = 0.04  # m: the longest box of a wall (see `walls`)
 WALL_HEIGHT = 0.1  # m: above the rangefinders and the chassis
 ARENA_HALF_SIZE = (4.0, 3.0)  # m: the floor; far beyond BOUNDARIES, whose crossing is counted, not stopped
 STEPS_PER_CHUNK = 300  # an open-ended run's records grow by this many steps at a time
@@ -22,11 +21,7 @@ def robot_names(n: int) -> list[str]:
 
 
 def walls(obstacles: np.ndarray | None) -> list[dict]:
-    """Each finite segment [[x1, x2], [y1, y2]] of (M, 2, 2) as a row of short box obstacles.
-
-    Pieces of at most WALL_PIECE, because formation-mj's start check takes an obstacle's footprint as
-    the circle around its box (`ObstacleSpec.footprint_radius`): one box per segment would refuse
-    robots that start beside a long wall. The pieces abut, so the wall is continuous."""
+    """Each finite segment [[x1, x2], [y1, y2]] of (M, 2, 2) as one thin box obstacle along it."""
     if obstacles is None:
         return []
     out = []
@@ -35,13 +30,9 @@ def walls(obstacles: np.ndarray | None) -> list[dict]:
             continue  # the original's default is one NaN segment: no obstacle
         (x1, x2), (y1, y2) = seg
         length = math.hypot(x2 - x1, y2 - y1)
-        pieces = max(1, math.ceil(length / WALL_PIECE))
-        yaw = math.atan2(y2 - y1, x2 - x1)
-        for p in range(pieces):
-            f = (p + 0.5) / pieces
-            out.append({"name": f"wall_{m}_{p}", "shape": "box", "pos": [x1 + f * (x2 - x1), y1 + f * (y2 - y1)],
-                        "half_size": [max(length / pieces / 2, WALL_THICKNESS / 2), WALL_THICKNESS / 2],
-                        "yaw": yaw, "height": WALL_HEIGHT})
+        out.append({"name": f"wall_{m}", "shape": "box", "pos": [(x1 + x2) / 2, (y1 + y2) / 2],
+                    "half_size": [max(length / 2, WALL_THICKNESS / 2), WALL_THICKNESS / 2],
+                    "yaw": math.atan2(y2 - y1, x2 - x1), "height": WALL_HEIGHT})
     return out
 
 

@@ -18,6 +18,8 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover
@@ -116,7 +118,20 @@ class ObstacleSpec:
 
     @property
     def footprint_radius(self) -> float:
+        """The radius of the circle around the footprint (a box's corners)."""
         return self.radius if self.shape == "cylinder" else math.hypot(self.half_size[0], self.half_size[1])
+
+    def gap(self, xy: np.ndarray | tuple[float, float]) -> np.ndarray:
+        """Signed distance (m) of points `xy` (..., 2) from the footprint: the circle, or the
+        rotated rectangle of a box (negative inside). The box's own shape, not the circle around it,
+        so that a robot beside a long wall is not taken to be inside it."""
+        d = np.asarray(xy, float) - np.asarray(self.pos, float)
+        if self.shape == "cylinder":
+            return np.linalg.norm(d, axis=-1) - self.radius
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        local = np.stack([c * d[..., 0] + s * d[..., 1], -s * d[..., 0] + c * d[..., 1]], axis=-1)
+        q = np.abs(local) - np.asarray(self.half_size[:2], float)
+        return np.linalg.norm(np.maximum(q, 0.0), axis=-1) + np.minimum(np.max(q, axis=-1), 0.0)
 
 
 @dataclass(frozen=True)

@@ -43,7 +43,7 @@ def start_problem(scenario: Scenario, poses: Sequence[Pose], radii: Sequence[flo
                            f"(overlap {-gap * 1000:.1f} mm)")
         grid.setdefault((cx, cy), []).append(i)
         for o in scenario.obstacles:
-            if math.hypot(x - o.pos[0], y - o.pos[1]) - ri - o.footprint_radius < 0:
+            if float(o.gap((x, y))) - ri < 0:
                 return i, f"robot {name!r} starts inside obstacle {o.name!r}"
     return None
 

@@ -1,12 +1,14 @@
 """The effort, chattering, saturation-duty and scene-wide metrics against closed forms on
 synthetic trajectories (no simulation)."""
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 import pytest
 
 from formation_mj.metrics import extra_metrics, formation_metrics, sign_changes_per_s, total_variation_per_s
+from formation_mj.scenario.schema import ObstacleSpec
 
 T = 0.01
 
@@ -101,20 +103,25 @@ def test_torque_metrics_are_undefined_without_torques():
     assert np.isnan(m["wheel0_saturation_fraction"])
 
 
-@dataclass
-class _Obstacle:
-    pos: tuple
-    footprint_radius: float
-
-
 def test_interrobot_gap_is_between_footprints_and_clearance_to_obstacles():
     tr = _traj(n=3, robots=2)
     tr["body_radius"] = np.array([0.1, 0.2])
     tr["pose"][:, 0, :2] = [0.0, 0.0]
     tr["pose"][:, 1, :2] = [[1.0, 0.0], [0.6, 0.0], [0.0, 0.25]]  # closest: 0.25 m, overlapping by 0.05 m
     tr["robot_contacts"][:] = [0, 2, 1]
-    f = formation_metrics(tr, [_Obstacle((2.0, 0.0), 0.5)])
+    f = formation_metrics(tr, [ObstacleSpec("post", "cylinder", (2.0, 0.0), radius=0.5)])
     assert f["min_interrobot_distance_m"] == pytest.approx(0.25 - 0.3)
     assert f["robot_contacts"] == 2  # control instants with a contact, not contact points
     assert f["min_obstacle_clearance_m"] == pytest.approx(2.0 - 1.0 - 0.2 - 0.5)
     assert formation_metrics(tr)["min_obstacle_clearance_m"] is None
+
+
+def test_clearance_to_a_box_is_to_its_sides_not_to_the_circle_around_it():
+    tr = _traj(n=2, robots=1)
+    tr["body_radius"] = np.array([0.1])
+    tr["pose"][:, 0, :2] = [[0.0, 0.3], [1.5, 0.5]]  # beside the middle of a 4 m wall, then near its end
+    wall = ObstacleSpec("wall", "box", (0.0, 0.0), half_size=(2.0, 0.01, 0.1), yaw=0.0)
+    assert formation_metrics(tr, [wall])["min_obstacle_clearance_m"] == pytest.approx(0.3 - 0.01 - 0.1)
+    turned = ObstacleSpec("wall", "box", (0.0, 0.0), half_size=(0.01, 2.0, 0.1), yaw=math.pi / 2)
+    assert formation_metrics(tr, [turned])["min_obstacle_clearance_m"] == pytest.approx(0.3 - 0.01 - 0.1)
+    assert float(wall.gap((0.0, 0.005))) == pytest.approx(-0.005)  # inside: negative

@@ -87,3 +87,16 @@ def test_the_mujoco_scene_is_composed_at_the_jittered_start():
     physics = run(_triangle(extra, seed=5), duration=0.02, plant="mujoco").trajectory["pose"][0]
     assert np.allclose(nominal, physics, atol=2e-3)
     assert not np.allclose(nominal, [r.pose for r in _triangle().robots], atol=1e-4)
+
+
+def test_the_start_check_measures_from_a_box_obstacles_own_sides():
+    """A robot 10 cm beside the middle of a 3 m wall starts; the circle around the wall (1.5 m)
+    would refuse it. A robot across the wall is refused, naming it."""
+    from formation_mj.sim.start import start_problem
+
+    wall = '\n[[obstacles]]\nname = "wall"\nshape = "box"\npos = [0.0, -0.4]\nhalf_size = [1.5, 0.01]\n'
+    scenario = _triangle(wall)
+    poses = [r.pose for r in scenario.robots]
+    assert start_problem(scenario, poses, [0.05] * len(poses)) is None
+    across = [(0.0, -0.4, 0.0), *poses[1:]]
+    assert start_problem(scenario, across, [0.05] * len(poses)) == (0, "robot 'leader' starts inside obstacle 'wall'")
