@@ -141,7 +141,8 @@ def cmd_inspect(args: argparse.Namespace) -> int:
         raise ScenarioError(f"expected key=value pairs of numbers, got {args.motor!r}", "--motor") from None
     robot = FileRobot(file=Path(args.robot_file).resolve(), drive_class=args.drive,
                       left=tuple(n for n in args.left.split(",") if n), right=tuple(n for n in args.right.split(",") if n),
-                      motor=motor, chassis=args.chassis, lookahead=args.lookahead)
+                      motor={} if args.actuation == "model" else motor, chassis=args.chassis, lookahead=args.lookahead,
+                      actuation=args.actuation, package_paths=_packages(args.package))
     try:
         params, loaded = inspect_robot(robot)
     except RobotFileError as exc:
@@ -151,6 +152,17 @@ def cmd_inspect(args: argparse.Namespace) -> int:
     for line in describe(params, loaded):
         print(f"  {line}")
     return 0
+
+
+def _packages(items: Sequence[str]) -> dict[str, Path]:
+    """`inspect --package NAME=DIR` as the scenario's `package_paths` (folders from the working directory)."""
+    out = {}
+    for item in items:
+        name, eq, folder = item.partition("=")
+        if not (eq and name and folder):
+            raise ScenarioError(f"expected NAME=DIR, got {item!r}", "--package")
+        out[name] = Path(folder).resolve()
+    return out
 
 
 def cmd_export(args: argparse.Namespace) -> int:
@@ -290,6 +302,10 @@ def _add_inspect(sub: argparse._SubParsersAction) -> None:
     i.add_argument("--chassis", metavar="BODY", help="the chassis body (default: the file's one top-level body)")
     i.add_argument("--lookahead", type=float, metavar="M", help="look-ahead distance [m] (default: the footprint's front edge)")
     i.add_argument("--motor", default=INSPECT_MOTOR, metavar="K=V,...", help=f"DC-motor constants (default {INSPECT_MOTOR})")
+    i.add_argument("--actuation", default="dc_motor", metavar="KIND",
+                   help="dc_motor (formation-mj's motors, the default) or model (the file's own wheel actuators)")
+    i.add_argument("--package", action="append", default=[], metavar="NAME=DIR",
+                   help="a ROS package's folder, for a URDF's package:// meshes (repeatable)")
 
 
 def _add_audit(sub: argparse._SubParsersAction) -> None:

@@ -88,6 +88,29 @@ def short_of(requested: np.ndarray, delivered: np.ndarray) -> np.ndarray:
 
 
 @dataclass(frozen=True)
+class WheelActuators:
+    """A file's own wheel actuators (`actuation = "model"`, docs/own-robots.md), one of each per
+    driven wheel, in the affine form MuJoCo applies: actuator force g ctrl + b v, with v = N qdot the
+    actuator velocity, clipped to +-force_limit, and joint torque N times that.
+
+    Attributes:
+        servo: "torque" (b = 0: the control is a force) or "velocity" (b < 0: a rate servo whose
+            control is the actuator velocity it holds, -g ctrl / b).
+        gain: (W,) g; damping: (W,) b [force per actuator velocity]; gear: (W,) N.
+        ctrl_low, ctrl_high: (W,) the control range (+-inf: not limited).
+        force_limit: (W,) |actuator force| limit (inf: not limited).
+    """
+
+    servo: str
+    gain: np.ndarray
+    damping: np.ndarray
+    gear: np.ndarray
+    ctrl_low: np.ndarray
+    ctrl_high: np.ndarray
+    force_limit: np.ndarray
+
+
+@dataclass(frozen=True)
 class RobotParams(KindCapabilities):
     """Nominal parameters of one robot, in its body frame (x forward, y left, origin at the
     axle midpoint for differential drive and car-like robots, at the centre for omni robots).
@@ -111,6 +134,8 @@ class RobotParams(KindCapabilities):
         steer_rate_limit: steering rate limit (car-like only) [rad/s].
         footprint: the chassis's plan-view outline in the body frame (`formation_mj.footprint`;
             read from the model, None for parameters built by hand).
+        actuators: the file's own wheel actuators of a file robot with `actuation = "model"`
+            (`motor` is then their equivalent for limits); None: formation-mj's DC motors.
     """
 
     name: str
@@ -130,6 +155,7 @@ class RobotParams(KindCapabilities):
     steer_limit: float = 0.0
     steer_rate_limit: float = 0.0
     footprint: Footprint | None = None
+    actuators: WheelActuators | None = None
 
     @property
     def n_wheels(self) -> int:

@@ -12,12 +12,13 @@ import mujoco
 import numpy as np
 
 from formation_mj.budget import check_run
-from formation_mj.control.base import FormationSlot, Obstacle
+from formation_mj.control.base import FormationSlot, Obstacle, batch_law
 from formation_mj.control.controllers import get_controller
 from formation_mj.control.laws.external import External, command_width
 from formation_mj.control.reference import Reference
 from formation_mj.params import RobotParams
 from formation_mj.robots.drive import DriveGains
+from formation_mj.robots.model_actuation import drive_class, refusal
 from formation_mj.robots.read_params import read_all_params
 from formation_mj.robots.types import get_robot_type
 from formation_mj.safety import Bodies, bodies_of
@@ -129,7 +130,12 @@ def build_robots(scenario: Scenario, params: list[RobotParams]) -> list[Robot]:
         if isinstance(law, External) and not robot_type.accepts(law.gains["command"], command_width(law), p.n_wheels):
             raise ScenarioError(f"the drive of robot type {spec.robot_type} does not take {law.gains['command']} commands",
                                 f"robots[{i}].gains.command", scenario.source)
-        drive = robot_type.drive(p, DriveGains(**spec.drive), control_period=scenario.control_period)
+        # a law's kind is its block's (set up from its members); only robots on their own actuators ask
+        why = refusal(p, batch_law([law]).command_kind) if p.actuators is not None else None
+        if why is not None:
+            raise ScenarioError(f"law {spec.controller!r} cannot drive robot {spec.name!r}: {why}",
+                                f"robots[{i}].controller", scenario.source)
+        drive = drive_class(robot_type.drive, p)(p, DriveGains(**spec.drive), control_period=scenario.control_period)
         slot = FormationSlot(spec.follows, spec.l_d, spec.psi_d) if spec.follows is not None else None
         robots.append(Robot(spec.name, p, law, drive, spec.limits, spec.follows, slot))
     return robots

@@ -10,12 +10,16 @@ the spec into what the shipped robots give (assets/mjcf/*/README.md), so that ev
 - `origin` and `lookahead` sites are added: the origin at the midpoint of the driven wheels' axle
   (left-wheel centroid to right-wheel centroid), forward perpendicular to that axle, the look-ahead
   point on the forward axis at the footprint's front edge (`LOOKAHEAD_RULE`); each can be given;
-- the file's actuators on the wheel joints are removed and formation-mj's voltage-driven DC motors
-  (`motor_<joint>`, in `<general>` voltage form, robots/overrides.py `set_motor`) put on them;
+- `actuation = "dc_motor"`: the file's actuators on the wheel joints are removed and formation-mj's
+  voltage-driven DC motors (`motor_<joint>`, in `<general>` voltage form, robots/overrides.py
+  `set_motor`) put on them; `actuation = "model"`: the file's own actuator on each wheel joint is
+  kept, renamed `motor_<joint>`, and must be one the drive layer can command
+  (robots/model_actuation.py);
 - collision bits are set as in the shipped robots: chassis shell contype 2 / conaffinity 3 with
   friction (condim 3), wheels and floor supports (casters) conaffinity 1 only; each change is listed;
-- mesh, texture and height-field files are resolved relative to the robot file; one outside the
-  robot file's folder is refused.
+- mesh, texture and height-field files are resolved relative to the robot file, a URDF's
+  `package://name/...` meshes through `package_paths`; one outside the robot file's folder and
+  those folders is refused.
 Everything else (mass, inertia, wheel radius, track, footprint) is read back from the compiled
 model by robots/read_params.py, never typed here.
 """
@@ -23,6 +27,7 @@ model by robots/read_params.py, never typed here.
 from __future__ import annotations
 
 import math
+import xml.etree.ElementTree as ElementTree
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -30,10 +35,11 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from formation_mj.robots.model_actuation import MARKER, classify
 from formation_mj.robots.overrides import MOTOR_KEYS, set_motor
 
 DRIVE_CLASSES = ("differential",)
-ACTUATIONS = ("dc_motor",)
+ACTUATIONS = ("dc_motor", "model")
 SUFFIXES = (".xml", ".mjcf", ".urdf")
 SHELL_CONTYPE, SHELL_CONAFFINITY = 2, 3  # the shipped chassis: touches other chassis, obstacles, walls
 FLOOR_ONLY = (0, 1)  # wheels and casters: touch the floor (contype 1) only
@@ -62,6 +68,8 @@ class FileRobot:
         origin: (x, y) of the origin in the chassis frame [m]; None: the driven axle's midpoint.
         lookahead: distance of the look-ahead point ahead of the origin [m]; None: `LOOKAHEAD_RULE`.
         heading: forward direction in the chassis frame [rad]; None: perpendicular to the axle.
+        actuation: "dc_motor" (formation-mj's motors, `motor`) or "model" (the file's own actuators).
+        package_paths: ROS package name -> its folder (absolute), for a URDF's `package://` meshes.
     """
 
     file: Path
@@ -73,6 +81,8 @@ class FileRobot:
     origin: tuple[float, float] | None = None
     lookahead: float | None = None
     heading: float | None = None
+    actuation: str = "dc_motor"
+    package_paths: Mapping[str, Path] = field(default_factory=dict)
 
     @property
     def type_name(self) -> str:
@@ -105,16 +115,25 @@ def load_file_robot(robot: FileRobot) -> Loaded:
         raise RobotFileError(robot.file, "drive_class", f"unknown drive class {robot.drive_class!r}; "
                              f"expected one of {', '.join(DRIVE_CLASSES)}")
     spec = _parse(robot.file)
+    _resolve_assets(spec, robot)
+    _compile(spec, robot.file, "file")
     chassis = _chassis(spec, robot)
     _strip_world(spec, chassis)
     _check_reserved(spec, robot)
     wheel_bodies = _check_wheels(spec, robot)
-    _resolve_assets(spec, robot.file)
-    changes = _remove_wheel_actuators(spec, robot)
+    if robot.actuation not in ACTUATIONS:
+        raise RobotFileError(robot.file, "actuation", f"unknown actuation {robot.actuation!r}; expected one of "
+                             f"{', '.join(ACTUATIONS)}")
+    model_actuation = robot.actuation == "model"
+    changes = _keep_wheel_actuators(spec, robot) if model_actuation else _remove_wheel_actuators(spec, robot)
     geometry = _Geometry(_compile(spec, robot.file, "file"), robot)
+    if model_actuation:
+        _check_model_actuators(geometry.model, robot)
     changes += _fix_collisions(spec, chassis, wheel_bodies, geometry)
     rule, origin, heading = _place(spec, chassis, robot, geometry)
-    _add_motors_and_sensors(spec, robot)
+    if not model_actuation:
+        _add_motors(spec, robot)
+    _add_sensors(spec, robot)
     _compile(spec, robot.file, "file", " with formation-mj's sites, motors and sensors added")  # e.g. a site named 'origin'
     return Loaded(spec, tuple(changes), rule, origin, heading)
 
@@ -129,7 +148,6 @@ def _parse(path: Path) -> mujoco.MjSpec:
     except Exception as exc:  # MuJoCo's parser raises ValueError with the file's line
         raise RobotFileError(path, "file", f"MuJoCo rejects it: {_first_line(exc)}") from None
     spec.compiler.fusestatic = False  # a URDF's root link is static until the free joint: keep it a body
-    _compile(spec, path, "file")
     return spec
 
 
@@ -250,23 +268,121 @@ def _collides(geom: mujoco.MjsGeom) -> bool:
     return bool(geom.contype or geom.conaffinity)
 
 
-def _resolve_assets(spec: mujoco.MjSpec, path: Path) -> None:
-    """Mesh, texture and height-field files as absolute paths inside the robot file's folder: the
-    scene compiles from elsewhere. MuJoCo keeps only a URDF mesh's file name (its `package://`
-    path is dropped), so a URDF's meshes are looked up beside the file (or in its meshdir)."""
+def _resolve_assets(spec: mujoco.MjSpec, robot: FileRobot) -> None:
+    """Mesh, texture and height-field files as absolute paths inside the robot file's folder or a
+    `package_paths` folder: the scene compiles from elsewhere. MuJoCo keeps only a URDF mesh's file
+    name (its path, `package://` included, is stripped), so a URDF's `package://` references are
+    read from the URDF itself (`_urdf_meshes`) and resolved here; every other file is looked up as
+    MuJoCo looks it up: its (stripped) name beside the file, or in its meshdir."""
+    path = robot.file
     folder = path.parent.resolve()
+    roots = [folder, *(Path(p).resolve() for p in robot.package_paths.values())]
+    urdf = _urdf_meshes(path) if path.suffix.lower() == ".urdf" else {}
     for kind, elements, subdir in (("mesh", spec.meshes, spec.meshdir), ("texture", spec.textures, spec.texturedir),
                                    ("hfield", spec.hfields, spec.meshdir)):
         for element in elements:
             if not element.file:
                 continue
-            target = (folder / (subdir or "") / element.file).resolve()
-            if not target.is_relative_to(folder):
-                raise RobotFileError(path, kind, f"{element.file!r} lies outside the robot file's folder {folder}")
+            ref = _urdf_reference(urdf, element.file, robot) if kind == "mesh" else element.file
+            beside = (folder / (subdir or "") / element.file).resolve()  # where MuJoCo itself looks
+            target = _package_target(ref, robot, beside) if ref.startswith(PACKAGE) else beside
+            ref = ref if ref.startswith(PACKAGE) else element.file
+            if not any(target.is_relative_to(root) for root in roots):
+                where = "the robot file's folder" + (" and the package_paths folders" if robot.package_paths else "")
+                raise RobotFileError(path, kind, f"{ref!r} lies outside {where} ({', '.join(map(str, roots))})")
             if not target.is_file():
                 raise RobotFileError(path, kind, f"no file {target}")
             element.file = str(target)
     spec.meshdir = spec.texturedir = ""
+
+
+PACKAGE = "package://"
+
+
+def _urdf_meshes(path: Path) -> dict[str, set[str]]:
+    """A URDF's mesh references (`<mesh filename=...>`) by the file name MuJoCo keeps of them."""
+    try:
+        root = ElementTree.parse(path).getroot()
+    except (ElementTree.ParseError, OSError) as exc:
+        raise RobotFileError(path, "file", f"not readable as XML: {_first_line(exc)}") from None
+    out: dict[str, set[str]] = {}
+    for mesh in root.iter("mesh"):
+        ref = mesh.get("filename")
+        if ref:
+            out.setdefault(ref.replace("\\", "/").rsplit("/", 1)[-1], set()).add(ref)
+    return out
+
+
+def _urdf_reference(urdf: Mapping[str, set[str]], file: str, robot: FileRobot) -> str:
+    """The URDF's own reference of a mesh whose path MuJoCo stripped to `file`."""
+    refs = urdf.get(file.replace("\\", "/").rsplit("/", 1)[-1], set())
+    if len(refs) > 1:
+        raise RobotFileError(robot.file, "mesh", f"meshes {', '.join(sorted(refs))} share the file name {file!r}, "
+                             "which MuJoCo's URDF import keeps alone; rename one")
+    return next(iter(refs)) if refs else file
+
+
+def _package_target(ref: str, robot: FileRobot, beside: Path) -> Path:
+    """The file a `package://name/rest` reference names through `package_paths`; a package not
+    given there, the file MuJoCo finds by the stripped name (`beside`), when there is one."""
+    name, _, rest = ref.removeprefix(PACKAGE).partition("/")
+    if name not in robot.package_paths:
+        if beside.is_file():
+            return beside
+        known = ", ".join(sorted(robot.package_paths)) or "none given"
+        raise RobotFileError(robot.file, "package_paths", f"mesh {ref!r} names package {name!r}, which is not in "
+                             f"package_paths ({known})")
+    return (Path(robot.package_paths[name]) / rest).resolve()
+
+
+def model_refusal(file: Path) -> str | None:
+    """Why `actuation = "model"` is refused for this file whatever it holds; None when it is not."""
+    if file.suffix.lower() == ".urdf":
+        return ("actuation 'model' is refused: a URDF has no actuators (MuJoCo's URDF import creates none); "
+                "expected 'dc_motor' with a motor table")
+    return None
+
+
+def _keep_wheel_actuators(spec: mujoco.MjSpec, robot: FileRobot) -> list[str]:
+    """`actuation = "model"`: each wheel joint's one actuator of the file, renamed `motor_<joint>` (the
+    contract's wheel motors), and the marker numeric that tells robots/read_params.py to read them as they are."""
+    why = model_refusal(robot.file)
+    if why is not None:
+        raise RobotFileError(robot.file, "actuation", why)
+    changes = []
+    on: dict[str, list[mujoco.MjsActuator]] = {j: [] for j in robot.wheels}
+    for act in spec.actuators:
+        if act.trntype == mujoco.mjtTrn.mjTRN_JOINT and act.target in on:
+            on[act.target].append(act)
+        elif act.name.startswith("motor"):
+            raise RobotFileError(robot.file, "actuation", f"actuator {act.name!r} is on no wheel joint but its name "
+                                 "starts with 'motor', the prefix of the wheel motors; rename it")
+    for joint, acts in on.items():
+        if len(acts) != 1:
+            raise RobotFileError(robot.file, "actuation", f"wheel joint {joint!r} has {len(acts)} actuators in the file; "
+                                 "actuation 'model' commands exactly one per wheel (or give actuation 'dc_motor')")
+        act = acts[0]
+        changes.append(f"kept the file's actuator {act.name or '(unnamed)'!r} on wheel joint {joint!r} as "
+                       f"'motor_{joint}' (actuation model)")
+        act.name = f"motor_{joint}"
+    if any(n.name == MARKER for n in spec.numerics):
+        raise RobotFileError(robot.file, "file", f"a numeric is named {MARKER!r}, a name formation-mj adds; rename it")
+    spec.add_numeric(name=MARKER, data=[1.0], size=1)
+    return changes
+
+
+def _check_model_actuators(model: mujoco.MjModel, robot: FileRobot) -> None:
+    """Every kept wheel actuator is one the drive layer commands, all of one kind (robots/model_actuation.py)."""
+    kinds = {}
+    for joint in robot.wheels:
+        kind, words = classify(model, model.actuator(f"motor_{joint}").id)
+        if not kind:
+            raise RobotFileError(robot.file, "actuation", f"the actuator on wheel joint {joint!r} cannot be commanded: "
+                                 f"{words}; expected torque actuators or velocity servos, or actuation 'dc_motor'")
+        kinds[joint] = kind
+    if len(set(kinds.values())) > 1:
+        raise RobotFileError(robot.file, "actuation", "the wheel actuators are of different kinds ("
+                             + ", ".join(f"{j}: {k}" for j, k in kinds.items()) + "); expected one kind on every wheel")
 
 
 def _remove_wheel_actuators(spec: mujoco.MjSpec, robot: FileRobot) -> list[str]:
@@ -409,8 +525,8 @@ def _front_edge(geometry: _Geometry, origin: tuple[float, float], forward: tuple
     return reach
 
 
-def _add_motors_and_sensors(spec: mujoco.MjSpec, robot: FileRobot) -> None:
-    """formation-mj's wheel motors (left wheels first, in the mapping's order) and the contract's sensors."""
+def _add_motors(spec: mujoco.MjSpec, robot: FileRobot) -> None:
+    """formation-mj's wheel motors (left wheels first, in the mapping's order)."""
     missing = sorted(set(MOTOR_KEYS) - set(robot.motor))
     if missing:
         raise RobotFileError(robot.file, "motor", f"missing {', '.join(missing)}; expected a table of {', '.join(MOTOR_KEYS)}")
@@ -419,6 +535,10 @@ def _add_motors_and_sensors(spec: mujoco.MjSpec, robot: FileRobot) -> None:
                           gaintype=mujoco.mjtGain.mjGAIN_FIXED, biastype=mujoco.mjtBias.mjBIAS_AFFINE,
                           ctrllimited=mujoco.mjtLimited.mjLIMITED_TRUE, forcelimited=mujoco.mjtLimited.mjLIMITED_TRUE)
     set_motor(spec, robot.motor)
+
+
+def _add_sensors(spec: mujoco.MjSpec, robot: FileRobot) -> None:
+    """The contract's state sensors and one rate sensor per wheel joint."""
     site = mujoco.mjtObj.mjOBJ_SITE
     spec.add_sensor(name="pos", type=mujoco.mjtSensor.mjSENS_FRAMEPOS, objtype=site, objname="origin")
     spec.add_sensor(name="quat", type=mujoco.mjtSensor.mjSENS_FRAMEQUAT, objtype=site, objname="origin")

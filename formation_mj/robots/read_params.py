@@ -14,7 +14,8 @@ import mujoco
 import numpy as np
 
 from formation_mj.footprint import Footprint, chassis_geoms, geom_outline, union
-from formation_mj.params import MotorParams, RobotParams
+from formation_mj.params import MotorParams, RobotParams, WheelActuators
+from formation_mj.robots.model_actuation import MARKER, motor_equivalent, read_wheel_actuators
 from formation_mj.robots.types import get_robot_type
 
 
@@ -107,6 +108,7 @@ def read_params(model: mujoco.MjModel, prefix: str, robot_type: str, *, data: mu
     steered = get_robot_type(robot_type).steered
     wheelbase, steer_limit, steer_rate = _steering(model, data, prefix, local) if steered else (0.0, 0.0, 0.0)
     footprint = union([geom_outline(model, data, g, local) for g in chassis_geoms(model, root)])
+    motor, own = _actuation(model, prefix, actuators)
     return RobotParams(
         name=name,
         robot_type=robot_type,
@@ -120,12 +122,25 @@ def read_params(model: mujoco.MjModel, prefix: str, robot_type: str, *, data: mu
         wheel_spin_inertia=float(np.mean(spin)),
         lookahead=float(local(data.site_xpos[look])[0]),
         body_radius=_body_radius(model, chassis_geom, footprint),
-        motor=motor_params(model, actuators[0]),
+        motor=motor,
         wheelbase=wheelbase,
         steer_limit=steer_limit,
         steer_rate_limit=steer_rate,
         footprint=footprint,
+        actuators=own,
     )
+
+
+def _actuation(model: mujoco.MjModel, prefix: str, actuators: list[int]) -> tuple[MotorParams, WheelActuators | None]:
+    """formation-mj's DC motors, or (a file robot with `actuation = "model"`, marked by a numeric)
+    the file's own actuators and the DC-motor constants of their limits (robots/model_actuation.py)."""
+    if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_NUMERIC, f"{prefix}{MARKER}") < 0:
+        return motor_params(model, actuators[0]), None
+    own = read_wheel_actuators(model, actuators)
+    a = actuators[0]
+    dof = model.jnt_dofadr[model.actuator_trnid[a, 0]]
+    rotor = float(model.dof_armature[dof]) / float(own.gear[0]) ** 2 + float(model.actuator_armature[a])
+    return motor_equivalent(own, rotor), own
 
 
 def _body_radius(model: mujoco.MjModel, chassis_geom: int, footprint: Footprint | None) -> float:

@@ -39,6 +39,8 @@ def effective_data(sc: Scenario) -> dict[str, Any]:
     for raw, spec in zip(data.get("robots", []), sc.robots, strict=True):
         if spec.robot_file is not None:  # the run folder is elsewhere: the robot file by its absolute path
             raw["file"] = spec.robot_file.file.as_posix()
+            if spec.robot_file.package_paths:
+                raw["package_paths"] = {k: v.as_posix() for k, v in spec.robot_file.package_paths.items()}
             continue
         raw.setdefault("preset", spec.preset)
         raw.setdefault("fidelity", spec.fidelity)

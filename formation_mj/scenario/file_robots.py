@@ -1,5 +1,6 @@
 """The scenario keys of a file robot (docs/own-robots.md): `file`, `drive_class`, `wheels`,
-`actuation`, `motor`, and optionally `chassis`, `origin`, `lookahead`, `heading_deg`.
+`actuation`, `motor` (with `actuation = "dc_motor"`), and optionally `chassis`, `origin`,
+`lookahead`, `heading_deg`, `package_paths`.
 
 The robot file is loaded and its mapping checked here, at parse time, so that a bad mapping is
 the one-line scenario error of every other bad key (exit 2), before anything is composed.
@@ -8,16 +9,19 @@ the one-line scenario error of every other bad key (exit 2), before anything is 
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from formation_mj.robots.file_robot import ACTUATIONS, DRIVE_CLASSES, FileRobot, RobotFileError, load_file_robot
+from formation_mj.robots.file_robot import ACTUATIONS, DRIVE_CLASSES, FileRobot, RobotFileError, load_file_robot, model_refusal
 from formation_mj.robots.overrides import MOTOR_KEYS
 from formation_mj.scenario.errors import ScenarioError
 from formation_mj.scenario.fields import check_keys, get_float, get_str, get_table, get_vector, join
 
-FILE_KEYS = ["file", "drive_class", "wheels", "actuation", "motor", "chassis", "origin", "lookahead", "heading_deg"]
+FILE_KEYS = ["file", "drive_class", "wheels", "actuation", "motor", "chassis", "origin", "lookahead", "heading_deg",
+             "package_paths"]
+PACKAGE_NAME = re.compile(r"[A-Za-z][A-Za-z0-9_]*")  # a ROS package name
 REFUSED_BESIDE_FILE = ("type", "preset", "fidelity")
 
 
@@ -29,20 +33,15 @@ def parse_file_robot(r: Mapping[str, Any], path: str, base: Path) -> FileRobot:
                                 join(path, key))
     file = (base / get_str(r, "file", path)).resolve()
     drive_class = get_str(r, "drive_class", path, choices=DRIVE_CLASSES)
-    _check_actuation(get_str(r, "actuation", path, "dc_motor"), file, join(path, "actuation"))
+    actuation = get_str(r, "actuation", path, "dc_motor")
+    _check_actuation(actuation, file, join(path, "actuation"))
     wheels = get_table(r, "wheels", path)
     wpath = join(path, "wheels")
     check_keys(wheels, ["left", "right"], wpath)
     sides = {side: _names(wheels, side, wpath) for side in ("left", "right")}
-    motor = get_table(r, "motor", path)
-    mpath = join(path, "motor")
-    check_keys(motor, list(MOTOR_KEYS), mpath)
-    missing = [k for k in MOTOR_KEYS if k not in motor]
-    if missing:
-        raise ScenarioError(f"missing {', '.join(missing)}; expected a table of {', '.join(MOTOR_KEYS)}", mpath)
     robot = FileRobot(
         file=file, drive_class=drive_class, left=sides["left"], right=sides["right"],
-        motor={k: get_float(motor, k, mpath, positive=True) for k in MOTOR_KEYS},
+        motor=_motor(r, path, actuation), actuation=actuation, package_paths=_package_paths(r, path, base),
         chassis=get_str(r, "chassis", path, None),
         origin=get_vector(r, "origin", path, 2) if "origin" in r else None,
         lookahead=get_float(r, "lookahead", path, positive=True) if "lookahead" in r else None,
@@ -56,13 +55,43 @@ def parse_file_robot(r: Mapping[str, Any], path: str, base: Path) -> FileRobot:
 
 
 def _check_actuation(actuation: str, file: Path, path: str) -> None:
-    if actuation in ACTUATIONS:
-        return
+    why = model_refusal(file) if actuation == "model" else None
+    if why is not None:  # before the motor table it makes unwanted
+        raise ScenarioError(f"{file}: {why}", path)
+    if actuation not in ACTUATIONS:
+        raise ScenarioError(f"expected one of {', '.join(ACTUATIONS)}, got {actuation!r}", path)
+
+
+def _motor(r: Mapping[str, Any], path: str, actuation: str) -> dict[str, float]:
+    """The DC-motor table of `actuation = "dc_motor"`; none beside `actuation = "model"` (the file's actuators drive)."""
+    mpath = join(path, "motor")
     if actuation == "model":
-        why = ("a URDF has no actuators (MuJoCo's URDF import creates none)" if file.suffix.lower() == ".urdf"
-               else "the file's own actuators are not commanded yet")
-        raise ScenarioError(f"{file}: actuation 'model' is refused: {why}; expected 'dc_motor' with a motor table", path)
-    raise ScenarioError(f"expected one of {', '.join(ACTUATIONS)}, got {actuation!r}", path)
+        if "motor" in r:
+            raise ScenarioError("actuation 'model' drives the wheels with the file's own actuators: drop 'motor' "
+                                "(or give actuation 'dc_motor')", mpath)
+        return {}
+    motor = get_table(r, "motor", path)
+    check_keys(motor, list(MOTOR_KEYS), mpath)
+    missing = [k for k in MOTOR_KEYS if k not in motor]
+    if missing:
+        raise ScenarioError(f"missing {', '.join(missing)}; expected a table of {', '.join(MOTOR_KEYS)}", mpath)
+    return {k: get_float(motor, k, mpath, positive=True) for k in MOTOR_KEYS}
+
+
+def _package_paths(r: Mapping[str, Any], path: str, base: Path) -> dict[str, Path]:
+    """ROS package name -> its folder, relative to the scenario file (`base`), for `package://` meshes."""
+    table = get_table(r, "package_paths", path, {})
+    ppath = join(path, "package_paths")
+    out = {}
+    for name in table:
+        where = join(ppath, name)
+        if not PACKAGE_NAME.fullmatch(name):
+            raise ScenarioError(f"expected a ROS package name (a letter, then letters, digits or _), got {name!r}", where)
+        folder = (base / get_str(table, name, ppath)).resolve()
+        if not folder.is_dir():
+            raise ScenarioError(f"no folder {folder}", where)
+        out[name] = folder
+    return out
 
 
 def _names(table: Mapping[str, Any], side: str, path: str) -> tuple[str, ...]:

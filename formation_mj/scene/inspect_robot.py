@@ -9,6 +9,7 @@ import numpy as np
 
 from formation_mj.params import RobotParams
 from formation_mj.robots.file_robot import FileRobot, Loaded, load_file_robot
+from formation_mj.robots.model_actuation import actuation_line
 from formation_mj.robots.read_params import circumradius, read_params
 from formation_mj.scenario.schema import RobotSpec
 from formation_mj.scene.builder import compile_scene, compose
@@ -42,7 +43,8 @@ def describe(params: RobotParams, loaded: Loaded) -> list[str]:
         f"{math.degrees(loaded.heading):.4g} deg from its x axis; look-ahead {params.lookahead:.4g} m ({loaded.lookahead_rule})",
         f"motor: k {params.motor.k:g}, R {params.motor.resistance:g} ohm, gear {params.motor.gear:g}, "
         f"{params.motor.v_max:g} V, {params.motor.i_max:g} A: no-load speed "
-        f"{params.motor.v_max / params.motor.k_wheel * params.wheel_radius:.3g} m/s",
+        f"{params.motor.v_max / params.motor.k_wheel * params.wheel_radius:.3g} m/s"
+        if params.actuators is None else actuation_line(params),
     ]
     lines += [f"changed: {c}" for c in loaded.changes] or ["changed: nothing"]
     return lines

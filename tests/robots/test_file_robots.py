@@ -259,8 +259,7 @@ def test_meshes_resolve_relative_to_the_robot_file_and_outside_is_refused(capsys
     assert code == 2 and ": mesh: " in line and "outside the robot file's folder" in line
 
 
-@pytest.mark.parametrize(("file", "why"), [("urdf_bot.urdf", "a URDF has no actuators"),
-                                           ("caster_bot.xml", "not commanded yet")])
+@pytest.mark.parametrize(("file", "why"), [("urdf_bot.urdf", "a URDF has no actuators")])
 def test_model_actuation_is_refused_with_the_reason(capsys, tmp_path: Path, file: str, why: str) -> None:
     text = triangle(file, 0.4, duration=1.0).replace('drive_class = "differential"',
                                                       'drive_class = "differential"\nactuation = "model"', 1)
