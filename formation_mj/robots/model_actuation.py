@@ -13,8 +13,9 @@ compiled model's numbers (`classify`):
   held by each servo: ctrl = -b2 N w_n / g. It carries velocity commands only: its force is
   kv times the rate error of each physics step, so a torque asked of it at a control instant
   is gone within the servo's time constant and cannot be held over the control period.
-- refused, with the reason: a position servo (b1 != 0: it holds a wheel angle, and the
-  measured state has wheel rates, not angles, to set the target angle against), activation
+- refused, with the reason: a position servo (b1 != 0: a wheel-rate command integrated into its
+  target angle winds up while the wheel is held, and the measured state has wheel rates, not
+  angles, to bound that), activation
   dynamics (dyntype: the force lags the control), a gain that is not fixed, a bias offset.
 `WheelActuators` (params.py) carries the numbers; `motor_equivalent` gives the DC-motor
 constants that the limits and checks read (`RobotParams.motor`).
@@ -53,8 +54,9 @@ def classify(model: mujoco.MjModel, actuator: int) -> tuple[str, str]:
         return "", "its bias is not affine"
     gear = float(model.actuator_gear[actuator, 0])
     if b1 != 0.0:
-        return "", (f"it is a position servo (kp {-b1:g}): it holds a wheel angle, and a wheel-rate command has no "
-                    "measured wheel angle to set its target against")
+        return "", (f"it is a position servo (kp {-b1:g}): a wheel-rate command integrated into its target angle "
+                    "winds up while the wheel is held (a stall, a contact), and the drive layer, which measures "
+                    "wheel rates and not angles, cannot bound that")
     if b0 != 0.0:
         return "", f"its bias has an offset ({b0:g}): a constant force on the wheel"
     if b2 == 0.0:

@@ -20,6 +20,7 @@ from formation_mj.runner import run
 from formation_mj.scenario.schema import RobotSpec, load_scenario
 from formation_mj.scene.builder import compile_scene, compose
 from formation_mj.scene.inspect_robot import inspect_robot
+from formation_mj.simulation import Simulation
 from tests.robots.file_scenarios import FILES, triangle
 
 TORQUE_LAW = "shojaei_nn_of"  # a follower law commanding wheel torques on a unicycle
@@ -224,3 +225,39 @@ def test_package_paths_refusals_exit_2(capsys, tmp_path: Path, reference: str, p
     assert main(["validate", str(path)]) == 2
     line = capsys.readouterr().err.strip()
     assert len(line.splitlines()) == 1 and f"robots[0].{key}" in line and found in line
+
+
+LIMITED = '<velocity joint="{j}" kv="0.5" ctrlrange="-10 10" forcerange="-0.05 0.05"/>'  # 10 rad/s, 0.05 N m
+
+
+def test_the_limits_are_the_actuators_ranges(capsys, tmp_path: Path) -> None:
+    """A servo's control range bounds the rate it holds (10 rad/s: 0.4 m/s at the rim), its force range
+    the torque; a start speed above the rim speed exits 2, as for a motor's no-load speed."""
+    file = caster(tmp_path, LIMITED)
+    params, _ = inspect_robot(model_robot(file))
+    assert params.motor.no_load_speed == pytest.approx(10.0) and params.motor.torque_limit == pytest.approx(0.05)
+    text = model_triangle(file, duration=1.0).replace('controller = "kanayama"', 'controller = "kanayama"\n'
+                                                       "velocity = [0.45, 0.0]", 1)
+    assert main(["validate", str(_write(tmp_path, text))]) == 2
+    line = capsys.readouterr().err
+    assert "robots[0].velocity" in line and "expected at most 0.4 m/s" in line
+
+
+def test_model_actuation_in_batched_worlds_and_beside_dc_motors(tmp_path: Path) -> None:
+    """Two worlds of the model-actuated triangle (2 s) in one Simulation equal runs alone; a leader on
+    formation-mj's motors beside followers on their own servos runs (their drives are banked apart)."""
+    path = _write(tmp_path, model_triangle(FILES / "caster_bot.xml", duration=2.0))
+    sim = Simulation([path, path])
+    sim.reset()
+    while not sim.done:
+        sim.step()
+    results = sim.result()
+    assert all(r.ok for r in results)
+    single = run(load_scenario(path))
+    assert np.array_equal(results[1].trajectory["pose"], single.trajectory["pose"])
+    mixed = triangle("caster_bot.xml", 0.31, 2.0)
+    head, sep, rest = mixed.partition('name = "f1"')
+    mixed = head + sep + re.sub(r"^motor = .*$", 'actuation = "model"', rest, flags=re.M)
+    res = run(load_scenario(_write(tmp_path, mixed)))
+    assert res.ok, res.reason
+    assert np.isfinite(res.trajectory["voltage"][:-1, :, :2]).all()
