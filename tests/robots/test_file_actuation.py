@@ -261,3 +261,20 @@ def test_model_actuation_in_batched_worlds_and_beside_dc_motors(tmp_path: Path) 
     res = run(load_scenario(_write(tmp_path, mixed)))
     assert res.ok, res.reason
     assert np.isfinite(res.trajectory["voltage"][:-1, :, :2]).all()
+
+
+def test_package_paths_are_written_absolute_and_inspect_takes_them(capsys, tmp_path: Path) -> None:
+    """The run folder's scenario.toml runs again bit for bit (its package folders absolute), and
+    `inspect --package` resolves the same mesh."""
+    path = _package_scenario(tmp_path, "package://my_pkg/meshes/shell.obj")
+    assert main(["run", str(path), "--out", str(tmp_path / "a")]) == 0
+    assert main(["run", str(tmp_path / "a" / "scenario.toml"), "--out", str(tmp_path / "b")]) == 0
+    a, b = np.load(tmp_path / "a" / "trajectory.npz"), np.load(tmp_path / "b" / "trajectory.npz")
+    assert np.array_equal(a["pose"], b["pose"])
+    capsys.readouterr()
+    file = str(tmp_path / "robot" / "mesh_bot.urdf")
+    args = ["inspect", file, "--left", "left_wheel_joint", "--right", "right_wheel_joint"]
+    assert main([*args, "--package", f"my_pkg={tmp_path / 'pkgs' / 'my_pkg'}"]) == 0
+    assert "footprint: 4 vertices" in capsys.readouterr().out
+    assert main(args) == 2
+    assert "package 'my_pkg', which is not in package_paths (none given)" in capsys.readouterr().err
