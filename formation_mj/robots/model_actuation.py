@@ -31,7 +31,7 @@ import mujoco
 import numpy as np
 
 from formation_mj.params import MotorParams, RobotParams, WheelActuators, short_of
-from formation_mj.robots.drive import CommandRejected, Drive
+from formation_mj.robots.drive import CommandRejected, Drive, DriveGains
 
 SERVOS = ("torque", "velocity")
 # command kinds each servo carries (the drive layer's; "wheel_torque" included)
@@ -46,13 +46,15 @@ def classify(model: mujoco.MjModel, actuator: int) -> tuple[str, str]:
     if int(model.actuator_dyntype[actuator]) != int(mujoco.mjtDyn.mjDYN_NONE):
         dyn = _enum_word(model.actuator_dyntype[actuator], mujoco.mjtDyn)
         return "", f"it has activation dynamics (dyntype {dyn}): its force lags the control"
-    if int(model.actuator_gaintype[actuator]) != int(mujoco.mjtGain.mjGAIN_FIXED) or gain[0] == 0.0:
-        return "", "its gain is not a fixed nonzero number"
+    if int(model.actuator_gaintype[actuator]) != int(mujoco.mjtGain.mjGAIN_FIXED) or not gain[0] > 0.0:
+        return "", "its gain is not a fixed positive number"
     affine = int(model.actuator_biastype[actuator]) == int(mujoco.mjtBias.mjBIAS_AFFINE)
     b0, b1, b2 = (float(x) for x in bias[:3]) if affine else (0.0, 0.0, 0.0)
     if int(model.actuator_biastype[actuator]) not in (int(mujoco.mjtBias.mjBIAS_NONE), int(mujoco.mjtBias.mjBIAS_AFFINE)):
         return "", "its bias is not affine"
     gear = float(model.actuator_gear[actuator, 0])
+    if gear == 0.0:
+        return "", "its gear is 0: it moves no joint"
     if b1 != 0.0:
         return "", (f"it is a position servo (kp {-b1:g}): a wheel-rate command integrated into its target angle "
                     "winds up while the wheel is held (a stall, a contact), and the drive layer, which measures "
@@ -61,8 +63,8 @@ def classify(model: mujoco.MjModel, actuator: int) -> tuple[str, str]:
         return "", f"its bias has an offset ({b0:g}): a constant force on the wheel"
     if b2 == 0.0:
         return "torque", f"torque actuators (gain {gain[0]:g}, gear {gear:g})"
-    if b2 * gain[0] > 0.0:
-        return "", f"its velocity bias {b2:g} has the sign of its gain: it would push the wheel away from any rate"
+    if b2 > 0.0:
+        return "", f"its velocity bias {b2:g} is positive: it would push the wheel faster the faster it turns"
     return "velocity", f"velocity servos (kv {-b2:g}, gain {gain[0]:g}, gear {gear:g})"
 
 
@@ -128,7 +130,8 @@ class ModelActuated(Drive):
     robot is its actuators' control), from one inversion of the affine form for both kinds.
     """
 
-    def __init__(self, params: RobotParams | Sequence[RobotParams], gains=None, *, control_period: float):
+    def __init__(self, params: RobotParams | Sequence[RobotParams],
+                 gains: DriveGains | Sequence[DriveGains | None] | None = None, *, control_period: float):
         super().__init__(params, gains, control_period=control_period)
         acts = [p.actuators for p in self.params]
         servos = {a.servo if a is not None else "" for a in acts}

@@ -143,6 +143,7 @@ def test_torque_actuators_carry_a_torque_law_and_a_velocity_law(tmp_path: Path, 
 @pytest.mark.parametrize(("servo", "found"), [
     ('<position joint="{j}" kp="2"/>', "position servo"),
     ('<general joint="{j}" dyntype="filter" dynprm="0.05"/>', "activation dynamics"),
+    ('<general joint="{j}" biastype="affine" biasprm="0 0 0.5"/>', "velocity bias 0.5 is positive"),
     ("", "has 0 actuators"),
 ])
 def test_actuators_the_drive_cannot_command_exit_2(capsys, tmp_path: Path, servo: str, found: str) -> None:
