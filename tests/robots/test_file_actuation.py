@@ -175,6 +175,10 @@ def test_a_urdf_with_model_actuation_is_refused(capsys, tmp_path: Path) -> None:
     assert main(["validate", str(_write(tmp_path, text))]) == 2
     line = capsys.readouterr().err.strip()
     assert "robots[0].actuation" in line and "a URDF has no actuators" in line
+    file = str(FILES / "urdf_bot.urdf")
+    assert main(["inspect", file, "--left", "left_wheel_joint", "--right", "right_wheel_joint", "--actuation", "model"]) == 2
+    line = capsys.readouterr().err.strip()
+    assert f"{file}: actuation: " in line and "a URDF has no actuators" in line
 
 
 # -- package:// meshes ---------------------------------------------------------------------------------
