@@ -9,6 +9,7 @@ completed but robots touched, under --fail-on-collision; 130 interrupted.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 from collections.abc import Sequence
@@ -139,18 +140,28 @@ def cmd_inspect(args: argparse.Namespace) -> int:
         motor = {k: float(v) for k, v in (item.split("=", 1) for item in args.motor.split(","))}
     except ValueError:
         raise ScenarioError(f"expected key=value pairs of numbers, got {args.motor!r}", "--motor") from None
-    robot = FileRobot(file=Path(args.robot_file).resolve(), drive_class=args.drive,
-                      left=tuple(n for n in args.left.split(",") if n), right=tuple(n for n in args.right.split(",") if n),
-                      motor=motor, chassis=args.chassis, lookahead=args.lookahead)
+    try:
+        directions = None if args.directions is None else tuple(math.radians(float(d)) for d in args.directions.split(","))
+    except ValueError:
+        raise ScenarioError(f"expected numbers [deg], comma-separated, got {args.directions!r}", "--directions") from None
+    robot = FileRobot(file=Path(args.robot_file).resolve(), drive_class=args.drive, left=_names(args.left),
+                      right=_names(args.right), joints=_names(args.wheels), directions=directions,
+                      steering=args.steering, motor=motor, chassis=args.chassis, lookahead=args.lookahead)
     try:
         params, loaded = inspect_robot(robot)
     except RobotFileError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    print(f"{robot.file}: {args.drive}, left {', '.join(robot.left)}, right {', '.join(robot.right)}")
+    print(f"{robot.file}: {args.drive}, " + ", ".join(f"{key} {', '.join(names)}" for key, names in robot.wheel_groups)
+          + (f", steering {robot.steering}" if robot.steering else ""))
     for line in describe(params, loaded):
         print(f"  {line}")
     return 0
+
+
+def _names(text: str | None) -> tuple[str, ...]:
+    """A comma-separated list of joint names."""
+    return tuple(n for n in (text or "").split(",") if n)
 
 
 def cmd_export(args: argparse.Namespace) -> int:
@@ -284,9 +295,13 @@ def _add_inspect(sub: argparse._SubParsersAction) -> None:
                     "origin, look-ahead, and each change made to its collision settings (docs/own-robots.md).")
     i.add_argument("robot_file", metavar="ROBOT_FILE", help="the robot's MJCF (.xml) or URDF (.urdf) file")
     # the drive class is checked by the robot file's loader: building the parser imports no MuJoCo
-    i.add_argument("--drive", default="differential", metavar="CLASS", help="drive class: differential (the default)")
-    i.add_argument("--left", required=True, metavar="A,B", help="the left wheels' joint names, comma-separated")
-    i.add_argument("--right", required=True, metavar="C,D", help="the right wheels' joint names, comma-separated")
+    i.add_argument("--drive", default="differential", metavar="CLASS",
+                   help="drive class: differential (the default), omni or carlike")
+    i.add_argument("--left", metavar="A,B", help="the left wheels' joint names, comma-separated (differential, carlike)")
+    i.add_argument("--right", metavar="C,D", help="the right wheels' joint names, comma-separated (differential, carlike)")
+    i.add_argument("--wheels", metavar="A,B,C", help="the omni wheels' joint names, comma-separated (omni)")
+    i.add_argument("--directions", metavar="DEG,...", help="the omni wheels' drive directions [deg] (default: read)")
+    i.add_argument("--steering", metavar="JOINT", help="the steering joint (carlike)")
     i.add_argument("--chassis", metavar="BODY", help="the chassis body (default: the file's one top-level body)")
     i.add_argument("--lookahead", type=float, metavar="M", help="look-ahead distance [m] (default: the footprint's front edge)")
     i.add_argument("--motor", default=INSPECT_MOTOR, metavar="K=V,...", help=f"DC-motor constants (default {INSPECT_MOTOR})")

@@ -10,6 +10,9 @@ the spec into what the shipped robots give (assets/mjcf/*/README.md), so that ev
 - `origin` and `lookahead` sites are added: the origin at the midpoint of the driven wheels' axle
   (left-wheel centroid to right-wheel centroid), forward perpendicular to that axle, the look-ahead
   point on the forward axis at the footprint's front edge (`LOOKAHEAD_RULE`); each can be given;
+- the drive class's own checks and joint orientations: `omni` (robots/file_omni.py: the origin at
+  the wheels' centroid, forward the chassis x axis, drive directions read or given) and `carlike`
+  (robots/file_carlike.py: the steering joint and formation-mj's steering servo on it);
 - the file's actuators on the wheel joints are removed and formation-mj's voltage-driven DC motors
   (`motor_<joint>`, in `<general>` voltage form, robots/overrides.py `set_motor`) put on them;
 - collision bits are set as in the shipped robots: chassis shell contype 2 / conaffinity 3 with
@@ -30,9 +33,14 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from formation_mj.robots import file_carlike, file_omni
+from formation_mj.robots.file_errors import RobotFileError
 from formation_mj.robots.overrides import MOTOR_KEYS, set_motor
 
-DRIVE_CLASSES = ("differential",)
+DRIVE_CLASSES = ("differential", "omni", "carlike")
+# the keys of a file robot's `wheels` table by drive class, and the classes that steer (`steering`)
+WHEEL_KEYS = {"differential": ("left", "right"), "omni": ("joints", "directions_deg"), "carlike": ("left", "right")}
+STEERING_CLASSES = ("carlike",)
 ACTUATIONS = ("dc_motor",)
 SUFFIXES = (".xml", ".mjcf", ".urdf")
 SHELL_CONTYPE, SHELL_CONAFFINITY = 2, 3  # the shipped chassis: touches other chassis, obstacles, walls
@@ -41,38 +49,41 @@ GROUND_TOLERANCE = 1e-3  # a chassis geom reaching this close to the floor is a 
 LOOKAHEAD_RULE = "the footprint's front edge on the forward axis"
 
 
-class RobotFileError(ValueError):
-    """A robot file or its mapping is unusable: one line naming the file, the key and what was found."""
-
-    def __init__(self, file: Path | str, key: str, found: str):
-        self.file, self.key, self.found = str(file), key, found
-        super().__init__(f"{file}: {key}: {found}")
-
-
 @dataclass(frozen=True)
 class FileRobot:
     """A robot file and its mapping (the scenario keys of docs/own-robots.md).
 
     Attributes:
         file: the MJCF or URDF file (absolute).
-        drive_class: "differential".
-        left, right: the wheel joints driving each side.
+        drive_class: "differential", "omni" or "carlike".
+        left, right: the wheel joints driving each side (differential; carlike: the driven rear wheels).
+        joints: the omni wheel joints (omni).
+        directions: the omni wheels' drive directions in the chassis frame [rad]; None: read from their axles.
+        steering: the steering joint (carlike).
+        steer_kp, steer_rate_limit: the steering servo's gain [N m/rad] and rate limit [rad/s] (carlike).
         motor: the DC-motor constants (`MOTOR_KEYS`, motor side).
         chassis: the chassis body; None: the file's one top-level body.
-        origin: (x, y) of the origin in the chassis frame [m]; None: the driven axle's midpoint.
+        origin: (x, y) of the origin in the chassis frame [m]; None: the driven axle's midpoint (omni: the
+            centroid of the wheel centres).
         lookahead: distance of the look-ahead point ahead of the origin [m]; None: `LOOKAHEAD_RULE`.
-        heading: forward direction in the chassis frame [rad]; None: perpendicular to the axle.
+        heading: forward direction in the chassis frame [rad]; None: perpendicular to the axle (omni: the
+            chassis frame's x axis).
     """
 
     file: Path
     drive_class: str
-    left: tuple[str, ...]
-    right: tuple[str, ...]
+    left: tuple[str, ...] = ()
+    right: tuple[str, ...] = ()
     motor: Mapping[str, float] = field(default_factory=dict)
     chassis: str | None = None
     origin: tuple[float, float] | None = None
     lookahead: float | None = None
     heading: float | None = None
+    joints: tuple[str, ...] = ()
+    directions: tuple[float, ...] | None = None
+    steering: str | None = None
+    steer_kp: float = file_carlike.STEER_KP
+    steer_rate_limit: float = file_carlike.STEER_RATE_LIMIT
 
     @property
     def type_name(self) -> str:
@@ -81,7 +92,13 @@ class FileRobot:
 
     @property
     def wheels(self) -> tuple[str, ...]:
-        return (*self.left, *self.right)
+        """The driven wheel joints, in motor order."""
+        return (*self.left, *self.right, *self.joints)
+
+    @property
+    def wheel_groups(self) -> tuple[tuple[str, tuple[str, ...]], ...]:
+        """(mapping key under `wheels`, joints) of each group of driven wheels."""
+        return (("joints", self.joints),) if self.drive_class == "omni" else (("left", self.left), ("right", self.right))
 
 
 @dataclass(frozen=True)
@@ -108,13 +125,17 @@ def load_file_robot(robot: FileRobot) -> Loaded:
     chassis = _chassis(spec, robot)
     _strip_world(spec, chassis)
     _check_reserved(spec, robot)
+    _check_class(spec, robot)
     wheel_bodies = _check_wheels(spec, robot)
     _resolve_assets(spec, robot.file)
     changes = _remove_wheel_actuators(spec, robot)
     geometry = _Geometry(_compile(spec, robot.file, "file"), robot)
+    changes += _orient(spec, robot, geometry)
     changes += _fix_collisions(spec, chassis, wheel_bodies, geometry)
     rule, origin, heading = _place(spec, chassis, robot, geometry)
     _add_motors_and_sensors(spec, robot)
+    if robot.drive_class == "carlike":
+        changes += file_carlike.add_servo(spec, str(robot.steering), robot.steer_kp, robot.steer_rate_limit)
     _compile(spec, robot.file, "file", " with formation-mj's sites, motors and sensors added")  # e.g. a site named 'origin'
     return Loaded(spec, tuple(changes), rule, origin, heading)
 
@@ -177,7 +198,9 @@ def _chassis(spec: mujoco.MjSpec, robot: FileRobot) -> mujoco.MjsBody:
 
 def _strip_world(spec: mujoco.MjSpec, chassis: mujoco.MjsBody) -> None:
     """Floors, lights and other top-level bodies of the file are not the robot's; its sensors name
-    elements the contract's own sensors replace."""
+    elements the contract's own sensors replace. Its options are MuJoCo's defaults: the arena's rule, and
+    MuJoCo warns of each option that differs when the robot is attached."""
+    spec.option = mujoco.MjSpec().option
     for element in [*spec.worldbody.geoms, *spec.worldbody.lights, *spec.worldbody.sites, *spec.worldbody.cameras]:
         spec.delete(element)
     for body in list(spec.worldbody.bodies):
@@ -201,15 +224,46 @@ def _check_reserved(spec: mujoco.MjSpec, robot: FileRobot) -> None:
             raise RobotFileError(robot.file, "file", f"a camera is named {name!r}, a name formation-mj adds; rename it")
 
 
+def _check_class(spec: mujoco.MjSpec, robot: FileRobot) -> None:
+    """The mapping keys of the robot's drive class (robots/file_omni.py, robots/file_carlike.py)."""
+    if robot.drive_class == "omni":
+        file_omni.check_mapping(robot.joints, {"left": robot.left, "right": robot.right}, robot.file)
+    elif robot.joints:
+        raise RobotFileError(robot.file, "wheels.joints", f"a {robot.drive_class} robot names its wheels by side "
+                             "(wheels.left, wheels.right)")
+    if robot.drive_class == "carlike":
+        file_carlike.check_steering(spec, robot.file, robot.steering, robot.wheels)
+    file_carlike.check_steer_name(spec, robot.file, robot.steering if robot.drive_class == "carlike" else None)
+
+
+def _orient(spec: mujoco.MjSpec, robot: FileRobot, geometry: _Geometry) -> list[str]:
+    """The drive class's checks on the compiled file, and the joint axes it reverses (the changes):
+    omni wheels' drive directions, a car's rear wheels and steering joint."""
+    model, data, rot = geometry.model, geometry.data, geometry.rot
+    if robot.drive_class == "omni":
+        read = file_omni.drive_directions(model, data, robot.joints, rot, robot.file)
+        file_omni.check_span(np.array([geometry.centre[j][:2] for j in robot.joints]), read, robot.joints, robot.file)
+        return file_omni.orient_wheels(spec, robot.joints, robot.directions, read, robot.file)
+    if robot.drive_class == "carlike":
+        steering = str(robot.steering)
+        ox, oy, _, heading = _frame(geometry, robot)
+        forward = np.array([math.cos(heading), math.sin(heading)])
+        changes = file_carlike.orient(spec, model, data, rot, robot.file, steering, robot.wheels, forward)
+        anchor = geometry.local(data.xanchor[model.joint(steering).id])
+        file_carlike.check_axis_position(anchor, (ox, oy), forward, robot.file, steering)
+        return changes
+    return []
+
+
 def _check_wheels(spec: mujoco.MjSpec, robot: FileRobot) -> dict[str, mujoco.MjsBody]:
     """Wheel joint -> its body; each joint must exist, be a hinge under the chassis, be named once and
-    carry a collision geom."""
+    carry a collision geom (on its body or, for rollers, below it)."""
     key = "wheels"
-    if not robot.left or not robot.right:
+    if robot.drive_class != "omni" and (not robot.left or not robot.right):
         raise RobotFileError(robot.file, key, "expected at least one wheel joint on each side (left, right)")
     seen: dict[str, str] = {}
     bodies = {}
-    for side, names in (("left", robot.left), ("right", robot.right)):
+    for side, names in robot.wheel_groups:
         for name in names:
             where = f"{key}.{side}"
             if name in seen:
@@ -223,7 +277,7 @@ def _check_wheels(spec: mujoco.MjSpec, robot: FileRobot) -> dict[str, mujoco.Mjs
             if joint.type != mujoco.mjtJoint.mjJNT_HINGE:
                 raise RobotFileError(robot.file, where, f"joint {name!r} is a {_joint_kind(joint)} joint, expected a hinge")
             body = joint.parent
-            if not any(_collides(g) for g in body.geoms):
+            if not any(_collides(g) for b in (body, *body.find_all(mujoco.mjtObj.mjOBJ_BODY)) for g in b.geoms):
                 raise RobotFileError(robot.file, where, f"joint {name!r} moves body {body.name!r}, which has no "
                                      "collision geom (a wheel needs one to roll on)")
             bodies[name] = body
@@ -291,10 +345,13 @@ class _Geometry:
         chassis = model.body("chassis").id
         self.rot, self.pos = data.xmat[chassis].reshape(3, 3), data.xpos[chassis].copy()
         self.model, self.data = model, data
-        self.left = np.mean([self._local(data.xanchor[model.joint(j).id]) for j in robot.left], axis=0)
-        self.right = np.mean([self._local(data.xanchor[model.joint(j).id]) for j in robot.right], axis=0)
-        wheel_ids = {int(model.jnt_bodyid[model.joint(j).id]) for j in robot.wheels}
-        self.wheel_geoms = [g for g in range(model.ngeom) if model.geom_bodyid[g] in wheel_ids and _collides_m(model, g)]
+        self.centre = {j: self._local(data.xanchor[model.joint(j).id]) for j in robot.wheels}
+        # the sides' centroids (none for an omni robot)
+        self.left = np.mean([self.centre[j] for j in robot.left], axis=0) if robot.left else None
+        self.right = np.mean([self.centre[j] for j in robot.right], axis=0) if robot.right else None
+        self.wheel_bodies = _below(model, {int(model.jnt_bodyid[model.joint(j).id]) for j in robot.wheels})
+        self.wheel_geoms = [g for g in range(model.ngeom) if model.geom_bodyid[g] in self.wheel_bodies
+                            and _collides_m(model, g)]
         self.ground = min(self.bottom(g) for g in self.wheel_geoms)
 
     def _local(self, p: np.ndarray) -> np.ndarray:
@@ -303,8 +360,13 @@ class _Geometry:
     local = _local
 
     def bottom(self, g: int) -> float:
-        """Lowest z of geom g's bounding box, in the chassis frame."""
+        """Lowest z of geom g in the chassis frame: of the geom itself for a sphere or an ellipsoid (a
+        turned roller's bounding box reaches lower than the roller), else of its bounding box."""
         rot = self.rot.T @ self.data.geom_xmat[g].reshape(3, 3)
+        if self.model.geom_type[g] in (mujoco.mjtGeom.mjGEOM_SPHERE, mujoco.mjtGeom.mjGEOM_ELLIPSOID):
+            size = self.model.geom_size[g]
+            semi = np.full(3, size[0]) if self.model.geom_type[g] == mujoco.mjtGeom.mjGEOM_SPHERE else size
+            return float(self._local(self.data.geom_xpos[g])[2] - np.linalg.norm(rot[2] * semi))
         centre, half = self.model.geom_aabb[g, :3], self.model.geom_aabb[g, 3:]
         z_row = rot[2]
         return float(self._local(self.data.geom_xpos[g])[2] + z_row @ centre - np.abs(z_row) @ half)
@@ -319,15 +381,24 @@ def _collides_m(model: mujoco.MjModel, g: int) -> bool:
     return bool(model.geom_contype[g] or model.geom_conaffinity[g])
 
 
+def _below(model: mujoco.MjModel, roots: set[int]) -> set[int]:
+    """The bodies `roots` and every body below them (a wheel's rollers)."""
+    out = set(roots)
+    for b in range(model.nbody):  # parents come before their children
+        if int(model.body_parentid[b]) in out:
+            out.add(b)
+    return out
+
+
 def _fix_collisions(spec: mujoco.MjSpec, chassis: mujoco.MjsBody, wheel_bodies: Mapping[str, mujoco.MjsBody],
                     geometry: _Geometry) -> list[str]:
     """Collision bits as the shipped robots have them (module docstring); the list of changes made.
 
-    A colliding geom is a wheel's (on a wheel body), a floor support's (reaching the floor: a caster,
+    A colliding geom is a wheel's (on a wheel body or below it: rollers), a floor support's (reaching the floor: a caster,
     frictionless like the shipped caster when it is welded to the chassis), or the chassis shell's
     (on the chassis or a body welded to it); geoms on other jointed bodies are left as they are."""
     changes: list[str] = []
-    wheels = {b.name for b in wheel_bodies.values()}
+    wheels = {b.name for b in wheel_bodies.values()} | {geometry.model.body(b).name for b in geometry.wheel_bodies}
     for body in [chassis, *chassis.find_all(mujoco.mjtObj.mjOBJ_BODY)]:
         start = int(geometry.model.body(body.name).geomadr[0])
         welded = body.name != chassis.name and not list(body.joints)
@@ -370,18 +441,12 @@ def _place(spec: mujoco.MjSpec, chassis: mujoco.MjsBody, robot: FileRobot,
     """Add the origin and look-ahead sites; place the chassis so that the origin is the attach frame
     (the start pose) with the wheels on the floor. Returns how the look-ahead distance was chosen,
     the origin and the heading in the file's chassis frame."""
-    axle = geometry.left - geometry.right
-    if np.hypot(axle[0], axle[1]) < 1e-9:
-        raise RobotFileError(robot.file, "wheels", "the left and right wheels sit at the same place: no track")
-    mid = (geometry.left + geometry.right) / 2.0
-    ox, oy = robot.origin if robot.origin is not None else (float(mid[0]), float(mid[1]))
-    heading = robot.heading if robot.heading is not None else math.atan2(-axle[0], axle[1]) + 0.0  # no -0
+    ox, oy, z, heading = _frame(geometry, robot)
     c, s = math.cos(heading), math.sin(heading)
     if robot.lookahead is not None:
         d, rule = robot.lookahead, "given"
     else:
         d, rule = _front_edge(geometry, (ox, oy), (c, s), robot), LOOKAHEAD_RULE
-    z = float(mid[2])
     quat = [math.cos(heading / 2), 0.0, 0.0, math.sin(heading / 2)]
     chassis.add_site(name="origin", pos=[ox, oy, z], quat=quat, size=[0.004, 0, 0], group=5)
     chassis.add_site(name="lookahead", pos=[ox + d * c, oy + d * s, z], quat=quat, size=[0.004, 0, 0], group=5)
@@ -389,6 +454,22 @@ def _place(spec: mujoco.MjSpec, chassis: mujoco.MjsBody, robot: FileRobot,
     chassis.pos = [-(c * ox + s * oy), -(-s * ox + c * oy), -geometry.ground]
     chassis.quat = [math.cos(-heading / 2), 0.0, 0.0, math.sin(-heading / 2)]
     return rule, (float(ox), float(oy)), heading
+
+
+def _frame(geometry: _Geometry, robot: FileRobot) -> tuple[float, float, float, float]:
+    """The origin (x, y, z) and the heading in the file's chassis frame: the given ones, or the
+    driven axle's midpoint with forward perpendicular to the axle (omni: the centroid of the wheel
+    centres, forward along the chassis frame's x axis), at the wheels' height."""
+    if robot.drive_class == "omni":
+        mid, default = file_omni.centre(np.array([geometry.centre[j] for j in robot.joints])), 0.0
+    else:
+        axle = geometry.left - geometry.right
+        if np.hypot(axle[0], axle[1]) < 1e-9:
+            raise RobotFileError(robot.file, "wheels", "the left and right wheels sit at the same place: no track")
+        mid, default = (geometry.left + geometry.right) / 2.0, math.atan2(-axle[0], axle[1]) + 0.0  # no -0
+    ox, oy = robot.origin if robot.origin is not None else (float(mid[0]), float(mid[1]))
+    heading = robot.heading if robot.heading is not None else default
+    return ox, oy, float(mid[2]), heading
 
 
 def _front_edge(geometry: _Geometry, origin: tuple[float, float], forward: tuple[float, float],

@@ -176,10 +176,11 @@ def _wheels(model: mujoco.MjModel, data: mujoco.MjData, actuators: list[int], o_
 
 
 def _steering(model: mujoco.MjModel, data: mujoco.MjData, prefix: str, local: Local) -> tuple[float, float, float]:
-    """(wheelbase, steer limit, steer rate limit) of a steered type: its file has a `steer` joint and servo."""
-    steer = model.joint(f"{prefix}steer")
-    wheelbase = float(local(data.xanchor[steer.id])[0])
-    steer_limit = float(model.actuator(f"{prefix}steer").ctrlrange[1])
+    """(wheelbase, steer limit, steer rate limit) of a steered type: its file has a `steer` servo (on the
+    shipped car the joint `steer`; on a file robot its steering joint) and the rate-limit numeric."""
+    servo = model.actuator(f"{prefix}steer")
+    wheelbase = float(local(data.xanchor[servo.trnid[0]])[0])
+    steer_limit = float(servo.ctrlrange[1])
     steer_rate = float(_numeric(model, f"{prefix}steer_rate_limit", default=np.inf))
     return wheelbase, steer_limit, steer_rate
 

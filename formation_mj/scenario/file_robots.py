@@ -1,5 +1,6 @@
 """The scenario keys of a file robot (docs/own-robots.md): `file`, `drive_class`, `wheels`,
-`actuation`, `motor`, and optionally `chassis`, `origin`, `lookahead`, `heading_deg`.
+`actuation`, `motor`, for a carlike robot `steering`, and optionally `chassis`, `origin`,
+`lookahead`, `heading_deg`.
 
 The robot file is loaded and its mapping checked here, at parse time, so that a bad mapping is
 the one-line scenario error of every other bad key (exit 2), before anything is composed.
@@ -12,12 +13,23 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from formation_mj.robots.file_robot import ACTUATIONS, DRIVE_CLASSES, FileRobot, RobotFileError, load_file_robot
+from formation_mj.robots.file_carlike import STEER_KP, STEER_RATE_LIMIT
+from formation_mj.robots.file_robot import (
+    ACTUATIONS,
+    DRIVE_CLASSES,
+    STEERING_CLASSES,
+    WHEEL_KEYS,
+    FileRobot,
+    RobotFileError,
+    load_file_robot,
+)
 from formation_mj.robots.overrides import MOTOR_KEYS
 from formation_mj.scenario.errors import ScenarioError
 from formation_mj.scenario.fields import check_keys, get_float, get_str, get_table, get_vector, join
 
-FILE_KEYS = ["file", "drive_class", "wheels", "actuation", "motor", "chassis", "origin", "lookahead", "heading_deg"]
+FILE_KEYS = ["file", "drive_class", "wheels", "actuation", "motor", "chassis", "origin", "lookahead", "heading_deg",
+             "steering"]
+STEERING_KEYS = ("joint", "kp", "rate_limit")
 REFUSED_BESIDE_FILE = ("type", "preset", "fidelity")
 
 
@@ -30,10 +42,7 @@ def parse_file_robot(r: Mapping[str, Any], path: str, base: Path) -> FileRobot:
     file = (base / get_str(r, "file", path)).resolve()
     drive_class = get_str(r, "drive_class", path, choices=DRIVE_CLASSES)
     _check_actuation(get_str(r, "actuation", path, "dc_motor"), file, join(path, "actuation"))
-    wheels = get_table(r, "wheels", path)
-    wpath = join(path, "wheels")
-    check_keys(wheels, ["left", "right"], wpath)
-    sides = {side: _names(wheels, side, wpath) for side in ("left", "right")}
+    wheels = _wheels(r, drive_class, path)
     motor = get_table(r, "motor", path)
     mpath = join(path, "motor")
     check_keys(motor, list(MOTOR_KEYS), mpath)
@@ -41,7 +50,7 @@ def parse_file_robot(r: Mapping[str, Any], path: str, base: Path) -> FileRobot:
     if missing:
         raise ScenarioError(f"missing {', '.join(missing)}; expected a table of {', '.join(MOTOR_KEYS)}", mpath)
     robot = FileRobot(
-        file=file, drive_class=drive_class, left=sides["left"], right=sides["right"],
+        file=file, drive_class=drive_class, **wheels, **_steering(r, drive_class, path),
         motor={k: get_float(motor, k, mpath, positive=True) for k in MOTOR_KEYS},
         chassis=get_str(r, "chassis", path, None),
         origin=get_vector(r, "origin", path, 2) if "origin" in r else None,
@@ -70,3 +79,33 @@ def _names(table: Mapping[str, Any], side: str, path: str) -> tuple[str, ...]:
     if not isinstance(value, list) or not value or not all(isinstance(v, str) and v for v in value):
         raise ScenarioError(f"expected a list of wheel joint names, got {value!r}", join(path, side))
     return tuple(value)
+
+
+def _wheels(r: Mapping[str, Any], drive_class: str, path: str) -> dict[str, Any]:
+    """The `FileRobot` fields of the `wheels` table: sides (differential, carlike) or one list of
+    joints with their drive directions optionally given (omni, robots/file_omni.py)."""
+    wheels = get_table(r, "wheels", path)
+    wpath = join(path, "wheels")
+    check_keys(wheels, list(WHEEL_KEYS[drive_class]), wpath)
+    if "joints" not in WHEEL_KEYS[drive_class]:  # by side
+        return {side: _names(wheels, side, wpath) for side in ("left", "right")}
+    joints = _names(wheels, "joints", wpath)
+    if "directions_deg" not in wheels:
+        return {"joints": joints}
+    degrees = get_vector(wheels, "directions_deg", wpath, len(joints))
+    return {"joints": joints, "directions": tuple(math.radians(d) for d in degrees)}
+
+
+def _steering(r: Mapping[str, Any], drive_class: str, path: str) -> dict[str, Any]:
+    """The `FileRobot` fields of a car's `steering` table (robots/file_carlike.py): the joint, the
+    servo's gain [N m/rad] and rate limit [rad/s], by default the shipped car's."""
+    spath = join(path, "steering")
+    if drive_class not in STEERING_CLASSES:
+        if "steering" in r:
+            raise ScenarioError(f"only a carlike robot steers; this one is {drive_class}", spath)
+        return {}
+    table = get_table(r, "steering", path, {})  # no joint: the robot file's loader says so, naming the file
+    check_keys(table, list(STEERING_KEYS), spath)
+    return {"steering": get_str(table, "joint", spath, None),
+            "steer_kp": get_float(table, "kp", spath, STEER_KP, positive=True),
+            "steer_rate_limit": get_float(table, "rate_limit", spath, STEER_RATE_LIMIT, positive=True)}

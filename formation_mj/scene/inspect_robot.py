@@ -34,9 +34,8 @@ def describe(params: RobotParams, loaded: Loaded) -> list[str]:
                f"(slot at 2.5 x: {2.5 * circumradius(fp):.4g} m)") if fp else "footprint: none (no chassis collision geom)"
     lines = [
         f"mass {params.mass:.4g} kg, yaw inertia about the origin {params.inertia_z:.4g} kg m^2, "
-        f"centre of mass {params.com_offset:+.4g} m ahead of the origin",
-        f"{params.n_wheels} driven wheels, radius {params.wheel_radius:.4g} m, track {track:.4g} m, "
-        f"wheelbase {float(xs.max() - xs.min()):.4g} m",
+        f"centre of mass {round(params.com_offset, 12) + 0.0:+.4g} m ahead of the origin",  # no 1e-18 of rounding
+        _wheel_line(params, track, float(xs.max() - xs.min())),
         outline,
         f"origin ({loaded.origin[0]:.4g}, {loaded.origin[1]:.4g}) m in the file's chassis frame, forward "
         f"{math.degrees(loaded.heading):.4g} deg from its x axis; look-ahead {params.lookahead:.4g} m ({loaded.lookahead_rule})",
@@ -48,3 +47,19 @@ def describe(params: RobotParams, loaded: Loaded) -> list[str]:
     return lines
 
 
+
+
+def _wheel_line(params: RobotParams, track: float, spread: float) -> str:
+    """The driven wheels: radius and track, and the wheelbase (the driven wheels' spread along x; a
+    car: rear axle to steering axis, with the steering's limits); an omni robot's wheel distance
+    from the centre and drive directions."""
+    head = f"{params.n_wheels} driven wheels, radius {params.wheel_radius:.4g} m"
+    if params.holonomic:
+        distance = np.hypot(*np.round(params.wheel_positions, 12).T)
+        spread_d = f"{distance.min():.4g}" if np.ptp(distance) < 1e-9 else f"{distance.min():.4g} to {distance.max():.4g}"
+        directions = ", ".join(f"{math.degrees(math.atan2(a[1], a[0])):.4g}" for a in params.wheel_axes)
+        return f"{head}, distance from the centre {spread_d} m, drive directions {directions} deg"
+    if params.steered:
+        return (f"{head}, track {track:.4g} m, wheelbase {params.wheelbase:.4g} m; steering limit "
+                f"+-{params.steer_limit:.4g} rad, rate limit {params.steer_rate_limit:.4g} rad/s")
+    return f"{head}, track {track:.4g} m, wheelbase {spread:.4g} m"
