@@ -22,6 +22,7 @@ from formation_mj.runner import run
 from formation_mj.scenario.schema import RobotSpec, load_scenario
 from formation_mj.scene.builder import compile_scene, compose
 from formation_mj.scene.inspect_robot import inspect_robot
+from formation_mj.simulation import Simulation
 
 FILES = Path(__file__).parent / "files"
 OMNI, CAR = FILES / "omni3_bot.xml", FILES / "car_bot.xml"
@@ -285,3 +286,36 @@ def test_a_scenario_with_a_bad_carlike_mapping_exits_2(capsys, tmp_path: Path) -
                                                                          'drive_class = "omni"\nsteering = {}', 1))
     assert main(["validate", str(path)]) == 2
     assert "robots[0].steering" in capsys.readouterr().err
+
+
+# -- batched worlds, contacts ------------------------------------------------------------------------
+
+@pytest.mark.parametrize("drive_class", ["omni", "carlike"])
+def test_file_robots_in_batched_worlds_and_the_stepping_simulation(drive_class: str, tmp_path: Path) -> None:
+    """Two worlds of the class's triangle (1 s) step in one Simulation; each world equals a run alone."""
+    path = _write(tmp_path, triangle(drive_class, 0.9, duration=1.0))
+    sim = Simulation([path, path])
+    sim.reset()
+    while not sim.done:
+        sample = sim.step()
+    results = sim.result()
+    assert all(r.ok for r in results)
+    assert np.isfinite(sample.position_error[:, 1:]).all()
+    alone = run(load_scenario(path))
+    assert np.array_equal(results[1].trajectory["pose"], alone.trajectory["pose"])
+
+
+@pytest.mark.parametrize("drive_class", ["omni", "carlike"])
+def test_two_file_robots_driven_into_each_other_touch(drive_class: str, tmp_path: Path) -> None:
+    """Two robots of the class on one line towards each other: their shells (contype 1 or 0 in the
+    files) touch, and `--fail-on-collision` exits 4."""
+    rows = []
+    for name, x, heading in (("a", -0.8, 0.0), ("b", 0.8, math.pi)):
+        rows.append(f'[[robots]]\nname = "{name}"\n{KEYS[drive_class]}pose = [{x}, 0.0, {heading}]\n'
+                    f'controller = "kanayama"\n[robots.reference]\ntype = "line"\nstart = [{x}, 0.0]\n'
+                    f'heading = {heading}\nspeed = 0.3\n')
+    path = _write(tmp_path, "duration_s = 4.0\n[arena]\nhalf_size_m = [5.0, 5.0]\n" + "\n".join(rows))
+    res = run(load_scenario(path))
+    assert res.metrics["collision"]
+    assert res.trajectory["robot_contacts"].max() > 0
+    assert main(["run", str(path), "--out", str(tmp_path / "o"), "--fail-on-collision"]) == 4
