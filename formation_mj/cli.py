@@ -146,14 +146,14 @@ def cmd_inspect(args: argparse.Namespace) -> int:
         raise ScenarioError(f"expected numbers [deg], comma-separated, got {args.directions!r}", "--directions") from None
     robot = FileRobot(file=Path(args.robot_file).resolve(), drive_class=args.drive, left=_names(args.left),
                       right=_names(args.right), joints=_names(args.wheels), directions=directions,
-                      steering=args.steering, motor=motor, chassis=args.chassis, lookahead=args.lookahead)
+                      steering=_names(args.steering), motor=motor, chassis=args.chassis, lookahead=args.lookahead)
     try:
         params, loaded = inspect_robot(robot)
     except RobotFileError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     print(f"{robot.file}: {args.drive}, " + ", ".join(f"{key} {', '.join(names)}" for key, names in robot.wheel_groups)
-          + (f", steering {robot.steering}" if robot.steering else ""))
+          + (f", steering {', '.join(robot.steering)}" if robot.steering else ""))
     for line in describe(params, loaded):
         print(f"  {line}")
     return 0
@@ -301,7 +301,7 @@ def _add_inspect(sub: argparse._SubParsersAction) -> None:
     i.add_argument("--right", metavar="C,D", help="the right wheels' joint names, comma-separated (differential, carlike)")
     i.add_argument("--wheels", metavar="A,B,C", help="the omni wheels' joint names, comma-separated (omni)")
     i.add_argument("--directions", metavar="DEG,...", help="the omni wheels' drive directions [deg] (default: read)")
-    i.add_argument("--steering", metavar="JOINT", help="the steering joint (carlike)")
+    i.add_argument("--steering", metavar="J[,K]", help="the steering joint, or the left and right knuckles (carlike)")
     i.add_argument("--chassis", metavar="BODY", help="the chassis body (default: the file's one top-level body)")
     i.add_argument("--lookahead", type=float, metavar="M", help="look-ahead distance [m] (default: the footprint's front edge)")
     i.add_argument("--motor", default=INSPECT_MOTOR, metavar="K=V,...", help=f"DC-motor constants (default {INSPECT_MOTOR})")

@@ -59,7 +59,7 @@ class FileRobot:
         left, right: the wheel joints driving each side (differential; carlike: the driven rear wheels).
         joints: the omni wheel joints (omni).
         directions: the omni wheels' drive directions in the chassis frame [rad]; None: read from their axles.
-        steering: the steering joint (carlike).
+        steering: the steering joint, or the left and the right knuckle (carlike).
         steer_kp, steer_rate_limit: the steering servo's gain [N m/rad] and rate limit [rad/s] (carlike).
         motor: the DC-motor constants (`MOTOR_KEYS`, motor side).
         chassis: the chassis body; None: the file's one top-level body.
@@ -81,7 +81,7 @@ class FileRobot:
     heading: float | None = None
     joints: tuple[str, ...] = ()
     directions: tuple[float, ...] | None = None
-    steering: str | None = None
+    steering: tuple[str, ...] = ()
     steer_kp: float = file_carlike.STEER_KP
     steer_rate_limit: float = file_carlike.STEER_RATE_LIMIT
 
@@ -134,8 +134,8 @@ def load_file_robot(robot: FileRobot) -> Loaded:
     changes += _fix_collisions(spec, chassis, wheel_bodies, geometry)
     rule, origin, heading = _place(spec, chassis, robot, geometry)
     _add_motors_and_sensors(spec, robot)
-    if robot.drive_class == "carlike":
-        changes += file_carlike.add_servo(spec, str(robot.steering), robot.steer_kp, robot.steer_rate_limit)
+    if robot.drive_class in STEERING_CLASSES:
+        changes += _add_steering(spec, robot, geometry)
     _compile(spec, robot.file, "file", " with formation-mj's sites, motors and sensors added")  # e.g. a site named 'origin'
     return Loaded(spec, tuple(changes), rule, origin, heading)
 
@@ -231,9 +231,9 @@ def _check_class(spec: mujoco.MjSpec, robot: FileRobot) -> None:
     elif robot.joints:
         raise RobotFileError(robot.file, "wheels.joints", f"a {robot.drive_class} robot names its wheels by side "
                              "(wheels.left, wheels.right)")
-    if robot.drive_class == "carlike":
+    if robot.drive_class in STEERING_CLASSES:
         file_carlike.check_steering(spec, robot.file, robot.steering, robot.wheels)
-    file_carlike.check_steer_name(spec, robot.file, robot.steering if robot.drive_class == "carlike" else None)
+    file_carlike.check_steer_name(spec, robot.file, robot.steering if robot.drive_class in STEERING_CLASSES else ())
 
 
 def _orient(spec: mujoco.MjSpec, robot: FileRobot, geometry: _Geometry) -> list[str]:
@@ -244,15 +244,36 @@ def _orient(spec: mujoco.MjSpec, robot: FileRobot, geometry: _Geometry) -> list[
         read = file_omni.drive_directions(model, data, robot.joints, rot, robot.file)
         file_omni.check_span(np.array([geometry.centre[j][:2] for j in robot.joints]), read, robot.joints, robot.file)
         return file_omni.orient_wheels(spec, robot.joints, robot.directions, read, robot.file)
-    if robot.drive_class == "carlike":
-        steering = str(robot.steering)
-        ox, oy, _, heading = _frame(geometry, robot)
-        forward = np.array([math.cos(heading), math.sin(heading)])
-        changes = file_carlike.orient(spec, model, data, rot, robot.file, steering, robot.wheels, forward)
-        anchor = geometry.local(data.xanchor[model.joint(steering).id])
-        file_carlike.check_axis_position(anchor, (ox, oy), forward, robot.file, steering)
+    if robot.drive_class in STEERING_CLASSES:
+        changes = file_carlike.orient(spec, model, data, rot, robot.file, robot.steering, robot.wheels,
+                                      _forward(geometry, robot))
+        _steering_axle(geometry, robot)
         return changes
     return []
+
+
+def _forward(geometry: _Geometry, robot: FileRobot) -> np.ndarray:
+    heading = _frame(geometry, robot)[3]
+    return np.array([math.cos(heading), math.sin(heading)])
+
+
+def _steering_axle(geometry: _Geometry, robot: FileRobot) -> tuple[np.ndarray, float, float]:
+    """The steering axes' midpoint (chassis frame), the wheelbase and the knuckle track (robots/file_carlike.py)."""
+    model, data = geometry.model, geometry.data
+    anchors = [geometry.local(data.xanchor[model.joint(j).id]) for j in robot.steering]
+    ox, oy = _frame(geometry, robot)[:2]
+    wheelbase, track = file_carlike.axle_geometry(anchors, (ox, oy), _forward(geometry, robot), robot.file,
+                                                  robot.steering)
+    return np.mean(anchors, axis=0), wheelbase, track
+
+
+def _add_steering(spec: mujoco.MjSpec, robot: FileRobot, geometry: _Geometry) -> list[str]:
+    """formation-mj's steering servo: on the one steering joint, or on a virtual one the two knuckles follow."""
+    knuckles = None
+    if len(robot.steering) == 2:
+        limit = min(file_carlike.joint_range(geometry.model, robot.file, j) for j in robot.steering)
+        knuckles = (*_steering_axle(geometry, robot), limit)
+    return file_carlike.add_servo(spec, robot.steering, robot.steer_kp, robot.steer_rate_limit, knuckles)
 
 
 def _check_wheels(spec: mujoco.MjSpec, robot: FileRobot) -> dict[str, mujoco.MjsBody]:

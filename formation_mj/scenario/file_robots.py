@@ -29,7 +29,7 @@ from formation_mj.scenario.fields import check_keys, get_float, get_str, get_tab
 
 FILE_KEYS = ["file", "drive_class", "wheels", "actuation", "motor", "chassis", "origin", "lookahead", "heading_deg",
              "steering"]
-STEERING_KEYS = ("joint", "kp", "rate_limit")
+STEERING_KEYS = ("joint", "joints", "kp", "rate_limit")
 REFUSED_BESIDE_FILE = ("type", "preset", "fidelity")
 
 
@@ -97,8 +97,9 @@ def _wheels(r: Mapping[str, Any], drive_class: str, path: str) -> dict[str, Any]
 
 
 def _steering(r: Mapping[str, Any], drive_class: str, path: str) -> dict[str, Any]:
-    """The `FileRobot` fields of a car's `steering` table (robots/file_carlike.py): the joint, the
-    servo's gain [N m/rad] and rate limit [rad/s], by default the shipped car's."""
+    """The `FileRobot` fields of a car's `steering` table (robots/file_carlike.py): the joint (or the
+    left and right knuckles, `joints`), the servo's gain [N m/rad] and rate limit [rad/s], by
+    default the shipped car's."""
     spath = join(path, "steering")
     if drive_class not in STEERING_CLASSES:
         if "steering" in r:
@@ -106,6 +107,10 @@ def _steering(r: Mapping[str, Any], drive_class: str, path: str) -> dict[str, An
         return {}
     table = get_table(r, "steering", path, {})  # no joint: the robot file's loader says so, naming the file
     check_keys(table, list(STEERING_KEYS), spath)
-    return {"steering": get_str(table, "joint", spath, None),
+    if "joint" in table and "joints" in table:
+        raise ScenarioError("give the steering joint (joint) or the two knuckles (joints), not both", spath)
+    joint = get_str(table, "joint", spath, None)
+    joints = _names(table, "joints", spath) if "joints" in table else ((joint,) if joint else ())
+    return {"steering": joints,
             "steer_kp": get_float(table, "kp", spath, STEER_KP, positive=True),
             "steer_rate_limit": get_float(table, "rate_limit", spath, STEER_RATE_LIMIT, positive=True)}

@@ -2,8 +2,9 @@
 what is read from the file, open-loop rolling at the read radius, the triangle formation, every
 shipped law of the class for 2 s, and bad mappings. The robot files are written in users' styles:
 tests/robots/files/omni3_bot.xml (three omni wheels at 120 deg with passive roller hinges, degrees,
-MuJoCo's default collision bits) and car_bot.xml (rear-wheel drive, a steered front axle, mirrored
-wheel axes, the file's own servos)."""
+MuJoCo's default collision bits), car_bot.xml (rear-wheel drive, a steered front axle, mirrored
+wheel axes, the file's own servos) and ackermann_bot.xml (the same car with a steering knuckle per
+front wheel)."""
 
 from __future__ import annotations
 
@@ -16,6 +17,7 @@ import pytest
 
 from formation_mj.cli import main
 from formation_mj.control.controllers import all_controllers
+from formation_mj.robots.file_carlike import ackermann
 from formation_mj.robots.file_robot import FileRobot
 from formation_mj.robots.read_params import circumradius
 from formation_mj.runner import run
@@ -25,7 +27,7 @@ from formation_mj.scene.inspect_robot import inspect_robot
 from formation_mj.simulation import Simulation
 
 FILES = Path(__file__).parent / "files"
-OMNI, CAR = FILES / "omni3_bot.xml", FILES / "car_bot.xml"
+OMNI, CAR, ACKERMANN = FILES / "omni3_bot.xml", FILES / "car_bot.xml", FILES / "ackermann_bot.xml"
 OMNI_WHEELS = ("wheel_0_axle", "wheel_1_axle", "wheel_2_axle")
 MOTOR = {"k": 0.01, "resistance": 1.0, "gear": 20.0, "v_max": 12.0, "i_max": 2.0, "rotor_inertia": 1e-6}
 MOTOR_TOML = "{ k = 0.01, resistance = 1.0, gear = 20.0, v_max = 12.0, i_max = 2.0, rotor_inertia = 1e-6 }"
@@ -37,7 +39,12 @@ def omni(**kw) -> FileRobot:
 
 def car(**kw) -> FileRobot:
     return FileRobot(file=CAR, drive_class="carlike", left=("rear_left_axle",), right=("rear_right_axle",),
-                     steering="steering", motor=MOTOR, **kw)
+                     steering=("steering",), motor=MOTOR, **kw)
+
+
+def ackermann_car(**kw) -> FileRobot:
+    return FileRobot(file=ACKERMANN, drive_class="carlike", left=("rear_left_axle",), right=("rear_right_axle",),
+                     steering=("steer_left", "steer_right"), motor=MOTOR, **kw)
 
 
 KEYS = {
@@ -46,6 +53,9 @@ KEYS = {
     "carlike": (f'file = "{CAR.as_posix()}"\ndrive_class = "carlike"\n'
                 'wheels = { left = ["rear_left_axle"], right = ["rear_right_axle"] }\n'
                 f'steering = {{ joint = "steering" }}\nmotor = {MOTOR_TOML}\n'),
+    "ackermann": (f'file = "{ACKERMANN.as_posix()}"\ndrive_class = "carlike"\n'
+                  'wheels = { left = ["rear_left_axle"], right = ["rear_right_axle"] }\n'
+                  f'steering = {{ joints = ["steer_left", "steer_right"] }}\nmotor = {MOTOR_TOML}\n'),
 }
 
 
@@ -94,6 +104,61 @@ def test_carlike_inspect_reads_what_the_file_says() -> None:
     assert params.lookahead == pytest.approx(0.32)  # the shell's front edge, 0.2 m ahead of the body centre
     assert any("'rear_right_axle': axis reversed" in c for c in loaded.changes)
     assert any("'steering_servo' on steering joint 'steering'" in c for c in loaded.changes)
+
+
+def test_ackermann_knuckles_follow_a_virtual_steering_joint() -> None:
+    """ackermann_bot.xml: knuckles 0.24 m ahead of the rear axle, 0.22 m apart, +-0.6 rad. The servo
+    steers a virtual joint at their midpoint (the bicycle's front wheel): the wheelbase is 0.24 m and
+    the steering limit the bicycle angle at which the inner knuckle reaches 0.6 rad,
+    atan(tan 0.6 / (1 + k tan 0.6)) with k = 0.22 / (2 x 0.24)."""
+    params, loaded = inspect_robot(ackermann_car())
+    k = 0.22 / 0.48
+    assert params.mass == pytest.approx(2.46, rel=1e-9)
+    assert params.wheelbase == pytest.approx(0.24, rel=1e-9)
+    assert params.steer_limit == pytest.approx(math.atan(math.tan(0.6) / (1.0 + k * math.tan(0.6))), rel=1e-9)
+    assert sum("held to the Ackermann angle" in c for c in loaded.changes) == 2
+    assert ackermann(np.array([0.3]), k, 1.0)[0] > 0.3 > ackermann(np.array([0.3]), k, -1.0)[0]  # inner steers more
+
+
+def _circle(robot: FileRobot, delta: float, volts: float = 2.0) -> tuple[float, float, float]:
+    """(radius of the circle driven, the servo joint's angle, the largest knuckle error from its
+    Ackermann angle) with the steering servo at `delta` and `volts` on both rear motors: 3 s settling,
+    3 s measured."""
+    spec = RobotSpec(name="r", robot_type=robot.type_name, preset="default", pose=(0.0, 0.0, 0.0), controller="",
+                     fidelity="", robot_file=robot)
+    model = compile_scene(compose([spec]))
+    data = mujoco.MjData(model)
+    for joint in robot.wheels:
+        data.actuator(f"r/motor_{joint}").ctrl = volts
+    data.actuator("r/steer").ctrl = delta
+    mujoco.mj_step(model, data, nstep=3000)
+    points = []
+    for _ in range(300):
+        mujoco.mj_step(model, data, nstep=10)
+        points.append(data.sensor("r/pos").data[:2].copy())
+    xy = np.array(points)
+    cx, cy, c = np.linalg.lstsq(np.c_[2 * xy, np.ones(len(xy))], (xy**2).sum(axis=1), rcond=None)[0]
+    angle = float(data.sensor("r/steer_pos").data[0])
+    error = 0.0
+    if len(robot.steering) == 2:
+        k = 0.22 / 0.48
+        error = max(abs(data.joint(f"r/{j}").qpos[0] - ackermann(np.array([angle]), k, side)[0])
+                    for j, side in zip(robot.steering, (1.0, -1.0), strict=True))
+    return float(np.sqrt(c + cx * cx + cy * cy)), angle, error
+
+
+@pytest.mark.parametrize("robot", ["carlike", "ackermann"])
+@pytest.mark.parametrize("delta", [0.3, -0.45])
+def test_a_fixed_steering_angle_drives_the_bicycle_circle(robot: str, delta: float) -> None:
+    """Steering held at delta, 0.45 m/s: the circle's radius is the bicycle model's L / tan(delta)
+    with the angle reached, larger by the tyres' understeer only (0 to +4 %; measured +2.0 to +2.8 %
+    for both cars, the shipped car +0.8 to +1.6 % at 0.5 m/s); the knuckles hold their Ackermann
+    angles within 1 mrad (measured 0.5 mrad)."""
+    radius, angle, error = _circle(ROBOTS[robot](), delta)
+    assert angle == pytest.approx(delta, abs=0.005)
+    bicycle = 0.24 / math.tan(abs(angle))
+    assert 1.0 <= radius / bicycle < 1.04, radius / bicycle
+    assert error < 1e-3
 
 
 def test_inspect_cli_prints_the_numbers(capsys) -> None:
@@ -156,13 +221,15 @@ def _write(tmp_path: Path, text: str, name: str = "s.toml") -> Path:
     return path
 
 
-TRIANGLE_LAWS = {"omni": ("kanayama", "l_psi_fl"), "carlike": ("kanayama", "gao_smc")}
+TRIANGLE_LAWS = {"omni": ("kanayama", "l_psi_fl"), "carlike": ("kanayama", "gao_smc"), "ackermann": ("kanayama", "gao_smc")}
+ROBOTS = {"omni": omni, "carlike": car, "ackermann": ackermann_car}
 
 
 def triangle(drive_class: str, slot: float, duration: float = 20.0, leader: str | None = None,
              follower: str | None = None) -> str:
     """triangle_line's job (a leader on the x axis at 0.1 m/s, followers at +-120 deg) with slots at
-    `slot` [m]; the followers start a few cm and 0.2 rad off their slots."""
+    `slot` [m] and every robot from `KEYS[drive_class]`; the followers start a few cm and 0.2 rad off
+    their slots."""
     lead, follow = TRIANGLE_LAWS[drive_class]
     leader, follower = leader or lead, follower or follow
     poses = {"leader": (0.0, 0.0, 0.0), "f1": (slot * math.cos(2.1) - 0.05, slot * math.sin(2.1) + 0.03, 0.2),
@@ -182,11 +249,11 @@ def triangle(drive_class: str, slot: float, duration: float = 20.0, leader: str 
             + "[controllers.kanayama]\nk_x = 10.0\nk_y = 64.0\nk_theta = 16.0\n[controllers.l_psi_fl]\nalpha1 = 2.0\n")
 
 
-@pytest.mark.parametrize("drive_class", ["omni", "carlike"])
+@pytest.mark.parametrize("drive_class", ["omni", "carlike", pytest.param("ackermann", marks=pytest.mark.slow)])
 def test_triangle_line_holds_with_file_robots(drive_class: str, tmp_path: Path) -> None:
     """triangle_line's job with slots at 2.5 x the footprint's circumradius: every follower ends within
-    2 cm of its slot and no robot touches another."""
-    params, _ = inspect_robot(omni() if drive_class == "omni" else car())
+    2 cm of its slot and no robot touches another (measured: 0.1 mm and less)."""
+    params, _ = inspect_robot(ROBOTS[drive_class]())
     res = run(load_scenario(_write(tmp_path, triangle(drive_class, 2.5 * circumradius(params.footprint)))))
     assert res.ok, res.reason
     for name in ("f1", "f2"):
@@ -255,6 +322,7 @@ CAR_ARGS = ("--drive", "carlike", "--left", "rear_left_axle", "--right", "rear_r
     ((), "steering.joint", "needs its steering joint"),
     (("--steering", "nope"), "steering.joint", "no joint 'nope'"),
     (("--steering", "rear_left_axle"), "steering.joint", "also a driven wheel"),
+    (("--steering", "steering,steering"), "steering.joint", "two different ones"),
 ])
 def test_bad_carlike_mappings_exit_2_with_one_line(capsys, extra: tuple[str, ...], key: str, found: str) -> None:
     code, line = _inspect_line(capsys, str(CAR), *CAR_ARGS, *extra)
@@ -272,6 +340,11 @@ def test_a_steering_joint_that_cannot_steer_exits_2(capsys, tmp_path: Path, old:
     path = _variant(tmp_path, CAR, old, new)
     code, line = _inspect_line(capsys, str(path), *CAR_ARGS, "--steering", "steering")
     assert code == 2 and str(path) in line and ": steering.joint: " in line and found in line, line
+
+
+def test_knuckles_given_right_first_exit_2(capsys) -> None:
+    code, line = _inspect_line(capsys, str(ACKERMANN), *CAR_ARGS, "--steering", "steer_right,steer_left")
+    assert code == 2 and str(ACKERMANN) in line and ": steering.joint: " in line and "the left knuckle, then" in line
 
 
 def test_a_scenario_with_a_bad_carlike_mapping_exits_2(capsys, tmp_path: Path) -> None:
