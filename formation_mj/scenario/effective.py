@@ -19,6 +19,7 @@ from typing import Any
 
 import tomli_w
 
+from formation_mj.scenario.file_robots import DEFINITION, DEFINITIONS
 from formation_mj.scenario.schema import Scenario
 
 FILE_NAME = "scenario.toml"
@@ -36,12 +37,18 @@ def effective_data(sc: Scenario) -> dict[str, Any]:
     data["arena"] = arena
     if sc.safety_filter is not None:  # every setting spelled out: a filtered run is its own result
         data["safety"] = {**data.get("safety", {}), "filter": sc.safety_filter.as_data()}
+    used = {}  # the robot definitions the robots name, with their files by absolute path
     for raw, spec in zip(data.get("robots", []), sc.robots, strict=True):
         if spec.robot_file is not None:  # the run folder is elsewhere: the robot file by its absolute path
-            raw["file"] = spec.robot_file.file.as_posix()
+            if DEFINITION in raw:
+                used[raw[DEFINITION]] = {**data[DEFINITIONS][raw[DEFINITION]], "file": spec.robot_file.file.as_posix()}
+            else:
+                raw["file"] = spec.robot_file.file.as_posix()
             continue
         raw.setdefault("preset", spec.preset)
         raw.setdefault("fidelity", spec.fidelity)
+    if DEFINITIONS in data:  # one no robot names played no part in the run
+        data[DEFINITIONS] = used
     return data
 
 

@@ -3,6 +3,11 @@
 
 The robot file is loaded and its mapping checked here, at parse time, so that a bad mapping is
 the one-line scenario error of every other bad key (exit 2), before anything is composed.
+
+A robot file and its mapping used by several robots is written once as a named definition,
+`[robot_definitions.<name>]` holding the file keys, and each robot says `definition = "<name>"`
+with its own name, pose, law and slot (`parse_definitions`, `robot_file_of`). The definition is
+parsed and its file loaded once; its robots share the one `FileRobot`.
 """
 
 from __future__ import annotations
@@ -12,13 +17,16 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from formation_mj.paths import check_name
 from formation_mj.robots.file_robot import ACTUATIONS, DRIVE_CLASSES, FileRobot, RobotFileError, load_file_robot
 from formation_mj.robots.overrides import MOTOR_KEYS
 from formation_mj.scenario.errors import ScenarioError
-from formation_mj.scenario.fields import check_keys, get_float, get_str, get_table, get_vector, join
+from formation_mj.scenario.fields import check_keys, get_float, get_str, get_table, get_vector, join, require_table
 
 FILE_KEYS = ["file", "drive_class", "wheels", "actuation", "motor", "chassis", "origin", "lookahead", "heading_deg"]
 REFUSED_BESIDE_FILE = ("type", "preset", "fidelity")
+DEFINITIONS = "robot_definitions"  # the top-level table of named robot definitions
+DEFINITION = "definition"  # the robot key naming one
 
 
 def parse_file_robot(r: Mapping[str, Any], path: str, base: Path) -> FileRobot:
@@ -70,3 +78,35 @@ def _names(table: Mapping[str, Any], side: str, path: str) -> tuple[str, ...]:
     if not isinstance(value, list) or not value or not all(isinstance(v, str) and v for v in value):
         raise ScenarioError(f"expected a list of wheel joint names, got {value!r}", join(path, side))
     return tuple(value)
+
+
+def parse_definitions(data: Mapping[str, Any], base: Path) -> dict[str, FileRobot]:
+    """Each `[robot_definitions.<name>]` table (the file keys of a file robot) as its `FileRobot`,
+    its file loaded and checked once; `base` is the scenario file's folder."""
+    out = {}
+    for name, table in get_table(data, DEFINITIONS, "", {}).items():
+        path = join(DEFINITIONS, name)
+        check_name(name, path)
+        table = require_table(table, path)
+        check_keys(table, FILE_KEYS, path)
+        if "file" not in table:
+            raise ScenarioError("missing required string: a robot definition names its robot file", join(path, "file"))
+        out[name] = parse_file_robot(table, path, base)
+    return out
+
+
+def robot_file_of(r: Mapping[str, Any], path: str, base: Path, definitions: Mapping[str, FileRobot]) -> FileRobot | None:
+    """The `FileRobot` of scenario robot `r`: its own file keys, the definition it names (shared,
+    not loaded again), or None for a robot of a registered type."""
+    if DEFINITION not in r:
+        return parse_file_robot(r, path, base) if "file" in r else None
+    name = get_str(r, DEFINITION, path)
+    if name not in definitions:
+        known = ", ".join(sorted(definitions)) or "none"
+        raise ScenarioError(f"no robot definition {name!r}; defined: {known} ([{DEFINITIONS}.<name>])",
+                            join(path, DEFINITION))
+    for key in (*FILE_KEYS, *REFUSED_BESIDE_FILE):
+        if key in r:  # one place for each number: the definition's robots differ only in what a robot is
+            raise ScenarioError(f"the robot takes {key!r} from its definition {DEFINITIONS}.{name}: give it there "
+                                f"(a robot of another file or mapping is another definition)", join(path, key))
+    return definitions[name]

@@ -48,7 +48,7 @@ from formation_mj.scenario.fields import (
     require_table,
     table_array,
 )
-from formation_mj.scenario.file_robots import FILE_KEYS, parse_file_robot
+from formation_mj.scenario.file_robots import DEFINITION, DEFINITIONS, FILE_KEYS, parse_definitions, robot_file_of
 from formation_mj.scenario.filter_spec import FilterSpec, parse_filter, set_filter
 from formation_mj.scenario.options import Options, parse_options
 
@@ -176,12 +176,12 @@ class Scenario:
 OPTION_KEYS = ["uncertainty", "disturbances", "sensors", "communication", "faults", "leader_failure", "start_jitter"]
 TOP_KEYS = [
     "name", "description", "seed", "duration_s", "timestep_s", "control_period_s", "metrics_from_s", "plant",
-    "arena", "reference", "robots", "controllers", "formation_changes", "obstacles", "safety", "allow_unstable_gains",
-    *OPTION_KEYS,
+    "arena", "reference", "robots", DEFINITIONS, "controllers", "formation_changes", "obstacles", "safety",
+    "allow_unstable_gains", *OPTION_KEYS,
 ]
 ROBOT_KEYS = [
     "name", "type", "preset", "fidelity", "pose", "pose_deg", "controller", "follows", "l_d", *angle_keys("psi_d"),
-    "offset", "gains", "limits", "drive", "velocity", "reference",
+    "offset", "gains", "limits", "drive", "velocity", "reference", DEFINITION,
 ]
 
 
@@ -284,7 +284,8 @@ def parse_structure(data: Mapping[str, Any], *, name: str = "scenario", source: 
     check_robot_count(len(robots_raw))
     check_run(duration, timestep, period, len(robots_raw))
     base = Path(source).parent if source != "<scenario>" else Path.cwd()  # file robots' files are relative to it
-    robots = [_parse_robot(r, f"robots[{i}]", ROBOT_TYPES, base) for i, r in enumerate(robots_raw)]
+    definitions = parse_definitions(data, base)  # each loaded once, shared by its robots
+    robots = [_parse_robot(r, f"robots[{i}]", ROBOT_TYPES, base, definitions) for i, r in enumerate(robots_raw)]
     reference = _check_relations(robots, data.get("reference"))
     names = [r.name for r in robots]
     changes = _parse_changes(data.get("formation_changes", []), names, robots)
@@ -408,14 +409,15 @@ def _check_relations(robots: list[RobotSpec], reference: Any) -> Mapping[str, An
     return reference
 
 
-def _parse_robot(raw: Any, path: str, robot_types: Registry[RobotType], base: Path) -> RobotSpec:
+def _parse_robot(raw: Any, path: str, robot_types: Registry[RobotType], base: Path,
+                 definitions: Mapping[str, FileRobot]) -> RobotSpec:
     r = require_table(raw, path)
     check_keys(r, [*ROBOT_KEYS, *FILE_KEYS], path)
     name = check_name(get_str(r, "name", path), join(path, "name"))
     if name == VIRTUAL_LEADER:
         raise ScenarioError(f"{VIRTUAL_LEADER!r} is reserved for the virtual leader; expected another name",
                             join(path, "name"))
-    robot_file = parse_file_robot(r, path, base) if "file" in r else None
+    robot_file = robot_file_of(r, path, base, definitions)
     rtype = robot_file.type_name if robot_file else get_str(r, "type", path, choices=tuple(robot_types))
     preset = get_str(r, "preset", path, "default", choices=tuple(robot_types[rtype].presets))
     fidelity = get_str(r, "fidelity", path, "fast", choices=robot_types[rtype].fidelities) if robot_file is None else ""

@@ -75,11 +75,12 @@ def build_arena(spec: ArenaSpec, *, sparse: bool = False) -> mujoco.MjSpec:
     return arena
 
 
-def load_robot(placement: RobotSpec) -> mujoco.MjSpec:
+def load_robot(placement: RobotSpec, files: dict[str, mujoco.MjSpec] | None = None) -> mujoco.MjSpec:
     """The robot file with its preset applied and its free joint removed (names not yet prefixed);
-    a file robot's own file under the robot-file contract (robots/file_robot.py)."""
+    a file robot's own file under the robot-file contract (robots/file_robot.py), loaded once
+    per file and mapping into `files` and copied for each robot."""
     if placement.robot_file is not None:
-        return load_file_robot(placement.robot_file).spec
+        return _file_robot_spec(placement, files)
     rtype = get_robot_type(placement.robot_type)
     if placement.fidelity not in rtype.files:
         raise KeyError(f"unknown fidelity {placement.fidelity!r} for {rtype.name}; known: {', '.join(rtype.files)}")
@@ -91,6 +92,19 @@ def load_robot(placement: RobotSpec) -> mujoco.MjSpec:
         if joint.type == mujoco.mjtJoint.mjJNT_FREE:
             robot.delete(joint)
     return robot
+
+
+def _file_robot_spec(placement: RobotSpec, files: dict[str, mujoco.MjSpec] | None) -> mujoco.MjSpec:
+    """A copy of the file robot's loaded spec: the robots of one definition (or one mapping) load
+    its file once per scene (attaching moves a spec's elements, so each robot gets its own copy)."""
+    robot = placement.robot_file
+    assert robot is not None
+    if files is None:
+        return load_file_robot(robot).spec
+    key = repr(robot)  # the file and every key of its mapping
+    if key not in files:
+        files[key] = load_file_robot(robot).spec
+    return files[key].copy()
 
 
 PATCH_BIT = 4  # collision bit shared only by floor patches and driven wheels (not casters)
@@ -111,11 +125,13 @@ def compose(
     root = build_arena(arena_spec, sparse=any(r.fidelity == "rollers" for r in robots))
     impratio_needs = []
     size = group_size(len(robots))
+    files: dict[str, mujoco.MjSpec] = {}  # file robots' specs, loaded once per file and mapping
     for start in range(0, len(robots), size):
         group = _empty_spec()
         pairs: list[tuple[str, list[float]]] = []
         for index in range(start, min(start + size, len(robots))):
-            impratio_needs.append(_add_robot(group, robots[index], index, arena_spec.impratio, bool(floor_patches), pairs))
+            impratio_needs.append(_add_robot(group, robots[index], index, arena_spec.impratio, bool(floor_patches), pairs,
+                                             files))
         with _quiet_empty_prefix():  # names are already final: the group adds no prefix of its own
             root.attach(group, prefix="", frame=root.worldbody.add_frame())
         for geom, friction in pairs:
@@ -157,10 +173,10 @@ def _empty_spec() -> mujoco.MjSpec:
 
 
 def _add_robot(group: mujoco.MjSpec, placement: RobotSpec, index: int, impratio: float, patches: bool,
-               pairs: list[tuple[str, list[float]]]) -> float:
+               pairs: list[tuple[str, list[float]]], files: dict[str, mujoco.MjSpec] | None = None) -> float:
     """Attach robot `index` under `<name>/` at its start pose; collect its floor pairs; return the
     impratio it needs."""
-    robot = load_robot(placement)
+    robot = load_robot(placement, files)
     look.paint(robot, index)
     look.add_chase_camera(robot)
     if patches:
