@@ -10,8 +10,11 @@ the spec into what the shipped robots give (assets/mjcf/*/README.md), so that ev
 - `origin` and `lookahead` sites are added: the origin at the midpoint of the driven wheels' axle
   (left-wheel centroid to right-wheel centroid), forward perpendicular to that axle, the look-ahead
   point on the forward axis at the footprint's front edge (`LOOKAHEAD_RULE`); each can be given;
+  a file that has them on its chassis already (a shipped robot's file) keeps them (`_file_sites`);
 - the file's actuators on the wheel joints are removed and formation-mj's voltage-driven DC motors
   (`motor_<joint>`, in `<general>` voltage form, robots/overrides.py `set_motor`) put on them;
+  without a `motor` table, a file whose wheel actuators already are such motors keeps them
+  (`_file_motors`), so a shipped robot's file compiles as the shipped robot does;
 - collision bits are set as in the shipped robots: chassis shell contype 2 / conaffinity 3 with
   friction (condim 3), wheels and floor supports (casters) conaffinity 1 only; each change is listed;
 - mesh, texture and height-field files are resolved relative to the robot file; one outside the
@@ -110,11 +113,14 @@ def load_file_robot(robot: FileRobot) -> Loaded:
     _check_reserved(spec, robot)
     wheel_bodies = _check_wheels(spec, robot)
     _resolve_assets(spec, robot.file)
-    changes = _remove_wheel_actuators(spec, robot)
+    kept = _file_motors(spec, robot)
+    changes = [] if kept else _remove_wheel_actuators(spec, robot)
     geometry = _Geometry(_compile(spec, robot.file, "file"), robot)
     changes += _fix_collisions(spec, chassis, wheel_bodies, geometry)
     rule, origin, heading = _place(spec, chassis, robot, geometry)
-    _add_motors_and_sensors(spec, robot)
+    if not kept:
+        _add_motors(spec, robot)
+    _add_sensors(spec, robot)
     _compile(spec, robot.file, "file", " with formation-mj's sites, motors and sensors added")  # e.g. a site named 'origin'
     return Loaded(spec, tuple(changes), rule, origin, heading)
 
@@ -192,10 +198,13 @@ RESERVED_CAMERAS = ("chase",)  # scene/look.py's chase camera
 
 
 def _check_reserved(spec: mujoco.MjSpec, robot: FileRobot) -> None:
-    """The names formation-mj adds to the robot must be free in the file."""
+    """The names formation-mj adds to the robot must be free in the file, or be the contract's own
+    element: an `origin` or `lookahead` site on the chassis is the robot's (`_file_sites`)."""
     for name in RESERVED_SITES:
-        if spec.site(name) is not None:
-            raise RobotFileError(robot.file, "file", f"a site is named {name!r}, a name formation-mj adds; rename it")
+        site = spec.site(name)
+        if site is not None and site.parent.name != "chassis":
+            raise RobotFileError(robot.file, "file", f"a site is named {name!r}, a name formation-mj adds, on body "
+                                 f"{site.parent.name!r}, not on the chassis; rename it or put it on the chassis")
     for name in RESERVED_CAMERAS:
         if spec.camera(name) is not None:
             raise RobotFileError(robot.file, "file", f"a camera is named {name!r}, a name formation-mj adds; rename it")
@@ -367,28 +376,84 @@ def _set_bits(geom: mujoco.MjsGeom, bits: tuple[int, int], role: str, changes: l
 
 def _place(spec: mujoco.MjSpec, chassis: mujoco.MjsBody, robot: FileRobot,
            geometry: _Geometry) -> tuple[str, tuple[float, float], float]:
-    """Add the origin and look-ahead sites; place the chassis so that the origin is the attach frame
-    (the start pose) with the wheels on the floor. Returns how the look-ahead distance was chosen,
-    the origin and the heading in the file's chassis frame."""
+    """Add the origin and look-ahead sites the file lacks; place the chassis so that the origin is
+    the attach frame (the start pose) with the wheels on the floor. Returns how the look-ahead
+    distance was chosen, the origin and the heading in the file's chassis frame."""
     axle = geometry.left - geometry.right
     if np.hypot(axle[0], axle[1]) < 1e-9:
         raise RobotFileError(robot.file, "wheels", "the left and right wheels sit at the same place: no track")
     mid = (geometry.left + geometry.right) / 2.0
-    ox, oy = robot.origin if robot.origin is not None else (float(mid[0]), float(mid[1]))
-    heading = robot.heading if robot.heading is not None else math.atan2(-axle[0], axle[1]) + 0.0  # no -0
+    own, ahead = _file_sites(robot, geometry)
+    if own is not None:
+        ox, oy, z, heading = own
+    else:
+        ox, oy = robot.origin if robot.origin is not None else (float(mid[0]), float(mid[1]))
+        heading = robot.heading if robot.heading is not None else math.atan2(-axle[0], axle[1]) + 0.0  # no -0
+        z = float(mid[2])
     c, s = math.cos(heading), math.sin(heading)
-    if robot.lookahead is not None:
+    if ahead is not None:
+        d, rule = ahead, "the file's site 'lookahead'"
+    elif robot.lookahead is not None:
         d, rule = robot.lookahead, "given"
     else:
         d, rule = _front_edge(geometry, (ox, oy), (c, s), robot), LOOKAHEAD_RULE
-    z = float(mid[2])
     quat = [math.cos(heading / 2), 0.0, 0.0, math.sin(heading / 2)]
-    chassis.add_site(name="origin", pos=[ox, oy, z], quat=quat, size=[0.004, 0, 0], group=5)
-    chassis.add_site(name="lookahead", pos=[ox + d * c, oy + d * s, z], quat=quat, size=[0.004, 0, 0], group=5)
-    # the chassis in the attach frame: the inverse of the origin's planar pose, lifted onto the floor
-    chassis.pos = [-(c * ox + s * oy), -(-s * ox + c * oy), -geometry.ground]
-    chassis.quat = [math.cos(-heading / 2), 0.0, 0.0, math.sin(-heading / 2)]
+    if own is None:
+        chassis.add_site(name="origin", pos=[ox, oy, z], quat=quat, size=[0.004, 0, 0], group=5)
+    if ahead is None:
+        chassis.add_site(name="lookahead", pos=[ox + d * c, oy + d * s, z], quat=quat, size=[0.004, 0, 0], group=5)
+    _stand(chassis, (ox, oy), heading, geometry.ground)
     return rule, (float(ox), float(oy)), heading
+
+
+SITE_TOLERANCE = 1e-9  # [m, rad] a file's look-ahead site this close to the origin's forward axis is on it
+
+
+def _file_sites(robot: FileRobot, geometry: _Geometry) -> tuple[tuple[float, float, float, float] | None, float | None]:
+    """The contract's sites the file has on its chassis already: the origin (x, y, z, heading) in the
+    chassis frame and the look-ahead distance; None where the file has none. A key that would set
+    what a site gives is refused, as is a tilted origin or a look-ahead site off its forward axis."""
+    model = geometry.model
+    ids = {name: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, name) for name in RESERVED_SITES}
+    if ids["origin"] < 0:
+        if ids["lookahead"] >= 0:
+            raise RobotFileError(robot.file, "file", "a site is named 'lookahead' but none 'origin' (the look-ahead "
+                                 "point lies ahead of the origin); add an 'origin' site or rename 'lookahead'")
+        return None, None
+    for key, value in (("origin", robot.origin), ("heading_deg", robot.heading)):
+        if value is not None:
+            raise RobotFileError(robot.file, key, "the file's site 'origin' gives the origin and heading; drop the key "
+                                 "or rename the site")
+    q = model.site_quat[ids["origin"]]
+    if max(abs(q[1]), abs(q[2])) > SITE_TOLERANCE:
+        raise RobotFileError(robot.file, "file", "site 'origin' is tilted: expected it turned about the vertical only")
+    heading = math.remainder(2.0 * math.atan2(float(q[3]), float(q[0])), math.tau) + 0.0
+    x, y, z = (float(v) for v in model.site_pos[ids["origin"]])
+    if ids["lookahead"] < 0:
+        return (x, y, z, heading), None
+    if robot.lookahead is not None:
+        raise RobotFileError(robot.file, "lookahead", "the file's site 'lookahead' gives it; drop the key or rename the site")
+    dx, dy, dz = model.site_pos[ids["lookahead"]] - model.site_pos[ids["origin"]]
+    ahead = math.cos(heading) * dx + math.sin(heading) * dy
+    side = -math.sin(heading) * dx + math.cos(heading) * dy
+    if ahead <= 0.0 or max(abs(side), abs(dz)) > SITE_TOLERANCE:
+        raise RobotFileError(robot.file, "file", f"site 'lookahead' is not ahead of site 'origin' on its forward axis "
+                             f"({ahead:.4g} m ahead, {side:.4g} m to the left, {dz:.4g} m up)")
+    return (x, y, z, heading), float(ahead)
+
+
+def _stand(chassis: mujoco.MjsBody, origin: tuple[float, float], heading: float, ground: float) -> None:
+    """The chassis in the attach frame: the inverse of the origin's planar pose, lifted so that the
+    wheels touch the floor. A file that stands so already keeps its own numbers, not the bounding-box
+    pass's rounding of them (a shipped robot through `file =` compiles to the shipped model)."""
+    c, s = math.cos(heading), math.sin(heading)
+    ox, oy = origin
+    pos = [-(c * ox + s * oy) + 0.0, -(-s * ox + c * oy) + 0.0, -ground]  # + 0.0: no -0 in the model
+    quat = [math.cos(-heading / 2), 0.0, 0.0, math.sin(-heading / 2) + 0.0]
+    if not np.allclose(chassis.pos, pos, rtol=0.0, atol=1e-12):
+        chassis.pos = pos
+    if not np.allclose(chassis.quat, quat, rtol=0.0, atol=1e-12):
+        chassis.quat = quat
 
 
 def _front_edge(geometry: _Geometry, origin: tuple[float, float], forward: tuple[float, float],
@@ -409,16 +474,50 @@ def _front_edge(geometry: _Geometry, origin: tuple[float, float], forward: tuple
     return reach
 
 
-def _add_motors_and_sensors(spec: mujoco.MjSpec, robot: FileRobot) -> None:
-    """formation-mj's wheel motors (left wheels first, in the mapping's order) and the contract's sensors."""
+def _file_motors(spec: mujoco.MjSpec, robot: FileRobot) -> bool:
+    """Whether the file's own wheel motors are kept: no `motor` table is given, and every wheel joint
+    carries one actuator, named `motor*`, in formation-mj's `<general>` voltage form (fixed gain
+    K/R, affine bias -K^2/R on the joint velocity, limited control and force), as the shipped
+    robots' files have them; the robot's motor constants are then read from them."""
+    if robot.motor:
+        return False
+    on: dict[str, list[mujoco.MjsActuator]] = {}
+    for act in spec.actuators:
+        if act.trntype == mujoco.mjtTrn.mjTRN_JOINT and act.target in robot.wheels:
+            on.setdefault(act.target, []).append(act)
+        elif act.name.startswith("motor"):
+            return False  # `_remove_wheel_actuators` refuses it with the reason
+    return all(len(on.get(j, [])) == 1 and _dc_motor(spec, on[j][0]) for j in robot.wheels)
+
+
+def _dc_motor(spec: mujoco.MjSpec, act: mujoco.MjsActuator) -> bool:
+    """The `<general>` voltage form of robots/overrides.py `set_motor`."""
+    def limited(flag: mujoco.mjtLimited, low: float, high: float) -> bool:
+        auto = flag == mujoco.mjtLimited.mjLIMITED_AUTO and spec.compiler.autolimits
+        return (flag == mujoco.mjtLimited.mjLIMITED_TRUE or auto) and low < high
+
+    return (act.name.startswith("motor") and act.gaintype == mujoco.mjtGain.mjGAIN_FIXED and act.gainprm[0] > 0
+            and act.biastype == mujoco.mjtBias.mjBIAS_AFFINE and act.biasprm[0] == 0 and act.biasprm[1] == 0
+            and act.biasprm[2] < 0 and act.gear[0] > 0 and limited(act.ctrllimited, *act.ctrlrange)
+            and limited(act.forcelimited, *act.forcerange))
+
+
+def _add_motors(spec: mujoco.MjSpec, robot: FileRobot) -> None:
+    """formation-mj's wheel motors (left wheels first, in the mapping's order)."""
     missing = sorted(set(MOTOR_KEYS) - set(robot.motor))
     if missing:
-        raise RobotFileError(robot.file, "motor", f"missing {', '.join(missing)}; expected a table of {', '.join(MOTOR_KEYS)}")
+        why = "" if robot.motor else " (the file's wheel actuators are not formation-mj's DC motors to keep)"
+        raise RobotFileError(robot.file, "motor", f"missing {', '.join(missing)}{why}; expected a table of "
+                             f"{', '.join(MOTOR_KEYS)}")
     for joint in robot.wheels:
         spec.add_actuator(name=f"motor_{joint}", target=joint, trntype=mujoco.mjtTrn.mjTRN_JOINT,
                           gaintype=mujoco.mjtGain.mjGAIN_FIXED, biastype=mujoco.mjtBias.mjBIAS_AFFINE,
                           ctrllimited=mujoco.mjtLimited.mjLIMITED_TRUE, forcelimited=mujoco.mjtLimited.mjLIMITED_TRUE)
     set_motor(spec, robot.motor)
+
+
+def _add_sensors(spec: mujoco.MjSpec, robot: FileRobot) -> None:
+    """The contract's sensors: the origin's pose and velocities, each wheel joint's rate."""
     site = mujoco.mjtObj.mjOBJ_SITE
     spec.add_sensor(name="pos", type=mujoco.mjtSensor.mjSENS_FRAMEPOS, objtype=site, objname="origin")
     spec.add_sensor(name="quat", type=mujoco.mjtSensor.mjSENS_FRAMEQUAT, objtype=site, objname="origin")

@@ -42,15 +42,15 @@ def parse_file_robot(r: Mapping[str, Any], path: str, base: Path) -> FileRobot:
     wpath = join(path, "wheels")
     check_keys(wheels, ["left", "right"], wpath)
     sides = {side: _names(wheels, side, wpath) for side in ("left", "right")}
-    motor = get_table(r, "motor", path)
+    motor = get_table(r, "motor", path, {})  # none: the file's own DC motors, if it has them (robots/file_robot.py)
     mpath = join(path, "motor")
     check_keys(motor, list(MOTOR_KEYS), mpath)
     missing = [k for k in MOTOR_KEYS if k not in motor]
-    if missing:
+    if missing and "motor" in r:
         raise ScenarioError(f"missing {', '.join(missing)}; expected a table of {', '.join(MOTOR_KEYS)}", mpath)
     robot = FileRobot(
         file=file, drive_class=drive_class, left=sides["left"], right=sides["right"],
-        motor={k: get_float(motor, k, mpath, positive=True) for k in MOTOR_KEYS},
+        motor={k: get_float(motor, k, mpath, positive=True) for k in MOTOR_KEYS if k in motor},
         chassis=get_str(r, "chassis", path, None),
         origin=get_vector(r, "origin", path, 2) if "origin" in r else None,
         lookahead=get_float(r, "lookahead", path, positive=True) if "lookahead" in r else None,

@@ -1,4 +1,5 @@
-"""File robots reused: named robot definitions shared by several robots."""
+"""File robots reused: named robot definitions shared by several robots, and a shipped robot's own
+file given through `file =` (the same compiled model and trajectory as the shipped type)."""
 
 from __future__ import annotations
 
@@ -14,13 +15,13 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-
 from formation_mj.cli import main
 from formation_mj.prepare import prepare
-from formation_mj.resources import mjcf_dir
+from formation_mj.resources import mjcf_dir, scenario_path
 from formation_mj.robots import file_robot
 from formation_mj.runner import run
-from formation_mj.scenario.schema import load_scenario
+from formation_mj.scenario.schema import load_scenario, parse_scenario
+from formation_mj.scene.inspect_robot import inspect_robot
 from tests.robots.file_scenarios import FILES, robot_keys, triangle
 
 MOTOR = {"k": 0.01, "resistance": 1.0, "gear": 20.0, "v_max": 12.0, "i_max": 2.0, "rotor_inertia": 1e-6}
@@ -126,3 +127,74 @@ def test_the_effective_scenario_of_a_definition_reruns_bit_for_bit(tmp_path: Pat
     assert main(["run", str(tmp_path / "a" / "scenario.toml"), "--out", str(tmp_path / "b")]) == 0
     a, b = np.load(tmp_path / "a" / "trajectory.npz"), np.load(tmp_path / "b" / "trajectory.npz")
     assert np.array_equal(a["pose"], b["pose"])
+
+
+# ---- 2. a shipped robot through `file =` ----------------------------------------------------------
+
+def _shipped_through_file(name: str) -> dict:
+    """A shipped scenario with every diff-drive robot given by the shipped diff-drive file itself;
+    its robots' preset must be the file as it is (seed002 = default)."""
+    data = tomllib.loads(scenario_path(name).read_text())
+    for robot in data["robots"]:
+        assert robot.pop("type") == "diffdrive" and robot.pop("preset", "default") in ("default", "seed002")
+        robot.update(file=SHIPPED_DIFFDRIVE.as_posix(), drive_class="differential",
+                     wheels={"left": ["wheel_left"], "right": ["wheel_right"]})
+    return data
+
+
+@pytest.mark.parametrize("plant", ["mujoco", "nominal"])
+def test_a_shipped_robot_through_file_is_the_shipped_robot(plant: str) -> None:
+    """seed002 task 1 with its three diff-drives given as `file = assets/mjcf/diffdrive/diffdrive.xml`
+    (no motor table: the file's own DC motors are kept; its origin and lookahead sites too): the
+    compiled model is the shipped one field by field (tools/trajectory_baseline.py's comparison),
+    and 2 s of the run are the shipped run's, bit for bit."""
+    tool = _baseline_tool()
+    name = "seed002_task1_string_circle"
+    shipped = load_scenario(scenario_path(name))
+    through = parse_scenario(_shipped_through_file(name), name=name, source=str(scenario_path(name)))
+    assert all(r.robot_file is not None for r in through.robots)
+    if plant == "mujoco":
+        assert tool.diff(tool.model_arrays(prepare(shipped).model), tool.model_arrays(prepare(through).model), False) == []
+    a, b = run(shipped, plant=plant, duration=2.0), run(through, plant=plant, duration=2.0)
+    assert a.status == b.status and a.reason == b.reason
+    assert list(b.trajectory["robot_types"]) == ["file_differential"] * 3  # the record names the type it ran
+    _same_trajectory(a.trajectory, b.trajectory, but=("robot_types",))
+
+
+def _robot(file: Path, **keys) -> file_robot.FileRobot:
+    return file_robot.FileRobot(file=file, drive_class="differential", left=("wheel_left",), right=("wheel_right",),
+                                **keys)
+
+
+def test_the_shipped_files_sites_and_motors_are_kept() -> None:
+    params, loaded = inspect_robot(_robot(SHIPPED_DIFFDRIVE))
+    assert loaded.changes == () and loaded.lookahead_rule == "the file's site 'lookahead'"
+    assert params.lookahead == 0.05 and params.motor.gear == 20.0 and params.motor.resistance == pytest.approx(5.0)
+    # with a motor table the file's motors are replaced by the table's
+    replaced, loaded = inspect_robot(_robot(SHIPPED_DIFFDRIVE, motor=MOTOR))
+    assert replaced.motor.resistance == pytest.approx(1.0) and any("removed the file's actuator 'motor_left'" in c
+                                                                   for c in loaded.changes)
+
+
+@pytest.mark.parametrize(("edit", "keys", "key", "found"), [
+    (None, {"lookahead": 0.06}, "lookahead", "the file's site 'lookahead' gives it"),
+    (None, {"heading": 0.1}, "heading_deg", "the file's site 'origin' gives the origin and heading"),
+    (('<site name="lookahead" pos="0.05 0 0"/>', '<site name="lookahead" pos="0.05 0.01 0"/>'), {}, "file",
+     "site 'lookahead' is not ahead of site 'origin' on its forward axis"),
+    (('"origin"', '"centre"'), {}, "file", "a site is named 'lookahead' but none 'origin'"),
+    (('<site name="origin" pos="0 0 0"/>', '<site name="origin" pos="0 0 0" euler="0.2 0 0"/>'), {}, "file",
+     "site 'origin' is tilted"),
+    (('<general name="motor_left" class="motor" joint="wheel_left"/>', ""), {}, "motor",
+     "the file's wheel actuators are not formation-mj's DC motors"),
+])
+def test_a_file_site_or_motor_that_breaks_the_contract_is_refused(tmp_path: Path, edit, keys: dict, key: str,
+                                                                  found: str) -> None:
+    path = SHIPPED_DIFFDRIVE
+    if edit is not None:
+        text = SHIPPED_DIFFDRIVE.read_text()
+        assert edit[0] in text
+        path = tmp_path / "diffdrive.xml"
+        path.write_text(text.replace(edit[0], edit[1]))
+    with pytest.raises(file_robot.RobotFileError) as err:
+        file_robot.load_file_robot(_robot(path, **keys))
+    assert err.value.key == key and found in err.value.found, err.value

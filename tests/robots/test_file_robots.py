@@ -286,6 +286,7 @@ def test_the_chassis_is_named_when_the_file_has_several_top_level_bodies(capsys,
 def test_a_file_with_a_name_formation_mj_adds_exits_2(capsys, tmp_path: Path) -> None:
     path = tmp_path / "site.xml"
     text = (FILES / "caster_bot.xml").read_text()
-    path.write_text(text.replace('<geom name="shell"', '<site name="origin"/><geom name="shell"'))
+    # on the chassis a site 'origin' is the robot's origin (tests/robots/test_file_robot_reuse.py); elsewhere it clashes
+    path.write_text(text.replace('<joint name="left_hinge"', '<site name="origin"/><joint name="left_hinge"'))
     code, line = _inspect_line(capsys, str(path), "--left", "left_hinge", "--right", "right_hinge")
     assert code == 2 and ": file: " in line and "a site is named 'origin'" in line
