@@ -28,6 +28,7 @@ from formation_mj.scene.builder import ArenaSpec, compile_scene, compose
 from formation_mj.sim.groups import Robot
 from formation_mj.sim.mujoco_plant import MujocoPlant
 from formation_mj.sim.nominal import NominalPlant
+from formation_mj.sim.nominal_skid import skid_factors
 from formation_mj.sim.perturb import chassis_inertials
 from formation_mj.sim.start import jittered_poses, start_problem
 from formation_mj.sim.world import World
@@ -175,7 +176,7 @@ def make_plant(sc: Scenario, prep: Prepared, bodies: Bodies) -> MujocoPlant | No
         return plant
     return NominalPlant(prep.params, np.array([r.pose for r in prep.scenario.robots]), timestep=sc.timestep,
                         velocities=np.array([r.velocity for r in sc.robots]),
-                        chassis=chassis_inertials(prep.model, prep.params))
+                        chassis=chassis_inertials(prep.model, prep.params), skid=skid_factors(sc.robots, prep.params))
 
 
 def make_world(sc: Scenario, offset: int = 0) -> tuple[World, Prepared, Bodies]:

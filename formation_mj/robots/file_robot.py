@@ -65,6 +65,8 @@ class FileRobot:
         origin: (x, y) of the origin in the chassis frame [m]; None: the driven axle's midpoint.
         lookahead: distance of the look-ahead point ahead of the origin [m]; None: `LOOKAHEAD_RULE`.
         heading: forward direction in the chassis frame [rad]; None: perpendicular to the axle.
+        skid_factor: the nominal plant's skid factor chi of a skid-steer robot (sim/nominal_skid.py);
+            None: its rule from the wheel positions.
     """
 
     file: Path
@@ -76,6 +78,7 @@ class FileRobot:
     origin: tuple[float, float] | None = None
     lookahead: float | None = None
     heading: float | None = None
+    skid_factor: float | None = None
 
     @property
     def type_name(self) -> str:

@@ -1,5 +1,5 @@
 """The scenario keys of a file robot (docs/own-robots.md): `file`, `drive_class`, `wheels`,
-`actuation`, `motor`, and optionally `chassis`, `origin`, `lookahead`, `heading_deg`.
+`actuation`, `motor`, and optionally `chassis`, `origin`, `lookahead`, `heading_deg`, `skid_factor`.
 
 The robot file is loaded and its mapping checked here, at parse time, so that a bad mapping is
 the one-line scenario error of every other bad key (exit 2), before anything is composed.
@@ -23,7 +23,8 @@ from formation_mj.robots.overrides import MOTOR_KEYS
 from formation_mj.scenario.errors import ScenarioError
 from formation_mj.scenario.fields import check_keys, get_float, get_str, get_table, get_vector, join, require_table
 
-FILE_KEYS = ["file", "drive_class", "wheels", "actuation", "motor", "chassis", "origin", "lookahead", "heading_deg"]
+FILE_KEYS = ["file", "drive_class", "wheels", "actuation", "motor", "chassis", "origin", "lookahead", "heading_deg",
+             "skid_factor"]
 REFUSED_BESIDE_FILE = ("type", "preset", "fidelity")
 DEFINITIONS = "robot_definitions"  # the top-level table of named robot definitions
 DEFINITION = "definition"  # the robot key naming one
@@ -55,12 +56,24 @@ def parse_file_robot(r: Mapping[str, Any], path: str, base: Path) -> FileRobot:
         origin=get_vector(r, "origin", path, 2) if "origin" in r else None,
         lookahead=get_float(r, "lookahead", path, positive=True) if "lookahead" in r else None,
         heading=math.radians(get_float(r, "heading_deg", path)) if "heading_deg" in r else None,
+        skid_factor=_skid_factor(r, path),
     )
     try:
         load_file_robot(robot)
     except RobotFileError as exc:
         raise ScenarioError(f"{exc.file}: {exc.found}", join(path, exc.key)) from None
     return robot
+
+
+def _skid_factor(r: Mapping[str, Any], path: str) -> float | None:
+    """The nominal plant's skid factor chi of a skid-steer robot, in (0, 1] (sim/nominal_skid.py)."""
+    if "skid_factor" not in r:
+        return None
+    chi = get_float(r, "skid_factor", path, positive=True)
+    if chi > 1.0:
+        raise ScenarioError(f"expected a number in (0, 1] (the yaw rate over the no-slip rate), got {chi:g}",
+                            join(path, "skid_factor"))
+    return chi
 
 
 def _check_actuation(actuation: str, file: Path, path: str) -> None:

@@ -6,6 +6,11 @@ robot (diffdrive, carlike) keeps w = 0. Command kinds map onto this model as the
 double-integrator l-psi dynamics follow), `wrench` and `wheel_torque` pass through the nominal
 rigid-body dynamics of docs/models.md §7.1-7.2 built from `RobotParams`.
 
+A skid-steer robot (a differential file robot with wheels at more than one place along each
+side, no caster) is the unicycle with a skid factor chi: yaw rate = chi (v_R - v_L) / track, its
+wheels turning as on an ideal differential drive of track T / chi (sim/nominal_skid.py: the
+factor from the scenario's `skid_factor`, else from the wheel layout; 1 for every shipped robot).
+
 A car-like robot (type (1,1)) is the bicycle model about its rear-axle midpoint, with the
 steering angle delta as a seventh state: x' = v cos theta, y' = v sin theta,
 theta' = v tan(delta) / L, delta' = the steering rate, held over each control period and limited
@@ -32,6 +37,7 @@ import numpy as np
 from formation_mj.control.base import Command, RobotState
 from formation_mj.params import RobotParams
 from formation_mj.robots.steering import slew_steer, steer_for_yaw_rate
+from formation_mj.sim.nominal_skid import skid_steer
 
 
 def wrench_to_acceleration(params: RobotParams, wrench: np.ndarray, u: float, w: float, omega: float) -> np.ndarray:
@@ -65,11 +71,14 @@ class NominalPlant:
         timestep: integration step [s]; commands are held over the control period `advance` is given.
         chassis: the chassis inertials (`perturb.chassis_inertials`), needed for mass and inertia
             errors and for where loads act (None: at the origin, no errors).
+        skid: each robot's skid factor chi (sim/nominal_skid.py): a skid-steer robot is the unicycle
+            whose wheels turn as on a track T / chi; None: 1 for every robot (no skid).
     """
 
     def __init__(self, params: Sequence[RobotParams], poses: np.ndarray, timestep: float = 1e-3,
-                 velocities: np.ndarray | None = None, chassis: ChassisInertials | None = None):
-        self.params = list(params)
+                 velocities: np.ndarray | None = None, chassis: ChassisInertials | None = None,
+                 skid: Sequence[float] | None = None):
+        self.params = list(params) if skid is None else [skid_steer(p, f) for p, f in zip(params, skid, strict=True)]
         self.timestep = float(timestep)
         n = len(self.params)
         zeros = np.zeros(n)

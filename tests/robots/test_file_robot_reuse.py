@@ -1,5 +1,6 @@
-"""File robots reused: named robot definitions shared by several robots, and a shipped robot's own
-file given through `file =` (the same compiled model and trajectory as the shipped type)."""
+"""File robots reused: named robot definitions shared by several robots, a shipped robot's own file
+given through `file =` (the same compiled model and trajectory as the shipped type), and the nominal
+plant's skid factor for skid-steer file robots."""
 
 from __future__ import annotations
 
@@ -22,7 +23,8 @@ from formation_mj.robots import file_robot
 from formation_mj.runner import run
 from formation_mj.scenario.schema import load_scenario, parse_scenario
 from formation_mj.scene.inspect_robot import inspect_robot
-from tests.robots.file_scenarios import FILES, robot_keys, triangle
+from formation_mj.sim.nominal_skid import skid_factors, skid_rule
+from tests.robots.file_scenarios import FILES, ROBOTS, robot_keys, triangle
 
 MOTOR = {"k": 0.01, "resistance": 1.0, "gear": 20.0, "v_max": 12.0, "i_max": 2.0, "rotor_inertia": 1e-6}
 ROOT = Path(__file__).resolve().parents[2]
@@ -198,3 +200,58 @@ def test_a_file_site_or_motor_that_breaks_the_contract_is_refused(tmp_path: Path
     with pytest.raises(file_robot.RobotFileError) as err:
         file_robot.load_file_robot(_robot(path, **keys))
     assert err.value.key == key and found in err.value.found, err.value
+
+
+# ---- 3. the nominal plant's skid factor ------------------------------------------------------------
+
+def _circle(file: str, skid: str = "") -> str:
+    """One file robot alone, a Kanayama leader on a circle of 0.4 m at 0.1 m/s."""
+    return (f'duration_s = 2.0\nplant = "nominal"\n[arena]\nhalf_size_m = [5.0, 5.0]\n[reference]\ntype = "velocity"\n'
+            f'v = 0.1\nomega = 0.25\n[[robots]]\nname = "r"\n{robot_keys(file)}{skid}pose = [0.0, 0.0, 0.0]\n'
+            'controller = "kanayama"\n')
+
+
+def _skid_of_run(res) -> np.ndarray:
+    """Yaw rate over (v_R - v_L) / track at each instant it turns, with v = r w along each wheel's drive axis."""
+    p = res.params[0]
+    rims = res.trajectory["wheel_rate"][:, 0, : p.n_wheels] * p.wheel_radius * p.wheel_axes[:, 0]
+    left, right = p.wheel_positions[:, 1] > 0, p.wheel_positions[:, 1] < 0
+    track = p.wheel_positions[left, 1].mean() - p.wheel_positions[right, 1].mean()
+    omega = res.trajectory["vel"][:, 0, 2]
+    turning = np.abs(omega) > 0.05
+    assert turning.sum() > 50
+    return omega[turning] / ((rims[turning][:, right].mean(axis=1) - rims[turning][:, left].mean(axis=1)) / track)
+
+
+def test_the_skid_rule_from_the_wheel_layout() -> None:
+    """Four wheels at x = +-0.1 m, track 0.26 m: chi = b^2 / (b^2 + a^2) = 0.13^2 / (0.13^2 + 0.1^2);
+    wheels on one axle (a caster robot): chi = 1 exactly."""
+    skid, _ = inspect_robot(file_robot.FileRobot(file=FILES / "skid_bot.xml", drive_class="differential",
+                                                 left=tuple(ROBOTS["skid_bot.xml"][0]),
+                                                 right=tuple(ROBOTS["skid_bot.xml"][1]), motor=MOTOR))
+    assert skid_rule(skid) == pytest.approx(0.13**2 / (0.13**2 + 0.1**2), rel=1e-9)
+    caster, _ = inspect_robot(file_robot.FileRobot(file=FILES / "caster_bot.xml", drive_class="differential",
+                                                   left=("left_hinge",), right=("right_hinge",), motor=MOTOR))
+    assert skid_rule(caster) == 1.0
+
+
+@pytest.mark.parametrize(("skid", "chi"), [("", 0.13**2 / (0.13**2 + 0.1**2)), ("skid_factor = 0.4\n", 0.4)])
+def test_a_nominal_skid_steer_robot_turns_by_its_skid_factor(tmp_path: Path, skid: str, chi: float) -> None:
+    """On the nominal plant a skid-steer file robot's yaw rate is chi (v_R - v_L) / track at every
+    instant: chi from the wheel layout (the rule) or the scenario's `skid_factor`; a caster robot's is 1."""
+    res = run(load_scenario(_write(tmp_path, _circle("skid_bot.xml", skid))))
+    assert res.ok, res.reason
+    assert np.allclose(_skid_of_run(res), chi, rtol=1e-9)
+    caster = run(load_scenario(_write(tmp_path, _circle("caster_bot.xml"), "caster.toml")))
+    assert np.allclose(_skid_of_run(caster), 1.0, rtol=1e-9)
+
+
+def test_shipped_robots_keep_the_plain_unicycle() -> None:
+    for name in ("triangle_line", "omni_wedge_line", "seed003_type11_pair"):
+        sc = load_scenario(scenario_path(name))
+        assert skid_factors(sc.robots, prepare(sc).params) == [1.0] * len(sc.robots)
+
+
+def test_a_skid_factor_out_of_range_exits_2(capsys, tmp_path: Path) -> None:
+    line = _error_line(capsys, _write(tmp_path, _circle("skid_bot.xml", "skid_factor = 1.5\n")))
+    assert ": robots[0].skid_factor: " in line and "(0, 1]" in line
