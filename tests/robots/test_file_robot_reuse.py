@@ -1,10 +1,11 @@
 """File robots reused: named robot definitions shared by several robots, a shipped robot's own file
-given through `file =` (the same compiled model and trajectory as the shipped type), and the nominal
-plant's skid factor for skid-steer file robots."""
+given through `file =` (the same compiled model and trajectory as the shipped type), the nominal
+plant's skid factor for skid-steer file robots, and file robots under the safety filter."""
 
 from __future__ import annotations
 
 import importlib.util
+import math
 import sys
 from pathlib import Path
 
@@ -16,6 +17,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
+from formation_mj import Simulation
 from formation_mj.cli import main
 from formation_mj.prepare import prepare
 from formation_mj.resources import mjcf_dir, scenario_path
@@ -255,3 +257,42 @@ def test_shipped_robots_keep_the_plain_unicycle() -> None:
 def test_a_skid_factor_out_of_range_exits_2(capsys, tmp_path: Path) -> None:
     line = _error_line(capsys, _write(tmp_path, _circle("skid_bot.xml", "skid_factor = 1.5\n")))
     assert ": robots[0].skid_factor: " in line and "(0, 1]" in line
+
+
+# ---- 4. file robots under the safety filter --------------------------------------------------------
+
+def _head_on(filtered: bool, gap: float = 1.2) -> dict:
+    """Two caster_bots (file robots), external velocity commands, facing each other `gap` apart."""
+    left, right = ROBOTS["caster_bot.xml"]
+    keys = {"file": (FILES / "caster_bot.xml").as_posix(), "drive_class": "differential",
+            "wheels": {"left": left, "right": right}, "motor": MOTOR}
+    data = {"name": "head_on", "duration_s": 4.0, "arena": {"half_size_m": [3.0, 3.0]},
+            "robots": [{"name": "a", **keys, "pose": [-gap / 2, 0.0, 0.0], "controller": "external",
+                        "gains": {"command": "velocity"}},
+                       {"name": "b", **keys, "pose": [gap / 2, 0.02, math.pi], "controller": "external",
+                        "gains": {"command": "velocity"}}]}
+    if filtered:
+        data["safety"] = {"filter": {"margin_m": 0.01, "point_ahead_m": 0.0}}
+    return data
+
+
+@pytest.mark.parametrize("plant", ["mujoco", "nominal"])
+def test_file_robots_driven_head_on_stop_short_with_the_filter_and_touch_without(plant: str) -> None:
+    def drive(data: dict):
+        sim = Simulation(parse_scenario(data, name="head_on"), plant=plant)
+        sim.reset()
+        while not sim.done:
+            sim.step({"a": [0.3, 0.0], "b": [0.3, 0.0]})
+        return sim.result()[0]
+
+    free = drive(_head_on(False))
+    assert free.metrics["collision"], "the test law must drive the pair into each other"
+    safe = drive(_head_on(True))
+    assert safe.ok, safe.reason
+    assert not safe.metrics["collision"]
+    # the barrier discs about the axles (point_ahead_m = 0) have the box shell's circumradius
+    # hypot(0.1, 0.07) = 0.122 m: nose to nose the shells (0.1 m half length) stop where the discs
+    # are the margin apart, 2 (0.122 - 0.1) + 0.01 = 0.054 m (measured 0.0549 / 0.0548 m)
+    clearance = np.nanmin(safe.trajectory["min_clearance_m"])
+    assert clearance == pytest.approx(2 * (math.hypot(0.1, 0.07) - 0.1) + 0.01, abs=0.003)
+    assert safe.trajectory["filter_changed"].any() and not safe.trajectory["filter_fallback"].any()
