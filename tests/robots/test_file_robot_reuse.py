@@ -135,27 +135,47 @@ def test_the_effective_scenario_of_a_definition_reruns_bit_for_bit(tmp_path: Pat
 
 # ---- 2. a shipped robot through `file =` ----------------------------------------------------------
 
-def _shipped_through_file(name: str) -> dict:
-    """A shipped scenario with every diff-drive robot given by the shipped diff-drive file itself;
-    its robots' preset must be the file as it is (seed002 = default)."""
+# what a user writes into a copy of diffdrive.xml for the seed004 preset (triangle_line's robots):
+# the preset's chassis radius, half track and look-ahead on the elements they belong to
+SEED004_EDITS = (('<geom name="chassis" class="chassis"/>', '<geom name="chassis" class="chassis" size="0.045 0.015"/>'),
+                 ('<body name="wheel_left" pos="0 0.045 0">', '<body name="wheel_left" pos="0 0.04 0">'),
+                 ('<body name="wheel_right" pos="0 -0.045 0">', '<body name="wheel_right" pos="0 -0.04 0">'),
+                 ('<site name="lookahead" pos="0.05 0 0"/>', '<site name="lookahead" pos="0.06 0 0"/>'))
+# shipped scenario -> (its robots' preset, the edits that write that preset into the file)
+THROUGH_FILE = {"seed002_task1_string_circle": ("seed002", ()), "triangle_line": ("seed004", SEED004_EDITS)}
+
+
+def _shipped_through_file(name: str, folder: Path) -> dict:
+    """A shipped scenario with every diff-drive robot given by the shipped diff-drive file, as it is
+    (seed002 is the file as it is) or with its preset's numbers written into a copy."""
+    preset, edits = THROUGH_FILE[name]
+    file = SHIPPED_DIFFDRIVE
+    if edits:
+        text = SHIPPED_DIFFDRIVE.read_text()
+        for old, new in edits:
+            assert text.count(old) == 1
+            text = text.replace(old, new)
+        file = folder / "diffdrive.xml"
+        file.write_text(text)
     data = tomllib.loads(scenario_path(name).read_text())
     for robot in data["robots"]:
-        assert robot.pop("type") == "diffdrive" and robot.pop("preset", "default") in ("default", "seed002")
-        robot.update(file=SHIPPED_DIFFDRIVE.as_posix(), drive_class="differential",
+        assert robot.pop("type") == "diffdrive" and robot.pop("preset") == preset
+        robot.update(file=file.as_posix(), drive_class="differential",
                      wheels={"left": ["wheel_left"], "right": ["wheel_right"]})
     return data
 
 
 @pytest.mark.parametrize("plant", ["mujoco", "nominal"])
-def test_a_shipped_robot_through_file_is_the_shipped_robot(plant: str) -> None:
+@pytest.mark.parametrize("name", list(THROUGH_FILE))
+def test_a_shipped_robot_through_file_is_the_shipped_robot(tmp_path: Path, name: str, plant: str) -> None:
     """seed002 task 1 with its three diff-drives given as `file = assets/mjcf/diffdrive/diffdrive.xml`
-    (no motor table: the file's own DC motors are kept; its origin and lookahead sites too): the
-    compiled model is the shipped one field by field (tools/trajectory_baseline.py's comparison),
-    and 2 s of the run are the shipped run's, bit for bit."""
+    (no motor table: the file's own DC motors are kept; its origin and lookahead sites too), and
+    triangle_line with a copy that has the seed004 preset's numbers: the compiled model is the
+    shipped one field by field (tools/trajectory_baseline.py's comparison), and 2 s of the run are
+    the shipped run's, bit for bit."""
     tool = _baseline_tool()
-    name = "seed002_task1_string_circle"
     shipped = load_scenario(scenario_path(name))
-    through = parse_scenario(_shipped_through_file(name), name=name, source=str(scenario_path(name)))
+    through = parse_scenario(_shipped_through_file(name, tmp_path), name=name, source=str(scenario_path(name)))
     assert all(r.robot_file is not None for r in through.robots)
     if plant == "mujoco":
         assert tool.diff(tool.model_arrays(prepare(shipped).model), tool.model_arrays(prepare(through).model), False) == []
