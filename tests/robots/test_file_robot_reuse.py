@@ -257,6 +257,14 @@ def test_the_skid_rule_from_the_wheel_layout() -> None:
     assert skid_rule(caster) == 1.0
 
 
+def test_inspect_prints_the_skid_rule_of_a_skid_steer_robot(capsys) -> None:
+    left, right = ROBOTS["skid_bot.xml"]
+    assert main(["inspect", str(FILES / "skid_bot.xml"), "--left", ",".join(left), "--right", ",".join(right)]) == 0
+    assert "nominal plant: skid factor 0.628 (b^2 / (b^2 + a^2)" in capsys.readouterr().out
+    assert main(["inspect", str(FILES / "caster_bot.xml"), "--left", "left_hinge", "--right", "right_hinge"]) == 0
+    assert "skid factor" not in capsys.readouterr().out
+
+
 @pytest.mark.parametrize(("skid", "chi"), [("", 0.13**2 / (0.13**2 + 0.1**2)), ("skid_factor = 0.4\n", 0.4)])
 def test_a_nominal_skid_steer_robot_turns_by_its_skid_factor(tmp_path: Path, skid: str, chi: float) -> None:
     """On the nominal plant a skid-steer file robot's yaw rate is chi (v_R - v_L) / track at every
