@@ -1,9 +1,15 @@
 """The scenario keys of a file robot (docs/own-robots.md): `file`, `drive_class`, `wheels`,
-`actuation`, `motor` (with `actuation = "dc_motor"`), for a carlike robot `steering`, and optionally
-`chassis`, `origin`, `lookahead`, `heading_deg`, `package_paths`.
+`actuation`, `motor` (with `actuation = "dc_motor"`; none: the file's own DC motors, if it has
+them), for a carlike robot `steering`, and optionally `chassis`, `origin`, `lookahead`,
+`heading_deg`, `package_paths`, `skid_factor`.
 
 The robot file is loaded and its mapping checked here, at parse time, so that a bad mapping is
 the one-line scenario error of every other bad key (exit 2), before anything is composed.
+
+A robot file and its mapping used by several robots is written once as a named definition,
+`[robot_definitions.<name>]` holding the file keys, and each robot says `definition = "<name>"`
+with its own name, pose, law and slot (`parse_definitions`, `robot_file_of`). The definition is
+parsed and its file loaded once; its robots share the one `FileRobot`.
 """
 
 from __future__ import annotations
@@ -14,6 +20,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from formation_mj.paths import check_name
 from formation_mj.robots.file_carlike import STEER_KP, STEER_RATE_LIMIT
 from formation_mj.robots.file_robot import (
     ACTUATIONS,
@@ -27,13 +34,15 @@ from formation_mj.robots.file_robot import (
 )
 from formation_mj.robots.overrides import MOTOR_KEYS
 from formation_mj.scenario.errors import ScenarioError
-from formation_mj.scenario.fields import check_keys, get_float, get_str, get_table, get_vector, join
+from formation_mj.scenario.fields import check_keys, get_float, get_str, get_table, get_vector, join, require_table
 
 FILE_KEYS = ["file", "drive_class", "wheels", "actuation", "motor", "chassis", "origin", "lookahead", "heading_deg",
-             "package_paths", "steering"]
+             "package_paths", "steering", "skid_factor"]
 PACKAGE_NAME = re.compile(r"[A-Za-z][A-Za-z0-9_]*")  # a ROS package name
 STEERING_KEYS = ("joint", "joints", "kp", "rate_limit")
 REFUSED_BESIDE_FILE = ("type", "preset", "fidelity")
+DEFINITIONS = "robot_definitions"  # the top-level table of named robot definitions
+DEFINITION = "definition"  # the robot key naming one
 
 
 def parse_file_robot(r: Mapping[str, Any], path: str, base: Path) -> FileRobot:
@@ -54,12 +63,24 @@ def parse_file_robot(r: Mapping[str, Any], path: str, base: Path) -> FileRobot:
         origin=get_vector(r, "origin", path, 2) if "origin" in r else None,
         lookahead=get_float(r, "lookahead", path, positive=True) if "lookahead" in r else None,
         heading=math.radians(get_float(r, "heading_deg", path)) if "heading_deg" in r else None,
+        skid_factor=_skid_factor(r, path),
     )
     try:
         load_file_robot(robot)
     except RobotFileError as exc:
         raise ScenarioError(f"{exc.file}: {exc.found}", join(path, exc.key)) from None
     return robot
+
+
+def _skid_factor(r: Mapping[str, Any], path: str) -> float | None:
+    """The nominal plant's skid factor chi of a skid-steer robot, in (0, 1] (sim/nominal_skid.py)."""
+    if "skid_factor" not in r:
+        return None
+    chi = get_float(r, "skid_factor", path, positive=True)
+    if chi > 1.0:
+        raise ScenarioError(f"expected a number in (0, 1] (the yaw rate over the no-slip rate), got {chi:g}",
+                            join(path, "skid_factor"))
+    return chi
 
 
 def _check_actuation(actuation: str, file: Path, path: str) -> None:
@@ -71,19 +92,19 @@ def _check_actuation(actuation: str, file: Path, path: str) -> None:
 
 
 def _motor(r: Mapping[str, Any], path: str, actuation: str) -> dict[str, float]:
-    """The DC-motor table of `actuation = "dc_motor"`; none beside `actuation = "model"` (the file's actuators drive)."""
+    """The DC-motor table of `actuation = "dc_motor"` (none: the file's own DC motors); none beside `actuation = "model"` (the file's actuators drive)."""
     mpath = join(path, "motor")
     if actuation == "model":
         if "motor" in r:
             raise ScenarioError("actuation 'model' drives the wheels with the file's own actuators: drop 'motor' "
                                 "(or give actuation 'dc_motor')", mpath)
         return {}
-    motor = get_table(r, "motor", path)
+    motor = get_table(r, "motor", path, {})  # none: the file's own DC motors, if it has them (robots/file_robot.py)
     check_keys(motor, list(MOTOR_KEYS), mpath)
     missing = [k for k in MOTOR_KEYS if k not in motor]
-    if missing:
+    if missing and "motor" in r:
         raise ScenarioError(f"missing {', '.join(missing)}; expected a table of {', '.join(MOTOR_KEYS)}", mpath)
-    return {k: get_float(motor, k, mpath, positive=True) for k in MOTOR_KEYS}
+    return {k: get_float(motor, k, mpath, positive=True) for k in MOTOR_KEYS if k in motor}
 
 
 def _package_paths(r: Mapping[str, Any], path: str, base: Path) -> dict[str, Path]:
@@ -142,3 +163,35 @@ def _steering(r: Mapping[str, Any], drive_class: str, path: str) -> dict[str, An
     return {"steering": joints,
             "steer_kp": get_float(table, "kp", spath, STEER_KP, positive=True),
             "steer_rate_limit": get_float(table, "rate_limit", spath, STEER_RATE_LIMIT, positive=True)}
+
+
+def parse_definitions(data: Mapping[str, Any], base: Path) -> dict[str, FileRobot]:
+    """Each `[robot_definitions.<name>]` table (the file keys of a file robot) as its `FileRobot`,
+    its file loaded and checked once; `base` is the scenario file's folder."""
+    out = {}
+    for name, table in get_table(data, DEFINITIONS, "", {}).items():
+        path = join(DEFINITIONS, name)
+        check_name(name, path)
+        table = require_table(table, path)
+        check_keys(table, FILE_KEYS, path)
+        if "file" not in table:
+            raise ScenarioError("missing required string: a robot definition names its robot file", join(path, "file"))
+        out[name] = parse_file_robot(table, path, base)
+    return out
+
+
+def robot_file_of(r: Mapping[str, Any], path: str, base: Path, definitions: Mapping[str, FileRobot]) -> FileRobot | None:
+    """The `FileRobot` of scenario robot `r`: its own file keys, the definition it names (shared,
+    not loaded again), or None for a robot of a registered type."""
+    if DEFINITION not in r:
+        return parse_file_robot(r, path, base) if "file" in r else None
+    name = get_str(r, DEFINITION, path)
+    if name not in definitions:
+        known = ", ".join(sorted(definitions)) or "none"
+        raise ScenarioError(f"no robot definition {name!r}; defined: {known} ([{DEFINITIONS}.<name>])",
+                            join(path, DEFINITION))
+    for key in (*FILE_KEYS, *REFUSED_BESIDE_FILE):
+        if key in r:  # one place for each number: the definition's robots differ only in what a robot is
+            raise ScenarioError(f"the robot takes {key!r} from its definition {DEFINITIONS}.{name}: give it there "
+                                f"(a robot of another file or mapping is another definition)", join(path, key))
+    return definitions[name]
