@@ -7,7 +7,8 @@ time per simulated second (`wall_time_s` of the run, composition and metrics exc
 of `REPEATS` runs in the process), and each row reports the median of the rounds and the ratio
 B / A of the medians. `wall_time_s` of a commit before 0d34f91 also counts the loop's start (the
 records' allocation and the first sensing), a few ms per run. Rows are the bench's
-cases (robot type : robots : control period) and its worlds rows (: worlds).
+cases (robot type : robots : control period), its worlds rows (: worlds) and its scenario rows
+(shipped scenario : 0 : 0 : worlds, the scenario's own robots and control period).
 
     python tools/ab_bench.py ../parent .          # A = the parent checkout, B = this one
     python tools/ab_bench.py ../parent . --rounds 5 --rows diffdrive:5:0.01 diffdrive:5:0.01:16
@@ -25,7 +26,8 @@ import sys
 from pathlib import Path
 
 ROWS = ("diffdrive:3:0.01", "diffdrive:5:0.01", "diffdrive:20:0.01", "omni:3:0.01", "omni:5:0.01",
-        "diffdrive:5:0.001", "omni:5:0.001", "diffdrive:5:0.01:16", "diffdrive:5:0.001:16")
+        "diffdrive:5:0.001", "omni:5:0.001", "diffdrive:5:0.01:16", "diffdrive:5:0.001:16",
+        "seed002_task1_string_circle:0:0:16", "seed002_task4_five_v_sine:0:0:16")
 DURATION = 2.0  # simulated seconds per row
 REPEATS = 3  # runs per process, the fastest counted
 
@@ -35,15 +37,18 @@ rt, n, period, worlds, duration = sys.argv[1], int(sys.argv[2]), float(sys.argv[
 REPEATS = int(sys.argv[6])
 try:  # this checkout's bench helpers (they moved from batch/ to bench/)
     from formation_mj.bench.measure import formation_scenario
-    from formation_mj.bench.worlds import world_scenarios
+    from formation_mj.bench.worlds import scenario_worlds, world_scenarios
 except ImportError:
     from formation_mj.batch.bench import formation_scenario
-    from formation_mj.batch.bench_worlds import world_scenarios
+    from formation_mj.batch.bench_worlds import scenario_worlds, world_scenarios
+from formation_mj.resources import scenario_path
 from formation_mj.runner import run, run_worlds
 from formation_mj.scenario.schema import parse_scenario
 best = float("inf")
 for _ in range(REPEATS):  # the fastest of a few: a burst of other work on the machine only slows a run
-    if worlds:
+    if rt.startswith("seed"):  # a shipped scenario's row: W seeds of it as one batch
+        results = run_worlds(scenario_worlds(scenario_path(rt), worlds, duration=duration))
+    elif worlds:
         results = run_worlds(world_scenarios(rt, n, worlds, duration=duration, control_period=period))
     else:
         data = formation_scenario(rt, n, duration=duration, control_period=period)

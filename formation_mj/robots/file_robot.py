@@ -150,10 +150,11 @@ def load_file_robot(robot: FileRobot) -> Loaded:
                              f"{', '.join(ACTUATIONS)}")
     model_actuation = robot.actuation == "model"
     kept = not model_actuation and _file_motors(spec, robot)
+    changes: list[str] = []  # kept: the file's own DC motors stay as they are
     if model_actuation:
         changes = _keep_wheel_actuators(spec, robot)
-    else:
-        changes = [] if kept else _remove_wheel_actuators(spec, robot)
+    elif not kept:
+        changes = _remove_wheel_actuators(spec, robot)
     geometry = _Geometry(_compile(spec, robot.file, "file"), robot)
     if model_actuation:
         _check_model_actuators(geometry.model, robot)

@@ -92,7 +92,8 @@ def _check_actuation(actuation: str, file: Path, path: str) -> None:
 
 
 def _motor(r: Mapping[str, Any], path: str, actuation: str) -> dict[str, float]:
-    """The DC-motor table of `actuation = "dc_motor"` (none: the file's own DC motors); none beside `actuation = "model"` (the file's actuators drive)."""
+    """The DC-motor table of `actuation = "dc_motor"` (none: the file's own DC motors); none beside
+    `actuation = "model"` (the file's actuators drive)."""
     mpath = join(path, "motor")
     if actuation == "model":
         if "motor" in r:
