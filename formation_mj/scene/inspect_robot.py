@@ -13,7 +13,7 @@ from formation_mj.robots.model_actuation import actuation_line
 from formation_mj.robots.read_params import circumradius, read_params
 from formation_mj.scenario.schema import RobotSpec
 from formation_mj.scene.builder import compile_scene, compose
-from formation_mj.sim.nominal_skid import SKID_DRIVE_CLASSES, skid_rule
+from formation_mj.sim.nominal_skid import skid_rule
 
 
 def inspect_robot(robot: FileRobot, name: str = "robot") -> tuple[RobotParams, Loaded]:
@@ -46,13 +46,11 @@ def describe(params: RobotParams, loaded: Loaded) -> list[str]:
         f"{params.motor.v_max / params.motor.k_wheel * params.wheel_radius:.3g} m/s"
         if params.actuators is None else actuation_line(params),
     ]
-    if params.robot_type in {f"file_{c}" for c in SKID_DRIVE_CLASSES} and skid_rule(params) < 1.0:
+    if not (params.holonomic or params.steered) and skid_rule(params) < 1.0:  # a differential base
         lines.append(f"nominal plant: skid factor {skid_rule(params):.3g} (b^2 / (b^2 + a^2) of the wheel layout; "
                      "skid_factor overrides it)")
     lines += [f"changed: {c}" for c in loaded.changes] or ["changed: nothing"]
     return lines
-
-
 
 
 def _wheel_line(params: RobotParams, track: float, spread: float) -> str:
