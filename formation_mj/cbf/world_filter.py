@@ -42,8 +42,12 @@ class WorldFilter:
         self.params, self.ahead, self.covered, self.safe = list(params), ahead, covered, safe
         self.discs, self.walls, self.wall_radii = discs, walls, wall_radii
         self.gain, self.period, self.turn, self.decentralised = gain, period, turn, decentralised
-        self.errors = np.zeros((len(self.params), 2))  # first-order robots' tracking errors of the point [m/s]
-        self._last: list[np.ndarray | None] = [None] * len(self.params)
+        n = len(self.params)
+        self.errors = np.zeros((n, 2))  # first-order robots' tracking errors of the point [m/s]
+        # each first-order robot's last applied command (its first `last_width` values; width 0: none).
+        # The loop's filter may replace both by views of its own arrays (sim/safety_filter.py), so
+        # that it reads and writes them for all its worlds at once.
+        self.last, self.last_width = np.zeros((n, 3)), np.zeros(n, int)
 
     def filter(self, kinds: Sequence[str], u_hat: Sequence[np.ndarray], rows: np.ndarray,
                rates: Sequence[np.ndarray], bounds: Sequence[tuple[np.ndarray, np.ndarray]]) -> Outcome:
@@ -134,12 +138,16 @@ class WorldFilter:
         """The first-order robots' tracking error: the point's measured velocity minus the one its
         last command asked for (the drive's lag over the last period, taken to hold for the next)."""
         for i, pt in enumerate(points):
-            last = self._last[i]
-            ok = pt.level == FIRST and last is not None and len(last) == pt.J.shape[1]
-            self.errors[i] = pt.v - pt.J @ last if ok and last is not None else 0.0
+            width = int(self.last_width[i])
+            ok = pt.level == FIRST and width == pt.J.shape[1]
+            self.errors[i] = pt.v - pt.J @ self.last[i, :width] if ok else 0.0
 
     def _remember(self, commands: Sequence[np.ndarray], points: Sequence[Point]) -> None:
-        self._last = [np.array(u, float) if pt.level == FIRST else None for u, pt in zip(commands, points, strict=True)]
+        for i, (u, pt) in enumerate(zip(commands, points, strict=True)):
+            first = pt.level == FIRST
+            self.last_width[i] = len(u) if first else 0
+            if first:
+                self.last[i, :len(u)] = u
 
     def _box(self, cols: Sequence[slice | None], bounds: Sequence[tuple[np.ndarray, np.ndarray]],
              n_var: int) -> tuple[np.ndarray, np.ndarray]:
