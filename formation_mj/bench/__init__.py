@@ -59,6 +59,9 @@ def run_bench(quick: bool, *, log: Any = None) -> dict[str, Any]:
     from formation_mj.bench.vector_env import measure_vector_env
 
     vector_env = measure_vector_env(quick, note)
+    from formation_mj.bench.safety_filter import measure_safety_filter
+
+    safety_filter = measure_safety_filter(quick, note)
     note("bench: batch throughput")
     batch = measure_batch(plan.batch_runs, plan.batch_duration, plan.batch_repeats)
     import formation_mj
@@ -79,6 +82,7 @@ def run_bench(quick: bool, *, log: Any = None) -> dict[str, Any]:
         "variants": variants,
         "worlds": worlds,
         "vector_env": vector_env,
+        "safety_filter": safety_filter,
         "batch": batch,
         "skipped": skipped,
     }
@@ -155,6 +159,10 @@ def targets(result: dict[str, Any]) -> list[dict[str, Any]]:
     env = result.get("vector_env")
     if env is not None:
         add(f"vector env step / Simulation.step, {env['worlds']} worlds x {env['robots']} robots", 1.15, env["ratio"])
+    cbf = result.get("safety_filter")
+    if cbf is not None:
+        add(f"centralised safety filter on / off, {cbf['worlds']} worlds x {cbf['robots']} diff-drive robots, "
+            f"{cbf['control_hz']} Hz", cbf["target"], cbf["ratio"])
     return out
 
 
@@ -192,6 +200,10 @@ def format_table(result: dict[str, Any]) -> str:
                      f"f1 driven: env {env['env'] * 1e3:.2f} ms, Simulation.step {env['simulation'] * 1e3:.2f} ms, "
                      f"laws alone {env['laws'] * 1e3:.2f} ms{raw} per control step (env / Simulation "
                      f"{env['ratio']:.3f})")
+    if result.get("safety_filter") is not None:
+        from formation_mj.bench.safety_filter import format_row
+
+        lines.append(format_row(result["safety_filter"]))
     for row in result["skipped"]:
         lines.append(f"skipped: {row['robot_type']} x {row['robots']} {row['variant'] or ''}: {row['reason']}")
     b = result["batch"]
