@@ -69,7 +69,7 @@ def run_metrics(sc: Scenario, status: str, reason: str, traj: dict[str, np.ndarr
         per_robot = robot_filter_metrics(traj, names, sc.control_period)
         for name, values in per_robot.items():
             robot_metrics[name].update(values)
-        filtered = filter_summary(traj, per_robot, sc.safety_filter.as_data())
+        filtered = filter_summary(traj, per_robot, sc.safety_filter.as_data(), sc.control_period)
     return {
         "scenario": sc.name,
         "status": status,

@@ -149,10 +149,49 @@ def headline_markdown(groups: Sequence[VariantRuns]) -> list[str]:
     return [*lines, ""]
 
 
+# results.md's safety-filter columns: (header, results.csv column, format)
+FILTER_COLUMNS = (
+    ("steps changed", "safety_filter.steps_changed", "{:.0f}"),
+    ("deviation cost [cmd units²]", "safety_filter.deviation_cost", "{:.4g}"),
+    ("deviation cost [(m/s²)²]", "safety_filter.deviation_cost_acc", "{:.4g}"),
+    ("min clearance [m]", "min_clearance_m", "{:.4g}"),
+    ("solver failures", "safety_filter.solver_failures", "{:.0f}"),
+    ("fallbacks", "safety_filter.fallbacks", "{:.0f}"),
+    ("deadlock [s]", "safety_filter.deadlock_s", "{:.3g}"),
+)
+
+
+def filter_markdown(groups: Sequence[VariantRuns]) -> list[str]:
+    """results.md's safety-filter section: one line per filtered run (world) that finished, with
+    what the filter did (docs/safety-filter.md §6); nothing when no run was filtered."""
+    lines = []
+    for g in groups:
+        label = g.label.replace("|", "\\|")
+        for r in g.rows:
+            if r.get("safety_filter.steps_changed") is None:
+                continue
+            cells = []
+            for _, key, fmt in FILTER_COLUMNS:
+                v = r.get(key)
+                ok = isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+                cells.append(fmt.format(v) if ok else "–")
+            lines.append(f"| {g.scenario} | {label} | {r.get('seed')} | `{r['run_id']}` | " + " | ".join(cells) + " |")
+    if not lines:
+        return []
+    return ["## Safety filter", "",
+            "One line per filtered run: steps on which the filter changed a command, the deviation cost "
+            "Σ|u − û|² in the commands' units and as the barrier points' acceleration, the minimum clearance "
+            "between footprints, steps whose program failed (the robots braked) and the braking robot-steps, "
+            "and the time during which any robot was deadlocked (below 1 cm/s with its goal over 5 cm away "
+            "for over 1 s; docs/safety-filter.md §6).", "",
+            "| scenario | variant | seed | run | " + " | ".join(h for h, _, _ in FILTER_COLUMNS) + " |",
+            "|---|---|---|---|" + "---|" * len(FILTER_COLUMNS), *lines, ""]
+
+
 def results_markdown(groups: Sequence[VariantRuns], title: str, seedless: Sequence[str] = ()) -> str:
     """The headline table, then one table per scenario: a row per metric, a column per variant,
     mean ± std over ok seeds."""
-    lines = [f"# {title}", "", *headline_markdown(groups), "## All metrics", "",
+    lines = [f"# {title}", "", *headline_markdown(groups), *filter_markdown(groups), "## All metrics", "",
              "Cells: mean ± sample standard deviation over the seeds' runs with status ok (one value: a single "
              "run; –: undefined, see docs/batch.md), with how many runs have a value beside it where some have "
              "none and always for a settling time (`2/3 settled`: the third run never settled, and the mean is "

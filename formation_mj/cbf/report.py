@@ -26,20 +26,41 @@ def goal_errors(traj: Mapping[str, np.ndarray]) -> np.ndarray:
     return np.where(np.isnan(err), own, err)
 
 
-def deadlocks(speed: np.ndarray, error: np.ndarray, period: float) -> tuple[float, float | None]:
-    """One robot's time deadlocked [s] and when its first spell began (None: never)."""
+def spells(speed: np.ndarray, error: np.ndarray) -> list[tuple[int, int]]:
+    """One robot's spells of standing still off its goal, as (first, after last) sample indices,
+    whatever their length."""
     stuck = (speed < DEADLOCK_SPEED) & (error > DEADLOCK_ERROR)
-    total, first, start = 0.0, None, None
+    out, start = [], None
     for k, s in enumerate([*stuck.tolist(), False]):
         if s and start is None:
             start = k
         elif not s and start is not None:
-            length = (k - start) * period
-            if length > DEADLOCK_TIME:
-                total += length
-                first = start * period if first is None else first
+            out.append((start, k))
             start = None
+    return out
+
+
+def deadlocks(speed: np.ndarray, error: np.ndarray, period: float) -> tuple[float, float | None]:
+    """One robot's time deadlocked [s] and when its first spell began (None: never)."""
+    total, first = 0.0, None
+    for start, stop in spells(speed, error):
+        length = (stop - start) * period
+        if length > DEADLOCK_TIME:
+            total += length
+            first = start * period if first is None else first
     return total, first
+
+
+def world_deadlock(traj: Mapping[str, np.ndarray], period: float) -> float:
+    """The time [s] during which at least one of the world's robots was deadlocked."""
+    speed = np.hypot(traj["vel"][:, :, 0], traj["vel"][:, :, 1])
+    error = goal_errors(traj)
+    any_stuck = np.zeros(len(speed), bool)
+    for i in range(speed.shape[1]):
+        for start, stop in spells(speed[:, i], error[:, i]):
+            if (stop - start) * period > DEADLOCK_TIME:
+                any_stuck[start:stop] = True
+    return float(any_stuck.sum() * period)
 
 
 def robot_filter_metrics(traj: Mapping[str, np.ndarray], names: Sequence[str], period: float) -> dict[str, dict[str, Any]]:
@@ -60,9 +81,10 @@ def robot_filter_metrics(traj: Mapping[str, np.ndarray], names: Sequence[str], p
 
 
 def filter_summary(traj: Mapping[str, np.ndarray], robots: Mapping[str, Mapping[str, Any]],
-                   settings: Mapping[str, Any]) -> dict[str, Any]:
+                   settings: Mapping[str, Any], period: float) -> dict[str, Any]:
     """The world's totals: the settings, steps on which any command changed, the deviation costs,
-    the steps whose program failed (every one braked: `solver_failures`), deadlocked robots."""
+    the steps whose program failed (every one braked: `solver_failures`), deadlocked robots and
+    the time during which any robot was (`deadlock_s`)."""
     return {"settings": dict(settings),
             "steps_changed": int(traj["filter_changed"].any(axis=1).sum()),
             "deviation_cost": float(sum(r["filter_deviation_cost"] for r in robots.values())),
@@ -70,5 +92,6 @@ def filter_summary(traj: Mapping[str, np.ndarray], robots: Mapping[str, Mapping[
             "solver_failures": int(traj["filter_fallback"].any(axis=1).sum()),
             "fallbacks": int(sum(r["filter_fallbacks"] for r in robots.values())),
             "deadlocked": [n for n, r in robots.items() if r["deadlock_s"] > 0],
+            "deadlock_s": world_deadlock(traj, period),
             "deadlock_rule": f"speed below {DEADLOCK_SPEED * 100:g} cm/s with the goal farther than "
                              f"{DEADLOCK_ERROR * 100:g} cm for over {DEADLOCK_TIME:g} s"}

@@ -30,6 +30,10 @@ import numpy as np
 # The trajectory keys plotted under plots/<name>/<signal>: per follower (n, R), per wheel (n, R, W), flags (n, R).
 from formation_mj.trajectory import FOLLOWER_SIGNALS, SATURATION_SIGNALS, WHEEL_SIGNALS
 
+# The safety filter's (n, R) arrays, plotted when the run was filtered: series and 0/1 flags.
+FILTER_SERIES = ("filter_deviation", "filter_deviation_acc")
+FILTER_FLAGS = ("filter_changed", "filter_fallback")
+
 if TYPE_CHECKING:
     import mujoco
     import rerun as rr
@@ -494,8 +498,33 @@ def _robot_series(rec: rr.RecordingStream, entity: str, t: np.ndarray, values: n
     _send_scalars(rec, entity, t, values)
 
 
-def _log_plots(rec: rr.RecordingStream, run: _Run) -> None:
+def _log_filter(rec: rr.RecordingStream, run: _Run) -> None:
+    """The safety filter's per-step arrays of each robot (docs/safety-filter.md §6): the deviations
+    as series, whether it changed the command and whether it braked as 0/1 steps."""
+    for i, name in enumerate(run.names):
+        for key in FILTER_SERIES:
+            a = run.get(key)
+            if a is not None:
+                _robot_series(rec, plot_entity(name, key), run.t, a[:, i], run.color(i))
+        for key in FILTER_FLAGS:
+            a = run.get(key)
+            if a is not None:
+                _log_flag(rec, plot_entity(name, key), run.t, a[:, i])
+
+
+def filtered(traj: Mapping[str, np.ndarray], metrics: Mapping | None) -> bool:
+    """Whether the run was filtered: its metrics say so (a `safety_filter` summary), or, for a
+    trajectory without its metrics, the filter changed a command or braked."""
+    if metrics is not None and metrics.get("safety_filter") is not None:
+        return True
+    return any(key in traj and np.asarray(traj[key]).any() for key in FILTER_FLAGS)
+
+
+def _log_plots(rec: rr.RecordingStream, run: _Run, filter_on: bool = False) -> None:
     import rerun as rr
+
+    if filter_on:
+        _log_filter(rec, run)
 
     t = run.t
     kinds = _strings(run.get("command_kind"), len(run.names), "")
@@ -617,8 +646,10 @@ def _log_meta(rec: rr.RecordingStream, scenario_text: str, metrics: Mapping | No
     _static(rec, "meta/metrics", rr.TextDocument(text, media_type=rr.MediaType.TEXT))
 
 
-def blueprint(robot_names: Sequence[str], roles: Sequence[str], bounds: tuple[np.ndarray, np.ndarray]) -> Any:
-    """Default layout: a top-down view of `world` beside the error, torque and voltage plots."""
+def blueprint(robot_names: Sequence[str], roles: Sequence[str], bounds: tuple[np.ndarray, np.ndarray], *,
+              filtered: bool = False) -> Any:
+    """Default layout: a top-down view of `world` beside the error, torque and voltage plots (and,
+    for a filtered run, the safety filter's deviation and flags)."""
     import rerun.blueprint as rrb
 
     followers = [r for r, role in zip(robot_names, roles, strict=True) if role != "leader"]
@@ -645,6 +676,7 @@ def blueprint(robot_names: Sequence[str], roles: Sequence[str], bounds: tuple[np
         series("bearing error [rad]", [plot_entity(r, "bearing_error") for r in followers]),
         per_robot("torque [N m]", "torque_request", "torque_delivered", "torque_limit"),
         per_robot("voltage [V]", "voltage", "voltage_limit"),
+        *([per_robot("safety filter [(m/s^2)^2, 0/1]", "filter_deviation_acc", *FILTER_FLAGS)] if filtered else []),
     )
     return rrb.Blueprint(
         rrb.Horizontal(rrb.Spatial3DView(name="formation", origin="/world", eye_controls=top_down), plots,
@@ -687,6 +719,7 @@ def write_recording(path: str | Path, traj: Mapping[str, np.ndarray], *, model: 
     bounds = _scene_bounds(run, obstacles)
     floor_z = _floor_z(model)
     name = recording_name or path.stem
+    on = filtered(traj, metrics)
     # Same folder, so os.replace is a rename; a unique name, so parallel writers never share it.
     tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex}.partial")
     rec = None
@@ -694,14 +727,14 @@ def write_recording(path: str | Path, traj: Mapping[str, np.ndarray], *, model: 
         # no automatic properties: they carry the wall-clock start time; only simulated time here
         rec = rr.RecordingStream(application_id, recording_id=name, send_properties=False)
         rec.set_log_time_enabled(False)
-        rec.save(tmp, default_blueprint=blueprint(run.names, run.roles, bounds))
+        rec.save(tmp, default_blueprint=blueprint(run.names, run.roles, bounds, filtered=on))
         rec.send_recording_name(name)
         _log_static_scene(rec, obstacles, bounds, floor_z)
         _log_robots(rec, run, model, robot_bodies, floor_z, mesh_groups)
         _log_footprints(rec, run, model, robot_bodies, floor_z)
         _log_contacts(rec, run, floor_z)
         _log_formation(rec, run, floor_z)
-        _log_plots(rec, run)
+        _log_plots(rec, run, on)
         _log_meta(rec, scenario_text, metrics)
         # disconnect() finishes the file (footer included); flush() alone leaves it incomplete.
         rec.disconnect()
