@@ -74,3 +74,13 @@ def test_a_world_s_deadlock_is_the_union_of_its_robots_spells() -> None:
     assert np.isclose(world_deadlock(traj, period), 3.0)
     traj["position_error"] = np.full((n, 2), 0.01)  # at their goals: not deadlocked
     assert world_deadlock(traj, period) == 0.0
+
+
+def test_a_trajectory_without_metrics_counts_as_filtered_where_the_filter_acted() -> None:
+    from formation_mj.record.rerun_log import filtered
+
+    quiet = {"filter_changed": np.zeros((5, 2), bool), "filter_fallback": np.zeros((5, 2), bool)}
+    assert not filtered(quiet, None) and not filtered(quiet, {"collision": False})
+    assert filtered(quiet, {"safety_filter": {"steps_changed": 0}})  # on, and never needed
+    braked = {**quiet, "filter_fallback": np.eye(5, 2, dtype=bool)}
+    assert filtered(braked, None)
