@@ -195,6 +195,7 @@ def test_results_are_bit_identical_with_jobs_1_and_jobs_2(batch):
             assert np.array_equal(ta[key], tb[key], equal_nan=ta[key].dtype.kind == "f"), key
 
 
+@pytest.mark.slow  # resuming is covered by tests/batch/test_batch_resume.py in the default suite
 def test_a_second_identical_compare_skips_everything(batch, capsys):
     out = batch["out"]
     mtimes = {p: p.stat().st_mtime_ns for p in (out / "runs").glob("*/row.json")}

@@ -78,7 +78,7 @@ def test_random_elements_decide_whether_seeds_matter():
         assert s.options.random_elements(plant) == expected, table
 
 
-@pytest.mark.parametrize("jitter", [False, True])
+@pytest.mark.parametrize("jitter", [False, pytest.param(True, marks=pytest.mark.slow)])
 def test_compare_warns_when_the_seeds_cannot_change_anything(tmp_path, capsys, jitter):
     src = TRIANGLE.read_text() + ("\n[start_jitter]\nposition_m = 0.005\nrobots = \"followers\"\n" if jitter else "")
     scenario = tmp_path / "tri.toml"

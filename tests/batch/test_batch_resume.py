@@ -12,6 +12,8 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
+
 SCENARIO = str(Path(__file__).resolve().parents[2] / "scenarios" / "triangle_line.toml")
 RUNS = 12  # enough that the batch is still running when the test interrupts it
 
@@ -102,6 +104,7 @@ def _compare(out: Path, *extra: str) -> list[str]:
             "--quiet", *extra]
 
 
+@pytest.mark.slow  # the default suite resumes a killed compare (above)
 def test_resume_reruns_a_finished_run_whose_files_were_damaged(tmp_path, capsys):
     """row.json records each file's SHA-256: a truncated trajectory.npz, an emptied metrics.json or
     an edited scenario.toml is run again; the untouched run is skipped."""

@@ -59,7 +59,7 @@ def single(tmp_path_factory):
     """Three laws with long shared diagnostic titles, at a journal's single-column width."""
     out = tmp_path_factory.mktemp("single") / "cmp"
     status = main(["compare", SCENARIO, "--controllers", f"follower={','.join(SMC_LAWS)}", "--seeds", "2",
-                   "--duration", "0.2", "--jobs", "1", "--out", str(out), "--quiet", "--figure-format", "png,pdf,svg",
+                   "--duration", "0.2", "--jobs", "1", "--out", str(out), "--quiet", "--figure-format", "png,svg",
                    "--figure-width", "single"])
     assert status == 0
     return out

@@ -73,6 +73,7 @@ def test_four_worlds_give_the_results_of_one_run_at_a_time(batches):
     assert_same_batches(batches["one"], batches["four"])
 
 
+@pytest.mark.slow  # resuming runs one at a time is in the default suite (tests/batch/test_batch_resume.py)
 def test_a_resumed_batch_computes_only_the_missing_runs_and_matches(batches, capsys):
     out = batches["four"]
     rows = read_rows(out)

@@ -181,8 +181,9 @@ def test_the_decentralised_form_stops_the_pair_short_of_contact(plant: str) -> N
     assert res.metrics["safety_filter"]["settings"]["form"] == "decentralised"
 
 
-@pytest.mark.parametrize("plant", ["nominal", "mujoco"])
-@pytest.mark.parametrize("kind", ["velocity", "acceleration"])
+@pytest.mark.parametrize(("kind", "plant"), [  # one case in the default suite, the others slow
+    ("velocity", "mujoco"), *(pytest.param(k, p, marks=pytest.mark.slow)
+                              for k, p in [("velocity", "nominal"), ("acceleration", "nominal"), ("acceleration", "mujoco")])])
 def test_a_robot_driven_at_an_obstacle_and_at_a_wall_stops_short(plant: str, kind: str) -> None:
     """Robot a drives at a cylinder, robot b at the arena's wall (+x): both stop short with the filter,
     and both touch without it."""

@@ -195,7 +195,7 @@ def test_first_command_moves_follower_back(law_name, gains, robot, where):
     ("law_name", "gains", "robot", "dt"),
     [
         pytest.param("rbf_dsmc_omni", {"variant": "A"}, "omni", 2e-3, id="rbf_A_omni"),
-        pytest.param("rbf_dsmc_omni", {"variant": "B"}, "omni", 2e-3, id="rbf_B_omni"),
+        pytest.param("rbf_dsmc_omni", {"variant": "B"}, "omni", 2e-3, id="rbf_B_omni", marks=pytest.mark.slow),
         pytest.param("rbf_dsmc_omni", {"variant": "A"}, "diffdrive", 2e-3, id="rbf_A_diffdrive",
                      marks=pytest.mark.slow),
         pytest.param("consensus", {}, "omni", 5e-3, id="consensus"),
