@@ -6,8 +6,12 @@ first-order robot (velocity command) keeps h' >= -gamma h + max(0, -2 dp . (e_i 
 tracking error of its drive over the last period, the point's measured velocity minus the one
 its command asked for: counted where it would bring the robots closer); a second-order robot
 (acceleration, wrench, wheel torque) keeps h'' + 2 gamma h' + gamma^2 h >= 0. A pair of mixed
-orders writes one row per order, each with the other robot moving at its measured velocity; a
-robot that is not filtered is such a moving obstacle to everyone. Obstacles are discs (a box:
+orders writes one row per order: the first-order row with the other robot moving at its measured
+velocity, the second-order row with the other robot holding its body velocities (its drift, a
+turning leader's centripetal acceleration); a robot that is not filtered is such a moving obstacle
+to everyone. A pair of unicycles whose points lie ahead of their axles keeps their origins apart
+through the points, h = |p_i - p_j|^2 - (D0 + sigma)^2 with sigma >= |d_i e_i - d_j e_j| (§2a): as
+tight as the chassis for robots side by side, the look-ahead discs' for robots nose to nose. Obstacles are discs (a box:
 its circumscribed disc), walls are half-planes.
 """
 
@@ -19,6 +23,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from formation_mj.cbf.points import FIRST, SECOND, Point
+
+HEADING_EPS = 0.005  # m: how much sigma = sqrt(|q|^2 + eps^2) exceeds |q| at most (smooth where q = 0)
 
 
 @dataclass
@@ -104,25 +110,66 @@ def _pair(points: Sequence[Point], cols: Sequence[slice | None], n_var: int, i: 
     """One row of pair (i, j) for the robots of `level` (the other one: a moving obstacle)."""
     a, c = points[i], points[j]
     dp, dv = a.p - c.p, a.v - c.v
-    h = float(dp @ dp - dist * dist)
-    hdot = float(2.0 * dp @ dv)
+    k = _heading(a, c, dist)
+    D = dist if k is None else k.D
+    h = float(dp @ dp - D * D)
+    hdot = float(2.0 * dp @ dv) - (0.0 if k is None else 2.0 * D * k.sdot)
     g = np.zeros(n_var)
     bound = 0.0
     for pt, col, sign in ((a, cols[i], 1.0), (c, cols[j], -1.0)):
-        if pt.level == level and col is not None:
+        mine = pt.level == level and col is not None
+        if mine:
             g[col] = sign * 2.0 * (dp @ pt.J)
             if level == SECOND:
                 bound -= sign * 2.0 * float(dp @ pt.c)
+        elif level == SECOND:  # the other robot: its drift, what it does holding its body velocities
+            bound -= sign * 2.0 * float(dp @ pt.c)
+        if k is not None and pt.turn is not None and pt.turn.d > 0.0:
+            # -2 D sigma' (first order) or -2 D sigma'' (second): this robot's yaw rate or acceleration
+            coef = -2.0 * D * sign * pt.turn.d * float(k.q @ pt.turn.n) / k.sigma
+            if mine and pt.turn.yaw is not None:
+                g[col] += coef * pt.turn.yaw
+            elif level == FIRST:
+                bound -= coef * pt.turn.omega  # the other robot turning at its measured rate
     if level == FIRST:
         # the other robot's velocity is a constant: h' = 2 dp . (J_i u_i - v_j) (or -i, +j)
         for pt, sign in ((a, 1.0), (c, -1.0)):
             if pt.level != FIRST:
                 bound -= sign * 2.0 * float(dp @ pt.v)
-        lag = sum((sign * errors[k] for k, pt, sign in ((i, a, 1.0), (j, c, -1.0)) if pt.level == FIRST), np.zeros(2))
+        lag = sum((sign * errors[k_] for k_, pt, sign in ((i, a, 1.0), (j, c, -1.0)) if pt.level == FIRST), np.zeros(2))
         bound += -gain * h + max(0.0, -2.0 * float(dp @ lag))
     else:
         bound += -2.0 * float(dv @ dv) - 2.0 * gain * hdot - gain * gain * h
+        if k is not None:
+            bound += 2.0 * k.sdot * k.sdot + 2.0 * D * k.sdd0
     return g, bound, h
+
+
+@dataclass
+class _Headings:
+    """The heading terms of a unicycle pair: q = d_i e_i - d_j e_j, sigma = sqrt(|q|^2 + eps^2),
+    its rate sdot and the part of its second derivative that no command sets (sdd0), and the
+    pair's safe distance D = D0 + sigma between the points (D0: between the origins)."""
+
+    q: np.ndarray
+    sigma: float
+    sdot: float
+    sdd0: float
+    D: float
+
+
+def _heading(a: Point, c: Point, dist: float) -> _Headings | None:
+    """The heading terms of pair (a, c), None unless both are unicycles and one point lies ahead."""
+    if a.turn is None or c.turn is None or (a.turn.d == 0.0 and c.turn.d == 0.0):
+        return None
+    ta, tc = a.turn, c.turn
+    q = ta.d * ta.e - tc.d * tc.e
+    qd = ta.d * ta.omega * ta.n - tc.d * tc.omega * tc.n
+    sigma = float(np.sqrt(q @ q + HEADING_EPS * HEADING_EPS))
+    sdot = float(q @ qd) / sigma
+    curl = ta.d * ta.omega ** 2 * float(q @ ta.e) - tc.d * tc.omega ** 2 * float(q @ tc.e)
+    sdd0 = (float(qd @ qd) - sdot * sdot - curl) / sigma
+    return _Headings(q, sigma, sdot, sdd0, dist - ta.extra - tc.extra + sigma)
 
 
 def _static(pt: Point, col: slice | None, n_var: int, centre: np.ndarray, dist: float, gain: float,

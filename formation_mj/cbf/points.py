@@ -22,10 +22,12 @@ LEVELS = {"velocity": FIRST, "acceleration": SECOND, "wrench": SECOND, "wheel_to
 @dataclass
 class Point:
     """One robot at one step: its barrier point p, its velocity v = p', the order of its barrier
-    (0: not filtered, a moving obstacle), the command map J (2, m) and drift c (2,), and for second
-    order the command -> body acceleration map A, the command -> wheel torque map T (with offset t0)
-    and the body velocities `body` that A's accelerations change; for first order, T maps the
-    command to the wheel rates it needs."""
+    (0: not filtered, a moving obstacle), the command map J (2, m) and drift c (2,) (second order:
+    p'' = J u + c; first order: the point's acceleration while it holds its body velocities, what
+    a second-order partner's row assumes of it), and for second order the command -> body
+    acceleration map A, the command -> wheel torque map T (with offset t0) and the body velocities
+    `body` that A's accelerations change; for first order, T maps the command to the wheel rates
+    it needs."""
 
     p: np.ndarray
     v: np.ndarray
@@ -36,6 +38,23 @@ class Point:
     T: np.ndarray | None = None
     t0: np.ndarray | None = None
     body: np.ndarray | None = None  # second order: the body velocities its acceleration acts on
+    turn: Turn | None = None  # a unicycle's heading terms (the pair barrier of §2a); None: omni, or unknown
+
+
+@dataclass
+class Turn:
+    """What the heading-aware pair barrier needs of a unicycle: its point's offset d ahead of the
+    origin, how much larger the disc about the point is than the one about the origin (`extra`,
+    d for a round chassis), the heading's unit vectors e, n, the measured yaw rate, and the row
+    that maps the command to the yaw rate (first order) or yaw acceleration (second order); None
+    for a robot the filter does not steer."""
+
+    d: float
+    extra: float
+    e: np.ndarray
+    n: np.ndarray
+    omega: float
+    yaw: np.ndarray | None
 
 
 def offset(params: RobotParams, ahead: float | None = None) -> float:
@@ -66,11 +85,15 @@ def point(params: RobotParams, kind: str, width: int, row: np.ndarray, d: float)
     holo = params.holonomic if kind == "wheel_torque" else width == 3
     # the point's velocity or acceleration per body value: (u, omega) or (u, w, omega)
     body = np.column_stack([e, n, np.zeros(2)]) if holo else np.column_stack([e, d * n])
+    extra = cover_radius(params, d) - cover_radius(params, 0.0)
     if level == 0 or (kind == "wheel_torque" and width != params.n_wheels):
-        return Point(p, v, 0, np.zeros((2, width)), np.zeros(2))
+        turn = None if params.holonomic else Turn(d, extra, e, n, om, None)
+        return Point(p, v, 0, np.zeros((2, width)), np.zeros(2), turn=turn)
     if level == FIRST:  # T: the wheel rates the velocities need (the rolling map B^T, params.py)
         rolling = params.wheel_matrix.T[:, [0, 1, 2] if holo else [0, 2]]
-        return Point(p, v, FIRST, body, np.zeros(2), None, rolling, np.zeros(params.n_wheels))
+        turn = None if holo else Turn(d, extra, e, n, om, np.array([0.0, 1.0]))
+        drift = om * np.array([-v[1], v[0]])  # the point at constant body velocities: turning with omega
+        return Point(p, v, FIRST, body, drift, None, rolling, np.zeros(params.n_wheels), turn=turn)
     # second order: the body acceleration a the command sets, and its wheel torques
     exerted = slice(None) if holo else slice(None, None, 2)
     inertia = np.array([params.mass_effective, params.mass_effective, params.inertia_effective])[exerted]
@@ -87,7 +110,8 @@ def point(params: RobotParams, kind: str, width: int, row: np.ndarray, d: float)
     else:  # wheel torques: the body acceleration of their wrench
         A, T = (B / inertia[:, None]), np.eye(params.n_wheels)
     t0 = alloc @ bias if kind == "acceleration" else np.zeros(T.shape[0])
-    return Point(p, v, SECOND, body @ A, c, A, T, t0, np.array([u, w, om])[exerted])
+    turn = None if holo else Turn(d, extra, e, n, om, A[-1])
+    return Point(p, v, SECOND, body @ A, c, A, T, t0, np.array([u, w, om])[exerted], turn=turn)
 
 
 def torque_bounds(params: RobotParams, rates: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
