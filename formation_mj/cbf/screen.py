@@ -5,7 +5,9 @@ untouched without building a program.
 It evaluates the first-order barrier conditions of §2 at the laws' commands, on arrays over all
 the robots, pairs, discs and walls of all the worlds: for each robot its barrier point p, its
 measured velocity p', the velocity its command asks for (J u) and its drive's tracking error; for
-each row the condition's slack (its left side less its right). A world passes when every slack
+each row the condition's slack (its left side less its right); a pair of unicycles with a point
+ahead uses the heading-aware distance and yaw-rate terms of §2a, as `barriers._pair` does
+(`_headings`). A world passes when every slack
 exceeds `TOL`, far beyond the rounding of either evaluation, so a world that passes here passes
 the world's own exact check as well (`WorldFilter.filter`). Every other world, and every world
 with a second-order robot (whose rows need the torque maps of `points.point`), goes to its own
@@ -19,7 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from formation_mj.cbf.points import FIRST, SECOND
+from formation_mj.cbf.barriers import HEADING_EPS
+from formation_mj.cbf.points import FIRST, SECOND, cover_radius
 from formation_mj.cbf.world_filter import WorldFilter
 
 TOL = 1e-9  # a row's slack that passes for certain [m^2/s]: some 1e5 x the rounding of its terms
@@ -36,6 +39,8 @@ class Layout:
 
     robots: np.ndarray
     ahead: np.ndarray
+    extra: np.ndarray  # how much the disc about the barrier point exceeds the one about the origin (§2a)
+    holonomic: np.ndarray
     covered: np.ndarray
     wheels: np.ndarray
     world: np.ndarray
@@ -56,11 +61,14 @@ class Layout:
 def layout(worlds: Sequence[tuple[range, WorldFilter]]) -> Layout:
     """The `Layout` of worlds given as (their rows in the loop, their filter)."""
     robots, ahead, covered, wheels, world, pairs, safe, pw = [], [], [], [], [], [], [], []
+    extra, holonomic = [], []
     discs, centres, dsafe, walls, axes, signs, reach = [], [], [], [], [], [], []
     for w, (rows, f) in enumerate(worlds):
         base, n = len(robots), len(rows)
         robots += list(rows)
         ahead += list(f.ahead)
+        extra += [cover_radius(p, d) - cover_radius(p, 0.0) for p, d in zip(f.params, f.ahead, strict=True)]
+        holonomic += [p.holonomic for p in f.params]
         covered += list(f.covered)
         wheels += [p.n_wheels for p in f.params]
         world += [w] * n
@@ -74,7 +82,8 @@ def layout(worlds: Sequence[tuple[range, WorldFilter]]) -> Layout:
                 for sign in (1.0, -1.0):
                     walls.append(base + i), axes.append(axis), signs.append(sign)  # type: ignore[func-returns-value]
                     reach.append(f.walls[axis] - f.wall_radii[i])  # type: ignore[index]
-    return Layout(np.array(robots, int), np.array(ahead, float), np.array(covered, bool), np.array(wheels, int),
+    return Layout(np.array(robots, int), np.array(ahead, float), np.array(extra, float), np.array(holonomic, bool),
+                  np.array(covered, bool), np.array(wheels, int),
                   np.array(world, int), np.array(pairs, int).reshape(-1, 2), np.array(safe, float), np.array(pw, int),
                   np.array(discs, int), np.array(centres, float).reshape(-1, 2), np.array(dsafe, float),
                   np.array(walls, int), np.array(axes, int), np.array(signs, float), np.array(reach, float),
@@ -118,8 +127,10 @@ def passing(lay: Layout, rows: np.ndarray, u_hat: np.ndarray, widths: np.ndarray
     live = first[i] | first[j]
     dp = p[i] - p[j]
     g = gain[i]
-    h = (dp * dp).sum(axis=1) - lay.safe * lay.safe
     qi, qj = 2.0 * (dp * q[i]).sum(axis=1), 2.0 * (dp * q[j]).sum(axis=1)
+    D, ti, tj = _headings(lay, level, widths, e, n, np.where(first, u_hat[:, 1], rows[:, 5]), i, j)
+    qi, qj = qi + ti, qj - tj
+    h = (dp * dp).sum(axis=1) - D * D
     bound = -g * h + np.maximum(0.0, -2.0 * (dp * (err[i] - err[j])).sum(axis=1))
     split = lay.shared[lay.pair_world] & first[i] & first[j]
     slack = np.where(split, np.minimum(qi - 0.5 * bound, -qj - 0.5 * bound), qi - qj - bound)
@@ -134,3 +145,21 @@ def passing(lay: Layout, rows: np.ndarray, u_hat: np.ndarray, widths: np.ndarray
     slack = -s * q[k, ax] + gain[k] * h - np.maximum(0.0, s * err[k, ax])
     bad[lay.world[k[first[k] & ~(slack > TOL)]]] = True
     return ~bad
+
+
+def _headings(lay: Layout, level: np.ndarray, widths: np.ndarray, e: np.ndarray, n: np.ndarray, yaw: np.ndarray,
+              i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The pairs' safe distances and the heading terms of the pair barrier of §2a
+    (`barriers._heading`): for a pair of unicycles with a point ahead, D = D0 + sigma with
+    sigma = sqrt(|q|^2 + eps^2), q = d_i e_i - d_j e_j, and each robot's term -2 D sign d (q . n) / sigma
+    times its yaw rate (`yaw`: commanded for a first-order robot, else measured); elsewhere
+    D = the safe distance and no terms."""
+    d = lay.ahead
+    turn = lay.covered & (((level == FIRST) & (widths != 3)) | ((level == 0) & ~lay.holonomic))
+    on = turn[i] & turn[j] & ((d[i] != 0.0) | (d[j] != 0.0))
+    q = d[i, None] * e[i] - d[j, None] * e[j]
+    sigma = np.sqrt((q * q).sum(axis=1) + HEADING_EPS * HEADING_EPS)
+    D = np.where(on, lay.safe - lay.extra[i] - lay.extra[j] + sigma, lay.safe)
+    ti = np.where(on, -2.0 * D * d[i] * (q * n[i]).sum(axis=1) / sigma * yaw[i], 0.0)
+    tj = np.where(on, 2.0 * D * d[j] * (q * n[j]).sum(axis=1) / sigma * yaw[j], 0.0)
+    return D, ti, tj

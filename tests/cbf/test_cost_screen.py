@@ -58,6 +58,43 @@ def test_the_drive_lag_and_the_walls_count() -> None:
     assert screen.passing(lay, rows, u, widths, level, np.zeros((2, 3)), np.zeros(2, int)).tolist() == [True]
 
 
+@pytest.mark.parametrize("decentralised", [False, True])
+def test_the_screen_never_passes_a_pair_the_exact_check_refuses_with_points_ahead(decentralised: bool) -> None:
+    """Random pairs of unicycles with barrier points ahead of their axles (the heading-aware pair
+    barrier, docs/safety-filter.md §2a) near each other: whatever the screen passes, the world's own
+    exact check passes too, and both agree wherever the margin is not within rounding."""
+    from formation_mj.cbf.barriers import columns, shared, world_rows
+    from formation_mj.cbf.points import point
+
+    rng = np.random.default_rng(7)
+    p = make_diffdrive("a")
+    d = 0.05
+    agree = passed = 0
+    for _ in range(400):
+        safe = np.array([[np.nan, DIST], [DIST, np.nan]])
+        f = WorldFilter([p, p], np.full(2, d), np.ones(2, bool), safe, [], None, np.full(2, 0.1), GAIN, 0.01,
+                        decentralised=decentralised)
+        lay = screen.layout([(range(2), f)])
+        rows = np.zeros((2, 8))
+        rows[:, :2] = rng.uniform(-0.3, 0.3, (2, 2))
+        rows[:, 2] = rng.uniform(-np.pi, np.pi, 2)
+        rows[:, 3], rows[:, 5] = rng.uniform(-0.3, 0.3, 2), rng.uniform(-2, 2, 2)
+        u = np.zeros((2, 3))
+        u[:, 0], u[:, 1] = rng.uniform(-0.3, 0.3, 2), rng.uniform(-2, 2, 2)
+        got = bool(screen.passing(lay, rows, u, np.full(2, 2), np.full(2, FIRST), np.zeros((2, 3)), np.zeros(2, int))[0])
+        points = [point(p, "velocity", 2, rows[k], d) for k in range(2)]
+        rows_ = world_rows(points, safe, GAIN, np.zeros((2, 2)), [], None, np.full(2, 0.1))
+        cols = columns(points)
+        if decentralised:
+            rows_ = shared(rows_, cols)
+        margin = rows_.G @ np.concatenate([u[0, :2], u[1, :2]]) - rows_.b
+        exact = bool((margin >= 0).all())
+        assert exact or not got, (rows, u, margin)
+        agree += got == exact or abs(margin).min() < 1e-6
+        passed += got
+    assert agree == 400 and 50 < passed < 350  # both outcomes drawn
+
+
 def _swap(duration: float, **settings) -> dict:
     data = tomllib.loads((scenario_dir() / "swap_circle6.toml").read_text())
     data["duration_s"] = duration
