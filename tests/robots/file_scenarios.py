@@ -44,3 +44,22 @@ def triangle(file: str, slot: float, duration: float = 20.0) -> str:
             'seed = 0\n[arena]\nhalf_size_m = [5.0, 5.0]\n[reference]\ntype = "line"\nstart = [0.0, 0.0]\n'
             'heading = 0.0\nspeed = 0.1\n' + "\n".join(rows)
             + "[controllers.kanayama]\nk_x = 10.0\nk_y = 64.0\nk_theta = 16.0\n[controllers.l_psi_fl]\nalpha1 = 2.0\n")
+
+
+def assert_two_worlds_equal_runs_alone(path: Path) -> None:
+    """Two worlds of the scenario file step in one Simulation; each ends ok, and a world's
+    trajectory equals the run alone, bit for bit."""
+    import numpy as np
+
+    from formation_mj.runner import run
+    from formation_mj.scenario.schema import load_scenario
+    from formation_mj.simulation import Simulation
+
+    sim = Simulation([path, path])
+    sim.reset()
+    while not sim.done:
+        sample = sim.step()
+    results = sim.result()
+    assert all(r.ok for r in results)
+    assert np.isfinite(sample.position_error[:, 1:]).all()
+    assert np.array_equal(results[1].trajectory["pose"], run(load_scenario(path)).trajectory["pose"])

@@ -24,7 +24,7 @@ from formation_mj.runner import run
 from formation_mj.scenario.schema import RobotSpec, load_scenario
 from formation_mj.scene.builder import compile_scene, compose
 from formation_mj.scene.inspect_robot import inspect_robot
-from formation_mj.simulation import Simulation
+from tests.robots.file_scenarios import assert_two_worlds_equal_runs_alone
 
 FILES = Path(__file__).parent / "files"
 OMNI, CAR, ACKERMANN = FILES / "omni3_bot.xml", FILES / "car_bot.xml", FILES / "ackermann_bot.xml"
@@ -367,15 +367,7 @@ def test_a_scenario_with_a_bad_carlike_mapping_exits_2(capsys, tmp_path: Path) -
 def test_file_robots_in_batched_worlds_and_the_stepping_simulation(drive_class: str, tmp_path: Path) -> None:
     """Two worlds of the class's triangle (1 s) step in one Simulation; each world equals a run alone."""
     path = _write(tmp_path, triangle(drive_class, 0.9, duration=1.0))
-    sim = Simulation([path, path])
-    sim.reset()
-    while not sim.done:
-        sample = sim.step()
-    results = sim.result()
-    assert all(r.ok for r in results)
-    assert np.isfinite(sample.position_error[:, 1:]).all()
-    alone = run(load_scenario(path))
-    assert np.array_equal(results[1].trajectory["pose"], alone.trajectory["pose"])
+    assert_two_worlds_equal_runs_alone(path)
 
 
 @pytest.mark.parametrize("drive_class", ["omni", "carlike"])

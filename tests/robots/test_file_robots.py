@@ -18,8 +18,7 @@ from formation_mj.runner import run
 from formation_mj.scenario.schema import RobotSpec, load_scenario
 from formation_mj.scene.builder import compile_scene, compose
 from formation_mj.scene.inspect_robot import inspect_robot
-from formation_mj.simulation import Simulation
-from tests.robots.file_scenarios import FILES, ROBOTS, robot_keys, triangle
+from tests.robots.file_scenarios import FILES, ROBOTS, assert_two_worlds_equal_runs_alone, robot_keys, triangle
 
 MOTOR = {"k": 0.01, "resistance": 1.0, "gear": 20.0, "v_max": 12.0, "i_max": 2.0, "rotor_inertia": 1e-6}
 # the values written in each file: total mass [kg], wheel radius [m], track [m]
@@ -150,15 +149,7 @@ def test_two_file_robots_driven_into_each_other_touch(tmp_path: Path) -> None:
 def test_file_robots_in_batched_worlds_and_the_stepping_simulation(tmp_path: Path) -> None:
     """Two worlds of the caster_bot triangle (2 s) step in one Simulation; each world equals a run alone."""
     path = _write(tmp_path, triangle("caster_bot.xml", 0.31, duration=2.0))
-    sim = Simulation([path, path])
-    sim.reset()
-    while not sim.done:
-        sample = sim.step()
-    results = sim.result()
-    assert all(r.ok for r in results)
-    assert np.isfinite(sample.position_error[:, 1:]).all()
-    alone = run(load_scenario(path))
-    assert np.array_equal(results[1].trajectory["pose"], alone.trajectory["pose"])
+    assert_two_worlds_equal_runs_alone(path)
 
 
 def _inspect_line(capsys, *argv: str) -> tuple[int, str]:
