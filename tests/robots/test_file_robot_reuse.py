@@ -289,11 +289,22 @@ def test_a_skid_factor_out_of_range_exits_2(capsys, tmp_path: Path) -> None:
 
 # ---- 4. file robots under the safety filter --------------------------------------------------------
 
-def _head_on(filtered: bool, gap: float = 1.2) -> dict:
-    """Two caster_bots (file robots), external velocity commands, facing each other `gap` apart."""
-    left, right = ROBOTS["caster_bot.xml"]
-    keys = {"file": (FILES / "caster_bot.xml").as_posix(), "drive_class": "differential",
-            "wheels": {"left": left, "right": right}, "motor": MOTOR}
+OMNI_KEYS = {"drive_class": "omni", "wheels": {"joints": ["wheel_0_axle", "wheel_1_axle", "wheel_2_axle"]}}
+
+
+def _keys(file: str) -> dict:
+    """The file keys of a test robot file: an omni robot's wheels, or a differential robot's sides."""
+    if file == "omni3_bot.xml":
+        return {"file": (FILES / file).as_posix(), **OMNI_KEYS, "motor": MOTOR}
+    left, right = ROBOTS[file]
+    gear = 50.0 if file == "skid_bot.xml" else 20.0  # as tests/robots/file_scenarios.py's GEAR
+    return {"file": (FILES / file).as_posix(), "drive_class": "differential", "wheels": {"left": left, "right": right},
+            "motor": {**MOTOR, "gear": gear}}
+
+
+def _head_on(filtered: bool, gap: float = 1.2, file: str = "caster_bot.xml") -> dict:
+    """Two file robots, external velocity commands, facing each other `gap` apart."""
+    keys = _keys(file)
     data = {"name": "head_on", "duration_s": 4.0, "arena": {"half_size_m": [3.0, 3.0]},
             "robots": [{"name": "a", **keys, "pose": [-gap / 2, 0.0, 0.0], "controller": "external",
                         "gains": {"command": "velocity"}},
@@ -323,4 +334,24 @@ def test_file_robots_driven_head_on_stop_short_with_the_filter_and_touch_without
     # are the margin apart, 2 (0.122 - 0.1) + 0.01 = 0.054 m (measured 0.0549 / 0.0548 m)
     clearance = np.nanmin(safe.trajectory["min_clearance_m"])
     assert clearance == pytest.approx(2 * (math.hypot(0.1, 0.07) - 0.1) + 0.01, abs=0.003)
+    assert safe.trajectory["filter_changed"].any() and not safe.trajectory["filter_fallback"].any()
+
+
+@pytest.mark.parametrize("file", ["skid_bot.xml", "urdf_bot.urdf", "omni3_bot.xml"])
+def test_each_file_robot_stops_short_under_the_filter_and_touches_without(file: str) -> None:
+    """The other robot files (skid-steer, URDF, omni) driven head-on on MuJoCo: contact without the
+    filter, none with it, and no braking fallback."""
+    width = 3 if file == "omni3_bot.xml" else 2
+    command = [0.3] + [0.0] * (width - 1)
+
+    def drive(data: dict):
+        sim = Simulation(parse_scenario(data, name="head_on"))
+        sim.reset()
+        while not sim.done:
+            sim.step({"a": command, "b": command})
+        return sim.result()[0]
+
+    assert drive(_head_on(False, 1.4, file)).metrics["collision"], "the test law must drive the pair into each other"
+    safe = drive(_head_on(True, 1.4, file))
+    assert safe.ok and not safe.metrics["collision"], safe.reason
     assert safe.trajectory["filter_changed"].any() and not safe.trajectory["filter_fallback"].any()
