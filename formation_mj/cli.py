@@ -162,12 +162,18 @@ def cmd_inspect(args: argparse.Namespace) -> int:
 
 def _packages(items: Sequence[str]) -> dict[str, Path]:
     """`inspect --package NAME=DIR` as the scenario's `package_paths` (folders from the working directory)."""
+    from formation_mj.scenario.file_robots import PACKAGE_NAME
     out = {}
     for item in items:
         name, eq, folder = item.partition("=")
         if not (eq and name and folder):
             raise ScenarioError(f"expected NAME=DIR, got {item!r}", "--package")
+        if not PACKAGE_NAME.fullmatch(name):
+            raise ScenarioError(f"expected a ROS package name (a letter, then letters, digits or _), got {name!r}",
+                                "--package")
         out[name] = Path(folder).resolve()
+        if not out[name].is_dir():
+            raise ScenarioError(f"no folder {out[name]}", "--package")
     return out
 
 

@@ -37,9 +37,9 @@ period; "steps" are control steps; the window is t >= `metrics_from_s`, as for t
 - robot_contacts / obstacle_contacts: number of control instants with at least one chassis-chassis
   contact / chassis-obstacle or chassis-wall contact (MuJoCo's contact list on the MuJoCo plant,
   overlapping footprints on the nominal plant: `formation_mj.safety`).
-- min_obstacle_clearance_m: over all samples, robots and obstacles, |p_i - o| - r_i - rho_o, with
-  rho_o the obstacle's footprint radius (a box's circumscribed circle: conservative); None without
-  obstacles.
+- min_obstacle_clearance_m: over all samples, robots and obstacles, the distance from p_i to the
+  obstacle's footprint (a cylinder's circle, a box's own rectangle: `ObstacleSpec.gap`) less r_i;
+  None without obstacles.
 Torque and wheel metrics need the MuJoCo plant (the nominal plant records no torques): there they
 are NaN (null in metrics.json, an empty cell in results.csv).
 """

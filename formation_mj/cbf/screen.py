@@ -60,8 +60,10 @@ class Layout:
 
 def layout(worlds: Sequence[tuple[range, WorldFilter]]) -> Layout:
     """The `Layout` of worlds given as (their rows in the loop, their filter)."""
-    robots, ahead, covered, wheels, world, pairs, safe, pw = [], [], [], [], [], [], [], []
-    extra, holonomic = [], []
+    robots: list[int] = []
+    ahead, covered, wheels, world, pairs, safe, pw = [], [], [], [], [], [], []
+    extra: list[float] = []
+    holonomic: list[bool] = []
     discs, centres, dsafe, walls, axes, signs, reach = [], [], [], [], [], [], []
     for w, (rows, f) in enumerate(worlds):
         base, n = len(robots), len(rows)

@@ -24,6 +24,7 @@ assets/mjcf/carlike/README.md), so that `CarlikeDrive` and the nominal bicycle m
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -41,7 +42,7 @@ VIRTUAL_MASS = 1e-10  # kg: MuJoCo wants a moving body to have mass; this adds n
 EQUALITY_TIMECONST = 0.005  # s: the knuckles follow the virtual joint 4 x stiffer than MuJoCo's default (0.02 s)
 
 
-def check_steering(spec: mujoco.MjSpec, file: object, joints: tuple[str, ...], wheels: tuple[str, ...]) -> None:
+def check_steering(spec: mujoco.MjSpec, file: Path | str, joints: tuple[str, ...], wheels: tuple[str, ...]) -> None:
     """One steering joint or two (left, right), each existing, a hinge and not a driven wheel."""
     if not joints:
         raise RobotFileError(file, KEY, "a carlike robot needs its steering joint (steering = { joint = \"...\" })")
@@ -54,7 +55,7 @@ def check_steering(spec: mujoco.MjSpec, file: object, joints: tuple[str, ...], w
         _check_one(spec, file, joint, wheels)
 
 
-def _check_one(spec: mujoco.MjSpec, file: object, joint: str, wheels: tuple[str, ...]) -> None:
+def _check_one(spec: mujoco.MjSpec, file: Path | str, joint: str, wheels: tuple[str, ...]) -> None:
     found = spec.joint(joint)
     if found is None:
         hinges = [j.name for j in spec.joints if j.type == mujoco.mjtJoint.mjJNT_HINGE and j.name]
@@ -66,7 +67,7 @@ def _check_one(spec: mujoco.MjSpec, file: object, joint: str, wheels: tuple[str,
         raise RobotFileError(file, KEY, f"joint {joint!r} is also a driven wheel")
 
 
-def orient(spec: mujoco.MjSpec, model: mujoco.MjModel, data: mujoco.MjData, rot: np.ndarray, file: object,
+def orient(spec: mujoco.MjSpec, model: mujoco.MjModel, data: mujoco.MjData, rot: np.ndarray, file: Path | str,
            joints: tuple[str, ...], driven: tuple[str, ...], forward: np.ndarray) -> list[str]:
     """Make each driven wheel roll forward and each steering joint turn left for a positive rate or
     angle (reversing joint axes in the spec); check the steering ranges. Returns the changes made.
@@ -90,7 +91,7 @@ def orient(spec: mujoco.MjSpec, model: mujoco.MjModel, data: mujoco.MjData, rot:
     return changes
 
 
-def joint_range(model: mujoco.MjModel, file: object, joint: str) -> float:
+def joint_range(model: mujoco.MjModel, file: Path | str, joint: str) -> float:
     """The steering joint's limit [rad]: its range, which must be symmetric about 0."""
     steer = model.joint(joint)
     low, high = (float(v) for v in model.jnt_range[steer.id])
@@ -102,7 +103,7 @@ def joint_range(model: mujoco.MjModel, file: object, joint: str) -> float:
     return high
 
 
-def axle_geometry(anchors: list[np.ndarray], origin: tuple[float, float], forward: np.ndarray, file: object,
+def axle_geometry(anchors: list[np.ndarray], origin: tuple[float, float], forward: np.ndarray, file: Path | str,
                   joints: tuple[str, ...]) -> tuple[float, float]:
     """(wheelbase, knuckle track) of the steering axes (anchors in the chassis frame): ahead of the
     rear axle, on the centre line (one joint) or symmetric about it, the left knuckle first (two)."""
@@ -177,7 +178,7 @@ def _virtual(spec: mujoco.MjSpec, joints: tuple[str, ...], mid: np.ndarray, whee
     return VIRTUAL
 
 
-def check_steer_name(spec: mujoco.MjSpec, file: object, joints: tuple[str, ...]) -> None:
+def check_steer_name(spec: mujoco.MjSpec, file: Path | str, joints: tuple[str, ...]) -> None:
     """The plant takes an actuator named `steer` as the steering servo: the file's must be on a
     steering joint (then it is replaced) or be renamed."""
     act = spec.actuator("steer")

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -29,7 +30,7 @@ CENTRE_RULE = "the centroid of the wheel centres"
 
 
 def drive_directions(model: mujoco.MjModel, data: mujoco.MjData, joints: Sequence[str], rot: np.ndarray,
-                     file: object) -> np.ndarray:
+                     file: Path | str) -> np.ndarray:
     """(n, 2) unit drive directions a_n = axle x z of the wheel joints, in the chassis frame (rows of
     `rot` are the chassis axes in the world)."""
     out = []
@@ -44,7 +45,7 @@ def drive_directions(model: mujoco.MjModel, data: mujoco.MjData, joints: Sequenc
 
 
 def orient_wheels(spec: mujoco.MjSpec, joints: Sequence[str], given: Sequence[float] | None, read: np.ndarray,
-                  file: object) -> list[str]:
+                  file: Path | str) -> list[str]:
     """Check the given drive directions [rad] against the read ones; reverse the axis of each wheel
     given the other way round. Returns the changes made."""
     if given is None:
@@ -68,7 +69,7 @@ def orient_wheels(spec: mujoco.MjSpec, joints: Sequence[str], given: Sequence[fl
     return changes
 
 
-def check_mapping(joints: Sequence[str], sides: Mapping[str, Sequence[str]], file: object) -> None:
+def check_mapping(joints: Sequence[str], sides: Mapping[str, Sequence[str]], file: Path | str) -> None:
     """An omni robot names its wheels as one list, at least `MIN_WHEELS` of them, and no sides."""
     given = [side for side, names in sides.items() if names]
     if given:
@@ -78,7 +79,7 @@ def check_mapping(joints: Sequence[str], sides: Mapping[str, Sequence[str]], fil
         raise RobotFileError(file, "wheels.joints", f"expected at least {MIN_WHEELS} omni wheel joints, got {len(joints)}")
 
 
-def check_span(positions: np.ndarray, directions: np.ndarray, joints: Sequence[str], file: object) -> None:
+def check_span(positions: np.ndarray, directions: np.ndarray, joints: Sequence[str], file: Path | str) -> None:
     """The wheel map (a_n, r_n x a_n) must have rank 3: the wheels can push the body every way and turn it."""
     levers = positions[:, 0] * directions[:, 1] - positions[:, 1] * directions[:, 0]
     matrix = np.column_stack([directions, levers])

@@ -264,7 +264,17 @@ def _check_class(spec: mujoco.MjSpec, robot: FileRobot) -> None:
         raise RobotFileError(robot.file, "wheels.joints", f"a {robot.drive_class} robot names its wheels by side "
                              "(wheels.left, wheels.right)")
     if robot.drive_class in STEERING_CLASSES:
+        for key, value in (("origin", robot.origin), ("heading_deg", robot.heading)):
+            if value is not None:  # the bicycle model's reference point: the laws and the wheelbase assume it
+                raise RobotFileError(robot.file, key, "a carlike robot's origin is its rear axle's midpoint, forward "
+                                     "perpendicular to that axle (the bicycle model); drop the key")
         file_carlike.check_steering(spec, robot.file, robot.steering, robot.wheels)
+    elif robot.steering:
+        raise RobotFileError(robot.file, "steering", f"only a carlike robot steers; this one is {robot.drive_class}")
+    if robot.directions is not None and robot.drive_class != "omni":
+        raise RobotFileError(robot.file, "wheels.directions_deg", "only an omni robot's wheels take drive directions")
+    if robot.skid_factor is not None and robot.drive_class != "differential":
+        raise RobotFileError(robot.file, "skid_factor", "only a differential robot skid-steers; drop the key")
     file_carlike.check_steer_name(spec, robot.file, robot.steering if robot.drive_class in STEERING_CLASSES else ())
 
 
@@ -593,7 +603,12 @@ def _place(spec: mujoco.MjSpec, chassis: mujoco.MjsBody, robot: FileRobot,
     the attach frame (the start pose) with the wheels on the floor. Returns how the look-ahead
     distance was chosen, the origin and the heading in the file's chassis frame."""
     own, ahead = _file_sites(robot, geometry)
-    ox, oy, z, heading = own if own is not None else _frame(geometry, robot)
+    frame = _frame(geometry, robot)
+    if own is not None and robot.drive_class in STEERING_CLASSES and not (
+            math.hypot(own[0] - frame[0], own[1] - frame[1]) < 1e-6 and abs(math.remainder(own[3] - frame[3], math.tau)) < 1e-6):
+        raise RobotFileError(robot.file, "file", "site 'origin' is not at the rear axle's midpoint facing forward, where a "
+                             "carlike robot's origin is (the bicycle model); move or rename the site")
+    ox, oy, z, heading = own if own is not None else frame
     c, s = math.cos(heading), math.sin(heading)
     if ahead is not None:
         d, rule = ahead, "the file's site 'lookahead'"
@@ -617,6 +632,7 @@ def _frame(geometry: _Geometry, robot: FileRobot) -> tuple[float, float, float, 
     if robot.drive_class == "omni":
         mid, default = file_omni.centre(np.array([geometry.centre[j] for j in robot.joints])), 0.0
     else:
+        assert geometry.left is not None and geometry.right is not None  # a side-driven class names both sides
         axle = geometry.left - geometry.right
         if np.hypot(axle[0], axle[1]) < 1e-9:
             raise RobotFileError(robot.file, "wheels", "the left and right wheels sit at the same place: no track")

@@ -13,6 +13,7 @@ file's own (rollers, tyres): no floor `<pair>`s.
 from __future__ import annotations
 
 from collections.abc import Mapping
+from typing import cast
 
 from formation_mj.kinds import UNICYCLE
 from formation_mj.registry import Registry
@@ -20,6 +21,9 @@ from formation_mj.robots.carlike import Carlike
 from formation_mj.robots.drive import Drive
 from formation_mj.robots.omni import Omni
 from formation_mj.robots.robot_type import BODY_COMMANDS, ROBOT_TYPES, Preset, RobotType, no_floor_pairs
+
+# the registered types (`register_robot_type` binds each class name to its RobotType)
+OMNI_TYPE, CARLIKE_TYPE = cast(RobotType, Omni), cast(RobotType, Carlike)
 
 
 def _no_overrides(model: object, overrides: object) -> None:
@@ -39,8 +43,8 @@ FILE_DIFFERENTIAL = ROBOT_TYPES.add("file_differential", _file_type(
     "differential", UNICYCLE, "a robot from its own MJCF or URDF file, differential drive (with casters or"
     " skid-steer); `file =` in a scenario (docs/own-robots.md)"))
 FILE_OMNI = ROBOT_TYPES.add("file_omni", _file_type(
-    "omni", Omni.kind, "a robot from its own MJCF or URDF file, omni wheels (three or more, each driving along "
-    "one direction); `file =` in a scenario (docs/own-robots.md)", Omni.drive, Omni.commands))
+    "omni", OMNI_TYPE.kind, "a robot from its own MJCF or URDF file, omni wheels (three or more, each driving along "
+    "one direction); `file =` in a scenario (docs/own-robots.md)", OMNI_TYPE.drive, OMNI_TYPE.commands))
 FILE_CARLIKE = ROBOT_TYPES.add("file_carlike", _file_type(
-    "carlike", Carlike.kind, "a robot from its own MJCF or URDF file, car-like (driven rear wheels, one steering "
-    "joint); `file =` in a scenario (docs/own-robots.md)", Carlike.drive, Carlike.commands))
+    "carlike", CARLIKE_TYPE.kind, "a robot from its own MJCF or URDF file, car-like (driven rear wheels, one steering "
+    "joint); `file =` in a scenario (docs/own-robots.md)", CARLIKE_TYPE.drive, CARLIKE_TYPE.commands))

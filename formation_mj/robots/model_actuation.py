@@ -61,6 +61,9 @@ def classify(model: mujoco.MjModel, actuator: int) -> tuple[str, str]:
                     "wheel rates and not angles, cannot bound that")
     if b0 != 0.0:
         return "", f"its bias has an offset ({b0:g}): a constant force on the wheel"
+    low, high = (float(x) for x in model.actuator_ctrlrange[actuator])
+    if model.actuator_ctrllimited[actuator] and not low < 0.0 < high:
+        return "", f"its control range [{low:g}, {high:g}] does not turn the wheel both ways"
     if b2 == 0.0:
         return "torque", f"torque actuators (gain {gain[0]:g}, gear {gear:g})"
     if b2 > 0.0:
@@ -133,10 +136,11 @@ class ModelActuated(Drive):
     def __init__(self, params: RobotParams | Sequence[RobotParams],
                  gains: DriveGains | Sequence[DriveGains | None] | None = None, *, control_period: float):
         super().__init__(params, gains, control_period=control_period)
-        acts = [p.actuators for p in self.params]
-        servos = {a.servo if a is not None else "" for a in acts}
+        given = [p.actuators for p in self.params]
+        servos = {a.servo if a is not None else "" for a in given}
         if len(servos) != 1 or "" in servos:
             raise ValueError(f"a model-actuated drive takes robots with one kind of own actuators, got {sorted(servos)}")
+        acts = [a for a in given if a is not None]
         self.servo = servos.pop()
         self._gain, self._damping, self._gear = (np.stack([getattr(a, f) for a in acts]) for f in ("gain", "damping", "gear"))
         self._ctrl = (np.stack([a.ctrl_low for a in acts]), np.stack([a.ctrl_high for a in acts]))
@@ -175,7 +179,7 @@ def model_drive(base: type[Drive]) -> type[Drive]:
 
 def drive_class(base: type[Drive], params: RobotParams) -> type[Drive]:
     """The drive class of a robot of a type whose drive is `base`."""
-    return base if params.actuators is None else model_drive(base)
+    return base if params.actuators is None else model_drive(base)  # type: ignore[arg-type]  # a class hashes by identity
 
 
 def actuation_line(params: RobotParams) -> str:

@@ -40,7 +40,7 @@ def effective_data(sc: Scenario) -> dict[str, Any]:
     used = {}  # the robot definitions the robots name, with their files by absolute path
     for raw, spec in zip(data.get("robots", []), sc.robots, strict=True):
         if spec.robot_file is not None:  # the run folder is elsewhere: the robot file by its absolute path
-            where = {"file": spec.robot_file.file.as_posix()}
+            where: dict[str, Any] = {"file": spec.robot_file.file.as_posix()}
             if spec.robot_file.package_paths:
                 where["package_paths"] = {k: v.as_posix() for k, v in spec.robot_file.package_paths.items()}
             if DEFINITION in raw:

@@ -144,6 +144,7 @@ def test_torque_actuators_carry_a_torque_law_and_a_velocity_law(tmp_path: Path, 
     ('<position joint="{j}" kp="2"/>', "position servo"),
     ('<general joint="{j}" dyntype="filter" dynprm="0.05"/>', "activation dynamics"),
     ('<general joint="{j}" biastype="affine" biasprm="0 0 0.5"/>', "velocity bias 0.5 is positive"),
+    ('<motor joint="{j}" ctrlrange="0 1"/>', "does not turn the wheel both ways"),
     ("", "has 0 actuators"),
 ])
 def test_actuators_the_drive_cannot_command_exit_2(capsys, tmp_path: Path, servo: str, found: str) -> None:

@@ -384,3 +384,29 @@ def test_two_file_robots_driven_into_each_other_touch(drive_class: str, tmp_path
     assert res.metrics["collision"]
     assert res.trajectory["robot_contacts"].max() > 0
     assert main(["run", str(path), "--out", str(tmp_path / "o"), "--fail-on-collision"]) == 4
+
+
+@pytest.mark.parametrize(("argv", "key", "found"), [
+    ((str(CAR), *CAR_ARGS, "--steering", "steering", "--lookahead", "0.1", "--directions", "0,120,240"),
+     "wheels.directions_deg", "only an omni robot"),
+    ((str(OMNI), "--drive", "omni", "--wheels", ",".join(OMNI_WHEELS), "--steering", "wheel_0_axle"),
+     "steering", "only a carlike robot steers"),
+    ((str(OMNI), "--drive", "omni", "--wheels", ",".join(OMNI_WHEELS), "--package", "bad-name=."),
+     "--package", "ROS package name"),
+])
+def test_keys_of_another_drive_class_exit_2(capsys, argv: tuple[str, ...], key: str, found: str) -> None:
+    """A mapping key the robot's drive class has no use for is refused, not dropped."""
+    code, line = _inspect_line(capsys, *argv)
+    assert code == 2 and key in line and found in line, line
+
+
+def test_a_carlike_origin_off_the_rear_axle_exits_2(capsys, tmp_path: Path) -> None:
+    for key, value in (("origin", "[0.05, 0.0]"), ("heading_deg", "10.0")):
+        text = (f'[[robots]]\nname = "car"\nfile = "{CAR.as_posix()}"\ndrive_class = "carlike"\n'
+                'wheels = { left = ["rear_left_axle"], right = ["rear_right_axle"] }\nsteering = { joint = "steering" }\n'
+                f"motor = {MOTOR_TOML}\n{key} = {value}\npose = [0.0, 0.0, 0.0]\ncontroller = \"external\"\n")
+        path = tmp_path / f"car_{key}.toml"
+        path.write_text(text)
+        assert main(["validate", str(path)]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and f"robots[0].{key}" in err[0] and "rear axle's midpoint" in err[0], err
