@@ -77,7 +77,7 @@ def orient(spec: mujoco.MjSpec, model: mujoco.MjModel, data: mujoco.MjData, rot:
         axle = rot.T @ data.xaxis[model.joint(name).id]
         drive = np.cross(axle, [0.0, 0.0, 1.0])[:2]
         if float(drive @ forward) < 0.0:
-            _reverse(spec.joint(name))
+            reverse_joint(spec.joint(name))
             changes.append(f"wheel joint {name!r}: axis reversed, so that a positive rate rolls forward "
                            "(the open differential gives both wheels one torque)")
     for joint in joints:
@@ -86,7 +86,7 @@ def orient(spec: mujoco.MjSpec, model: mujoco.MjModel, data: mujoco.MjData, rot:
             raise RobotFileError(file, KEY, f"joint {joint!r} does not turn about the vertical (axis . z = {up:.3g})")
         joint_range(model, file, joint)
         if up < 0.0:
-            _reverse(spec.joint(joint))
+            reverse_joint(spec.joint(joint))
             changes.append(f"steering joint {joint!r}: axis reversed to point up, so that a positive angle turns left")
     return changes
 
@@ -187,7 +187,8 @@ def check_steer_name(spec: mujoco.MjSpec, file: Path | str, joints: tuple[str, .
                              "servo; rename it")
 
 
-def _reverse(joint: mujoco.MjsJoint) -> None:
+def reverse_joint(joint: mujoco.MjsJoint) -> None:
+    """A joint's positive direction turned round: its axis and its range mirrored."""
     joint.axis = [-float(c) for c in joint.axis]
     if joint.range[1] > joint.range[0]:
         joint.range = [-float(joint.range[1]), -float(joint.range[0])]

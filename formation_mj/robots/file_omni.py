@@ -21,6 +21,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from formation_mj.robots.file_carlike import reverse_joint
 from formation_mj.robots.file_errors import RobotFileError
 
 MIN_WHEELS = 3  # fewer cannot span (u, w, omega)
@@ -62,8 +63,7 @@ def orient_wheels(spec: mujoco.MjSpec, joints: Sequence[str], given: Sequence[fl
         if 180.0 - off > DIRECTION_TOLERANCE_DEG:
             raise RobotFileError(file, key, f"wheel joint {name!r} drives along {_deg(a):.4g} deg (perpendicular to "
                                  f"its axle) or its reverse, not {math.degrees(angle):.4g} deg")
-        joint = spec.joint(name)
-        joint.axis = [-float(c) for c in joint.axis]
+        reverse_joint(spec.joint(name))  # a limited wheel keeps its range, mirrored
         changes.append(f"wheel joint {name!r}: axis reversed, so that a positive rate drives along the given "
                        f"{math.degrees(angle):.4g} deg")
     return changes

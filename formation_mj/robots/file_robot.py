@@ -506,7 +506,7 @@ class _Geometry:
         chassis = model.body("chassis").id
         self.rot, self.pos = data.xmat[chassis].reshape(3, 3), data.xpos[chassis].copy()
         self.model, self.data = model, data
-        self.centre = {j: self._local(data.xanchor[model.joint(j).id]) for j in robot.wheels}
+        self.centre = {j: self.local(data.xanchor[model.joint(j).id]) for j in robot.wheels}
         # the sides' centroids (none for an omni robot)
         self.left = np.mean([self.centre[j] for j in robot.left], axis=0) if robot.left else None
         self.right = np.mean([self.centre[j] for j in robot.right], axis=0) if robot.right else None
@@ -515,10 +515,9 @@ class _Geometry:
                             and _collides_m(model, g)]
         self.ground = min(self.bottom(g) for g in self.wheel_geoms)
 
-    def _local(self, p: np.ndarray) -> np.ndarray:
+    def local(self, p: np.ndarray) -> np.ndarray:
+        """A world point in the file's chassis frame."""
         return self.rot.T @ (np.asarray(p) - self.pos)
-
-    local = _local
 
     def bottom(self, g: int) -> float:
         """Lowest z of geom g in the chassis frame: of the geom itself for a sphere or an ellipsoid (a
@@ -527,10 +526,10 @@ class _Geometry:
         if self.model.geom_type[g] in (mujoco.mjtGeom.mjGEOM_SPHERE, mujoco.mjtGeom.mjGEOM_ELLIPSOID):
             size = self.model.geom_size[g]
             semi = np.full(3, size[0]) if self.model.geom_type[g] == mujoco.mjtGeom.mjGEOM_SPHERE else size
-            return float(self._local(self.data.geom_xpos[g])[2] - np.linalg.norm(rot[2] * semi))
+            return float(self.local(self.data.geom_xpos[g])[2] - np.linalg.norm(rot[2] * semi))
         centre, half = self.model.geom_aabb[g, :3], self.model.geom_aabb[g, 3:]
         z_row = rot[2]
-        return float(self._local(self.data.geom_xpos[g])[2] + z_row @ centre - np.abs(z_row) @ half)
+        return float(self.local(self.data.geom_xpos[g])[2] + z_row @ centre - np.abs(z_row) @ half)
 
     def chassis_geom_ids(self) -> list[int]:
         chassis = self.model.body("chassis").id
